@@ -1,0 +1,93 @@
+"""Small geometric kernels: array in, array out, shapes in the docstrings."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Planar cross product ``a_x b_y - a_y b_x``; (..., 2), (..., 2) -> (...)."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def rotate(p: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """``R(theta) p``; p (..., 2), cos/sin broadcastable to p[..., 0]."""
+    return np.stack([cos * p[..., 0] - sin * p[..., 1], sin * p[..., 0] + cos * p[..., 1]], -1)
+
+
+def unrotate(p: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """``R(theta)^T p``; p (..., 2), cos/sin broadcastable to p[..., 0]."""
+    return np.stack([cos * p[..., 0] + sin * p[..., 1], -sin * p[..., 0] + cos * p[..., 1]], -1)
+
+
+def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points to segments.
+
+    p (..., 2); a, b (E, 2) -> (..., E). Zero-length segments are points.
+    """
+    d = b - a  # (E, 2)
+    dd = np.einsum("ij,ij->i", d, d)
+    dd = np.where(dd > 0, dd, 1.0)
+    q = p[..., None, :] - a  # (..., E, 2)
+    u = np.clip(np.einsum("...ej,ej->...e", q, d) / dd, 0.0, 1.0)
+    r = q - u[..., None] * d
+    return np.sqrt(np.einsum("...j,...j->...", r, r))
+
+
+def points_inside(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Even-odd point-in-region test against closed loops given as edges.
+
+    p (..., 2); a, b (E, 2) the edges of every loop of the region -> (...) bool.
+    Points on the boundary are decided arbitrarily; callers exclude them by distance.
+    """
+    px = p[..., 0][..., None]
+    py = p[..., 1][..., None]
+    ay, by = a[:, 1], b[:, 1]
+    straddle = (ay > py) != (by > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_at = a[:, 0] + (py - ay) * (b[:, 0] - a[:, 0]) / (by - ay)
+    crossings = np.count_nonzero(straddle & (px < x_at), axis=-1)
+    return (crossings % 2) == 1
+
+
+def segment_distance_bounds(
+    a1: np.ndarray, b1: np.ndarray, a2: np.ndarray, b2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest and largest distance between points of two closed segments.
+
+    All (..., 2) -> two (...) arrays. The largest is attained at endpoints; the
+    smallest is zero when the segments cross, else attained at an endpoint.
+    """
+    dmax = np.maximum.reduce(
+        [
+            np.linalg.norm(a1 - a2, axis=-1),
+            np.linalg.norm(a1 - b2, axis=-1),
+            np.linalg.norm(b1 - a2, axis=-1),
+            np.linalg.norm(b1 - b2, axis=-1),
+        ]
+    )
+
+    def pt_seg(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        d = b - a
+        dd = np.einsum("...j,...j->...", d, d)
+        u = np.clip(np.einsum("...j,...j->...", p - a, d) / np.where(dd > 0, dd, 1.0), 0, 1)
+        return np.linalg.norm(p - a - u[..., None] * d, axis=-1)
+
+    dmin = np.minimum.reduce([pt_seg(a1, a2, b2), pt_seg(b1, a2, b2), pt_seg(a2, a1, b1),
+                              pt_seg(b2, a1, b1)])
+    d1, d2 = b1 - a1, b2 - a2
+    s1 = cross2(d1, a2 - a1), cross2(d1, b2 - a1)
+    s2 = cross2(d2, a1 - a2), cross2(d2, b1 - a2)
+    crossing = (s1[0] * s1[1] < 0) & (s2[0] * s2[1] < 0)
+    return np.where(crossing, 0.0, dmin), dmax
+
+
+def lattice_points_in_annulus(lx: float, ly: float, rmin: float, rmax: float) -> np.ndarray:
+    """Integer (i, j) with ``rmin <= |(i lx, j ly)| <= rmax``; -> (K, 2) int64."""
+    if rmax < 0 or rmax < rmin:
+        return np.zeros((0, 2), dtype=np.int64)
+    ni, nj = int(np.floor(rmax / lx)), int(np.floor(rmax / ly))
+    i, j = np.meshgrid(np.arange(-ni, ni + 1), np.arange(-nj, nj + 1), indexing="ij")
+    d = np.hypot(i * lx, j * ly)
+    keep = (d <= rmax) & (d >= rmin)
+    return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)

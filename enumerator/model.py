@@ -1,0 +1,516 @@
+"""Parts and kits: parsing, validation and cleaning (SPEC sections 1 and 8).
+
+Everything here is pure: dictionaries in, frozen objects out. Bad input raises
+:class:`InputError` whose message names the part or kit, the loop and the vertex or
+edge at fault; nothing is returned half-built.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LinearRing, Polygon
+
+from enumerator.tolerance import COLLINEAR, LENGTH_REL, Tolerance
+
+UNITS = ("mm", "in")
+MM_PER_UNIT = {"mm": 1.0, "in": 25.4}
+RADIUS_QUANTUM = 1e-6  # radii carry at most 6 decimals (SPEC 3)
+
+
+class InputError(ValueError):
+    """Bad input; the message says what is wrong and where."""
+
+
+# --------------------------------------------------------------------------- kits
+
+
+@dataclass(frozen=True)
+class Kit:
+    """A fixture kit (SPEC 1.2) with its defaults filled in."""
+
+    units: str
+    lx: float
+    ly: float
+    radii: tuple[float, ...]
+    nx: int | None = None
+    ny: int | None = None
+    sigma_min: float = 0.0
+    sigma_max: float = math.inf
+
+    @property
+    def bounded(self) -> bool:
+        return self.nx is not None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The kit in its JSON form, defaults filled (an infinite sigma_max is null)."""
+        return {
+            "units": self.units,
+            "lx": self.lx,
+            "ly": self.ly,
+            "radii": list(self.radii),
+            "nx": self.nx,
+            "ny": self.ny,
+            "sigma_min": self.sigma_min,
+            "sigma_max": None if math.isinf(self.sigma_max) else self.sigma_max,
+        }
+
+
+def _number(value: Any, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"{what} must be a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError(f"{what} must be finite, got {value!r}")
+    return x
+
+
+def _count(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
+        raise InputError(f"{what} must be a whole number, got {value!r}")
+    if int(value) < 1:
+        raise InputError(f"{what} must be at least 1, got {value!r}")
+    return int(value)
+
+
+def parse_kit(data: Any, where: str = "kit") -> Kit:
+    """Validate a kit in the JSON form of SPEC 8 and fill its defaults."""
+    if not isinstance(data, dict):
+        raise InputError(f"{where}: expected a JSON object, got {type(data).__name__}")
+    known = {"units", "lx", "ly", "radii", "nx", "ny", "sigma_min", "sigma_max", "name"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}")
+    units = data.get("units", "mm")
+    if units not in UNITS:
+        raise InputError(f"{where}: units must be 'mm' or 'in', got {units!r}")
+    spacing = {}
+    for name in ("lx", "ly"):
+        if name not in data:
+            raise InputError(f"{where}: missing hole spacing {name}")
+        v = _number(data[name], f"{where}: {name}")
+        if v <= 0:
+            raise InputError(f"{where}: hole spacing {name} must be positive, got {v:g}")
+        spacing[name] = v
+    radii_in = data.get("radii")
+    if not isinstance(radii_in, list) or not radii_in:
+        raise InputError(f"{where}: radii must be a non-empty list of positive numbers")
+    radii: list[float] = []
+    for k, r in enumerate(radii_in):
+        v = _number(r, f"{where}: radii[{k}]")
+        if v <= 0:
+            raise InputError(f"{where}: radii[{k}] must be positive, got {v:g}")
+        if abs(v / RADIUS_QUANTUM - round(v / RADIUS_QUANTUM)) > 1e-6:
+            raise InputError(f"{where}: radii[{k}] = {v!r} has more than 6 decimals")
+        if all(round(v / RADIUS_QUANTUM) != round(q / RADIUS_QUANTUM) for q in radii):
+            radii.append(v)
+    nx, ny = data.get("nx"), data.get("ny")
+    if (nx is None) != (ny is None):
+        raise InputError(f"{where}: nx and ny are given together or not at all")
+    if nx is not None:
+        nx = _count(nx, f"{where}: nx")
+        ny = _count(ny, f"{where}: ny")
+    lx = spacing["lx"]
+    smin_in = data.get("sigma_min")
+    sigma_min = lx if smin_in is None else _number(smin_in, f"{where}: sigma_min")
+    if sigma_min < 0:
+        raise InputError(f"{where}: sigma_min must not be negative, got {sigma_min:g}")
+    smax_in = data.get("sigma_max")
+    sigma_max = math.inf if smax_in is None else _number(smax_in, f"{where}: sigma_max")
+    if sigma_max < sigma_min + lx:
+        raise InputError(
+            f"{where}: sigma_max ({sigma_max:g}) must be at least sigma_min + lx "
+            f"({sigma_min:g} + {lx:g})"
+        )
+    return Kit(
+        units=units,
+        lx=lx,
+        ly=spacing["ly"],
+        radii=tuple(radii),
+        nx=nx,
+        ny=ny,
+        sigma_min=sigma_min,
+        sigma_max=sigma_max,
+    )
+
+
+# --------------------------------------------------------------------------- parts
+
+
+@dataclass(frozen=True)
+class Part:
+    """A cleaned, validated part (SPEC 1.1), in the length unit ``units``.
+
+    ``loops[0]`` is the outer loop (counter-clockwise), the others are holes
+    (clockwise); cleaned edge ``k`` of the part runs from vertex k to k+1 of its
+    loop, outer edges first. ``edge_map[k]`` lists the input edges it covers.
+    """
+
+    name: str
+    units: str
+    loops: tuple[np.ndarray, ...]
+    edge_map: tuple[tuple[int, ...], ...]
+    accessible: tuple[bool, ...]
+    keepouts: tuple[np.ndarray, ...] = ()
+    input_edge_count: int = 0
+    meta: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    # ---- derived geometry, computed once --------------------------------------
+
+    @cached_property
+    def edge_a(self) -> np.ndarray:
+        """(E, 2) start points of the cleaned edges."""
+        return np.concatenate([lp for lp in self.loops])
+
+    @cached_property
+    def edge_b(self) -> np.ndarray:
+        """(E, 2) end points of the cleaned edges."""
+        return np.concatenate([np.roll(lp, -1, axis=0) for lp in self.loops])
+
+    @cached_property
+    def edge_normal(self) -> np.ndarray:
+        """(E, 2) unit outward normals ``(d_y, -d_x) / |d|``."""
+        d = self.edge_b - self.edge_a
+        n = np.stack([d[:, 1], -d[:, 0]], axis=1)
+        return n / np.linalg.norm(n, axis=1)[:, None]
+
+    @cached_property
+    def edge_loop(self) -> np.ndarray:
+        """(E,) index of the loop that carries each edge."""
+        return np.concatenate([np.full(len(lp), k) for k, lp in enumerate(self.loops)])
+
+    @property
+    def n_edges(self) -> int:
+        return int(sum(len(lp) for lp in self.loops))
+
+    @cached_property
+    def polygon(self) -> Polygon:
+        return Polygon(self.loops[0], [lp for lp in self.loops[1:]])
+
+    @cached_property
+    def centroid(self) -> np.ndarray:
+        """(2,) area centroid of the material: the reference point ``o``."""
+        c = self.polygon.centroid
+        return np.array([c.x, c.y])
+
+    @cached_property
+    def vertices(self) -> np.ndarray:
+        return self.edge_a
+
+    @cached_property
+    def diameter(self) -> float:
+        """``D``: the largest distance between two vertices."""
+        v = self.vertices
+        return float(np.sqrt(((v[:, None, :] - v[None, :, :]) ** 2).sum(-1)).max())
+
+    @cached_property
+    def rho(self) -> float:
+        """Torque scale: the largest distance from ``o`` to a vertex (SPEC 4)."""
+        return float(np.linalg.norm(self.vertices - self.centroid, axis=1).max())
+
+    @cached_property
+    def tol(self) -> Tolerance:
+        return Tolerance(self.diameter)
+
+    @cached_property
+    def accessible_edges(self) -> np.ndarray:
+        return np.flatnonzero(np.asarray(self.accessible, dtype=bool))
+
+    def scaled(self, factor: float, units: str) -> Part:
+        """The same part with every length multiplied by ``factor``."""
+        return Part(
+            name=self.name,
+            units=units,
+            loops=tuple(lp * factor for lp in self.loops),
+            edge_map=self.edge_map,
+            accessible=self.accessible,
+            keepouts=tuple(k * factor for k in self.keepouts),
+            input_edge_count=self.input_edge_count,
+            meta=dict(self.meta),
+        )
+
+    def in_units(self, units: str) -> Part:
+        """The part converted to ``units`` (SPEC 1.2: planning is in the kit's units)."""
+        if units == self.units:
+            return self
+        return self.scaled(MM_PER_UNIT[self.units] / MM_PER_UNIT[units], units)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The cleaned part in the part format of SPEC 8."""
+        return {
+            "name": self.name,
+            "units": self.units,
+            "outer": self.loops[0].tolist(),
+            "holes": [lp.tolist() for lp in self.loops[1:]],
+            "accessible": [int(k) for k in self.accessible_edges],
+            "keepout": [k.tolist() for k in self.keepouts],
+        }
+
+
+def _loop_name(k: int) -> str:
+    return "outer loop" if k == 0 else f"hole {k - 1}"
+
+
+def _coords(raw: Any, where: str) -> np.ndarray:
+    if not isinstance(raw, list):
+        raise InputError(f"{where}: expected a list of [x, y] vertices")
+    out = np.empty((len(raw), 2))
+    for k, v in enumerate(raw):
+        if (
+            not isinstance(v, list | tuple)
+            or len(v) != 2
+            or any(isinstance(c, bool) or not isinstance(c, int | float) for c in v)
+        ):
+            raise InputError(f"{where}: vertex {k} must be [x, y] numbers, got {v!r}")
+        if not all(math.isfinite(float(c)) for c in v):
+            raise InputError(f"{where}: vertex {k} has a non-finite coordinate {list(v)!r}")
+        out[k] = (float(v[0]), float(v[1]))
+    return out
+
+
+def _signed_area(p: np.ndarray) -> float:
+    q = np.roll(p, -1, axis=0)
+    return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
+
+
+def _clean_loop(
+    pts: np.ndarray, first_edge: int, eps: float, where: str, want_ccw: bool
+) -> tuple[np.ndarray, list[tuple[int, ...]]]:
+    """Clean one loop in SPEC 1.1 order; return vertices and per-edge input edges."""
+    n = len(pts)
+    if n < 3:
+        raise InputError(f"{where}: needs at least 3 vertices, got {n}")
+    # (input vertex index, input edges covered by the edge leaving it)
+    verts: list[tuple[int, list[int]]] = [(0, [first_edge])]
+    for k in range(1, n):
+        if np.linalg.norm(pts[k] - pts[verts[-1][0]]) <= eps:
+            verts[-1][1].append(first_edge + k)
+        else:
+            verts.append((k, [first_edge + k]))
+    # the closing duplicate: a last vertex equal to the first
+    while len(verts) > 1 and np.linalg.norm(pts[verts[-1][0]] - pts[verts[0][0]]) <= eps:
+        _, edges = verts.pop()
+        verts[-1][1].extend(edges)
+    if len(verts) < 3:
+        raise InputError(f"{where}: fewer than 3 distinct vertices")
+    kept = pts[[v for v, _ in verts]]
+    if abs(_signed_area(kept)) <= (LENGTH_REL * _span(pts)) ** 2 and _collinear(kept, eps):
+        raise InputError(f"{where}: zero area (its vertices are collinear)")
+    changed = True
+    while changed and len(verts) >= 3:
+        changed = False
+        for pos in range(len(verts)):
+            m = len(verts)
+            prev_v = pts[verts[pos - 1][0]]
+            here = pts[verts[pos][0]]
+            nxt = pts[verts[(pos + 1) % m][0]]
+            d1, d2 = here - prev_v, nxt - here
+            cross = d1[0] * d2[1] - d1[1] * d2[0]
+            if abs(cross) <= COLLINEAR * np.linalg.norm(d1) * np.linalg.norm(d2) and (
+                float(np.dot(d1, d2)) > 0
+            ):
+                _, edges = verts.pop(pos)
+                verts[pos - 1][1].extend(edges)
+                changed = True
+                break
+    if len(verts) < 3:
+        raise InputError(f"{where}: fewer than 3 distinct vertices after merging collinear edges")
+    out = pts[[v for v, _ in verts]]
+    emap = [tuple(sorted(e)) for _, e in verts]
+    if (_signed_area(out) > 0) != want_ccw:
+        order = [0, *range(len(verts) - 1, 0, -1)]
+        out = out[order]
+        # new edge k runs from new vertex k to k+1: old edge (m - k - 1) reversed
+        m = len(verts)
+        emap = [emap[m - k - 1] for k in range(m)]
+    return out, emap
+
+
+def _collinear(pts: np.ndarray, eps: float) -> bool:
+    far = np.linalg.norm(pts - pts[0], axis=1).argmax()
+    d = pts[far] - pts[0]
+    length = float(np.linalg.norm(d))
+    if length <= eps:
+        return True
+    off = np.abs(d[0] * (pts[:, 1] - pts[0, 1]) - d[1] * (pts[:, 0] - pts[0, 0])) / length
+    return bool(off.max() <= eps)
+
+
+def _span(pts: np.ndarray) -> float:
+    return float(np.max(np.ptp(pts, axis=0))) if len(pts) else 0.0
+
+
+def _edge_label(emap: list[tuple[int, ...]], k: int) -> str:
+    edges = ",".join(str(e) for e in emap[k])
+    return f"input edge {edges}"
+
+
+def _find_crossing(pts: np.ndarray) -> tuple[int, int, tuple[float, float]] | None:
+    """First pair of non-adjacent edges of a closed loop that touch or cross."""
+    m = len(pts)
+    segs = [shapely.LineString([pts[k], pts[(k + 1) % m]]) for k in range(m)]
+    for a in range(m):
+        for b in range(a + 1, m):
+            adjacent = b == a + 1 or (a == 0 and b == m - 1)
+            inter = segs[a].intersection(segs[b])
+            if inter.is_empty:
+                continue
+            if adjacent and inter.geom_type == "Point":
+                continue  # the shared vertex
+            p = inter.representative_point()
+            return a, b, (p.x, p.y)
+    return None
+
+
+def _check_simple(pts: np.ndarray, emap: list[tuple[int, ...]], where: str) -> None:
+    if LinearRing(pts).is_simple:
+        return
+    hit = _find_crossing(pts)
+    if hit is None:  # pragma: no cover - shapely and the pairwise check disagree
+        raise InputError(f"{where}: self-intersection")
+    a, b, (x, y) = hit
+    raise InputError(
+        f"{where}: self-intersection: {_edge_label(emap, a)} meets "
+        f"{_edge_label(emap, b)} at ({x:.6g}, {y:.6g})"
+    )
+
+
+def build_part(
+    name: str,
+    units: str,
+    outer: np.ndarray,
+    holes: Sequence[np.ndarray] = (),
+    accessible: Iterable[int] | None = None,
+    keepouts: Sequence[np.ndarray] = (),
+    arc_edges: Iterable[int] = (),
+    meta: dict[str, Any] | None = None,
+) -> Part:
+    """Validate and clean a part given as coordinate arrays (SPEC 1.1).
+
+    ``accessible`` refers to input edges (outer edges first, then each hole's);
+    ``None`` means every outer edge except those in ``arc_edges`` (chords of arcs).
+    """
+    where = f"part {name!r}"
+    if units not in UNITS:
+        raise InputError(f"{where}: units must be 'mm' or 'in', got {units!r}")
+    raw_loops = [np.asarray(outer, dtype=float), *(np.asarray(h, dtype=float) for h in holes)]
+    for k, lp in enumerate(raw_loops):
+        if lp.ndim != 2 or lp.shape[1] != 2:
+            raise InputError(f"{where}: {_loop_name(k)} must be a list of [x, y] vertices")
+        bad = np.flatnonzero(~np.isfinite(lp).all(axis=1))
+        if len(bad):
+            raise InputError(f"{where}: {_loop_name(k)}: vertex {bad[0]} is not finite")
+    all_pts = np.concatenate(raw_loops)
+    eps = LENGTH_REL * _span(all_pts)
+    loops: list[np.ndarray] = []
+    edge_map: list[tuple[int, ...]] = []
+    offsets = []
+    first = 0
+    for k, lp in enumerate(raw_loops):
+        lw = f"{where}: {_loop_name(k)}"
+        cleaned, emap = _clean_loop(lp, first, eps, lw, want_ccw=(k == 0))
+        _check_simple(cleaned, emap, lw)
+        loops.append(cleaned)
+        edge_map.extend(emap)
+        offsets.append(first)
+        first += len(lp)
+    n_input = first
+    outer_poly = Polygon(loops[0])
+    hole_polys = [Polygon(h) for h in loops[1:]]
+    for k, hp in enumerate(hole_polys):
+        lw = f"{where}: hole {k}"
+        if not outer_poly.contains(hp) or outer_poly.exterior.distance(hp.exterior) <= eps:
+            raw = raw_loops[k + 1]
+            outside = [
+                v for v in range(len(raw)) if not outer_poly.contains(shapely.Point(raw[v]))
+            ]
+            if outside:
+                v = outside[0]
+                raise InputError(
+                    f"{lw}: vertex {v} ({raw[v][0]:.6g}, {raw[v][1]:.6g}) is not strictly "
+                    "inside the outer loop"
+                )
+            raise InputError(f"{lw}: crosses or touches the outer loop")
+        for q in range(k):
+            if hp.distance(hole_polys[q]) <= eps:
+                kind = "overlaps" if hp.intersects(hole_polys[q]) else "touches"
+                if hp.contains(hole_polys[q]) or hole_polys[q].contains(hp):
+                    kind = "is nested with"
+                raise InputError(f"{lw}: {kind} hole {q}")
+    poly = Polygon(loops[0], loops[1:])
+    if not poly.is_valid:  # pragma: no cover - the checks above are meant to catch all
+        raise InputError(f"{where}: invalid polygon: {shapely.is_valid_reason(poly)}")
+    # accessibility, in input edges
+    arcs = set(int(e) for e in arc_edges)
+    if accessible is None:
+        acc_in = set(range(len(raw_loops[0]))) - arcs
+    else:
+        acc_in = set()
+        for e in accessible:
+            if isinstance(e, bool) or not isinstance(e, int | np.integer):
+                raise InputError(f"{where}: accessible edge {e!r} is not an edge index")
+            if not 0 <= int(e) < n_input:
+                raise InputError(
+                    f"{where}: accessible edge {e} does not exist (input edges are 0..{n_input - 1})"
+                )
+            acc_in.add(int(e))
+    acc = tuple(all(e in acc_in for e in covered) for covered in edge_map)
+    kos: list[np.ndarray] = []
+    for k, ko in enumerate(keepouts):
+        kw = f"{where}: keepout {k}"
+        ko = np.asarray(ko, dtype=float)
+        if ko.ndim != 2 or ko.shape[1] != 2:
+            raise InputError(f"{kw}: must be a list of [x, y] vertices")
+        bad = np.flatnonzero(~np.isfinite(ko).all(axis=1))
+        if len(bad):
+            raise InputError(f"{kw}: vertex {bad[0]} is not finite")
+        cleaned, emap = _clean_loop(ko, 0, eps, kw, want_ccw=True)
+        _check_simple(cleaned, emap, kw)
+        kos.append(cleaned)
+    return Part(
+        name=name,
+        units=units,
+        loops=tuple(loops),
+        edge_map=tuple(edge_map),
+        accessible=acc,
+        keepouts=tuple(kos),
+        input_edge_count=n_input,
+        meta=dict(meta or {}),
+    )
+
+
+def parse_part(data: Any, where: str = "part") -> Part:
+    """Validate a part in the JSON form of SPEC 8 and clean it."""
+    if not isinstance(data, dict):
+        raise InputError(f"{where}: expected a JSON object, got {type(data).__name__}")
+    known = {"name", "units", "outer", "holes", "accessible", "keepout"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}")
+    name = data.get("name")
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(f"{where}: 'name' must be a non-empty string")
+    where = f"part {name!r}"
+    if "outer" not in data:
+        raise InputError(f"{where}: missing 'outer'")
+    outer = _coords(data["outer"], f"{where}: outer loop")
+    holes_raw = data.get("holes") or []
+    if not isinstance(holes_raw, list):
+        raise InputError(f"{where}: 'holes' must be a list of loops")
+    holes = [_coords(h, f"{where}: hole {k}") for k, h in enumerate(holes_raw)]
+    acc = data.get("accessible")
+    if acc is not None and not isinstance(acc, list):
+        raise InputError(f"{where}: 'accessible' must be a list of edge indices or null")
+    ko_raw = data.get("keepout") or []
+    if not isinstance(ko_raw, list):
+        raise InputError(f"{where}: 'keepout' must be a list of polygons")
+    kos = [_coords(k, f"{where}: keepout {i}") for i, k in enumerate(ko_raw)]
+    return build_part(
+        name, data.get("units", "mm"), outer, holes, accessible=acc, keepouts=kos
+    )

@@ -1,0 +1,7 @@
+"""CLI sub-commands; each module defines ``register(subparsers)``.
+
+Modules are listed in ``COMMANDS``; one that fails to import is a bug, not a
+missing optional feature, so no import is guarded.
+"""
+
+COMMANDS: list[str] = []
