@@ -1,0 +1,27 @@
+"""Quality of fixture configurations: worst-case contact forces (SPEC section 4).
+
+Two paths compute the same metrics:
+
+- :mod:`ranking.fast`: exact closed forms for four frictionless contacts, vectorised
+  over all configurations at once;
+- :mod:`ranking.conic`: linear (with friction, conic) programs solved by Clarabel,
+  batched, and a parametrised cvxpy (DPP) problem for one wrench at a time.
+
+:mod:`ranking.contacts` turns an enumeration result (SPEC 8) into contact arrays,
+:mod:`ranking.task` reads task wrenches and :mod:`ranking.metrics` puts it together.
+This package reads no store and starts no jobs: arrays and dictionaries in and out.
+"""
+
+from ranking.contacts import ContactSet, contacts_from_result
+from ranking.metrics import METRICS, MetricResult, compute_metrics, rank_result
+from ranking.task import parse_task
+
+__all__ = [
+    "METRICS",
+    "ContactSet",
+    "MetricResult",
+    "compute_metrics",
+    "contacts_from_result",
+    "parse_task",
+    "rank_result",
+]

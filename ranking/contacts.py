@@ -1,0 +1,244 @@
+"""Contacts of configurations in the part frame, and their scaled wrenches (SPEC 2, 4).
+
+Kernels here are pure: arrays in, arrays out, shapes in the docstrings, validity as
+masks. :func:`contacts_from_result` is the one entry point that reads a result
+dictionary (SPEC 8); it validates it and raises :class:`InputError` on bad input.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from enumerator.kernels import cross2, unrotate
+from enumerator.model import InputError, Part, parse_kit, parse_part
+from ranking.tolerance import CONTACT_REL, FC_REL, LAMBDA_MIN
+
+N_CONTACTS = 4
+
+
+@dataclass(frozen=True)
+class ContactSet:
+    """Four point contacts per configuration, in the part frame.
+
+    ``points`` (N, 4, 2) contact points ``p_k``; ``normals`` (N, 4, 2) unit inward
+    normals ``m_k`` (the direction a peg pushes); ``o`` (2,) the reference point;
+    ``rho`` the torque scale (SPEC 4).
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    o: np.ndarray
+    rho: float
+
+    def __post_init__(self) -> None:
+        if self.points.ndim != 3 or self.points.shape[1:] != (N_CONTACTS, 2):
+            raise ValueError(f"points must be (N, 4, 2), got {self.points.shape}")
+        if self.normals.shape != self.points.shape:
+            raise ValueError(f"normals must be {self.points.shape}, got {self.normals.shape}")
+        if not (self.rho > 0 and math.isfinite(self.rho)):
+            raise ValueError(f"rho must be positive and finite, got {self.rho}")
+
+    def __len__(self) -> int:
+        return int(self.points.shape[0])
+
+    def take(self, index: np.ndarray | slice) -> ContactSet:
+        """The configurations selected by ``index`` (same reference point and scale)."""
+        return ContactSet(self.points[index], self.normals[index], self.o, self.rho)
+
+    def wrenches(self) -> np.ndarray:
+        """(N, 3, 4) scaled unit wrench matrix ``G`` (see :func:`wrench_matrix`)."""
+        return wrench_matrix(self.points, self.normals, self.o, self.rho)
+
+
+# --------------------------------------------------------------------------- kernels
+
+
+def peg_contacts(
+    theta: np.ndarray,
+    pose_xy: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    edge_a: np.ndarray,
+    edge_b: np.ndarray,
+    edge_n: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Contact points and inward normals in the part frame.
+
+    ``theta`` (N,), ``pose_xy`` (N, 2): the pose maps a part point ``p`` to
+    ``R(theta) p + pose_xy``; ``centres`` (N, 4, 2) peg centres in the world (key
+    frame); ``radii`` (N, 4); ``edge_a``, ``edge_b``, ``edge_n`` (N, 4, 2) each peg's
+    edge endpoints and unit outward normal in the part frame.
+
+    Returns ``points`` (N, 4, 2) ``p_k = c_k - r_k n_k``, ``normals`` (N, 4, 2)
+    ``m_k = -n_k``, ``offset`` (N, 4) ``n . (c - a) - r`` (zero when the disk
+    touches the edge's line) and ``u`` (N, 4) the contact parameter along the edge.
+    """
+    cos, sin = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    c = unrotate(centres - pose_xy[:, None, :], cos, sin)
+    d = edge_b - edge_a
+    offset = np.einsum("...j,...j->...", edge_n, c - edge_a) - radii
+    dd = np.einsum("...j,...j->...", d, d)
+    u = np.einsum("...j,...j->...", c - edge_a, d) / np.where(dd > 0, dd, 1.0)
+    points = c - radii[..., None] * edge_n
+    return points, -edge_n, offset, u
+
+
+def wrench_matrix(points: np.ndarray, normals: np.ndarray, o: np.ndarray, rho: float) -> np.ndarray:
+    """Scaled unit wrenches ``g_k = (m_x, m_y, ((p_k - o) x m_k) / rho)`` (SPEC 4).
+
+    ``points``, ``normals`` (..., C, 2), ``o`` (2,) -> (..., 3, C).
+    """
+    torque = cross2(points - o, normals) / rho
+    return np.stack([normals[..., 0], normals[..., 1], torque], axis=-2)
+
+
+def friction_generators(
+    points: np.ndarray, normals: np.ndarray, o: np.ndarray, rho: float, mu: float
+) -> np.ndarray:
+    """Scaled wrenches of the friction cones' edge rays.
+
+    ``points``, ``normals`` (..., 4, 2) -> (..., 3, 8): column ``2k + s`` is the wrench
+    of ray ``m_k + (-1)^s mu t_k`` at contact ``k``, ``t_k = (-m_ky, m_kx)``. A
+    combination with coefficients ``a >= 0`` has normal component
+    ``a_{2k} + a_{2k+1}`` at contact ``k``. With ``mu = 0`` both rays are ``m_k``.
+    """
+    tangent = np.stack([-normals[..., 1], normals[..., 0]], axis=-1)
+    rays = np.stack([normals + mu * tangent, normals - mu * tangent], axis=-2)  # (...,4,2,2)
+    shape = (*normals.shape[:-2], 2 * normals.shape[-2], 2)
+    rays = rays.reshape(shape)
+    pts = np.repeat(points, 2, axis=-2)
+    return wrench_matrix(pts, rays, o, rho)
+
+
+def null_vector(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Signed minors ``lambda_k = (-1)^k det(G without column k)`` and force closure.
+
+    ``g`` (N, 3, 4) -> ``lam`` (N, 4), ``closure`` (N,) bool. ``G lam = 0``. Force
+    closure (SPEC 2 V5, threshold of SPEC 5) holds when all four are non-zero and of
+    one sign, and not all round-off (``LAMBDA_MIN``, for the scaled wrenches of SPEC 4);
+    there ``lam`` is returned positive and of unit length, elsewhere as is.
+    """
+    cols = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]]
+    lam = np.stack(
+        [(-1.0) ** k * np.linalg.det(g[:, :, c]) for k, c in enumerate(cols)],
+        axis=-1,
+    )
+    big = np.abs(lam).max(axis=-1)
+    same = np.all(lam > 0, axis=-1) | np.all(lam < 0, axis=-1)
+    closure = same & (np.abs(lam).min(axis=-1) > FC_REL * big) & (big > LAMBDA_MIN)
+    sign = np.where(lam[:, :1] < 0, -1.0, 1.0)
+    norm = np.where(closure, np.linalg.norm(lam, axis=-1), 1.0)
+    lam = np.where(closure[:, None], sign * lam / norm[:, None], lam)
+    return lam, closure
+
+
+# --------------------------------------------------------------------------- results
+
+
+def _num(value: Any, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"{what} must be a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError(f"{what} must be finite, got {value!r}")
+    return x
+
+
+def _int(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InputError(f"{what} must be an integer, got {value!r}")
+    return value
+
+
+def _check_geometry(part: Part, geometry: Mapping[str, Any]) -> None:
+    """Parsing a cleaned part must keep its vertices, hence its edge numbering."""
+    raw = [geometry["outer"], *(geometry.get("holes") or [])]
+    if len(raw) != len(part.loops):
+        raise InputError("result geometry: loops changed when parsed; it is not a cleaned part")
+    for k, (given, loop) in enumerate(zip(raw, part.loops, strict=True)):
+        name = "outer loop" if k == 0 else f"hole {k - 1}"
+        arr = np.asarray(given, dtype=float)
+        if arr.shape != loop.shape or not np.array_equal(arr, loop):
+            raise InputError(
+                f"result geometry: {name} is not cleaned (parsing it renumbers its edges)"
+            )
+
+
+def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
+    """Contacts of every configuration of an enumeration result (SPEC 8).
+
+    Returns the contact set (configurations in the result's order) and the part.
+    Raises :class:`InputError` naming the configuration and peg for bad input,
+    including pegs that do not touch their edges.
+    """
+    if not isinstance(result, Mapping):
+        raise InputError(f"result: expected a JSON object, got {type(result).__name__}")
+    for name in ("geometry", "kit", "configurations"):
+        if name not in result:
+            raise InputError(f"result: missing {name!r}")
+    if not isinstance(result["geometry"], Mapping) or "outer" not in result["geometry"]:
+        raise InputError("result: 'geometry' must be a part object with an 'outer' loop")
+    part = parse_part(dict(result["geometry"]), where="result geometry")
+    _check_geometry(part, result["geometry"])
+    kit = parse_kit(result["kit"], where="result kit")
+    if kit.units != part.units:
+        raise InputError(
+            f"result: geometry is in {part.units!r} but the kit in {kit.units!r}; "
+            "a result's geometry is in the kit's units"
+        )
+    configs = result["configurations"]
+    if not isinstance(configs, list):
+        raise InputError("result: 'configurations' must be a list")
+    n = len(configs)
+    pose = np.zeros((n, 3))
+    centres = np.zeros((n, N_CONTACTS, 2))
+    radii = np.zeros((n, N_CONTACTS))
+    edges = np.zeros((n, N_CONTACTS), dtype=np.intp)
+    n_edges = part.n_edges
+    for q, cfg in enumerate(configs):
+        where = f"result: configuration {q}"
+        if not isinstance(cfg, Mapping):
+            raise InputError(f"{where}: expected an object")
+        for name in ("theta", "x", "y", "gap_x", "pegs"):
+            if name not in cfg:
+                raise InputError(f"{where}: missing {name!r}")
+        pose[q] = [_num(cfg[name], f"{where}: {name}") for name in ("theta", "x", "y")]
+        gap_x = _num(cfg["gap_x"], f"{where}: gap_x")
+        pegs = cfg["pegs"]
+        if not isinstance(pegs, Sequence) or len(pegs) != N_CONTACTS:
+            raise InputError(f"{where}: 'pegs' must list exactly {N_CONTACTS} pegs")
+        for k, peg in enumerate(pegs):
+            pw = f"{where}: peg {k}"
+            if not isinstance(peg, Mapping):
+                raise InputError(f"{pw}: expected an object")
+            jaw = peg.get("jaw")
+            if jaw not in ("L", "R"):
+                raise InputError(f"{pw}: jaw must be 'L' or 'R', got {jaw!r}")
+            i = _int(peg.get("i"), f"{pw}: i")
+            j = _int(peg.get("j"), f"{pw}: j")
+            r = _num(peg.get("radius"), f"{pw}: radius")
+            if r <= 0:
+                raise InputError(f"{pw}: radius must be positive, got {r:g}")
+            e = _int(peg.get("edge"), f"{pw}: edge")
+            if not 0 <= e < n_edges:
+                raise InputError(f"{pw}: edge {e} does not exist (edges are 0..{n_edges - 1})")
+            centres[q, k] = ((gap_x if jaw == "R" else 0.0) + i * kit.lx, j * kit.ly)
+            radii[q, k] = r
+            edges[q, k] = e
+    a, b, nrm = part.edge_a[edges], part.edge_b[edges], part.edge_normal[edges]
+    points, normals, offset, u = peg_contacts(pose[:, 0], pose[:, 1:], centres, radii, a, b, nrm)
+    slack = CONTACT_REL * part.diameter
+    length = np.linalg.norm(b - a, axis=-1)
+    bad = (np.abs(offset) > slack) | (u * length < -slack) | ((u - 1) * length > slack)
+    if bad.any():
+        q, k = (int(v) for v in np.argwhere(bad)[0])
+        raise InputError(
+            f"result: configuration {q}: peg {k} does not touch edge {edges[q, k]} "
+            f"(distance off by {offset[q, k]:.3g}, contact parameter {u[q, k]:.6g})"
+        )
+    return ContactSet(points, normals, part.centroid.copy(), part.rho), part

@@ -1,0 +1,53 @@
+"""Every numeric tolerance of the ranking package, in one place.
+
+The force-closure threshold is the SPEC's (section 5), shared with the enumerator;
+the others are about solver accuracy and input checking. All are relative.
+"""
+
+from __future__ import annotations
+
+from enumerator.tolerance import FC_REL, LENGTH_REL
+
+__all__ = [
+    "AGREE_REL",
+    "CONTACT_REL",
+    "FC_REL",
+    "GAP_REL",
+    "LAMBDA_MIN",
+    "LENGTH_REL",
+    "RESIDUAL_REL",
+    "SOLVER_TOL_FEAS",
+    "SOLVER_TOL_GAP",
+    "SUPPORT_MIN",
+]
+
+# SPEC 4: every metric is reported to this relative accuracy; the fast and the conic
+# path must agree to it.
+AGREE_REL = 1e-6
+
+# Clarabel's own stopping tolerances, far tighter than AGREE_REL: a batch stops on its
+# total gap and residuals, so each block's share must stay well below GAP_REL and
+# RESIDUAL_REL (measured: with 1e-10 a tenth of the blocks of a batch fail our checks).
+SOLVER_TOL_GAP = 1e-12
+SOLVER_TOL_FEAS = 1e-14
+
+# Our own acceptance of a conic answer, per configuration (block): equality residual
+# and cone violation relative to the data's scale, and duality gap relative to the
+# objective. Anything worse marks the configuration unranked.
+RESIDUAL_REL = 1e-8
+GAP_REL = 1e-8
+
+# A peg of a result file touches its edge when |n . (c - a) - r| <= CONTACT_REL * D
+# and the contact parameter lies in [-CONTACT_REL, 1 + CONTACT_REL]. Looser than the
+# enumerator's eps: results are also written by hand, with rounded numbers.
+CONTACT_REL = 1e-6
+
+# Force closure also needs max |lambda_k| > LAMBDA_MIN. The SPEC's test is relative
+# (min |lambda| > FC_REL max |lambda|), which rank-deficient contacts (all normals
+# parallel, say) pass with minors made of round-off. The scaled wrenches of SPEC 4 have
+# |g_k| <= sqrt(2) (|p - o| <= rho), so a genuine 3x3 minor is far above round-off.
+LAMBDA_MIN = 1e-12
+
+# A facet support value below SUPPORT_MIN (relative to the generators' scale) means
+# the origin is on the zonotope's boundary: not force closure.
+SUPPORT_MIN = 1e-12

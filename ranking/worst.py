@@ -1,0 +1,43 @@
+"""The answer of a metric for many configurations: value, worst wrench, forces."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+REASON_NOT_CLOSURE = (
+    "not force closure (the signed minors lambda_k are not all non-zero and of one sign)"
+)
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """One metric over N configurations; lower is better.
+
+    ``value`` (N,) the metric (NaN where not ``ok``); ``wrench`` (N, 3) the worst
+    scaled wrench ``(fx, fy, torque / rho)`` about ``o``; ``forces`` (N, 4) the
+    contact normal forces that resist it; ``tangential`` (N, 4) their friction
+    components (``None`` without friction); ``index`` (N,) which task wrench is the
+    worst (``F_task``) or which zonotope facet bounds the metric (``F_ball``,
+    ``F_com``: facet ``p`` of pair ``p % 6`` of :data:`ranking.fast.PAIRS`, sign
+    ``+`` for ``p < 6``); ``ok`` (N,) validity; ``reason`` (N,) why not ok, else "".
+    """
+
+    value: np.ndarray
+    wrench: np.ndarray
+    forces: np.ndarray
+    tangential: np.ndarray | None
+    index: np.ndarray
+    ok: np.ndarray
+    reason: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.value.shape[0])
+
+
+def empty_reasons(n: int) -> np.ndarray:
+    """(n,) object array of empty reasons."""
+    out = np.empty(n, dtype=object)
+    out[:] = ""
+    return out
