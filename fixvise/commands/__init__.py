@@ -4,4 +4,4 @@ Modules are listed in ``COMMANDS``; one that fails to import is a bug, not a
 missing optional feature, so no import is guarded.
 """
 
-COMMANDS: list[str] = []
+COMMANDS: list[str] = ["rank_cmd"]
