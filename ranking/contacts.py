@@ -123,11 +123,15 @@ def null_vector(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     one sign, and not all round-off (``LAMBDA_MIN``, for the scaled wrenches of SPEC 4);
     there ``lam`` is returned positive and of unit length, elsewhere as is.
     """
-    cols = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]]
-    lam = np.stack(
-        [(-1.0) ** k * np.linalg.det(g[:, :, c]) for k, c in enumerate(cols)],
-        axis=-1,
-    )
+    r = np.moveaxis(g, 0, -1)  # (3, 4, N)
+
+    def det3(a: int, b: int, c: int) -> np.ndarray:  # det of columns a, b, c
+        cx = r[1, b] * r[2, c] - r[2, b] * r[1, c]
+        cy = r[2, b] * r[0, c] - r[0, b] * r[2, c]
+        cz = r[0, b] * r[1, c] - r[1, b] * r[0, c]
+        return r[0, a] * cx + r[1, a] * cy + r[2, a] * cz
+
+    lam = np.stack([det3(1, 2, 3), -det3(0, 2, 3), det3(0, 1, 3), -det3(0, 1, 2)], axis=-1)
     big = np.abs(lam).max(axis=-1)
     same = np.all(lam > 0, axis=-1) | np.all(lam < 0, axis=-1)
     closure = same & (np.abs(lam).min(axis=-1) > FC_REL * big) & (big > LAMBDA_MIN)

@@ -25,24 +25,59 @@ PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
 REASON_FLAT = "degenerate: the origin lies on the boundary of the wrench zonotope"
 
 
+def _rows(g: np.ndarray) -> np.ndarray:
+    """(N, 3, 4) -> (3, 4, N) contiguous: per-entry arrays, fast elementwise kernels."""
+    return np.ascontiguousarray(np.moveaxis(g, 0, -1))
+
+
 def phi(g: np.ndarray, lam: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``phi(w)`` and the resisting forces (see :func:`phi_parts`): ``phi`` (N, K),
+    ``f`` (N, K, 4)."""
+    value, f = phi_parts(g, lam, w)
+    return value, np.stack(f, axis=-1)
+
+
+def phi_parts(g: np.ndarray, lam: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
     """``phi(w)`` and the resisting forces for every configuration and wrench.
 
     ``g`` (N, 3, 4); ``lam`` (N, 4) the positive null vectors (from
     :func:`ranking.contacts.null_vector`); ``w`` (K, 3) shared or (N, K, 3).
-    Returns ``phi`` (N, K) and ``f`` (N, K, 4). Meaningful only where force closure
-    holds; elsewhere the values are arbitrary (callers mask them).
+    Returns ``phi`` (N, K) and the four contacts' forces, (N, K) each. Meaningful
+    only where force closure holds; elsewhere the values are arbitrary (callers mask
+    them).
+
+    ``f_p = G^T (G G^T)^{-1} (-w)`` with the 3x3 inverse by cofactors (``det(G G^T) =
+    |lambda|^2`` by Cauchy-Binet, non-zero under force closure).
     """
-    n = g.shape[0]
+    r = _rows(g)  # (3, 4, N)
+    m = np.einsum("akn,bkn->abn", r, r)  # (3, 3, N) G G^T
+    c00 = m[1, 1] * m[2, 2] - m[1, 2] ** 2
+    c01 = m[0, 2] * m[1, 2] - m[0, 1] * m[2, 2]
+    c02 = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
+    c11 = m[0, 0] * m[2, 2] - m[0, 2] ** 2
+    c12 = m[0, 1] * m[0, 2] - m[0, 0] * m[1, 2]
+    c22 = m[0, 0] * m[1, 1] - m[0, 1] ** 2
+    det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_det = (1.0 / det)[:, None]  # (N, 1)
     if w.ndim == 2:
-        w = np.broadcast_to(w, (n, *w.shape))
-    ggt = g @ g.swapaxes(-1, -2)  # (N, 3, 3)
-    y = np.linalg.solve(ggt, -w.swapaxes(-1, -2))  # (N, 3, K)
-    fp = (g.swapaxes(-1, -2) @ y).swapaxes(-1, -2)  # (N, K, 4)
-    lam_b = lam[:, None, :]
-    alpha = np.max(-fp / lam_b, axis=-1, keepdims=True)  # (N, K, 1)
-    f = np.maximum(fp + alpha * lam_b, 0.0)
-    return f.max(axis=-1), f
+        wx, wy, wt = (w[None, :, a] for a in range(3))  # (1, K)
+    else:
+        wx, wy, wt = (w[..., a] for a in range(3))  # (N, K)
+    cols = [c[:, None] for c in (c00, c01, c02, c11, c12, c22)]
+    y0 = -(cols[0] * wx + cols[1] * wy + cols[2] * wt) * inv_det  # (N, K)
+    y1 = -(cols[1] * wx + cols[3] * wy + cols[4] * wt) * inv_det
+    y2 = -(cols[2] * wx + cols[4] * wy + cols[5] * wt) * inv_det
+    # particular solution per contact, (N, K) each; then the smallest feasible alpha
+    fp = [r[0, k][:, None] * y0 + r[1, k][:, None] * y1 + r[2, k][:, None] * y2 for k in range(4)]
+    lk = [lam[:, k][:, None] for k in range(4)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = -fp[0] / lk[0]
+        for k in range(1, 4):
+            np.maximum(alpha, -fp[k] / lk[k], out=alpha)
+    f = [np.maximum(fp[k] + alpha * lk[k], 0.0) for k in range(4)]
+    value = np.maximum(np.maximum(f[0], f[1]), np.maximum(f[2], f[3]))
+    return value, f
 
 
 def facets(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -52,15 +87,31 @@ def facets(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     normal ``g_i x g_j / |g_i x g_j|`` for ``(i, j) = PAIRS[p]``, facet ``p + 6`` the
     opposite one. Pairs of parallel generators give NaN normals.
     """
-    gi = g[:, :, [i for i, _ in PAIRS]].swapaxes(-1, -2)  # (N, 6, 3)
-    gj = g[:, :, [j for _, j in PAIRS]].swapaxes(-1, -2)
-    a = np.cross(gi, gj)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        a = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    s = a @ g  # (N, 6, 4)
-    hp = np.maximum(s, 0.0).sum(axis=-1)
-    hm = np.maximum(-s, 0.0).sum(axis=-1)
-    return np.concatenate([a, -a], axis=1), np.concatenate([hp, hm], axis=1)
+    r = _rows(g)  # (3, 4, N)
+    n = g.shape[0]
+    normals = np.empty((n, 12, 3))
+    support = np.empty((n, 12))
+    for p, (i, j) in enumerate(PAIRS):
+        ax = r[1, i] * r[2, j] - r[2, i] * r[1, j]
+        ay = r[2, i] * r[0, j] - r[0, i] * r[2, j]
+        az = r[0, i] * r[1, j] - r[1, i] * r[0, j]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            inv = 1.0 / np.sqrt(ax * ax + ay * ay + az * az)
+            ax, ay, az = ax * inv, ay * inv, az * inv
+        hp = np.zeros(n)
+        hm = np.zeros(n)
+        for k in range(4):
+            if k in (i, j):
+                continue  # a is orthogonal to g_i and g_j
+            s = ax * r[0, k] + ay * r[1, k] + az * r[2, k]
+            hp += np.maximum(s, 0.0)
+            hm += np.maximum(-s, 0.0)
+        hp[np.isnan(inv)] = np.nan
+        hm[np.isnan(inv)] = np.nan
+        normals[:, p, 0], normals[:, p, 1], normals[:, p, 2] = ax, ay, az
+        normals[:, p + 6] = -normals[:, p]
+        support[:, p], support[:, p + 6] = hp, hm
+    return normals, support
 
 
 def _finish(
@@ -92,10 +143,16 @@ def _finish(
     )
 
 
-def f_ball(g: np.ndarray, lam: np.ndarray, closure: np.ndarray) -> WorstCase:
+Facets = tuple[np.ndarray, np.ndarray]
+
+
+def f_ball(
+    g: np.ndarray, lam: np.ndarray, closure: np.ndarray, fac: Facets | None = None
+) -> WorstCase:
     """``F_ball`` (SPEC 4) of every configuration: ``g`` (N, 3, 4), ``lam`` (N, 4),
-    ``closure`` (N,) from :func:`ranking.contacts.null_vector`."""
-    normals, support = facets(g)
+    ``closure`` (N,) from :func:`ranking.contacts.null_vector`; ``fac`` the output
+    of :func:`facets` when already computed."""
+    normals, support = facets(g) if fac is None else fac
     support = np.where(np.isnan(support), np.inf, support)
     p = np.argmin(support, axis=1)
     rows = np.arange(g.shape[0])
@@ -105,9 +162,11 @@ def f_ball(g: np.ndarray, lam: np.ndarray, closure: np.ndarray) -> WorstCase:
     return _finish(g, lam, closure, value, -normals[rows, p], p, h)
 
 
-def f_com(g: np.ndarray, lam: np.ndarray, closure: np.ndarray) -> WorstCase:
+def f_com(
+    g: np.ndarray, lam: np.ndarray, closure: np.ndarray, fac: Facets | None = None
+) -> WorstCase:
     """``F_com`` (SPEC 4): the worst unit force through ``o``; shapes as :func:`f_ball`."""
-    normals, support = facets(g)
+    normals, support = facets(g) if fac is None else fac
     axy = np.linalg.norm(normals[..., :2], axis=-1)  # (N, 12)
     with np.errstate(invalid="ignore", divide="ignore"):
         ratio = np.where(support > 0, axy / support, np.inf)
@@ -129,17 +188,18 @@ def f_task(g: np.ndarray, lam: np.ndarray, closure: np.ndarray, w: np.ndarray) -
     n = g.shape[0]
     lam_safe = np.where(closure[:, None], lam, 1.0)
     g_safe = np.where(closure[:, None, None], g, np.eye(3, 4))
-    values, f = phi(g_safe, lam_safe, w)  # (N, K), (N, K, 4)
+    values, parts = phi_parts(g_safe, lam_safe, w)  # (N, K), 4 x (N, K)
     k = np.argmax(values, axis=1)
     rows = np.arange(n)
     value = values[rows, k]
+    forces = np.stack([f[rows, k] for f in parts], axis=-1)
     ok = closure & np.isfinite(value)
     reason = empty_reasons(n)
     reason[~ok] = REASON_NOT_CLOSURE
     return WorstCase(
         value=np.where(ok, value, np.nan),
         wrench=np.where(ok[:, None], w[k], np.nan),
-        forces=np.where(ok[:, None], f[rows, k], np.nan),
+        forces=np.where(ok[:, None], forces, np.nan),
         tangential=None,
         index=k,
         ok=ok,

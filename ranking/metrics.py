@@ -68,6 +68,7 @@ def compute_metrics(
     lam, closure = null_vector(g)
     solver = solver or conic.BatchSolver()
     facet_kinds = tuple(name for name in names if name != "task")
+    fac: fast.Facets | None = None
     if method == "conic" and facet_kinds:
         out.update(conic.facet_metrics(cs, facet_kinds, solver))
     for name in names:
@@ -78,7 +79,8 @@ def compute_metrics(
             else:
                 out[name] = conic.f_task(cs, task, mu, solver)
         elif method == "fast":
-            out[name] = (fast.f_ball if name == "ball" else fast.f_com)(g, lam, closure)
+            fac = fac or fast.facets(g)
+            out[name] = (fast.f_ball if name == "ball" else fast.f_com)(g, lam, closure, fac)
     return {name: out[name] for name in names}
 
 
