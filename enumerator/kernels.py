@@ -73,8 +73,9 @@ def segment_distance_bounds(
         u = np.clip(np.einsum("...j,...j->...", p - a, d) / np.where(dd > 0, dd, 1.0), 0, 1)
         return np.linalg.norm(p - a - u[..., None] * d, axis=-1)
 
-    dmin = np.minimum.reduce([pt_seg(a1, a2, b2), pt_seg(b1, a2, b2), pt_seg(a2, a1, b1),
-                              pt_seg(b2, a1, b1)])
+    dmin = np.minimum.reduce(
+        [pt_seg(a1, a2, b2), pt_seg(b1, a2, b2), pt_seg(a2, a1, b1), pt_seg(b2, a1, b1)]
+    )
     d1, d2 = b1 - a1, b2 - a2
     s1 = cross2(d1, a2 - a1), cross2(d1, b2 - a1)
     s2 = cross2(d2, a1 - a2), cross2(d2, b1 - a2)

@@ -427,9 +427,7 @@ def build_part(
         lw = f"{where}: hole {k}"
         if not outer_poly.contains(hp) or outer_poly.exterior.distance(hp.exterior) <= eps:
             raw = raw_loops[k + 1]
-            outside = [
-                v for v in range(len(raw)) if not outer_poly.contains(shapely.Point(raw[v]))
-            ]
+            outside = [v for v in range(len(raw)) if not outer_poly.contains(shapely.Point(raw[v]))]
             if outside:
                 v = outside[0]
                 raise InputError(
@@ -457,7 +455,8 @@ def build_part(
                 raise InputError(f"{where}: accessible edge {e!r} is not an edge index")
             if not 0 <= int(e) < n_input:
                 raise InputError(
-                    f"{where}: accessible edge {e} does not exist (input edges are 0..{n_input - 1})"
+                    f"{where}: accessible edge {e} does not exist "
+                    f"(input edges are 0..{n_input - 1})"
                 )
             acc_in.add(int(e))
     acc = tuple(all(e in acc_in for e in covered) for covered in edge_map)
@@ -511,6 +510,4 @@ def parse_part(data: Any, where: str = "part") -> Part:
     if not isinstance(ko_raw, list):
         raise InputError(f"{where}: 'keepout' must be a list of polygons")
     kos = [_coords(k, f"{where}: keepout {i}") for i, k in enumerate(ko_raw)]
-    return build_part(
-        name, data.get("units", "mm"), outer, holes, accessible=acc, keepouts=kos
-    )
+    return build_part(name, data.get("units", "mm"), outer, holes, accessible=acc, keepouts=kos)

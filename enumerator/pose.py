@@ -52,7 +52,7 @@ def type1_coefficients(
     d = np.asarray(right, dtype=float)
     al, be = al * d, be * d
     # col3_k = al c + be s;  col4_k = ga c + ze s - h
-    out = np.zeros(n.shape[:-2] + (5,))
+    out = np.zeros((*n.shape[:-2], 5))
     rows = range(4)
     for p in rows:
         for q in rows:
@@ -133,10 +133,10 @@ def trig_roots(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ok &= np.abs(f) <= 1e-9 * np.maximum(scale, 1e-300)[:, None]
     theta = wrap_angle(theta)
     # a double root polishes onto one angle twice: keep the first copy
-    for a in range(4):
-        for b in range(a):
-            same = ok[:, a] & ok[:, b] & (np.abs(wrap_angle(theta[:, a] - theta[:, b])) < 1e-9)
-            ok[:, a] &= ~same
+    for r1 in range(4):
+        for r0 in range(r1):
+            same = ok[:, r1] & ok[:, r0] & (np.abs(wrap_angle(theta[:, r1] - theta[:, r0])) < 1e-9)
+            ok[:, r1] &= ~same
     return theta, ok
 
 
@@ -173,7 +173,9 @@ def _solve_us(
             best_det = np.where(better, det, best_det)
     ok = np.abs(best_det) > 1e-12
     u = x[:, :2]
-    t = np.stack([c[:, 0] * u[:, 0] - s_[:, 0] * u[:, 1], s_[:, 0] * u[:, 0] + c[:, 0] * u[:, 1]], 1)
+    t = np.stack(
+        [c[:, 0] * u[:, 0] - s_[:, 0] * u[:, 1], s_[:, 0] * u[:, 0] + c[:, 0] * u[:, 1]], 1
+    )
     return t, x[:, 2], ok
 
 
@@ -205,7 +207,7 @@ def type2_coefficients(n: np.ndarray, h: np.ndarray, c0: np.ndarray) -> np.ndarr
     n (N, 3, 2), h (N, 3), c0 (N, 3, 2) for the three left pegs -> (N, 3).
     """
     _, _, ga, ze = _trig_terms(n, h, c0)
-    out = np.zeros(n.shape[:-2] + (3,))
+    out = np.zeros((*n.shape[:-2], 3))
     for k, (p, q) in enumerate([(1, 2), (0, 2), (0, 1)]):
         w = (1.0 if k % 2 == 0 else -1.0) * cross2(n[..., p, :], n[..., q, :])
         out[..., 0] += w * ga[..., k]
@@ -245,12 +247,14 @@ def solve_type2_left(
     pq = np.array(pairs)[best]  # (N, 2)
     idx = np.arange(len(best))
     n_p, n_q = n[idx, pq[:, 0]], n[idx, pq[:, 1]]
-    t = np.zeros(theta.shape + (2,))
+    t = np.zeros((*theta.shape, 2))
     for m in range(2):
         cs, sn = np.cos(theta[:, m]), np.sin(theta[:, m])
         g = []
-        for nn, hh, cc in ((n_p, h[idx, pq[:, 0]], c0[idx, pq[:, 0]]),
-                           (n_q, h[idx, pq[:, 1]], c0[idx, pq[:, 1]])):
+        for nn, hh, cc in (
+            (n_p, h[idx, pq[:, 0]], c0[idx, pq[:, 0]]),
+            (n_q, h[idx, pq[:, 1]], c0[idx, pq[:, 1]]),
+        ):
             nwx = cs * nn[:, 0] - sn * nn[:, 1]
             nwy = sn * nn[:, 0] + cs * nn[:, 1]
             g.append(nwx * cc[:, 0] + nwy * cc[:, 1] - hh)

@@ -1,0 +1,70 @@
+"""``fixvise enumerate``: every valid configuration of one part with one kit."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from enumerator.model import Kit, Part
+from enumerator.reference import reference_work, run_reference_item
+from enumerator.result import build_result, collect
+from fixvise.io import load_kit, load_part, write_json_atomic
+from fixvise.progress import progress
+
+EXAMPLES = """examples:
+  fixvise enumerate examples/parts/wedge.json --kit examples/kits/metric-10.json
+  fixvise enumerate part.json --kit kit.json --out part.result.json
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "enumerate",
+        help="list every valid configuration of a part (SPEC 2) as a result JSON",
+        description="Enumerate every valid fixture-vise configuration of PART with KIT and "
+        "write the result JSON of SPEC 8 (stdout unless --out). Counts go to stderr.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("part", metavar="PART.json", help="part in the part format of SPEC 8")
+    p.add_argument("--kit", required=True, metavar="KIT.json", help="fixture kit (SPEC 8)")
+    p.add_argument(
+        "--method",
+        choices=["reference", "fast"],
+        default="reference",
+        help="enumerator: 'reference' is the brute-force oracle (default for now)",
+    )
+    p.add_argument("--out", metavar="RESULT.json", help="write the result here, not to stdout")
+    p.set_defaults(func=run)
+
+
+def enumerate_part(part: Part, kit: Kit, method: str = "reference", show: bool = False) -> dict:
+    """Plan ``part`` (in any units) with ``kit``; returns the result dictionary."""
+    part = part.in_units(kit.units)
+    if method == "fast":
+        raise NotImplementedError("the fast enumerator is not built yet; use --method reference")
+    items = reference_work(part, kit)
+    batches = (run_reference_item(part, kit, it) for it in progress(items, "enumerate", show))
+    return build_result(part, kit, collect(part, kit, batches))
+
+
+def run(args: argparse.Namespace) -> int:
+    part = load_part(args.part)
+    kit = load_kit(args.kit)
+    t0 = time.perf_counter()
+    result = enumerate_part(part, kit, args.method, show=True)
+    seconds = time.perf_counter() - t0
+    if args.out:
+        write_json_atomic(args.out, result)
+    else:
+        json.dump(result, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    c = result["counts"]
+    print(
+        f"{part.name}: {c['fixtures']} fixtures (Type I {c['type_i']}, Type II {c['type_ii']}), "
+        f"{c['configurations']} configurations in {seconds:.1f} s",
+        file=sys.stderr,
+    )
+    return 0
