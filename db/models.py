@@ -1,0 +1,247 @@
+"""SQLAlchemy 2 models of the store (typed ``Mapped[...]``).
+
+The Alembic migrations in ``db/migrations/versions`` create exactly this schema;
+``tests/test_db_migrations.py`` checks that they do not drift apart.
+
+Layout keys are compared byte-wise (SPEC 3): the key columns use the ``C``
+collation on PostgreSQL (SQLite compares text with ``BINARY`` by default).
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    CheckConstraint,
+    DateTime,
+    Double,
+    ForeignKey,
+    Index,
+    Integer,
+    MetaData,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+NAMING = {
+    "ix": "ix_%(table_name)s_%(column_0_N_name)s",
+    "uq": "uq_%(table_name)s_%(column_0_N_name)s",
+    "ck": "ck_%(table_name)s_%(constraint_name)s",
+    "fk": "fk_%(table_name)s_%(column_0_name)s_%(referred_table_name)s",
+    "pk": "pk_%(table_name)s",
+}
+
+#: 64-bit ids on PostgreSQL; SQLite only auto-increments ``INTEGER PRIMARY KEY``.
+BigId = BigInteger().with_variant(Integer(), "sqlite")
+#: Layout keys sort byte-wise, never by a locale collation.
+KeyText = Text().with_variant(Text(collation="C"), "postgresql")
+
+RUN_STATUSES = ("running", "completed", "failed")
+
+
+class Base(DeclarativeBase):
+    metadata = MetaData(naming_convention=NAMING)
+
+
+class KitRow(Base):
+    """A fixture kit, identified by the hash of its whole content."""
+
+    __tablename__ = "kits"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    content_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    units: Mapped[str] = mapped_column(String(2))
+    lx: Mapped[float] = mapped_column(Double)
+    ly: Mapped[float] = mapped_column(Double)
+    radii: Mapped[list[float]] = mapped_column(JSON)
+    nx: Mapped[int | None] = mapped_column(Integer)
+    ny: Mapped[int | None] = mapped_column(Integer)
+    sigma_min: Mapped[float] = mapped_column(Double)
+    sigma_max: Mapped[float | None] = mapped_column(Double)  # null: unbounded
+    definition: Mapped[dict[str, Any]] = mapped_column(JSON)  # Kit.to_dict()
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+
+class PartRow(Base):
+    """A part, by name; its geometry lives in its revisions."""
+
+    __tablename__ = "parts"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(Text, unique=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+    revisions: Mapped[list[PartRevisionRow]] = relationship(back_populates="part")
+
+
+class PartRevisionRow(Base):
+    """One geometry of a part: cleaned loops, accessible edges, keep-outs and units.
+
+    ``content_hash`` covers exactly those (not the name), so re-registering an
+    unchanged part finds its revision and its completed runs. ``registered_at`` is
+    refreshed on every registration: a part's current revision is its most recently
+    registered one.
+    """
+
+    __tablename__ = "part_revisions"
+    __table_args__ = (UniqueConstraint("part_id", "content_hash"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    part_id: Mapped[int] = mapped_column(ForeignKey("parts.id", ondelete="CASCADE"), index=True)
+    content_hash: Mapped[str] = mapped_column(String(64))
+    units: Mapped[str] = mapped_column(String(2))
+    geometry: Mapped[dict[str, Any]] = mapped_column(JSON)  # Part.to_dict()
+    edge_map: Mapped[list[list[int]]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    registered_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+    part: Mapped[PartRow] = relationship(back_populates="revisions")
+
+
+class FamilyRow(Base):
+    """A product family: parts planned with one kit (SPEC 6)."""
+
+    __tablename__ = "families"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(Text, unique=True)
+    kit_id: Mapped[int | None] = mapped_column(ForeignKey("kits.id"))
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+
+class FamilyMemberRow(Base):
+    __tablename__ = "family_members"
+
+    family_id: Mapped[int] = mapped_column(
+        ForeignKey("families.id", ondelete="CASCADE"), primary_key=True
+    )
+    part_id: Mapped[int] = mapped_column(
+        ForeignKey("parts.id", ondelete="CASCADE"), primary_key=True, index=True
+    )
+
+
+class RunRow(Base):
+    """One enumeration of a part revision with a kit."""
+
+    __tablename__ = "enumeration_runs"
+    __table_args__ = (
+        CheckConstraint("status IN ('running', 'completed', 'failed')", name="status"),
+        Index(None, "part_revision_id", "kit_id", "status"),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    part_revision_id: Mapped[int] = mapped_column(
+        ForeignKey("part_revisions.id", ondelete="CASCADE")
+    )
+    kit_id: Mapped[int] = mapped_column(ForeignKey("kits.id"), index=True)
+    status: Mapped[str] = mapped_column(String(16))
+    started_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    n_fixtures: Mapped[int | None] = mapped_column(Integer)
+    n_type_i: Mapped[int | None] = mapped_column(Integer)
+    n_type_ii: Mapped[int | None] = mapped_column(Integer)
+    n_configurations: Mapped[int | None] = mapped_column(Integer)
+    error: Mapped[str | None] = mapped_column(Text)
+    enumerator_version: Mapped[str] = mapped_column(String(64))
+
+
+class LayoutRow(Base):
+    """A canonical layout key of a kit, with its peg pattern as columns.
+
+    Pegs ``p1..p4`` are in the key's order: the left triples sorted by (i, j, R),
+    then the right ones. Type I is L, L, R, R; Type II is L, L, L, R. ``*_r`` is
+    ``R = round(radius * 10^6)``. ``width_left``/``width_right`` are the column spans
+    of each jaw's pegs and ``height`` the row span of all four (SPEC 2, V7).
+    """
+
+    __tablename__ = "layouts"
+    __table_args__ = (
+        UniqueConstraint("kit_id", "key"),
+        CheckConstraint("type IN ('I', 'II')", name="type"),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    kit_id: Mapped[int] = mapped_column(ForeignKey("kits.id"))
+    key: Mapped[str] = mapped_column(KeyText)
+    type: Mapped[str] = mapped_column(String(2))
+    p1_i: Mapped[int] = mapped_column(Integer)
+    p1_j: Mapped[int] = mapped_column(Integer)
+    p1_r: Mapped[int] = mapped_column(Integer)
+    p2_i: Mapped[int] = mapped_column(Integer)
+    p2_j: Mapped[int] = mapped_column(Integer)
+    p2_r: Mapped[int] = mapped_column(Integer)
+    p3_i: Mapped[int] = mapped_column(Integer)
+    p3_j: Mapped[int] = mapped_column(Integer)
+    p3_r: Mapped[int] = mapped_column(Integer)
+    p4_i: Mapped[int] = mapped_column(Integer)
+    p4_j: Mapped[int] = mapped_column(Integer)
+    p4_r: Mapped[int] = mapped_column(Integer)
+    width_left: Mapped[int] = mapped_column(Integer)
+    width_right: Mapped[int] = mapped_column(Integer)
+    height: Mapped[int] = mapped_column(Integer)
+
+
+class ConfigurationRow(Base):
+    """One configuration: a layout of a kit and a pose of a part revision.
+
+    The pose is in the key's frame (SPEC 3); ``theta_urad`` is theta rounded to
+    6 decimals, the pose's identity in the store. Peg ``k`` (``e_k`` its cleaned
+    edge, ``u_k`` its contact parameter, ``lambda_k`` the force-closure null
+    vector's entry) is pattern slot ``p_k`` of the layout.
+
+    This is the bulk table and carries no foreign keys: on PostgreSQL each one costs
+    a trigger and a row lock per inserted row, which more than doubled the ingest
+    time. Integrity holds by construction: :mod:`db.ingest`, the only writer, takes
+    the revision and kit from an existing run and the layout id from a join with
+    that kit's layouts; :func:`db.store.delete_part_revision` removes a revision's
+    rows; :func:`db.queries.integrity_problems` finds orphans if anything else wrote.
+    """
+
+    __tablename__ = "configurations"
+    __table_args__ = (UniqueConstraint("part_revision_id", "kit_id", "layout_id", "theta_urad"),)
+
+    id: Mapped[int] = mapped_column(BigId, primary_key=True)
+    part_revision_id: Mapped[int] = mapped_column(Integer)  # part_revisions.id
+    kit_id: Mapped[int] = mapped_column(Integer)  # kits.id
+    layout_id: Mapped[int] = mapped_column(Integer)  # layouts.id, of the same kit
+    theta_urad: Mapped[int] = mapped_column(Integer)
+    theta: Mapped[float] = mapped_column(Double)
+    x: Mapped[float] = mapped_column(Double)
+    y: Mapped[float] = mapped_column(Double)
+    gap_x: Mapped[float] = mapped_column(Double)
+    e1: Mapped[int] = mapped_column(Integer)
+    e2: Mapped[int] = mapped_column(Integer)
+    e3: Mapped[int] = mapped_column(Integer)
+    e4: Mapped[int] = mapped_column(Integer)
+    u1: Mapped[float | None] = mapped_column(Double)
+    u2: Mapped[float | None] = mapped_column(Double)
+    u3: Mapped[float | None] = mapped_column(Double)
+    u4: Mapped[float | None] = mapped_column(Double)
+    lambda1: Mapped[float | None] = mapped_column(Double)
+    lambda2: Mapped[float | None] = mapped_column(Double)
+    lambda3: Mapped[float | None] = mapped_column(Double)
+    lambda4: Mapped[float | None] = mapped_column(Double)
+
+
+class MetricRow(Base):
+    """A quality metric of a configuration (SPEC 4), e.g. ``F_ball`` or ``F_task``."""
+
+    __tablename__ = "metrics"
+    __table_args__ = (UniqueConstraint("configuration_id", "name", "params_hash"),)
+
+    id: Mapped[int] = mapped_column(BigId, primary_key=True)
+    configuration_id: Mapped[int] = mapped_column(
+        BigInteger().with_variant(Integer(), "sqlite"),
+        ForeignKey("configurations.id", ondelete="CASCADE"),
+    )
+    name: Mapped[str] = mapped_column(String(64))
+    params: Mapped[dict[str, Any]] = mapped_column(JSON)
+    params_hash: Mapped[str] = mapped_column(String(64))
+    value: Mapped[float] = mapped_column(Double)
+    worst_wrench: Mapped[list[float] | None] = mapped_column(JSON)
+    contact_forces: Mapped[list[float] | None] = mapped_column(JSON)

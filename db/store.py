@@ -1,0 +1,566 @@
+"""The store's high-level API.
+
+- :func:`open_store` makes the engine for a URL (``None``: the embedded SQLite file
+  in the user's data directory, migrated automatically); other databases must be
+  at the migrations' head (``fixvise db upgrade``).
+- :func:`register_kit`, :func:`register_part_revision`, :func:`start_run`,
+  :func:`finish_run` and the family functions take a session: one unit of work,
+  the caller's, which the caller commits.
+- :func:`find_completed_run` and :func:`store_result` are what ``fixvise enumerate
+  --db`` needs: "already planned?" (no writes) and "store this result" (its own
+  transactions: the run, then one per chunk of configurations, then the run's end).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.metadata
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import Engine, delete, select, update
+from sqlalchemy.dialects.postgresql import insert as pg_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+from sqlalchemy.orm import Session, sessionmaker
+
+from db import migrate
+from db.engine import make_engine, normalize_url, writer
+from db.ingest import IngestError, ingest_chunks, prepare_chunk
+from db.keys import content_hash, kit_content, kit_hash, revision_hash
+from db.models import (
+    Base,
+    ConfigurationRow,
+    FamilyMemberRow,
+    FamilyRow,
+    KitRow,
+    MetricRow,
+    PartRevisionRow,
+    PartRow,
+    RunRow,
+)
+from db.queries import FixtureCounts, fixture_counts, list_fixtures
+from db.settings import default_database_path, default_database_url
+from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+
+DEFAULT_CHUNK = 10_000
+
+
+class StoreError(RuntimeError):
+    """The store cannot do what was asked (the message says why)."""
+
+
+def _now() -> datetime:
+    return datetime.now(UTC)
+
+
+def enumerator_version() -> str:
+    try:
+        return importlib.metadata.version("fixvise")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
+        return "unknown"
+
+
+# ----------------------------------------------------------------- the store
+
+
+@dataclass
+class Store:
+    """An engine and its session factories. Close it (or use ``with``) when done."""
+
+    url: str
+    engine: Engine
+
+    def __post_init__(self) -> None:
+        self._reader = sessionmaker(self.engine, expire_on_commit=False)
+        self._writer = sessionmaker(writer(self.engine), expire_on_commit=False)
+
+    def session(self) -> Session:
+        """A session for reading (a new unit of work)."""
+        return self._reader()
+
+    def write_session(self) -> Session:
+        """A session for writing: on SQLite its transactions take the write lock at once."""
+        return self._writer()
+
+    @contextlib.contextmanager
+    def unit_of_work(self) -> Iterator[Session]:
+        """``with store.unit_of_work() as s:`` a write session, committed on success."""
+        with self.write_session() as s, s.begin():
+            yield s
+
+    def close(self) -> None:
+        self.engine.dispose()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_store(
+    url: str | None = None, *, migrate_schema: bool | None = None, **engine_kwargs: Any
+) -> Store:
+    """Open the store at ``url`` (``None``: the embedded default).
+
+    ``migrate_schema`` (default: only for the embedded default) runs the migrations
+    first; otherwise the database must already be at head, or :class:`StoreError`
+    says to run ``fixvise db upgrade``.
+    """
+    if url is None:
+        url = default_database_url()
+    norm = normalize_url(url)
+    is_default = url == default_database_url()
+    if is_default:
+        default_database_path().parent.mkdir(parents=True, exist_ok=True)
+    engine = make_engine(norm, **engine_kwargs)
+    try:
+        if migrate_schema if migrate_schema is not None else is_default:
+            migrate.upgrade(engine)
+        else:
+            migrate.check_current(engine)
+    except migrate.NotMigratedError as exc:
+        engine.dispose()
+        raise StoreError(f"{norm.render_as_string(hide_password=True)}: {exc}") from None
+    except BaseException:
+        engine.dispose()
+        raise
+    return Store(norm.render_as_string(hide_password=False), engine)
+
+
+def _insert_ignore(
+    session: Session, model: type[Base], values: dict[str, Any], keys: Sequence[str]
+) -> int:
+    """INSERT ... ON CONFLICT (keys) DO NOTHING; the number of rows inserted (0 or 1)."""
+    dialect = session.get_bind().dialect.name
+    ins = pg_insert if dialect == "postgresql" else sqlite_insert
+    stmt = (
+        ins(model)
+        .values(**values)
+        .on_conflict_do_nothing(index_elements=list(keys))
+        .returning(model.__table__.c[keys[0]])
+    )
+    return len(session.execute(stmt).all())
+
+
+# ----------------------------------------------------------------- kits and parts
+
+
+def find_kit(session: Session, kit: Kit) -> int | None:
+    return session.scalar(select(KitRow.id).where(KitRow.content_hash == kit_hash(kit)))
+
+
+def register_kit(session: Session, kit: Kit) -> int:
+    """The kit's id, inserting the kit if it is new (identified by its content)."""
+    d = kit.to_dict()
+    _insert_ignore(
+        session,
+        KitRow,
+        {
+            "content_hash": kit_hash(kit),
+            "units": kit.units,
+            "lx": kit.lx,
+            "ly": kit.ly,
+            "radii": kit_content(kit)["radii"],
+            "nx": kit.nx,
+            "ny": kit.ny,
+            "sigma_min": kit.sigma_min,
+            "sigma_max": d["sigma_max"],
+            "definition": d,
+            "created_at": _now(),
+        },
+        ["content_hash"],
+    )
+    kit_id = find_kit(session, kit)
+    assert kit_id is not None
+    return kit_id
+
+
+def kit_of(session: Session, kit_id: int) -> Kit:
+    row = session.get(KitRow, kit_id)
+    if row is None:
+        raise StoreError(f"kit {kit_id} is not in the store")
+    return parse_kit(row.definition, where=f"stored kit {kit_id}")
+
+
+@dataclass(frozen=True)
+class Revision:
+    id: int
+    part_id: int
+    part: str
+    content_hash: str
+    created: bool  # True when this registration added it
+
+
+def find_revision(session: Session, part: Part) -> int | None:
+    """The id of the revision of ``part`` with its geometry, if it is registered."""
+    return session.scalar(
+        select(PartRevisionRow.id)
+        .join(PartRow, PartRow.id == PartRevisionRow.part_id)
+        .where(PartRow.name == part.name, PartRevisionRow.content_hash == revision_hash(part))
+    )
+
+
+def register_part_revision(session: Session, part: Part) -> Revision:
+    """Register ``part`` (by name) and its geometry; an unchanged part finds its revision.
+
+    The revision becomes the part's current one.
+    """
+    now = _now()
+    _insert_ignore(session, PartRow, {"name": part.name, "created_at": now}, ["name"])
+    part_id = session.scalar(select(PartRow.id).where(PartRow.name == part.name))
+    assert part_id is not None
+    digest = revision_hash(part)
+    created = _insert_ignore(
+        session,
+        PartRevisionRow,
+        {
+            "part_id": part_id,
+            "content_hash": digest,
+            "units": part.units,
+            "geometry": part.to_dict(),
+            "edge_map": [list(e) for e in part.edge_map],
+            "created_at": now,
+            "registered_at": now,
+        },
+        ["part_id", "content_hash"],
+    )
+    rev_id = session.scalar(
+        select(PartRevisionRow.id).where(
+            PartRevisionRow.part_id == part_id, PartRevisionRow.content_hash == digest
+        )
+    )
+    assert rev_id is not None
+    if not created:
+        session.execute(
+            update(PartRevisionRow).where(PartRevisionRow.id == rev_id).values(registered_at=now)
+        )
+    return Revision(rev_id, part_id, part.name, digest, bool(created))
+
+
+def delete_part_revision(session: Session, revision_id: int) -> None:
+    """Delete a revision with its runs, configurations and their metrics.
+
+    (``configurations`` has no foreign keys, for ingest speed, so this is explicit.)
+    """
+    configs = select(ConfigurationRow.id).where(ConfigurationRow.part_revision_id == revision_id)
+    session.execute(delete(MetricRow).where(MetricRow.configuration_id.in_(configs)))
+    session.execute(
+        delete(ConfigurationRow).where(ConfigurationRow.part_revision_id == revision_id)
+    )
+    session.execute(delete(RunRow).where(RunRow.part_revision_id == revision_id))
+    session.execute(delete(PartRevisionRow).where(PartRevisionRow.id == revision_id))
+
+
+# ----------------------------------------------------------------- metrics
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A metric of a configuration (SPEC 4): its name, parameters and value."""
+
+    configuration_id: int
+    name: str
+    value: float
+    params: dict[str, Any] | None = None
+    worst_wrench: Sequence[float] | None = None
+    contact_forces: Sequence[float] | None = None
+
+
+def store_metrics(session: Session, metrics: Sequence[Metric]) -> int:
+    """Store metrics; one already stored (same configuration, name, parameters) stays.
+
+    Returns the number of new rows.
+    """
+    n = 0
+    for m in metrics:
+        params = dict(m.params or {})
+        n += _insert_ignore(
+            session,
+            MetricRow,
+            {
+                "configuration_id": m.configuration_id,
+                "name": m.name,
+                "params": params,
+                "params_hash": content_hash(params),
+                "value": float(m.value),
+                "worst_wrench": None if m.worst_wrench is None else list(m.worst_wrench),
+                "contact_forces": None if m.contact_forces is None else list(m.contact_forces),
+            },
+            ["configuration_id", "name", "params_hash"],
+        )
+    return n
+
+
+# ----------------------------------------------------------------- families
+
+
+def create_family(session: Session, name: str, kit_id: int | None = None) -> int:
+    """The family's id, creating it if needed (and setting its kit when given)."""
+    _insert_ignore(
+        session, FamilyRow, {"name": name, "kit_id": kit_id, "created_at": _now()}, ["name"]
+    )
+    fam_id = session.scalar(select(FamilyRow.id).where(FamilyRow.name == name))
+    assert fam_id is not None
+    if kit_id is not None:
+        session.execute(update(FamilyRow).where(FamilyRow.id == fam_id).values(kit_id=kit_id))
+    return fam_id
+
+
+def add_family_members(session: Session, family_id: int, part_names: Sequence[str]) -> None:
+    """Add parts (which must be registered) to a family; members already in it stay."""
+    for name in part_names:
+        part_id = session.scalar(select(PartRow.id).where(PartRow.name == name))
+        if part_id is None:
+            raise StoreError(f"part {name!r} is not in the store")
+        _insert_ignore(
+            session,
+            FamilyMemberRow,
+            {"family_id": family_id, "part_id": part_id},
+            ["family_id", "part_id"],
+        )
+
+
+# ----------------------------------------------------------------- runs
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    id: int
+    revision_id: int
+    kit_id: int
+    status: str
+    started_at: datetime
+    finished_at: datetime | None
+    counts: FixtureCounts | None
+    error: str | None
+    enumerator_version: str
+
+
+def _utc(t: datetime | None) -> datetime | None:
+    """SQLite hands back naive datetimes; they were stored in UTC."""
+    return t.replace(tzinfo=UTC) if t is not None and t.tzinfo is None else t
+
+
+def _run_info(row: RunRow) -> RunInfo:
+    counts = None
+    if row.n_configurations is not None:
+        counts = FixtureCounts(
+            row.n_fixtures or 0, row.n_type_i or 0, row.n_type_ii or 0, row.n_configurations
+        )
+    return RunInfo(
+        row.id,
+        row.part_revision_id,
+        row.kit_id,
+        row.status,
+        _utc(row.started_at) or row.started_at,
+        _utc(row.finished_at),
+        counts,
+        row.error,
+        row.enumerator_version,
+    )
+
+
+def start_run(session: Session, revision_id: int, kit_id: int, version: str | None = None) -> int:
+    """Record a new, running enumeration of a revision with a kit; its id."""
+    row = RunRow(
+        part_revision_id=revision_id,
+        kit_id=kit_id,
+        status="running",
+        started_at=_now(),
+        enumerator_version=version or enumerator_version(),
+    )
+    session.add(row)
+    session.flush()
+    return row.id
+
+
+def finish_run(
+    session: Session,
+    run_id: int,
+    *,
+    error: str | None = None,
+    expected: FixtureCounts | None = None,
+) -> RunInfo:
+    """End a run: ``completed`` with the counts of what is stored, or ``failed``.
+
+    With ``expected`` (the result's counts), a stored total that differs fails the
+    run: something was lost or merged.
+    """
+    row = session.get(RunRow, run_id)
+    if row is None:
+        raise StoreError(f"enumeration run {run_id} does not exist")
+    counts = fixture_counts(session, row.part_revision_id, row.kit_id)
+    if error is None and expected is not None and expected != counts:
+        error = f"stored counts {counts.to_dict()} differ from the result's {expected.to_dict()}"
+    row.status = "failed" if error is not None else "completed"
+    row.error = error
+    row.finished_at = _now()
+    row.n_fixtures, row.n_type_i, row.n_type_ii = counts.fixtures, counts.type_i, counts.type_ii
+    row.n_configurations = counts.configurations
+    session.flush()
+    return _run_info(row)
+
+
+@contextlib.contextmanager
+def _session_for(target: Store | Session | str | None) -> Iterator[Session]:
+    if isinstance(target, Session):
+        yield target
+    elif isinstance(target, Store):
+        with target.session() as s:
+            yield s
+    else:
+        with open_store(target) as store, store.session() as s:
+            yield s
+
+
+def find_completed_run(
+    target: Store | Session | str | None, revision: Part | int, kit: Kit | int
+) -> RunInfo | None:
+    """The latest completed run of a revision (a :class:`Part` or a revision id) with a
+    kit (a :class:`Kit` or a kit id); ``None`` when it was never planned. No writes.
+
+    ``target`` is a store, a session or a URL (``None``: the embedded default).
+    """
+    with _session_for(target) as s:
+        rev_id = find_revision(s, revision) if isinstance(revision, Part) else revision
+        kit_id = find_kit(s, kit) if isinstance(kit, Kit) else kit
+        if rev_id is None or kit_id is None:
+            return None
+        row = s.scalar(
+            select(RunRow)
+            .where(
+                RunRow.part_revision_id == rev_id,
+                RunRow.kit_id == kit_id,
+                RunRow.status == "completed",
+            )
+            .order_by(RunRow.id.desc())
+            .limit(1)
+        )
+        return None if row is None else _run_info(row)
+
+
+# ----------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class StoreOutcome:
+    run: RunInfo
+    revision_id: int
+    kit_id: int
+    already_planned: bool  # True: a completed run existed and nothing was done
+    inserted: int  # configurations new to the store
+
+
+def _expected_counts(result: dict[str, Any]) -> FixtureCounts | None:
+    c = result.get("counts")
+    if not isinstance(c, dict):
+        return None
+    try:
+        return FixtureCounts(
+            int(c["fixtures"]), int(c["type_i"]), int(c["type_ii"]), int(c["configurations"])
+        )
+    except (KeyError, TypeError, ValueError):
+        raise IngestError(
+            "result 'counts' needs fixtures, type_i, type_ii, configurations"
+        ) from None
+
+
+def store_result(
+    url_or_store: Store | str | None,
+    part: Part,
+    kit: Kit,
+    result: dict[str, Any],
+    *,
+    chunk_size: int = DEFAULT_CHUNK,
+    version: str | None = None,
+    force: bool = False,
+) -> StoreOutcome:
+    """Store a SPEC-8 enumeration result of ``part`` with ``kit``.
+
+    The whole result is validated first (nothing is stored if it is bad). If the
+    part's revision already has a completed run with the kit, nothing is done
+    (``already_planned``) unless ``force``. Otherwise: a run is started, the
+    configurations are ingested chunk by chunk (each chunk its own transaction,
+    idempotent, so an interrupted store can simply be repeated) and the run is
+    completed with the stored counts (or failed, with the reason, if a chunk failed
+    or the counts do not match the result's).
+    """
+    if not isinstance(result, dict) or not isinstance(result.get("configurations"), list):
+        raise IngestError("result: expected an object with a 'configurations' list")
+    if "kit" in result:
+        try:
+            same = kit_hash(parse_kit(result["kit"], where="result kit")) == kit_hash(kit)
+        except InputError as exc:
+            raise IngestError(str(exc)) from None
+        if not same:
+            raise IngestError("result: its 'kit' is not the kit given")
+    if result.get("part", part.name) != part.name:
+        raise IngestError(f"result is for part {result.get('part')!r}, not {part.name!r}")
+    expected = _expected_counts(result)
+    configs: list[dict[str, Any]] = result["configurations"]
+    if chunk_size < 1:
+        raise ValueError(f"chunk_size must be at least 1, got {chunk_size}")
+    chunks = [
+        prepare_chunk(configs[k : k + chunk_size], k) for k in range(0, len(configs), chunk_size)
+    ]
+    owned = not isinstance(url_or_store, Store)
+    store = open_store(url_or_store) if not isinstance(url_or_store, Store) else url_or_store
+    try:
+        with store.unit_of_work() as s:
+            rev = register_part_revision(s, part)
+            kit_id = register_kit(s, kit)
+            done = None if force else find_completed_run(s, rev.id, kit_id)
+            if done is not None:
+                return StoreOutcome(done, rev.id, kit_id, True, 0)
+            run_id = start_run(s, rev.id, kit_id, version)
+        try:
+            inserted = ingest_chunks(store.engine, run_id, chunks).inserted
+        except BaseException as exc:
+            with store.unit_of_work() as s:
+                finish_run(s, run_id, error=f"{type(exc).__name__}: {exc}")
+            raise
+        with store.unit_of_work() as s:
+            info = finish_run(s, run_id, expected=expected)
+        if info.status != "completed":
+            raise StoreError(f"run {run_id} failed: {info.error}")
+        return StoreOutcome(info, rev.id, kit_id, False, inserted)
+    finally:
+        if owned:
+            store.close()
+
+
+def load_result(session: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
+    """The stored configurations of a revision with a kit as a SPEC-8 result dict.
+
+    Configurations are sorted by key (code points), then theta; ``u`` and
+    ``lambda`` are included where stored.
+    """
+    rev = session.get(PartRevisionRow, revision_id)
+    if rev is None:
+        raise StoreError(f"part revision {revision_id} is not in the store")
+    kit = kit_of(session, kit_id)
+    geometry = dict(rev.geometry)
+    if rev.units != kit.units:
+        geometry = parse_part(geometry, where="stored part").in_units(kit.units).to_dict()
+    configurations: list[dict[str, Any]] = []
+    after: str | None = None
+    while True:
+        page = list_fixtures(session, revision_id, kit_id, limit=1000, after=after)
+        for f in page.fixtures:
+            configurations.extend(p.to_spec(f.key, f.type) for p in f.poses)
+        if page.next_after is None:
+            break
+        after = page.next_after
+    configurations.sort(key=lambda c: (c["key"], c["theta"]))
+    return {
+        "part": rev.part.name,
+        "units": kit.units,
+        "geometry": geometry,
+        "edge_map": rev.edge_map,
+        "kit": kit.to_dict(),
+        "counts": page.counts.to_dict(),
+        "configurations": configurations,
+    }

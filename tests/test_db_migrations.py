@@ -1,0 +1,62 @@
+"""Migrations: they create exactly the models' schema, run from code, and go both ways."""
+
+# ruff: noqa: E402  (conftest_db is registered for assertion rewriting before its import)
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytest.register_assert_rewrite("conftest_db")
+
+from alembic import command
+from alembic.autogenerate import compare_metadata
+from alembic.runtime.migration import MigrationContext
+from sqlalchemy import inspect
+from sqlalchemy.pool import NullPool
+
+from db import migrate
+from db.engine import make_engine
+from db.models import Base
+
+pytest_plugins = ["conftest_db"]
+
+
+def test_models_and_migrations_do_not_drift(fresh_url: str) -> None:
+    engine = make_engine(fresh_url, poolclass=NullPool)
+    try:
+        with engine.connect() as conn:
+            ctx = MigrationContext.configure(
+                conn, opts={"compare_type": True, "compare_server_default": True}
+            )
+            diff = compare_metadata(ctx, Base.metadata)
+        assert diff == [], f"models and migrations differ: {diff}"
+        assert migrate.current_revision(engine) == migrate.head_revision()
+        migrate.check_current(engine)
+    finally:
+        engine.dispose()
+
+
+def test_upgrade_is_idempotent_and_reversible(fresh_url: str) -> None:
+    migrate.upgrade(fresh_url)  # already at head: nothing to do
+    engine = make_engine(fresh_url, poolclass=NullPool)
+    try:
+        with engine.begin() as conn:
+            command.downgrade(migrate.alembic_config(conn), "base")
+        assert set(inspect(engine).get_table_names()) <= {"alembic_version"}
+        with pytest.raises(migrate.NotMigratedError, match="fixvise db upgrade"):
+            migrate.check_current(engine)
+        migrate.upgrade(engine)
+        expected = set(Base.metadata.tables)
+        assert expected <= set(inspect(engine).get_table_names())
+    finally:
+        engine.dispose()
+
+
+def test_migrations_ship_in_the_package() -> None:
+    """pyproject's package-data for db covers migrations/*.py and migrations/versions/*.py."""
+    root = Path(migrate.MIGRATIONS)
+    assert (root / "env.py").is_file()
+    versions = sorted(p.name for p in (root / "versions").glob("*.py"))
+    assert versions and all(p.parent in (root, root / "versions") for p in root.rglob("*.py"))
+    assert migrate.head_revision() == "0001"

@@ -1,0 +1,374 @@
+"""The store on SQLite and PostgreSQL: round trip, idempotence, per-chunk rollback."""
+
+# ruff: noqa: E402  (conftest_db is registered for assertion rewriting before its import)
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+import pytest
+
+pytest.register_assert_rewrite("conftest_db")  # before it is imported here
+
+from conftest_db import (
+    K1,
+    K2,
+    K3,
+    configuration,
+    hand_result,
+    kit,
+    rectangle,
+    result_of,
+)
+from sqlalchemy import Engine, func, select
+from sqlalchemy.orm import Session
+
+from db import ingest
+from db.engine import StoreURLError, make_engine
+from db.ingest import IngestError, ingest_chunk, ingest_chunks
+from db.keys import LayoutKeyError, kit_hash, parse_key, revision_hash, theta_code
+from db.models import ConfigurationRow, LayoutRow, PartRevisionRow, RunRow
+from db.queries import fixture_counts, integrity_problems
+from db.settings import ENV_VAR, database_url, default_database_url
+from db.store import (
+    Metric,
+    StoreError,
+    delete_part_revision,
+    find_completed_run,
+    finish_run,
+    load_result,
+    open_store,
+    register_kit,
+    register_part_revision,
+    start_run,
+    store_metrics,
+    store_result,
+)
+from db.synthetic import synthetic_configurations
+from enumerator.model import parse_kit
+
+pytest_plugins = ["conftest_db"]
+
+
+def _run(session: Session, name: str = "bracket") -> tuple[int, int, int]:
+    rev = register_part_revision(session, rectangle(name))
+    kit_id = register_kit(session, kit())
+    return rev.id, kit_id, start_run(session, rev.id, kit_id)
+
+
+def _count(session: Session, model: Any) -> int:
+    return int(session.scalar(select(func.count()).select_from(model)) or 0)
+
+
+# ----------------------------------------------------------------- pure parts
+
+
+def test_parse_key_and_pattern() -> None:
+    p = parse_key(K3)
+    assert p.type == "II"
+    assert p.slots == (
+        ("L", 0, 0, 1000000),
+        ("L", 1, 0, 1000000),
+        ("L", 1, 2, 750000),
+        ("R", 0, 1, 1000000),
+    )
+    assert (p.width_left, p.width_right, p.height) == (2, 1, 3)
+    for bad in (
+        "",
+        "L:0,0,1|R:0,0,1",
+        "L:1,0,1;2,0,1|R:0,0,1;0,1,1",
+        "L:0,0,1;0,0,1|R:0,0,1;1,0,1",
+    ):
+        with pytest.raises(LayoutKeyError):
+            parse_key(bad)
+
+
+def test_theta_code_folds_minus_pi() -> None:
+    assert theta_code(math.pi) == 3141593
+    assert theta_code(-math.pi + 1e-8) == 3141593
+    assert theta_code(0.1234564) == 123456
+    assert theta_code(-0.1234566) == -123457
+
+
+def test_content_hashes() -> None:
+    a = parse_kit({"lx": 25, "ly": 25, "radii": [1.0, 0.75]})
+    b = parse_kit({"lx": 25.0, "ly": 25.0, "radii": [0.75, 1.0], "sigma_min": 25})
+    assert kit_hash(a) == kit_hash(b)
+    assert kit_hash(a) != kit_hash(parse_kit({"lx": 25, "ly": 25, "radii": [1.0]}))
+    assert revision_hash(rectangle("a")) == revision_hash(rectangle("b"))  # not the name
+    assert revision_hash(rectangle("a")) != revision_hash(rectangle("a", w=101))
+
+
+def test_settings_precedence(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(ENV_VAR, raising=False)
+    assert database_url() == default_database_url()
+    assert default_database_url().startswith("sqlite:///")
+    assert database_url(environ={ENV_VAR: "sqlite:///x.db"}) == "sqlite:///x.db"
+    assert database_url("sqlite:///y.db", environ={ENV_VAR: "sqlite:///x.db"}) == "sqlite:///y.db"
+
+
+def test_unsupported_urls() -> None:
+    with pytest.raises(StoreURLError, match="psycopg 3"):
+        make_engine("postgresql+psycopg2://u@h/d")
+    with pytest.raises(StoreURLError, match="unsupported"):
+        make_engine("mysql://u@h/d")
+
+
+def test_validation_names_configuration_and_field() -> None:
+    good = configuration(K1, 0.5)
+    cases = [
+        ({**good, "type": "II"}, "does not match key"),
+        ({**good, "theta": float("nan")}, "theta must be finite"),
+        ({**good, "theta": 4.0}, "outside"),
+        ({**good, "x": "1.0"}, "x must be a number"),
+        ({**good, "key": "L:0,0|R:"}, "layout key"),
+        ({**good, "pegs": good["pegs"][:3]}, "4 pegs"),
+        ({**good, "u": [0.1, 0.2]}, "u must be a list of 4"),
+        ({**good, "lambda": [1, 2, 3, float("inf")]}, r"lambda\[3\] must be finite"),
+        ({**good, "pegs": [{**good["pegs"][0], "radius": 0.5}, *good["pegs"][1:]]}, "match key"),
+        ({**good, "pegs": [{**good["pegs"][0], "edge": -1}, *good["pegs"][1:]]}, "edge"),
+    ]
+    for bad, message in cases:
+        with pytest.raises(IngestError, match=message) as exc:
+            ingest.prepare_chunk([good, good, bad], first_index=10)
+        assert "configuration 12" in str(exc.value)
+
+
+# ----------------------------------------------------------------- unit (rolled back)
+
+
+def test_round_trip(session: Session) -> None:
+    part = rectangle("bracket")
+    result = hand_result(part)
+    rev_id, kit_id, run_id = _run(session)
+    stats = ingest_chunk(session, run_id, copy.deepcopy(result["configurations"]))
+    assert (stats.received, stats.inserted, stats.layouts_inserted) == (5, 5, 3)
+    info = finish_run(session, run_id, expected=fixture_counts(session, rev_id, kit_id))
+    assert info.status == "completed"
+    assert info.counts is not None and info.counts.to_dict() == result["counts"]
+    assert load_result(session, rev_id, kit_id) == result
+    assert integrity_problems(session).ok
+
+
+def test_pose_and_pattern_columns(session: Session) -> None:
+    rev_id, kit_id, run_id = _run(session)
+    ingest_chunk(session, run_id, [configuration(K3, -0.5, u=[0.1, 0.2, 0.3, 0.4])])
+    lay = session.scalars(select(LayoutRow)).one()
+    assert (lay.key, lay.type, lay.kit_id) == (K3, "II", kit_id)
+    assert (lay.p3_i, lay.p3_j, lay.p3_r, lay.p4_i, lay.p4_j) == (1, 2, 750000, 0, 1)
+    row = session.scalars(select(ConfigurationRow)).one()
+    assert (row.theta_urad, row.theta, row.part_revision_id) == (-500000, -0.5, rev_id)
+    assert (row.e1, row.e4, row.u3, row.lambda1) == (0, 3, 0.3, None)
+
+
+def test_idempotent_reingest(session: Session) -> None:
+    configs = synthetic_configurations(300, seed=3)
+    _, _, run_id = _run(session)
+    first = ingest_chunk(session, run_id, configs)
+    before = (_count(session, ConfigurationRow), _count(session, LayoutRow))
+    again = ingest_chunk(session, run_id, configs)
+    assert first.inserted == 300 and again.inserted == 0 and again.layouts_inserted == 0
+    assert (_count(session, ConfigurationRow), _count(session, LayoutRow)) == before
+    # overlapping chunk, and duplicates within one chunk
+    half = ingest_chunk(session, run_id, configs[150:] + configs[:10] + configs[:10])
+    assert half.inserted == 0
+    assert _count(session, ConfigurationRow) == 300
+
+
+def test_same_pose_rounds_to_one_configuration(session: Session) -> None:
+    _, _, run_id = _run(session)
+    st = ingest_chunk(session, run_id, [configuration(K1, 0.3), configuration(K1, 0.3 + 2e-7)])
+    assert st.inserted == 1
+    st = ingest_chunk(session, run_id, [configuration(K1, math.pi), configuration(K1, -3.14159265)])
+    assert st.inserted == 1  # -pi folds onto pi
+
+
+def test_peg_order_is_normalised_with_u_and_lambda(session: Session) -> None:
+    rev_id, kit_id, run_id = _run(session)
+    c = configuration(K2, 0.7, u=[0.1, 0.2, 0.3, 0.4], **{"lambda": [1.0, 2.0, 3.0, 4.0]})
+    shuffled = copy.deepcopy(c)
+    order = [3, 0, 2, 1]
+    shuffled["pegs"] = [c["pegs"][q] for q in order]
+    shuffled["u"] = [c["u"][q] for q in order]
+    shuffled["lambda"] = [c["lambda"][q] for q in order]
+    ingest_chunk(session, run_id, [shuffled])
+    assert load_result(session, rev_id, kit_id)["configurations"] == [c]
+
+
+def test_bad_configuration_stores_nothing(session: Session) -> None:
+    _, _, run_id = _run(session)
+    configs = synthetic_configurations(50, seed=4)
+    configs[25] = {**configs[25], "gap_x": None}
+    with pytest.raises(IngestError, match="configuration 25: gap_x"):
+        ingest_chunk(session, run_id, configs)
+    assert _count(session, ConfigurationRow) == 0 and _count(session, LayoutRow) == 0
+
+
+def test_chunk_failing_half_way_rolls_back(
+    session: Session, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    _, _, run_id = _run(session)
+    kept = ingest_chunk(session, run_id, synthetic_configurations(20, seed=5))
+    assert kept.inserted == 20
+
+    def boom(conn: Any) -> None:  # after both merges: layouts and configurations written
+        assert _count(session, ConfigurationRow) > 20
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(ingest, "_clear_staging", boom)
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        ingest_chunk(session, run_id, synthetic_configurations(40, seed=6))
+    assert _count(session, ConfigurationRow) == 20
+    layouts = session.scalar(select(func.count(func.distinct(ConfigurationRow.layout_id))))
+    assert _count(session, LayoutRow) == layouts
+
+
+def test_unknown_run(session: Session) -> None:
+    with pytest.raises(IngestError, match="run 999999 does not exist"):
+        ingest_chunk(session, 999999, [configuration(K1, 0.1)])
+
+
+def test_register_is_idempotent_and_tracks_current_revision(session: Session) -> None:
+    a = register_part_revision(session, rectangle("p"))
+    b = register_part_revision(session, rectangle("p", w=120))
+    c = register_part_revision(session, rectangle("p"))
+    assert a.created and b.created and not c.created and a.id == c.id != b.id
+    from db.queries import current_revision_id
+
+    assert current_revision_id(session, "p") == a.id
+    assert register_kit(session, kit()) == register_kit(session, kit())
+
+
+def test_metrics(session: Session) -> None:
+    _, _, run_id = _run(session)
+    ingest_chunk(session, run_id, [configuration(K1, 0.1)])
+    cid = session.scalars(select(ConfigurationRow.id)).one()
+    m = [
+        Metric(cid, "F_ball", 2.5, None, [1.0, 0.0, 0.0], [0.1, 0.2, 0.3, 0.4]),
+        Metric(cid, "F_task", 3.5, {"mu": 0.2, "wrenches": [[1, 0, 0]]}),
+    ]
+    assert store_metrics(session, m) == 2
+    assert store_metrics(session, m) == 0
+
+
+def test_delete_part_revision(session: Session) -> None:
+    rev_id, _, run_id = _run(session)
+    ingest_chunk(session, run_id, synthetic_configurations(30, seed=8))
+    delete_part_revision(session, rev_id)
+    assert _count(session, ConfigurationRow) == 0
+    assert _count(session, RunRow) == 0 and _count(session, PartRevisionRow) == 0
+
+
+# ----------------------------------------------------------------- committed (own db)
+
+
+def test_store_result_and_already_planned(fresh_url: str) -> None:
+    part, k = rectangle("plate"), kit()
+    result = hand_result(part)
+    assert find_completed_run(fresh_url, part, k) is None
+    with open_store(fresh_url) as store:
+        out = store_result(store, part, k, result, chunk_size=2)
+        assert not out.already_planned and out.inserted == 5
+        assert out.run.status == "completed" and out.run.counts is not None
+        assert out.run.counts.to_dict() == result["counts"]
+        again = store_result(store, part, k, result)
+        assert again.already_planned and again.run.id == out.run.id
+        found = find_completed_run(store, part, k)
+        assert found is not None and found.id == out.run.id
+        # a changed part is a new revision: not planned
+        assert find_completed_run(store, rectangle("plate", w=99), k) is None
+        with store.session() as s:
+            assert load_result(s, out.revision_id, out.kit_id) == result
+    assert find_completed_run(fresh_url, part, k) is not None
+
+
+def test_store_result_validates_everything_first(fresh_url: str) -> None:
+    part, k = rectangle("plate"), kit()
+    result = hand_result(part)
+    result["configurations"][4]["pegs"][0]["jaw"] = "X"
+    with pytest.raises(IngestError, match="configuration 4"):
+        store_result(fresh_url, part, k, result, chunk_size=2)
+    with open_store(fresh_url) as store, store.session() as s:
+        assert _count(s, ConfigurationRow) == 0 and _count(s, RunRow) == 0
+    other_kit = parse_kit({"lx": 20, "ly": 20, "radii": [1.0]})
+    with pytest.raises(IngestError, match="not the kit given"):
+        store_result(fresh_url, part, other_kit, hand_result(part))
+
+
+def test_store_result_count_mismatch_fails_the_run(fresh_url: str) -> None:
+    part, k = rectangle("plate"), kit()
+    result = hand_result(part)
+    result["counts"]["configurations"] += 1
+    with pytest.raises(StoreError, match="differ"):
+        store_result(fresh_url, part, k, result)
+    assert find_completed_run(fresh_url, part, k) is None
+    with open_store(fresh_url) as store, store.session() as s:
+        assert s.scalars(select(RunRow.status)).all() == ["failed"]
+
+
+def test_failed_chunk_on_engine_keeps_earlier_chunks(
+    fresh_url: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    engine: Engine = make_engine(fresh_url)
+    try:
+        with Session(engine) as s, s.begin():
+            _, _, run_id = _run(s)
+        configs = synthetic_configurations(60, seed=9)
+        calls = {"n": 0}
+        real = ingest._clear_staging
+
+        def second_fails(conn: Any) -> None:
+            calls["n"] += 1
+            if calls["n"] == 2:
+                raise RuntimeError("half way")
+            real(conn)
+
+        monkeypatch.setattr(ingest, "_clear_staging", second_fails)
+        with pytest.raises(RuntimeError, match="half way"):
+            ingest_chunks(engine, run_id, [configs[:30], configs[30:]])
+        with Session(engine) as s:
+            assert _count(s, ConfigurationRow) == 30
+            assert integrity_problems(s).ok
+        monkeypatch.setattr(ingest, "_clear_staging", real)
+        st = ingest_chunks(engine, run_id, [configs[:30], configs[30:]])
+        assert (st.received, st.inserted) == (60, 30)
+    finally:
+        engine.dispose()
+
+
+def test_open_store_needs_migrations(tmp_path: Any) -> None:
+    url = f"sqlite:///{tmp_path / 'empty.sqlite3'}"
+    with pytest.raises(StoreError, match="fixvise db upgrade"):
+        open_store(url)
+    open_store(url, migrate_schema=True).close()
+    open_store(url).close()
+
+
+def test_open_store_default_migrates(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    url = default_database_url()
+    assert str(tmp_path) in url
+    with open_store() as store:
+        assert store.engine.url.database is not None
+        out = store_result(store, rectangle("d"), kit(), hand_result(rectangle("d")))
+        assert out.run.status == "completed"
+    assert find_completed_run(None, rectangle("d"), kit()) is not None
+
+
+def test_units_conversion_in_load_result(session: Session) -> None:
+    from enumerator.model import parse_part
+
+    part = parse_part({"name": "inch", "units": "in", "outer": [[0, 0], [4, 0], [4, 2], [0, 2]]})
+    rev = register_part_revision(session, part)
+    kit_id = register_kit(session, kit())
+    run_id = start_run(session, rev.id, kit_id)
+    ingest_chunk(session, run_id, [configuration(K1, 0.1)])
+    out = load_result(session, rev.id, kit_id)
+    assert out["units"] == "mm" and out["geometry"]["outer"][1] == pytest.approx([101.6, 0.0])
+
+
+def test_result_of_helper_counts() -> None:
+    r = result_of(rectangle("x"), kit(), [configuration(K1, 0.1), configuration(K3, 0.2)])
+    assert r["counts"] == {"fixtures": 2, "type_i": 1, "type_ii": 1, "configurations": 2}
