@@ -1,0 +1,232 @@
+"""``fixvise family``: shared fixtures and a minimum changeover plan for a part family.
+
+``fixvise family shared`` lists the fixtures (a layout key with one placement, SPEC 6)
+that hold every part, best worst case first; ``fixvise family plan`` gives the fewest
+fixtures that hold every fixturable part, the order that moves the fewest pegs, and the
+parts no fixture holds. Both enumerate each part with the kit (or read its enumeration
+result), compute the chosen metric and hand the results to :mod:`ranking.family`.
+With ``--json`` both print the same document ``{"shared": [...], "plan": {...}}``.
+
+Stored parts (``--db URL --family NAME``) are not offered yet: the store (``db/``)
+has not landed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from fixvise.commands.enumerate_cmd import enumerate_part
+from fixvise.io import load_json, load_kit
+from ranking.family import DEFAULT_TIME_LIMIT, Family, Fixture, Plan, family_from_results
+from ranking.metrics import METRICS
+
+EXAMPLES = """examples:
+  fixvise family shared --kit kit.json bracket-41.json bracket-47.json
+  fixvise family shared --kit kit.json a.json b.json --metric ball --json
+  fixvise family plan --kit kit.json a.json b.json c.json
+  fixvise family plan --kit kit.json a.result.json b.result.json --json
+
+PART.json is a part (SPEC 8), or an enumeration result of that part with this kit
+(fixvise enumerate --out), which is then not enumerated again.
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "family",
+        help="shared fixtures and a minimum changeover plan for a part family (SPEC 6)",
+        description="Plan a family of parts with one kit: the fixtures that hold every "
+        "part, and the fewest fixtures that hold them all, in the order that moves the "
+        "fewest pegs.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    fam = p.add_subparsers(dest="family_command", metavar="QUERY", required=True)
+    for name, helptext, func in (
+        ("shared", "fixtures that hold every part, best worst case first", run_shared),
+        ("plan", "fewest fixtures for all parts, peg moves, unfixturable parts", run_plan),
+    ):
+        q = fam.add_parser(
+            name,
+            help=helptext,
+            description=helptext,
+            epilog=EXAMPLES,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        q.add_argument("parts", nargs="+", metavar="PART.json", help="parts or results")
+        q.add_argument("--kit", required=True, metavar="KIT.json", help="fixture kit (SPEC 8)")
+        q.add_argument(
+            "--metric",
+            choices=list(METRICS),
+            default="com",
+            help="quality metric, lower is better (default com)",
+        )
+        q.add_argument(
+            "--task", metavar="T.json", help="task wrenches for --metric task (part frame)"
+        )
+        q.add_argument(
+            "--method",
+            choices=["reference", "fast"],
+            default="reference",
+            help="enumerator for parts (default reference)",
+        )
+        q.add_argument(
+            "--time-limit",
+            type=float,
+            default=DEFAULT_TIME_LIMIT,
+            metavar="S",
+            help=f"seconds for the exact set cover (default {DEFAULT_TIME_LIMIT:g}); "
+            "then a greedy plan with its bound",
+        )
+        q.add_argument("--top", type=int, default=10, metavar="N", help="table rows (default 10)")
+        q.add_argument("--json", action="store_true", help="print the JSON document")
+        q.set_defaults(func=func)
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def load_inputs(paths: Sequence[str], kit: Kit) -> list[Part | dict[str, Any]]:
+    """Parse every input before computing anything (SPEC 7): parts or results."""
+    out: list[Part | dict[str, Any]] = []
+    for path in paths:
+        data = load_json(path, "part")
+        if isinstance(data, dict) and "configurations" in data:
+            where = f"result file {path!r}"
+            if parse_kit(data.get("kit"), where=f"{where}: kit") != kit:
+                raise InputError(f"{where} was planned with another kit than --kit")
+            out.append(data)
+        else:
+            out.append(parse_part(data, where=f"part file {path!r}"))
+    names = [x.name if isinstance(x, Part) else x.get("part") for x in out]
+    dup = sorted({str(n) for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"part names must be distinct in a family: {', '.join(dup)}")
+    return out
+
+
+def build_family(args: argparse.Namespace) -> Family:
+    kit = load_kit(args.kit)
+    if args.task and args.metric != "task":
+        raise InputError("--task is given but --metric is not task")
+    task = load_json(args.task, "task") if args.task else None
+    if args.metric == "task" and task is None:
+        raise InputError("--metric task needs --task T.json")
+    if not math.isfinite(args.time_limit) or args.time_limit < 0:
+        raise InputError(f"--time-limit must be a number >= 0, got {args.time_limit}")
+    inputs = load_inputs(args.parts, kit)
+    results = []
+    for item in inputs:
+        if isinstance(item, Part):
+            t0 = time.perf_counter()
+            res = enumerate_part(item, kit, args.method, show=True)
+            c = res["counts"]
+            print(
+                f"{item.name}: {c['fixtures']} fixtures, {c['configurations']} configurations "
+                f"in {time.perf_counter() - t0:.1f} s",
+                file=sys.stderr,
+            )
+            results.append(res)
+        else:
+            results.append(item)
+    return family_from_results(results, args.metric, task, kit=kit)
+
+
+# --------------------------------------------------------------------------- text
+
+
+def _v(x: float | None) -> str:
+    return f"{x:.6g}" if x is not None and math.isfinite(x) else "-"
+
+
+def fixture_table(f: Fixture, names: Sequence[str] | None, metric: str) -> list[str]:
+    keep = None if names is None else set(names)
+    lines = [
+        f"    {'part':<20} {'theta':>10} {'x':>10} {'y':>10} {'gap_x':>10} "
+        f"{'sigma':>10} {'F_' + metric:>10}"
+    ]
+    for h in f.parts:
+        if keep is not None and h.part not in keep:
+            continue
+        lines.append(
+            f"    {h.part:<20} {h.theta:>+10.6f} {h.x:>10.4f} {h.y:>10.4f} {h.gap_x:>10.4f} "
+            f"{h.sigma:>10.4f} {_v(h.metric):>10}"
+        )
+    return lines
+
+
+def shared_text(fam: Family, top: int) -> str:
+    shared = fam.shared()
+    n = len(fam.parts)
+    lines = [
+        f"{n} part(s), metric F_{fam.metric} (lower is better); {len(fam.fixtures)} fixture(s) "
+        f"hold at least one part, {len(shared)} hold all {n}"
+    ]
+    for k, f in enumerate(shared[: max(top, 0)], 1):
+        span = f"m={f.m}" if f.m == f.m_max else f"m={f.m} (same up to m={f.m_max})"
+        lines.append(f"{k:>3}. worst {_v(f.worst)}  {span}  {f.key}")
+        lines += fixture_table(f, None, fam.metric)
+    if len(shared) > top:
+        lines.append(f"... {len(shared) - top} more (--top N)")
+    if not shared:
+        lines.append("no fixture holds every part; see 'fixvise family plan'")
+    bad = fam.unfixturable()
+    for name, reason in bad:
+        lines.append(f"cannot be fixtured: {name}: {reason}")
+    return "\n".join(lines)
+
+
+def plan_text(fam: Family, plan: Plan) -> str:
+    lines = [
+        f"plan for {len(fam.parts)} part(s), metric F_{fam.metric}: {plan.cover.status}; "
+        f"worst part {_v(plan.worst())}",
+        f"order: {plan.order.moves} peg move(s) between fixtures ({plan.order.method})",
+    ]
+    for k, f in enumerate(plan.fixtures):
+        names = plan.parts_of(k)
+        lines.append(f"fixture {k + 1}: worst {_v(f.to_dict(names)['worst'])}  m={f.m}  {f.key}")
+        lines += fixture_table(f, names, fam.metric)
+    if plan.moves:
+        lines.append("operator moves:")
+        lines += [f"  {mv.text()}" for mv in plan.moves]
+    for name, reason in plan.unfixturable:
+        lines.append(f"cannot be fixtured: {name}: {reason}")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- run
+
+
+def _emit_json(fam: Family, plan: Plan) -> None:
+    doc = {"shared": [f.to_dict() for f in fam.shared()], "plan": plan.to_dict()}
+    json.dump(doc, sys.stdout, indent=1, allow_nan=False)
+    sys.stdout.write("\n")
+
+
+def run_shared(args: argparse.Namespace) -> int:
+    fam = build_family(args)
+    if args.json:
+        plan = fam.plan(args.time_limit)
+        print(plan.cover.status, file=sys.stderr)
+        _emit_json(fam, plan)
+    else:
+        print(shared_text(fam, args.top))
+    return 0
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    fam = build_family(args)
+    plan = fam.plan(args.time_limit)
+    if args.json:
+        print(plan.cover.status, file=sys.stderr)
+        _emit_json(fam, plan)
+    else:
+        print(plan_text(fam, plan))
+    return 0

@@ -1,0 +1,1091 @@
+"""Shared fixtures across a part family and a minimum changeover plan (SPEC 6).
+
+Pure: enumeration results (SPEC 8 dictionaries, ranked or not) and arrays in, frozen
+dataclasses, JSON-ready dictionaries and pandas DataFrames out. Nothing here reads a
+store or starts a job; a store that wants these queries hands over result dictionaries
+(or builds :class:`PartConfigs` from its rows).
+
+Terms (SPEC 6)
+--------------
+A *fixture* is ``(K, m)``: a layout key ``K`` (SPEC 3) and a placement ``m`` of its two
+patterns on the plates. With the V7 gap ``g`` of a configuration of part ``p`` with key
+``K`` (min x of the right peg centres minus max x of the left peg centres, in the key
+frame: a left centre is at ``i*lx``, a right centre at ``gap_x + i*lx``), the jaw
+separation is ``sigma = g - m*lx``; ``0 <= m <= M = (nx - wL) + (nx - wR)`` on bounded
+plates, any ``m >= 0`` on unbounded ones. ``(K, m)`` holds ``p`` when some configuration
+of ``p`` with key ``K`` has ``sigma`` in ``[sigma_min, sigma_max]`` (each bound within the
+part's ``eps = 1e-9 D``, SPEC 5); the part then uses the best such configuration by the
+chosen metric (lower is better; a configuration the metric could not rank counts as
+infinitely bad but still holds). A fixture's quality ``worst`` is the worst of its parts'
+metrics.
+
+Placements, exactly. A configuration with gap ``g`` can be used at the integer
+placements ``lo <= m <= hi`` with ``hi = floor((g - sigma_min) / lx)``: ``sigma_min``
+bounds ``m`` from above, so even on unbounded plates only finitely many placements hold
+anything. Along ``m`` the set of usable configurations, hence the held parts, their
+poses and metrics, is piecewise constant and changes only where some configuration's
+interval starts or ends. :func:`key_fixtures` returns one :class:`Fixture` per maximal
+run ``m .. m_max`` of placements with the same configuration for every part (runs that
+hold nothing are dropped): every placement of the run holds the same parts with the same
+poses and metrics, only ``sigma`` differs. ``Fixture.m`` is the *smallest* placement of
+its run (the widest jaw separation); ``m_max`` the largest. No placement outside the runs
+holds any part, so this is exact on bounded and unbounded plates alike.
+
+Plan. :func:`solve_cover` is the exact set cover: fewest fixtures (MILP with HiGHS,
+``scipy.optimize.milp``), then, among plans with that count, the smallest worst part
+metric where each part runs on the best chosen fixture that holds it (a second MILP,
+bottleneck form, on metric ranks). A time limit covers both; when the first MILP does not
+finish, the better of its incumbent and a greedy cover is returned with a proven lower
+bound on the count. :func:`order_by_moves` orders the plan's fixtures to minimise peg
+moves between consecutive fixtures (SPEC 6: holes, with their peg radius, used by one
+layout and not the other, both in their key frames); exact up to
+:data:`EXACT_ORDER_LIMIT` fixtures, a heuristic beyond.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from itertools import pairwise, permutations
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import Bounds, LinearConstraint, linprog, milp
+from scipy.sparse import coo_matrix, csr_matrix
+
+from enumerator.model import InputError, Kit, parse_kit
+from ranking.contacts import contacts_from_result
+from ranking.metrics import METRICS, compute_metrics
+from ranking.task import parse_task
+
+RADIUS_SCALE = 1_000_000  # key radii are in millionths of the length unit (SPEC 3)
+LENGTH_REL = 1e-9  # SPEC 5: eps = 1e-9 * D
+EXACT_ORDER_LIMIT = 12  # fixtures up to which the peg-move order is exact
+DEFAULT_TIME_LIMIT = 30.0  # seconds for the set-cover MILPs together
+
+# --------------------------------------------------------------------------- layouts
+
+
+@dataclass(frozen=True, order=True)
+class Peg:
+    """One peg of a layout in its key frame: jaw ``L``/``R``, pattern hole, radius."""
+
+    jaw: str
+    i: int
+    j: int
+    r: int  # radius in millionths (the key's ``R``)
+
+    @property
+    def radius(self) -> float:
+        return self.r / RADIUS_SCALE
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"jaw": self.jaw, "i": self.i, "j": self.j, "radius": self.radius}
+
+    def __str__(self) -> str:
+        return f"{self.jaw}({self.i},{self.j}) r={self.radius:g}"
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The pegs of a key (SPEC 3) in its key frame."""
+
+    key: str
+    left: tuple[Peg, ...]
+    right: tuple[Peg, ...]
+
+    @property
+    def pegs(self) -> frozenset[Peg]:
+        return frozenset(self.left + self.right)
+
+    @property
+    def w_left(self) -> int:
+        """Column span ``wL`` of the left pattern."""
+        return max(p.i for p in self.left) - min(p.i for p in self.left) + 1
+
+    @property
+    def w_right(self) -> int:
+        return max(p.i for p in self.right) - min(p.i for p in self.right) + 1
+
+    def placements(self, kit: Kit) -> int | None:
+        """``M = (nx - wL) + (nx - wR)``; ``None`` on unbounded plates, -1 if it cannot fit."""
+        if kit.nx is None:
+            return None
+        if self.w_left > kit.nx or self.w_right > kit.nx:
+            return -1
+        return (kit.nx - self.w_left) + (kit.nx - self.w_right)
+
+
+def parse_key(key: str) -> Layout:
+    """The layout of a key string ``L:i,j,R;...|R:i,j,R;...``; bad keys are bad input."""
+    if not isinstance(key, str):
+        raise InputError(f"layout key must be a string, got {key!r}")
+    try:
+        left_s, right_s = key.split("|")
+        if not (left_s.startswith("L:") and right_s.startswith("R:")):
+            raise ValueError
+        sides: list[tuple[Peg, ...]] = []
+        for jaw, text in (("L", left_s[2:]), ("R", right_s[2:])):
+            pegs = []
+            for triple in text.split(";"):
+                i, j, r = (int(v) for v in triple.split(","))
+                if r <= 0:
+                    raise ValueError
+                pegs.append(Peg(jaw, i, j, r))
+            sides.append(tuple(pegs))
+    except ValueError:
+        raise InputError(
+            f"malformed layout key {key!r} (SPEC 3: 'L:i,j,R;...|R:i,j,R;...')"
+        ) from None
+    left, right = sides
+    if len(left) + len(right) != 4 or not left or not right:
+        raise InputError(f"layout key {key!r} must have four pegs on both jaws")
+    return Layout(key, left, right)
+
+
+def peg_moves(a: str, b: str) -> tuple[tuple[Peg, ...], tuple[Peg, ...]]:
+    """Pegs to remove and to insert to change layout ``a`` into ``b`` (SPEC 6).
+
+    Both layouts are taken in their key frames; a hole counts when it is used by one
+    layout and not the other. A hole used by both with pegs of different radii counts
+    twice (remove one peg, insert the other): the hole-with-its-peg is what differs.
+    """
+    pa, pb = parse_key(a).pegs, parse_key(b).pegs
+    return tuple(sorted(pa - pb)), tuple(sorted(pb - pa))
+
+
+def peg_move_count(a: str, b: str) -> int:
+    remove, insert = peg_moves(a, b)
+    return len(remove) + len(insert)
+
+
+# --------------------------------------------------------------------------- part data
+
+
+@dataclass(frozen=True)
+class PartConfigs:
+    """The configurations of one part, as arrays, with one metric (SPEC 8 result).
+
+    ``metric`` is ``inf`` where the metric could not rank a configuration. ``gap`` is
+    the V7 gap from the pegs (not ``gap_x``). ``eps`` is the part's length tolerance.
+    """
+
+    name: str
+    key: tuple[str, ...]
+    theta: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    gap_x: np.ndarray
+    gap: np.ndarray
+    metric: np.ndarray
+    eps: float
+    kit: Kit
+
+    def __len__(self) -> int:
+        return len(self.key)
+
+
+def _num(value: Any, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"{what} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{what} must be finite, got {value!r}")
+    return v
+
+
+def _diameter(geometry: Any, where: str) -> float:
+    if not isinstance(geometry, Mapping) or not isinstance(geometry.get("outer"), list):
+        raise InputError(f"{where}: 'geometry' must be a part object with an 'outer' loop")
+    loops = [geometry["outer"], *(geometry.get("holes") or [])]
+    try:
+        pts = np.array([v for lp in loops for v in lp], dtype=float).reshape(-1, 2)
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: geometry vertices must be [x, y] numbers") from None
+    if len(pts) < 3 or not np.isfinite(pts).all():
+        raise InputError(f"{where}: geometry needs at least 3 finite vertices")
+    d = pts[:, None, :] - pts[None, :, :]
+    return float(np.sqrt((d**2).sum(-1)).max())
+
+
+def _is_ranked(result: Mapping[str, Any], metric: str) -> bool:
+    configs = result.get("configurations")
+    if not isinstance(configs, list):
+        return False
+    return all(
+        isinstance(c, Mapping)
+        and isinstance(c.get("metrics"), Mapping)
+        and isinstance(c["metrics"].get(metric), Mapping)
+        for c in configs
+    )
+
+
+def part_configs(
+    result: Mapping[str, Any], metric: str = "com", task: Any = None, mu: float = 0.0
+) -> PartConfigs:
+    """Arrays of one enumeration result with the values of ``metric``.
+
+    A result whose configurations already carry ``metrics[metric]`` (``fixvise rank``
+    output, or any ranked result) is used as it is; otherwise the metric is computed
+    here (:func:`ranking.compute_metrics`; ``task`` is the task JSON for the task
+    metric). Arrays are in the result's configuration order.
+    """
+    if metric not in METRICS:
+        raise InputError(f"unknown metric {metric!r} (choose from {', '.join(METRICS)})")
+    if not isinstance(result, Mapping):
+        raise InputError(f"result: expected a JSON object, got {type(result).__name__}")
+    name = result.get("part")
+    if not isinstance(name, str) or not name:
+        raise InputError("result: 'part' must be the part's name")
+    where = f"result of part {name!r}"
+    for k in ("kit", "geometry", "configurations"):
+        if k not in result:
+            raise InputError(f"{where}: missing {k!r}")
+    kit = parse_kit(result["kit"], where=f"{where}: kit")
+    eps = LENGTH_REL * _diameter(result["geometry"], where)
+    values: np.ndarray | None = None
+    if not _is_ranked(result, metric):
+        cs, _ = contacts_from_result(result)
+        wrenches = None if task is None else parse_task(task, cs.o, cs.rho)
+        res = compute_metrics(cs, [metric], wrenches, mu)[metric]
+        values = np.where(res.ok, res.value, np.inf) if len(cs) else np.zeros(0)
+    configs = result["configurations"]
+    n = len(configs)
+    keys: list[str] = []
+    arr = np.zeros((6, n))
+    for q, cfg in enumerate(configs):
+        w = f"{where}: configuration {q}"
+        for k in ("key", "theta", "x", "y", "gap_x", "pegs"):
+            if k not in cfg:
+                raise InputError(f"{w}: missing {k!r}")
+        layout = parse_key(cfg["key"])
+        keys.append(layout.key)
+        theta, x, y, gap_x = (_num(cfg[k], f"{w}: {k}") for k in ("theta", "x", "y", "gap_x"))
+        pegs = cfg["pegs"]
+        if not isinstance(pegs, list) or len(pegs) != 4:
+            raise InputError(f"{w}: 'pegs' must list four pegs")
+        left: list[float] = []
+        right: list[float] = []
+        for t, peg in enumerate(pegs):
+            if not isinstance(peg, Mapping) or peg.get("jaw") not in ("L", "R"):
+                raise InputError(f"{w}: peg {t} needs 'jaw' 'L' or 'R'")
+            i = _num(peg.get("i"), f"{w}: peg {t} i")
+            (right if peg["jaw"] == "R" else left).append(i * kit.lx)
+        if not left or not right:
+            raise InputError(f"{w}: pegs must stand on both jaws")
+        gap = (gap_x + min(right)) - max(left)
+        if values is not None:
+            m = float(values[q])
+        else:
+            value = cfg["metrics"][metric].get("value")
+            m = math.inf if value is None else _num(value, f"{w}: metric {metric}")
+        arr[:, q] = (theta, x, y, gap_x, gap, m)
+    return PartConfigs(
+        name,
+        tuple(keys),
+        theta=arr[0],
+        x=arr[1],
+        y=arr[2],
+        gap_x=arr[3],
+        gap=arr[4],
+        metric=arr[5],
+        eps=eps,
+        kit=kit,
+    )
+
+
+# --------------------------------------------------------------------------- fixtures
+
+
+@dataclass(frozen=True)
+class Held:
+    """How a fixture holds one part: its configuration (index in the result), pose, sigma."""
+
+    part: str
+    config: int
+    theta: float
+    x: float
+    y: float
+    gap_x: float
+    gap: float
+    sigma: float
+    metric: float  # inf: the metric could not rank this configuration
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "theta": self.theta,
+            "x": self.x,
+            "y": self.y,
+            "gap_x": self.gap_x,
+            "sigma": self.sigma,
+            "metric": _finite(self.metric),
+        }
+
+
+def _finite(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+@dataclass(frozen=True)
+class Fixture:
+    """A key with the run of placements ``m .. m_max`` that use the same configurations."""
+
+    key: str
+    m: int
+    m_max: int
+    parts: tuple[Held, ...]  # in family order
+
+    @property
+    def worst(self) -> float:
+        return max(h.metric for h in self.parts)
+
+    @property
+    def names(self) -> frozenset[str]:
+        return frozenset(h.part for h in self.parts)
+
+    def held(self, name: str) -> Held | None:
+        return next((h for h in self.parts if h.part == name), None)
+
+    def to_dict(self, only: Iterable[str] | None = None) -> dict[str, Any]:
+        """``{"key", "m", "worst", "parts"}`` (SPEC 6 output), optionally for some parts."""
+        keep = None if only is None else set(only)
+        held = [h for h in self.parts if keep is None or h.part in keep]
+        worst = max((h.metric for h in held), default=math.inf)
+        return {
+            "key": self.key,
+            "m": self.m,
+            "worst": _finite(worst),
+            "parts": {h.part: h.to_dict() for h in held},
+        }
+
+
+def placement_range(gap: float, eps: float, kit: Kit, big_m: int | None) -> tuple[int, int]:
+    """Placements ``lo..hi`` (maybe empty, ``lo > hi``) with sigma = gap - m*lx in range."""
+    hi = math.floor((gap - kit.sigma_min + eps) / kit.lx)
+    lo = 0
+    if math.isfinite(kit.sigma_max):
+        lo = max(0, math.ceil((gap - kit.sigma_max - eps) / kit.lx))
+    if big_m is not None:
+        hi = min(hi, big_m)
+    return lo, hi
+
+
+def key_fixtures(
+    key: str,
+    parts: Sequence[PartConfigs],
+    kit: Kit,
+    members: Sequence[tuple[int, int]] | None = None,
+) -> list[Fixture]:
+    """Every fixture of ``key``: one per maximal run of placements with equal choices.
+
+    ``members``: the (part index, configuration index) pairs with this key, when the
+    caller has grouped them already.
+    """
+    big_m = parse_key(key).placements(kit)
+    if big_m is not None and big_m < 0:
+        return []
+    if members is None:
+        members = [(pi, q) for pi, pc in enumerate(parts) for q, k in enumerate(pc.key) if k == key]
+    # (part index, config index, lo, hi)
+    entries: list[tuple[int, int, int, int]] = []
+    for pi, q in members:
+        pc = parts[pi]
+        lo, hi = placement_range(float(pc.gap[q]), pc.eps, kit, big_m)
+        if lo <= hi:
+            entries.append((pi, q, lo, hi))
+    if not entries:
+        return []
+    cuts = sorted({e[2] for e in entries} | {e[3] + 1 for e in entries})
+    runs: list[tuple[int, int, tuple[tuple[int, int], ...]]] = []
+    for start, stop in pairwise(cuts):
+        best: dict[int, int] = {}
+        for pi, q, lo, hi in entries:
+            if lo <= start <= hi:
+                cur = best.get(pi)
+                if cur is None or (parts[pi].metric[q], q) < (parts[pi].metric[cur], cur):
+                    best[pi] = q
+        choice = tuple(sorted(best.items()))
+        if runs and runs[-1][1] == start - 1 and runs[-1][2] == choice:
+            runs[-1] = (runs[-1][0], stop - 1, choice)
+        elif choice:
+            runs.append((start, stop - 1, choice))
+    out = []
+    for m, m_max, choice in runs:
+        held = []
+        for pi, q in choice:
+            pc = parts[pi]
+            held.append(
+                Held(
+                    part=pc.name,
+                    config=q,
+                    theta=float(pc.theta[q]),
+                    x=float(pc.x[q]),
+                    y=float(pc.y[q]),
+                    gap_x=float(pc.gap_x[q]),
+                    gap=float(pc.gap[q]),
+                    sigma=float(pc.gap[q] - m * kit.lx),
+                    metric=float(pc.metric[q]),
+                )
+            )
+        out.append(Fixture(key, m, m_max, tuple(held)))
+    return out
+
+
+def _quality_order(f: Fixture) -> tuple[Any, ...]:
+    return (-len(f.parts), f.worst, f.key, f.m)
+
+
+# --------------------------------------------------------------------------- set cover
+
+
+@dataclass(frozen=True)
+class Cover:
+    """A set cover of the columns of ``held`` by rows (fixtures).
+
+    ``assign[p]`` is the chosen row that column ``p`` uses (its best chosen row by
+    rank); ``worst`` the largest rank so used. ``optimal``: the count is proven minimal;
+    ``quality_optimal``: ``worst`` is proven minimal among covers of that count.
+    ``lower_bound`` is a proven lower bound on the minimal count.
+    """
+
+    chosen: tuple[int, ...]
+    assign: tuple[int, ...]
+    worst: float
+    method: str
+    optimal: bool
+    quality_optimal: bool
+    lower_bound: int
+    seconds: float
+
+    @property
+    def count(self) -> int:
+        return len(self.chosen)
+
+    @property
+    def status(self) -> str:
+        if self.optimal:
+            tie = "worst case optimal" if self.quality_optimal else "worst case not proven"
+            return f"minimum {self.count} fixture(s), proven ({self.method}); {tie}"
+        return (
+            f"{self.count} fixture(s) by {self.method}, not proven minimal: "
+            f"the minimum is at least {self.lower_bound}"
+        )
+
+
+def _assign(held: np.ndarray, rank: np.ndarray, chosen: Sequence[int]) -> tuple[list[int], float]:
+    sub = np.where(held[list(chosen)], rank[list(chosen)], np.inf)
+    best = sub.argmin(axis=0)
+    assign = [int(chosen[b]) for b in best]
+    worst = float(sub.min(axis=0).max()) if held.shape[1] else 0.0
+    return assign, worst
+
+
+def greedy_cover(held: np.ndarray, rank: np.ndarray) -> list[int]:
+    """Greedy set cover: most new columns first, then the best worst rank among them."""
+    _n_rows, n_cols = held.shape
+    uncovered = np.ones(n_cols, dtype=bool)
+    chosen: list[int] = []
+    while uncovered.any():
+        gain = (held & uncovered).sum(axis=1)
+        top = int(gain.max())
+        if top == 0:
+            raise ValueError("some column is held by no row")
+        cand = np.flatnonzero(gain == top)
+        worst_new = np.where(held[cand] & uncovered, rank[cand], -np.inf).max(axis=1)
+        pick = int(cand[np.argmin(worst_new)])
+        chosen.append(pick)
+        uncovered &= ~held[pick]
+    return chosen
+
+
+def _harmonic(n: int) -> float:
+    return sum(1.0 / k for k in range(1, n + 1))
+
+
+def _lp_bound(a: csr_matrix, n_rows: int) -> float:
+    res = linprog(
+        np.ones(n_rows), A_ub=-a, b_ub=-np.ones(a.shape[0]), bounds=(0, 1), method="highs"
+    )
+    return float(res.fun) if res.status == 0 else 0.0
+
+
+def solve_cover(
+    held: np.ndarray, rank: np.ndarray, time_limit: float = DEFAULT_TIME_LIMIT
+) -> Cover:
+    """Fewest rows covering every column, then the smallest worst rank (exact MILPs).
+
+    ``held`` (F, P) bool: row ``f`` covers column ``p``; ``rank`` (F, P) quality of that
+    pair, lower is better (only where held). Every column must be covered by some row.
+    Stage 1 minimises the count; stage 2 fixes the count and minimises the largest rank
+    each column gets from its best chosen row (bottleneck MILP with assignment
+    variables). ``time_limit`` (seconds) is shared by both; ``time_limit <= 0`` skips
+    the MILPs (greedy only). Without a proof the result is the better of the MILP's
+    incumbent and the greedy cover, with the best lower bound known (MILP dual bound,
+    LP relaxation, and greedy count / H(largest row)).
+    """
+    t0 = time.monotonic()
+    held = np.asarray(held, dtype=bool)
+    rank = np.asarray(rank, dtype=float)
+    n_rows, n_cols = held.shape
+    if n_cols == 0:
+        return Cover((), (), 0.0, "trivial", True, True, 0, 0.0)
+    if not held.any(axis=0).all():
+        raise ValueError("some column is held by no row")
+    greedy = greedy_cover(held, rank)
+    a = csr_matrix(held.T.astype(float))
+    best: list[int] = greedy
+    method, optimal, bound = "greedy", False, 1
+    if time_limit > 0:
+        res = milp(
+            np.ones(n_rows),
+            constraints=LinearConstraint(a, lb=np.ones(n_cols), ub=np.inf),
+            integrality=np.ones(n_rows),
+            bounds=Bounds(0, 1),
+            options={"time_limit": max(time_limit, 0.01), "disp": False},
+        )
+        if res.x is not None:
+            cand = [int(f) for f in np.flatnonzero(res.x > 0.5)]
+            if len(cand) <= len(best) and held[cand].any(axis=0).all():
+                best, method = cand, "MILP (HiGHS)"
+        if res.status == 0:
+            optimal, bound = True, len(best)
+        else:
+            dual = getattr(res, "mip_dual_bound", None)
+            if dual is not None and math.isfinite(dual):
+                bound = max(bound, math.ceil(dual - 1e-6))
+            method += " (time limit)" if method != "greedy" else ""
+    if not optimal:
+        bound = max(bound, math.ceil(_lp_bound(a, n_rows) - 1e-6))
+        bound = max(bound, math.ceil(len(greedy) / _harmonic(int(held.sum(axis=1).max())) - 1e-9))
+        if bound >= len(best):
+            optimal, bound = True, len(best)
+    k = len(best)
+    quality_optimal = False
+    remaining = time_limit - (time.monotonic() - t0)
+    if optimal and remaining > 0:
+        stage2 = _bottleneck(held, rank, k, remaining)
+        if stage2 is not None:
+            best, quality_optimal = stage2
+    assign, worst = _assign(held, rank, best)
+    used = sorted(set(assign))  # a row no column uses can only be a tie; drop it
+    if len(used) < len(best):  # pragma: no cover - impossible at the minimum count
+        best = used
+    return Cover(
+        tuple(sorted(best)),
+        tuple(assign),
+        worst,
+        method,
+        optimal,
+        quality_optimal and optimal,
+        bound,
+        time.monotonic() - t0,
+    )
+
+
+def _bottleneck(
+    held: np.ndarray, rank: np.ndarray, k: int, time_limit: float
+) -> tuple[list[int], bool] | None:
+    """Rows (exactly ``k``) minimising the largest rank each column gets; None if no answer.
+
+    Variables: x_f (row chosen), y_e (pair e = (f, p) used), z. Constraints: sum x = k;
+    each column uses one pair; y_e <= x_f; rank_e y_e <= z. Minimise z.
+    """
+    n_rows, n_cols = held.shape
+    pf, pp = np.nonzero(held)
+    n_pairs = len(pf)
+    n_var = n_rows + n_pairs + 1
+    iz = n_var - 1
+    ranks = rank[pf, pp]
+    ye = n_rows + np.arange(n_pairs)  # variable index of y_e
+    # row 0: sum x = k; rows 1..P: each column uses one pair;
+    # then y_e - x_f <= 0 and rank_e y_e - z <= 0 for every pair
+    link = 1 + n_cols + np.arange(n_pairs)
+    bott = 1 + n_cols + n_pairs + np.arange(n_pairs)
+    rows = np.concatenate([np.zeros(n_rows), 1 + pp, link, link, bott, bott])
+    cols = np.concatenate([np.arange(n_rows), ye, ye, pf, ye, np.full(n_pairs, iz)])
+    vals = np.concatenate(
+        [
+            np.ones(n_rows),
+            np.ones(n_pairs),
+            np.ones(n_pairs),
+            -np.ones(n_pairs),
+            ranks,
+            -np.ones(n_pairs),
+        ]
+    )
+    r = 1 + n_cols + 2 * n_pairs
+    lb = np.concatenate([[k], np.ones(n_cols), np.full(2 * n_pairs, -np.inf)])
+    ub = np.concatenate([[k], np.ones(n_cols), np.zeros(2 * n_pairs)])
+    a = coo_matrix((vals, (rows, cols)), shape=(r, n_var)).tocsr()
+    c = np.zeros(n_var)
+    c[iz] = 1.0
+    integrality = np.ones(n_var)
+    integrality[iz] = 0
+    upper = np.ones(n_var)
+    upper[iz] = np.inf
+    res = milp(
+        c,
+        constraints=LinearConstraint(a, lb=lb, ub=ub),
+        integrality=integrality,
+        bounds=Bounds(np.zeros(n_var), upper),
+        options={"time_limit": max(time_limit, 0.01), "disp": False},
+    )
+    if res.x is None:
+        return None
+    chosen = [int(f) for f in np.flatnonzero(res.x[:n_rows] > 0.5)]
+    if len(chosen) != k or not held[chosen].any(axis=0).all():
+        return None
+    return chosen, res.status == 0
+
+
+# --------------------------------------------------------------------------- ordering
+
+
+@dataclass(frozen=True)
+class Order:
+    order: tuple[int, ...]
+    moves: int  # total SPEC 6 peg moves between consecutive fixtures
+    exact: bool
+
+    @property
+    def method(self) -> str:
+        return "exact" if self.exact else "heuristic (nearest neighbour + 2-opt)"
+
+
+def order_by_moves(
+    keys: Sequence[str],
+    shifts: Sequence[int] | None = None,
+    exact_limit: int = EXACT_ORDER_LIMIT,
+    brute_limit: int = 8,
+) -> Order:
+    """An order of fixtures minimising the peg moves between consecutive ones (open path).
+
+    ``keys`` the fixtures' layout keys; ``shifts`` their placements ``m``: among orders
+    with equally few peg moves, the smallest total placement change ``|m - m'|`` wins
+    (two placements of one key need no peg moves in key frames, SPEC 6, but the patterns
+    shift on the plates). Up to ``brute_limit`` fixtures every permutation is tried,
+    first in the given order (so ties keep it); up to ``exact_limit`` a Held-Karp
+    dynamic programme is exact; beyond, nearest neighbour from every start improved by
+    2-opt (heuristic; ``Order.exact`` is then False).
+    """
+    n = len(keys)
+    m = list(shifts) if shifts is not None else [0] * n
+    moves = np.array([[peg_move_count(a, b) for b in keys] for a in keys], dtype=np.int64)
+    big = 1 + 2 * (max(m, default=0) - min(m, default=0)) * max(n, 1)
+    cost = moves * big + np.abs(np.subtract.outer(np.array(m), np.array(m)))
+    if n <= 1:
+        return Order(tuple(range(n)), 0, True)
+
+    def length(seq: Sequence[int]) -> int:
+        return int(sum(cost[a, b] for a, b in pairwise(seq)))
+
+    def total(seq: Sequence[int]) -> int:
+        return int(sum(moves[a, b] for a, b in pairwise(seq)))
+
+    if n <= brute_limit:
+        best = min(permutations(range(n)), key=length)
+        return Order(tuple(best), total(best), True)
+    if n <= exact_limit:
+        cl = cost.tolist()
+        full = (1 << n) - 1
+        inf = 1 << 62
+        dp = [[inf] * n for _ in range(1 << n)]
+        for v in range(n):
+            dp[1 << v][v] = 0
+        for mask in range(1, 1 << n):
+            row = dp[mask]
+            for v in range(n):
+                if row[v] >= inf:
+                    continue
+                for w in range(n):
+                    if not mask >> w & 1:
+                        nm = mask | (1 << w)
+                        c = row[v] + cl[v][w]
+                        if c < dp[nm][w]:
+                            dp[nm][w] = c
+        last = min(range(n), key=lambda v: dp[full][v])
+        seq = [last]
+        mask = full
+        while mask != (1 << last):
+            prev_mask = mask & ~(1 << last)
+            prev = next(
+                v
+                for v in range(n)
+                if prev_mask >> v & 1 and dp[prev_mask][v] + cl[v][last] == dp[mask][last]
+            )
+            seq.append(prev)
+            mask, last = prev_mask, prev
+        seq.reverse()
+        return Order(tuple(seq), total(seq), True)
+    best_seq: list[int] | None = None
+    for start in range(n):
+        seq = [start]
+        left = set(range(n)) - {start}
+        while left:
+            nxt = min(left, key=lambda w: (cost[seq[-1], w], w))
+            seq.append(nxt)
+            left.remove(nxt)
+        improved = True
+        while improved:
+            improved = False
+            for i in range(1, n - 1):
+                for j in range(i + 1, n):
+                    cand = seq[:i] + seq[i : j + 1][::-1] + seq[j + 1 :]
+                    if length(cand) < length(seq):
+                        seq, improved = cand, True
+        if best_seq is None or length(seq) < length(best_seq):
+            best_seq = seq
+    assert best_seq is not None
+    return Order(tuple(best_seq), total(best_seq), False)
+
+
+# --------------------------------------------------------------------------- the family
+
+
+@dataclass(frozen=True)
+class Move:
+    """What the operator does before running the parts of ``target``."""
+
+    step: int
+    source: Fixture | None
+    target: Fixture
+    remove: tuple[Peg, ...]
+    insert: tuple[Peg, ...]
+    parts: tuple[str, ...]
+
+    @property
+    def count(self) -> int:
+        return len(self.remove) + len(self.insert)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "step": self.step,
+            "from": None if self.source is None else {"key": self.source.key, "m": self.source.m},
+            "to": {"key": self.target.key, "m": self.target.m},
+            "remove": [p.to_dict() for p in self.remove],
+            "insert": [p.to_dict() for p in self.insert],
+            "pegs_moved": self.count,
+            "parts": list(self.parts),
+        }
+
+    def text(self) -> str:
+        head = (
+            "set up" if self.source is None else f"change from {self.source.key} m={self.source.m}"
+        )
+        acts = [f"remove {p}" for p in self.remove] + [f"insert {p}" for p in self.insert]
+        if self.source is not None and not acts:
+            acts = ["no peg moves"]
+            if self.source.m != self.target.m:
+                acts.append(f"re-place the patterns: m {self.source.m} -> {self.target.m}")
+        return (
+            f"{self.step}. {head} to {self.target.key} m={self.target.m}: "
+            + "; ".join(acts)
+            + f"; then run {', '.join(self.parts)}"
+        )
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A minimum changeover plan: fixtures in operator order, moves, unfixturable parts."""
+
+    fixtures: tuple[Fixture, ...]
+    assignment: Mapping[str, int]  # part -> index into fixtures
+    moves: tuple[Move, ...]
+    unfixturable: tuple[tuple[str, str], ...]
+    cover: Cover
+    order: Order
+
+    def parts_of(self, k: int) -> list[str]:
+        return [p for p, f in self.assignment.items() if f == k]
+
+    def worst(self) -> float:
+        vals = [self.fixtures[f].held(p).metric for p, f in self.assignment.items()]  # type: ignore[union-attr]
+        return max(vals, default=math.inf)
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"fixtures", "moves", "unfixturable"}``; each fixture lists the parts it runs."""
+        return {
+            "fixtures": [f.to_dict(self.parts_of(k)) for k, f in enumerate(self.fixtures)],
+            "moves": [m.to_dict() for m in self.moves],
+            "unfixturable": [{"part": p, "reason": r} for p, r in self.unfixturable],
+        }
+
+
+@dataclass(frozen=True)
+class Family:
+    """A part family planned with one kit and one metric (SPEC 6)."""
+
+    parts: tuple[PartConfigs, ...]
+    kit: Kit
+    metric: str = "com"
+    counts: Mapping[str, int] = field(default_factory=dict)
+
+    @cached_property
+    def fixtures(self) -> tuple[Fixture, ...]:
+        """Every fixture that holds at least one part: most parts, then best, first."""
+        groups: dict[str, list[tuple[int, int]]] = {}
+        for pi, pc in enumerate(self.parts):
+            for q, k in enumerate(pc.key):
+                groups.setdefault(k, []).append((pi, q))
+        out = [
+            f
+            for key in sorted(groups)
+            for f in key_fixtures(key, self.parts, self.kit, groups[key])
+        ]
+        return tuple(sorted(out, key=_quality_order))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(pc.name for pc in self.parts)
+
+    def shared(self) -> list[Fixture]:
+        """The fixtures holding every part of the family, best worst-case first."""
+        n = len(self.parts)
+        return [f for f in self.fixtures if len(f.parts) == n]
+
+    def unfixturable(self) -> list[tuple[str, str]]:
+        """Parts no fixture holds, with the reason."""
+        held = {h.part for f in self.fixtures for h in f.parts}
+        out = []
+        for pc in self.parts:
+            if pc.name in held:
+                continue
+            if len(pc) == 0:
+                reason = "no valid configuration with this kit (zero fixtures)"
+            else:
+                fits = [parse_key(k).placements(self.kit) for k in set(pc.key)]
+                if all(f is not None and f < 0 for f in fits):
+                    reason = (
+                        f"{len(pc)} configuration(s), but every layout is wider than the plates"
+                    )
+                else:
+                    hi = "inf" if math.isinf(self.kit.sigma_max) else f"{self.kit.sigma_max:g}"
+                    reason = (
+                        f"{len(pc)} configuration(s), but none has a jaw separation in "
+                        f"[{self.kit.sigma_min:g}, {hi}] at any placement"
+                    )
+            out.append((pc.name, reason))
+        return out
+
+    def plan(self, time_limit: float = DEFAULT_TIME_LIMIT) -> Plan:
+        """The minimum changeover plan (see :func:`solve_cover` and :func:`order_by_moves`)."""
+        bad = self.unfixturable()
+        bad_names = {p for p, _ in bad}
+        names = [n for n in self.names if n not in bad_names]
+        rows = _distinct_rows(self.fixtures, names)
+        held = np.array([[f.held(n) is not None for n in names] for f in rows], dtype=bool)
+        held = held.reshape(len(rows), len(names))
+        values = np.array(
+            [[h.metric if (h := f.held(n)) is not None else np.inf for n in names] for f in rows]
+        ).reshape(len(rows), len(names))
+        rank = _dense_rank(values, held)
+        cover = solve_cover(held, rank, time_limit)
+        chosen = sorted(cover.chosen, key=lambda f: (rows[f].worst, rows[f].key, rows[f].m))
+        order = order_by_moves([rows[f].key for f in chosen], [rows[f].m for f in chosen])
+        fixtures = tuple(rows[chosen[k]] for k in order.order)
+        index = {chosen[k]: pos for pos, k in enumerate(order.order)}
+        assignment = {n: index[cover.assign[p]] for p, n in enumerate(names)}
+        moves = []
+        for pos, f in enumerate(fixtures):
+            prev = fixtures[pos - 1] if pos else None
+            remove: tuple[Peg, ...] = ()
+            if prev is None:
+                insert = tuple(sorted(parse_key(f.key).pegs))
+            else:
+                remove, insert = peg_moves(prev.key, f.key)
+            run = tuple(n for n in names if assignment[n] == pos)
+            moves.append(Move(pos + 1, prev, f, remove, insert, run))
+        return Plan(fixtures, assignment, tuple(moves), tuple(bad), cover, order)
+
+    def to_json(self, time_limit: float = DEFAULT_TIME_LIMIT) -> dict[str, Any]:
+        """The family document ``{"shared": [...], "plan": {...}}`` of the CLI's ``--json``."""
+        return {
+            "shared": [f.to_dict() for f in self.shared()],
+            "plan": self.plan(time_limit).to_dict(),
+        }
+
+    # ---- DataFrames: one row per part and fixture --------------------------------------
+
+    def fixtures_frame(self) -> pd.DataFrame:
+        """Every fixture holding at least one part (row per fixture and part)."""
+        return fixtures_frame(self.fixtures)
+
+    def shared_frame(self) -> pd.DataFrame:
+        """The shared fixtures, best first (row per fixture and part)."""
+        return fixtures_frame(self.shared())
+
+    def plan_frame(self, time_limit: float = DEFAULT_TIME_LIMIT) -> pd.DataFrame:
+        """The plan: row per part, with its fixture (``step``: operator order, 1 first)."""
+        return plan_frame(self.plan(time_limit))
+
+    def unfixturable_frame(self) -> pd.DataFrame:
+        return pd.DataFrame(self.unfixturable(), columns=["part", "reason"])
+
+
+def _distinct_rows(fixtures: Sequence[Fixture], names: Sequence[str]) -> list[Fixture]:
+    """One fixture per distinct (held parts, metrics), the first by quality order."""
+    seen: set[tuple[Any, ...]] = set()
+    out = []
+    want = set(names)
+    for f in fixtures:
+        sig = tuple(sorted((h.part, h.metric) for h in f.parts if h.part in want))
+        if sig and sig not in seen:
+            seen.add(sig)
+            out.append(f)
+    return out
+
+
+def _dense_rank(values: np.ndarray, held: np.ndarray) -> np.ndarray:
+    """Ranks 0, 1, ... of the distinct held values (inf last); the bottleneck needs order only."""
+    vals = values[held]
+    uniq = np.unique(vals)
+    rank = np.zeros(values.shape)
+    rank[held] = np.searchsorted(uniq, vals).astype(float)
+    return rank
+
+
+FRAME_COLUMNS = [
+    "fixture",
+    "key",
+    "m",
+    "m_max",
+    "worst",
+    "n_parts",
+    "part",
+    "config",
+    "theta",
+    "x",
+    "y",
+    "gap_x",
+    "gap",
+    "sigma",
+    "metric",
+]
+
+
+def fixtures_frame(fixtures: Sequence[Fixture]) -> pd.DataFrame:
+    """Row per fixture and part (``fixture``: position in ``fixtures``; inf = unranked)."""
+    rows = [
+        {
+            "fixture": k,
+            "key": f.key,
+            "m": f.m,
+            "m_max": f.m_max,
+            "worst": f.worst,
+            "n_parts": len(f.parts),
+            "part": h.part,
+            "config": h.config,
+            "theta": h.theta,
+            "x": h.x,
+            "y": h.y,
+            "gap_x": h.gap_x,
+            "gap": h.gap,
+            "sigma": h.sigma,
+            "metric": h.metric,
+        }
+        for k, f in enumerate(fixtures)
+        for h in f.parts
+    ]
+    return pd.DataFrame(rows, columns=FRAME_COLUMNS)
+
+
+def plan_frame(plan: Plan) -> pd.DataFrame:
+    """Row per fixturable part: ``step`` (operator order) and its fixture, pose, sigma."""
+    rows = []
+    for k, f in enumerate(plan.fixtures):
+        for name in plan.parts_of(k):
+            h = f.held(name)
+            assert h is not None
+            rows.append(
+                {
+                    "step": k + 1,
+                    "key": f.key,
+                    "m": f.m,
+                    "m_max": f.m_max,
+                    "worst": f.to_dict(plan.parts_of(k))["worst"],
+                    "part": name,
+                    "config": h.config,
+                    "theta": h.theta,
+                    "x": h.x,
+                    "y": h.y,
+                    "gap_x": h.gap_x,
+                    "sigma": h.sigma,
+                    "metric": h.metric,
+                    "pegs_moved_before": plan.moves[k].count if k else 0,
+                }
+            )
+    cols = ["step", "key", "m", "m_max", "worst", "part", "config", "theta", "x", "y"]
+    cols += ["gap_x", "sigma", "metric", "pegs_moved_before"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def moves_frame(plan: Plan) -> pd.DataFrame:
+    """Row per peg action of the plan: step, action (insert/remove), jaw, i, j, radius."""
+    rows = [
+        {
+            "step": mv.step,
+            "to_key": mv.target.key,
+            "to_m": mv.target.m,
+            "action": act,
+            **p.to_dict(),
+        }
+        for mv in plan.moves
+        for act, pegs in (("remove", mv.remove), ("insert", mv.insert))
+        for p in pegs
+    ]
+    return pd.DataFrame(
+        rows, columns=["step", "to_key", "to_m", "action", "jaw", "i", "j", "radius"]
+    )
+
+
+def family_from_results(
+    results: Sequence[Mapping[str, Any]],
+    metric: str = "com",
+    task: Any = None,
+    mu: float = 0.0,
+    kit: Kit | None = None,
+) -> Family:
+    """A :class:`Family` from enumeration results (ranked or not) of one kit.
+
+    Every result must carry the same kit (``kit``, when given, too) and part names
+    must be distinct; otherwise :class:`InputError`.
+    """
+    if not results:
+        raise InputError("a family needs at least one part")
+    parts = tuple(part_configs(r, metric, task, mu) for r in results)
+    kits = {pc.kit for pc in parts}
+    if kit is not None:
+        kits.add(kit)
+    if len(kits) != 1:
+        raise InputError("the results of a family must all be planned with one kit")
+    names = [pc.name for pc in parts]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"part names must be distinct in a family: {', '.join(dup)}")
+    return Family(parts, kits.pop(), metric)
+
+
+def shared_fixtures(
+    results: Sequence[Mapping[str, Any]], metric: str = "com", task: Any = None
+) -> pd.DataFrame:
+    """Fixtures holding every part, best worst case first (row per fixture and part)."""
+    return family_from_results(results, metric, task).shared_frame()
+
+
+def changeover_plan(
+    results: Sequence[Mapping[str, Any]],
+    metric: str = "com",
+    task: Any = None,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+) -> pd.DataFrame:
+    """The minimum changeover plan (row per part; see :meth:`Family.plan`)."""
+    return family_from_results(results, metric, task).plan_frame(time_limit)
+
+
+def unfixturable_parts(results: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
+    """Parts that no fixture of the kit holds, with the reason (columns part, reason)."""
+    return family_from_results(results).unfixturable_frame()
