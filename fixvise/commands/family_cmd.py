@@ -126,7 +126,10 @@ def build_family(args: argparse.Namespace) -> Family:
     for item in inputs:
         if isinstance(item, Part):
             t0 = time.perf_counter()
-            res = enumerate_part(item, kit, args.method, show=True)
+            try:
+                res = enumerate_part(item, kit, args.method, show=True)
+            except NotImplementedError as exc:
+                raise InputError(str(exc)) from None
             c = res["counts"]
             print(
                 f"{item.name}: {c['fixtures']} fixtures, {c['configurations']} configurations "
