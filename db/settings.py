@@ -35,3 +35,9 @@ def database_url(override: str | None = None, environ: Mapping[str, str] | None 
 
 def is_default_url(url: str) -> bool:
     return url == default_database_url()
+
+
+def ensure_default_directory(url: str) -> None:
+    """Create the user's data directory when ``url`` is the embedded default."""
+    if is_default_url(url):
+        default_database_path().parent.mkdir(parents=True, exist_ok=True)

@@ -26,7 +26,7 @@ from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session, sessionmaker
 
 from db import migrate
-from db.engine import make_engine, normalize_url, writer
+from db.engine import StoreURLError, make_engine, normalize_url, writer
 from db.ingest import IngestError, ingest_chunks, prepare_chunk
 from db.keys import content_hash, kit_content, kit_hash, revision_hash
 from db.models import (
@@ -41,7 +41,7 @@ from db.models import (
     RunRow,
 )
 from db.queries import FixtureCounts, fixture_counts, list_fixtures
-from db.settings import default_database_path, default_database_url
+from db.settings import default_database_url, ensure_default_directory, is_default_url
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 
 DEFAULT_CHUNK = 10_000
@@ -49,6 +49,15 @@ DEFAULT_CHUNK = 10_000
 
 class StoreError(RuntimeError):
     """The store cannot do what was asked (the message says why)."""
+
+
+#: What a command should report as a user error (exit status 2), not a crash.
+STORE_ERRORS: tuple[type[Exception], ...] = (
+    StoreError,
+    IngestError,
+    StoreURLError,
+    migrate.NotMigratedError,
+)
 
 
 def _now() -> datetime:
@@ -112,9 +121,8 @@ def open_store(
     if url is None:
         url = default_database_url()
     norm = normalize_url(url)
-    is_default = url == default_database_url()
-    if is_default:
-        default_database_path().parent.mkdir(parents=True, exist_ok=True)
+    is_default = is_default_url(url)
+    ensure_default_directory(url)
     engine = make_engine(norm, **engine_kwargs)
     try:
         if migrate_schema if migrate_schema is not None else is_default:

@@ -3,7 +3,7 @@
 - ``sqlite_engine`` / ``pg_engine`` (session scope): a migrated database each; SQLite
   is a temporary file, PostgreSQL the real server (``FIXVISE_TEST_PG_URL``, default
   ``postgresql+psycopg://postgres@127.0.0.1:5432/test``, user ``root`` tried too).
-- ``engine``: both of them, by parameter. ``session``: a session on it inside a
+- ``db_engine``: both of them, by parameter. ``db_session``: a session on it inside a
   connection-level transaction that is rolled back after the test (the session's own
   commits become savepoints), so unit tests leave nothing behind.
 - ``fresh_url``: a database of the test's own (PostgreSQL: ``CREATE DATABASE
@@ -98,15 +98,15 @@ def sqlite_engine(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Engine]:
 
 
 @pytest.fixture(params=BACKENDS)
-def engine(request: pytest.FixtureRequest) -> Engine:
+def db_engine(request: pytest.FixtureRequest) -> Engine:
     name = {"sqlite": "sqlite_engine", "postgresql": "pg_engine"}[request.param]
     return request.getfixturevalue(name)  # type: ignore[no-any-return]
 
 
 @pytest.fixture
-def session(engine: Engine) -> Iterator[Session]:
+def db_session(db_engine: Engine) -> Iterator[Session]:
     """A session inside a transaction that is rolled back after the test."""
-    conn = writer(engine).connect()
+    conn = writer(db_engine).connect()
     trans = conn.begin()
     s = Session(bind=conn, join_transaction_mode="create_savepoint")
     try:

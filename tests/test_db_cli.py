@@ -100,3 +100,17 @@ def test_db_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert code == 2 and "'nope' is not in the store" in err
     code, _, err = run(capsys, "upgrade", "--db", "mysql://x@y/z")
     assert code == 2 and "unsupported backend" in err
+
+
+def test_upgrade_default_and_setting(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    monkeypatch.delenv("FIXVISE_DATABASE_URL", raising=False)
+    code, out, _ = run(capsys, "upgrade")
+    assert code == 0 and str(tmp_path / "xdg") in out
+    assert list((tmp_path / "xdg").rglob("fixvise.sqlite3"))
+    url = f"sqlite:///{tmp_path / 'from-setting.sqlite3'}"
+    monkeypatch.setenv("FIXVISE_DATABASE_URL", url)
+    code, out, _ = run(capsys, "upgrade")
+    assert code == 0 and "from-setting.sqlite3" in out

@@ -52,14 +52,14 @@ from enumerator.model import parse_kit
 pytest_plugins = ["conftest_db"]
 
 
-def _run(session: Session, name: str = "bracket") -> tuple[int, int, int]:
-    rev = register_part_revision(session, rectangle(name))
-    kit_id = register_kit(session, kit())
-    return rev.id, kit_id, start_run(session, rev.id, kit_id)
+def _run(db_session: Session, name: str = "bracket") -> tuple[int, int, int]:
+    rev = register_part_revision(db_session, rectangle(name))
+    kit_id = register_kit(db_session, kit())
+    return rev.id, kit_id, start_run(db_session, rev.id, kit_id)
 
 
-def _count(session: Session, model: Any) -> int:
-    return int(session.scalar(select(func.count()).select_from(model)) or 0)
+def _count(db_session: Session, model: Any) -> int:
+    return int(db_session.scalar(select(func.count()).select_from(model)) or 0)
 
 
 # ----------------------------------------------------------------- pure parts
@@ -139,126 +139,127 @@ def test_validation_names_configuration_and_field() -> None:
 # ----------------------------------------------------------------- unit (rolled back)
 
 
-def test_round_trip(session: Session) -> None:
+def test_round_trip(db_session: Session) -> None:
     part = rectangle("bracket")
     result = hand_result(part)
-    rev_id, kit_id, run_id = _run(session)
-    stats = ingest_chunk(session, run_id, copy.deepcopy(result["configurations"]))
+    rev_id, kit_id, run_id = _run(db_session)
+    stats = ingest_chunk(db_session, run_id, copy.deepcopy(result["configurations"]))
     assert (stats.received, stats.inserted, stats.layouts_inserted) == (5, 5, 3)
-    info = finish_run(session, run_id, expected=fixture_counts(session, rev_id, kit_id))
+    info = finish_run(db_session, run_id, expected=fixture_counts(db_session, rev_id, kit_id))
     assert info.status == "completed"
     assert info.counts is not None and info.counts.to_dict() == result["counts"]
-    assert load_result(session, rev_id, kit_id) == result
-    assert integrity_problems(session).ok
+    assert load_result(db_session, rev_id, kit_id) == result
+    assert integrity_problems(db_session).ok
 
 
-def test_pose_and_pattern_columns(session: Session) -> None:
-    rev_id, kit_id, run_id = _run(session)
-    ingest_chunk(session, run_id, [configuration(K3, -0.5, u=[0.1, 0.2, 0.3, 0.4])])
-    lay = session.scalars(select(LayoutRow)).one()
+def test_pose_and_pattern_columns(db_session: Session) -> None:
+    rev_id, kit_id, run_id = _run(db_session)
+    ingest_chunk(db_session, run_id, [configuration(K3, -0.5, u=[0.1, 0.2, 0.3, 0.4])])
+    lay = db_session.scalars(select(LayoutRow)).one()
     assert (lay.key, lay.type, lay.kit_id) == (K3, "II", kit_id)
     assert (lay.p3_i, lay.p3_j, lay.p3_r, lay.p4_i, lay.p4_j) == (1, 2, 750000, 0, 1)
-    row = session.scalars(select(ConfigurationRow)).one()
+    row = db_session.scalars(select(ConfigurationRow)).one()
     assert (row.theta_urad, row.theta, row.part_revision_id) == (-500000, -0.5, rev_id)
     assert (row.e1, row.e4, row.u3, row.lambda1) == (0, 3, 0.3, None)
 
 
-def test_idempotent_reingest(session: Session) -> None:
+def test_idempotent_reingest(db_session: Session) -> None:
     configs = synthetic_configurations(300, seed=3)
-    _, _, run_id = _run(session)
-    first = ingest_chunk(session, run_id, configs)
-    before = (_count(session, ConfigurationRow), _count(session, LayoutRow))
-    again = ingest_chunk(session, run_id, configs)
+    _, _, run_id = _run(db_session)
+    first = ingest_chunk(db_session, run_id, configs)
+    before = (_count(db_session, ConfigurationRow), _count(db_session, LayoutRow))
+    again = ingest_chunk(db_session, run_id, configs)
     assert first.inserted == 300 and again.inserted == 0 and again.layouts_inserted == 0
-    assert (_count(session, ConfigurationRow), _count(session, LayoutRow)) == before
+    assert (_count(db_session, ConfigurationRow), _count(db_session, LayoutRow)) == before
     # overlapping chunk, and duplicates within one chunk
-    half = ingest_chunk(session, run_id, configs[150:] + configs[:10] + configs[:10])
+    half = ingest_chunk(db_session, run_id, configs[150:] + configs[:10] + configs[:10])
     assert half.inserted == 0
-    assert _count(session, ConfigurationRow) == 300
+    assert _count(db_session, ConfigurationRow) == 300
 
 
-def test_same_pose_rounds_to_one_configuration(session: Session) -> None:
-    _, _, run_id = _run(session)
-    st = ingest_chunk(session, run_id, [configuration(K1, 0.3), configuration(K1, 0.3 + 2e-7)])
+def test_same_pose_rounds_to_one_configuration(db_session: Session) -> None:
+    _, _, run_id = _run(db_session)
+    st = ingest_chunk(db_session, run_id, [configuration(K1, 0.3), configuration(K1, 0.3 + 2e-7)])
     assert st.inserted == 1
-    st = ingest_chunk(session, run_id, [configuration(K1, math.pi), configuration(K1, -3.14159265)])
+    pair = [configuration(K1, math.pi), configuration(K1, -3.14159265)]
+    st = ingest_chunk(db_session, run_id, pair)
     assert st.inserted == 1  # -pi folds onto pi
 
 
-def test_peg_order_is_normalised_with_u_and_lambda(session: Session) -> None:
-    rev_id, kit_id, run_id = _run(session)
+def test_peg_order_is_normalised_with_u_and_lambda(db_session: Session) -> None:
+    rev_id, kit_id, run_id = _run(db_session)
     c = configuration(K2, 0.7, u=[0.1, 0.2, 0.3, 0.4], **{"lambda": [1.0, 2.0, 3.0, 4.0]})
     shuffled = copy.deepcopy(c)
     order = [3, 0, 2, 1]
     shuffled["pegs"] = [c["pegs"][q] for q in order]
     shuffled["u"] = [c["u"][q] for q in order]
     shuffled["lambda"] = [c["lambda"][q] for q in order]
-    ingest_chunk(session, run_id, [shuffled])
-    assert load_result(session, rev_id, kit_id)["configurations"] == [c]
+    ingest_chunk(db_session, run_id, [shuffled])
+    assert load_result(db_session, rev_id, kit_id)["configurations"] == [c]
 
 
-def test_bad_configuration_stores_nothing(session: Session) -> None:
-    _, _, run_id = _run(session)
+def test_bad_configuration_stores_nothing(db_session: Session) -> None:
+    _, _, run_id = _run(db_session)
     configs = synthetic_configurations(50, seed=4)
     configs[25] = {**configs[25], "gap_x": None}
     with pytest.raises(IngestError, match="configuration 25: gap_x"):
-        ingest_chunk(session, run_id, configs)
-    assert _count(session, ConfigurationRow) == 0 and _count(session, LayoutRow) == 0
+        ingest_chunk(db_session, run_id, configs)
+    assert _count(db_session, ConfigurationRow) == 0 and _count(db_session, LayoutRow) == 0
 
 
 def test_chunk_failing_half_way_rolls_back(
-    session: Session, monkeypatch: pytest.MonkeyPatch
+    db_session: Session, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    _, _, run_id = _run(session)
-    kept = ingest_chunk(session, run_id, synthetic_configurations(20, seed=5))
+    _, _, run_id = _run(db_session)
+    kept = ingest_chunk(db_session, run_id, synthetic_configurations(20, seed=5))
     assert kept.inserted == 20
 
     def boom(conn: Any) -> None:  # after both merges: layouts and configurations written
-        assert _count(session, ConfigurationRow) > 20
+        assert _count(db_session, ConfigurationRow) > 20
         raise RuntimeError("disk on fire")
 
     monkeypatch.setattr(ingest, "_clear_staging", boom)
     with pytest.raises(RuntimeError, match="disk on fire"):
-        ingest_chunk(session, run_id, synthetic_configurations(40, seed=6))
-    assert _count(session, ConfigurationRow) == 20
-    layouts = session.scalar(select(func.count(func.distinct(ConfigurationRow.layout_id))))
-    assert _count(session, LayoutRow) == layouts
+        ingest_chunk(db_session, run_id, synthetic_configurations(40, seed=6))
+    assert _count(db_session, ConfigurationRow) == 20
+    layouts = db_session.scalar(select(func.count(func.distinct(ConfigurationRow.layout_id))))
+    assert _count(db_session, LayoutRow) == layouts
 
 
-def test_unknown_run(session: Session) -> None:
+def test_unknown_run(db_session: Session) -> None:
     with pytest.raises(IngestError, match="run 999999 does not exist"):
-        ingest_chunk(session, 999999, [configuration(K1, 0.1)])
+        ingest_chunk(db_session, 999999, [configuration(K1, 0.1)])
 
 
-def test_register_is_idempotent_and_tracks_current_revision(session: Session) -> None:
-    a = register_part_revision(session, rectangle("p"))
-    b = register_part_revision(session, rectangle("p", w=120))
-    c = register_part_revision(session, rectangle("p"))
+def test_register_is_idempotent_and_tracks_current_revision(db_session: Session) -> None:
+    a = register_part_revision(db_session, rectangle("p"))
+    b = register_part_revision(db_session, rectangle("p", w=120))
+    c = register_part_revision(db_session, rectangle("p"))
     assert a.created and b.created and not c.created and a.id == c.id != b.id
     from db.queries import current_revision_id
 
-    assert current_revision_id(session, "p") == a.id
-    assert register_kit(session, kit()) == register_kit(session, kit())
+    assert current_revision_id(db_session, "p") == a.id
+    assert register_kit(db_session, kit()) == register_kit(db_session, kit())
 
 
-def test_metrics(session: Session) -> None:
-    _, _, run_id = _run(session)
-    ingest_chunk(session, run_id, [configuration(K1, 0.1)])
-    cid = session.scalars(select(ConfigurationRow.id)).one()
+def test_metrics(db_session: Session) -> None:
+    _, _, run_id = _run(db_session)
+    ingest_chunk(db_session, run_id, [configuration(K1, 0.1)])
+    cid = db_session.scalars(select(ConfigurationRow.id)).one()
     m = [
         Metric(cid, "F_ball", 2.5, None, [1.0, 0.0, 0.0], [0.1, 0.2, 0.3, 0.4]),
         Metric(cid, "F_task", 3.5, {"mu": 0.2, "wrenches": [[1, 0, 0]]}),
     ]
-    assert store_metrics(session, m) == 2
-    assert store_metrics(session, m) == 0
+    assert store_metrics(db_session, m) == 2
+    assert store_metrics(db_session, m) == 0
 
 
-def test_delete_part_revision(session: Session) -> None:
-    rev_id, _, run_id = _run(session)
-    ingest_chunk(session, run_id, synthetic_configurations(30, seed=8))
-    delete_part_revision(session, rev_id)
-    assert _count(session, ConfigurationRow) == 0
-    assert _count(session, RunRow) == 0 and _count(session, PartRevisionRow) == 0
+def test_delete_part_revision(db_session: Session) -> None:
+    rev_id, _, run_id = _run(db_session)
+    ingest_chunk(db_session, run_id, synthetic_configurations(30, seed=8))
+    delete_part_revision(db_session, rev_id)
+    assert _count(db_session, ConfigurationRow) == 0
+    assert _count(db_session, RunRow) == 0 and _count(db_session, PartRevisionRow) == 0
 
 
 # ----------------------------------------------------------------- committed (own db)
@@ -357,18 +358,48 @@ def test_open_store_default_migrates(tmp_path: Any, monkeypatch: pytest.MonkeyPa
     assert find_completed_run(None, rectangle("d"), kit()) is not None
 
 
-def test_units_conversion_in_load_result(session: Session) -> None:
+def test_units_conversion_in_load_result(db_session: Session) -> None:
     from enumerator.model import parse_part
 
     part = parse_part({"name": "inch", "units": "in", "outer": [[0, 0], [4, 0], [4, 2], [0, 2]]})
-    rev = register_part_revision(session, part)
-    kit_id = register_kit(session, kit())
-    run_id = start_run(session, rev.id, kit_id)
-    ingest_chunk(session, run_id, [configuration(K1, 0.1)])
-    out = load_result(session, rev.id, kit_id)
+    rev = register_part_revision(db_session, part)
+    kit_id = register_kit(db_session, kit())
+    run_id = start_run(db_session, rev.id, kit_id)
+    ingest_chunk(db_session, run_id, [configuration(K1, 0.1)])
+    out = load_result(db_session, rev.id, kit_id)
     assert out["units"] == "mm" and out["geometry"]["outer"][1] == pytest.approx([101.6, 0.0])
 
 
 def test_result_of_helper_counts() -> None:
     r = result_of(rectangle("x"), kit(), [configuration(K1, 0.1), configuration(K3, 0.2)])
     assert r["counts"] == {"fixtures": 2, "type_i": 1, "type_ii": 1, "configurations": 2}
+
+
+# ----------------------------------------------------------------- a real enumeration
+
+
+@pytest.fixture(scope="module")
+def real_result() -> tuple[Any, Any, dict[str, Any]]:
+    """One real (small) enumeration with the reference enumerator: about 3 s."""
+    from enumerator.model import parse_part
+    from enumerator.reference import reference_work, run_reference_item
+    from enumerator.result import build_result, collect
+
+    part = parse_part({"name": "triangle", "outer": [[0, 0], [30, 0], [0, 20]]})
+    k = parse_kit({"lx": 10, "ly": 10, "radii": [2.5], "nx": 4, "ny": 4})
+    batches = (run_reference_item(part, k, item) for item in reference_work(part, k))
+    result = build_result(part, k, collect(part, k, batches))
+    assert result["counts"]["configurations"] > 10
+    return part, k, result
+
+
+def test_round_trip_of_a_real_enumeration(
+    fresh_url: str, real_result: tuple[Any, Any, dict[str, Any]]
+) -> None:
+    part, k, result = real_result
+    out = store_result(fresh_url, part, k, copy.deepcopy(result), chunk_size=7)
+    assert out.run.status == "completed" and out.inserted == result["counts"]["configurations"]
+    assert out.run.counts is not None and out.run.counts.to_dict() == result["counts"]
+    with open_store(fresh_url) as store, store.session() as s:
+        assert load_result(s, out.revision_id, out.kit_id) == result
+    assert store_result(fresh_url, part, k, result).already_planned

@@ -18,8 +18,7 @@ from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
 from db import migrate
-from db.engine import StoreURLError, normalize_url
-from db.ingest import IngestError
+from db.engine import normalize_url
 from db.models import FamilyRow, KitRow, RunRow
 from db.queries import (
     current_revision_id,
@@ -27,8 +26,9 @@ from db.queries import (
     parts_without_fixtures,
     shared_layouts,
 )
-from db.settings import database_url
+from db.settings import database_url, ensure_default_directory
 from db.store import (
+    STORE_ERRORS,
     Store,
     StoreError,
     add_family_members,
@@ -128,7 +128,7 @@ def _guarded(fn: Any) -> Any:
     def run(args: argparse.Namespace) -> int:
         try:
             return int(fn(args) or 0)
-        except (StoreError, StoreURLError, IngestError, migrate.NotMigratedError) as exc:
+        except STORE_ERRORS as exc:
             return _fail(str(exc))
         except OperationalError as exc:
             return _fail(f"cannot use the database: {exc.orig}")
@@ -191,6 +191,7 @@ def _print_json(value: Any) -> None:
 @_guarded
 def cmd_upgrade(args: argparse.Namespace) -> int:
     url = database_url(args.db)
+    ensure_default_directory(url)
     migrate.upgrade(url)
     shown = normalize_url(url).render_as_string(hide_password=True)
     print(f"{shown}: at migration {migrate.head_revision()}")
