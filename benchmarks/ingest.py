@@ -12,9 +12,14 @@ fresh database (PostgreSQL: ``CREATE DATABASE fixvise_bench_<random>``, dropped
 afterwards; SQLite: a temporary file). Timed, validation included, one transaction
 per chunk:
 
-- ``pipelined`` (the figure held against the targets): :func:`db.ingest.ingest_chunks`,
-  which validates the next chunk while the database stores the previous one;
-- ``sequential``: :func:`db.ingest.ingest_chunk` called chunk after chunk.
+- ``sequential`` (the figure held against the targets): :func:`db.ingest.ingest_chunk`
+  called chunk after chunk;
+- ``pipelined``: :func:`db.ingest.ingest_chunks`, which validates the next chunk while
+  the database stores the previous one (it pays off when the database has cores of
+  its own; on a small shared machine it is a wash).
+
+Figures move with the machine's load: run it on a quiet machine, and look at
+``uptime`` first.
 
 Targets: 50,000/s on PostgreSQL, 20,000/s on SQLite.
 """
@@ -114,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--pg-url", default=DEFAULT_PG, help="a PostgreSQL database to connect to")
     args = ap.parse_args(argv)
     backends = ["sqlite", "postgresql"] if args.backend == "both" else [args.backend]
-    modes = ["pipelined", "sequential"] if args.mode == "both" else [args.mode]
+    modes = ["sequential", "pipelined"] if args.mode == "both" else [args.mode]
     ok = True
     for b in backends:
         for m in modes:

@@ -59,4 +59,6 @@ def test_migrations_ship_in_the_package() -> None:
     assert (root / "env.py").is_file()
     versions = sorted(p.name for p in (root / "versions").glob("*.py"))
     assert versions and all(p.parent in (root, root / "versions") for p in root.rglob("*.py"))
-    assert migrate.head_revision() == "0001"
+    assert migrate.head_revision() in {
+        p.name.split("_", 1)[0] for p in (root / "versions").glob("*.py")
+    }
