@@ -6,9 +6,11 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
-from enumerator.model import Kit, Part
-from enumerator.reference import reference_work, run_reference_item
+from enumerator.fast import run_item, work_items
+from enumerator.model import InputError, Kit, Part
+from enumerator.reference import make_slots, reference_work, run_reference_item
 from enumerator.result import build_result, collect
 from fixvise.io import load_kit, load_part, write_json_atomic
 from fixvise.progress import progress
@@ -44,15 +46,29 @@ def enumerate_part(part: Part, kit: Kit, method: str = "reference", show: bool =
     """Plan ``part`` (in any units) with ``kit``; returns the result dictionary."""
     part = part.in_units(kit.units)
     if method == "fast":
-        raise NotImplementedError("the fast enumerator is not built yet; use --method reference")
-    items = reference_work(part, kit)
-    batches = (run_reference_item(part, kit, it) for it in progress(items, "enumerate", show))
+        slots = make_slots(part, kit)
+        fitems = work_items(part, kit, slots)
+        batches = (run_item(part, kit, it, slots) for it in progress(fitems, "enumerate", show))
+    else:
+        items = reference_work(part, kit)
+        batches = (run_reference_item(part, kit, it) for it in progress(items, "enumerate", show))
     return build_result(part, kit, collect(part, kit, batches))
+
+
+def check_out_path(path: str) -> None:
+    """Refuse an ``--out`` that cannot be written, before any work is done."""
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"--out {path!r} is a directory, not a file")
+    if not p.parent.is_dir():
+        raise InputError(f"--out {path!r}: directory {str(p.parent)!r} does not exist")
 
 
 def run(args: argparse.Namespace) -> int:
     part = load_part(args.part)
     kit = load_kit(args.kit)
+    if args.out:
+        check_out_path(args.out)
     t0 = time.perf_counter()
     result = enumerate_part(part, kit, args.method, show=True)
     seconds = time.perf_counter() - t0

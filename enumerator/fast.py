@@ -1,0 +1,643 @@
+"""The fast enumerator: generate and test, after Wallack & Canny, sound by construction.
+
+A *slot* is an accessible edge with a peg radius; a peg on it has its centre on
+the slot's offset segment, rigid with the part. Every rule below only discards
+candidates that cannot be valid, so the fast enumerator finds exactly what the
+reference does; the differential tests check that key for key.
+
+Work items (:func:`work_items`) are *driver pairs* ``(s1, s2)`` of slots whose
+normals are not parallel. The pegs on the driver pair sit on the left jaw, the
+first in hole (0, 0) (lattice translations change neither key nor validity).
+
+Rules, and why each is sound:
+
+1. Driver choice. A Type I configuration and its 180-degree image have the same
+   canonical key and pose (SPEC 3) and are valid together; the image swaps the
+   jaw pairs. So it suffices to enumerate Type I configurations whose left pair
+   is at least as far from parallel as the right pair (``|n1 x n2| >= |n3 x n4|``);
+   when the left pair is parallel, so is the right and V8 excludes it. For
+   Type II the driver is the most non-parallel pair of the three left slots
+   (first in a fixed order on ties); if all three are parallel the left forces
+   lie on one line and, with one more contact, cannot positively span the plane
+   of forces, so V5 fails.
+2. Second peg (paper 4.2.1-4.2.2). Pegs 1 and 2 are at a fixed world distance
+   ``L = |P|``. With the part-frame chord direction ``psi`` the contacts on the
+   two offset segments are affine in (cos psi, sin psi); requiring both contact
+   parameters in [0, 1] (widened by a slack) gives a union of arcs of ``psi``,
+   and ``theta = angle(P) - psi``. An empty set discards the hole ``P``: no pose
+   keeps both contacts. Holes outside the distance annulus of the two segments
+   are never generated (plain distance bounds, as in the reference).
+3. Swept regions (4.2.3-4.2.6). For theta in that set the pose is determined:
+   ``u(theta)`` solves the two driver contacts, and every part point moves as
+   ``R(theta) (q + u(theta))``, a trigonometric polynomial of degree 2. The theta
+   set is cut into pieces; on each piece the mean-value bound
+   ``f(mid) +- max|f'| * halfwidth`` encloses every coordinate (it is an
+   inclusion: sound whatever the width; width only sets tightness). A peg on a
+   third slot lies on the slot's world segment, so its row is within the bounded
+   y-range of the segment's endpoints, and on a row its x lies within both the
+   bounded x-range of the endpoints and the enclosure of the offset line's
+   crossing ``(h + n.u - N_y Y) / N_x`` (used when ``N_x`` keeps one sign).
+4. Right pair offsets (4.2.7). Both right pegs move with the jaw offset, so only
+   ``X3 - X4 = k lx`` is fixed; on each piece ``k`` ranges over the integers in
+   the enclosure of ``X3 - X4``, computed from the same piece (both pegs see the
+   same theta, which is tighter than the paper's whole-range Minkowski
+   difference and still an inclusion). Right pegs must also lie at least
+   ``sigma_min`` to the right of both left pegs (V7), and bounded plates limit
+   row and column spans (V7).
+5. Type II third peg (4.2.8). The third left peg's hole must lie in the swept
+   region of its slot (rule 3, absolute columns). After the three-contact pose
+   solve, the right peg's row must be crossed by the fourth slot's world
+   segment at that pose.
+
+Every surviving candidate is pose-solved (all roots) and checked against V1-V8
+by :func:`enumerator.validity.check`, exactly as the reference does.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from enumerator.fastpose import solve_type1_fast
+from enumerator.kernels import lattice_points_in_annulus
+from enumerator.model import Kit, Part
+from enumerator.pose import solve_type2_left, type2_offset
+from enumerator.reference import Slots, make_slots
+from enumerator.validity import RIGHT_TYPE1, Candidates, check
+
+PIECE_FRACTION = 0.25  # enclosure error per piece, as a fraction of the hole spacing
+MAX_PIECE = 0.05  # rad
+PACK = 1 << 12  # field width of packed candidate keys
+HALF = PACK // 2
+
+
+@dataclass(frozen=True)
+class WorkItem:
+    """One driver pair with the right pairs (Type I) and third slots (Type II) it owns."""
+
+    s1: int
+    s2: int
+    right_pairs: np.ndarray  # (R, 2) slot pairs for Type I
+    thirds: np.ndarray  # (T,) third left slots for Type II
+
+
+def _cross(slots: Slots, a: int, b: int) -> float:
+    na, nb_ = slots.n[a], slots.n[b]
+    return abs(float(na[0] * nb_[1] - na[1] * nb_[0]))
+
+
+def _edges_ok(slots: Slots, combo: tuple[int, ...]) -> bool:
+    edges = [int(slots.edge[s]) for s in combo]
+    return max(edges.count(e) for e in edges) <= 2
+
+
+def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkItem]:
+    """The independent work items of one part; their union is the full result."""
+    slots = slots or make_slots(part, kit)
+    par = part.tol.parallel
+    S = len(slots)
+    thirds: dict[tuple[int, int], list[int]] = {}
+    for tri in itertools.combinations_with_replacement(range(S), 3):
+        if not _edges_ok(slots, tri):
+            continue
+        a, b, c = tri
+        options = [((a, b), c), ((a, c), b), ((b, c), a)]
+        crosses = [_cross(slots, *pair) for pair, _ in options]
+        best = int(np.argmax(crosses))
+        if crosses[best] <= par:
+            continue  # rule 1: three parallel left contacts
+        pair, third = options[best]
+        thirds.setdefault(pair, []).append(third)
+    items = []
+    for s1 in range(S):
+        for s2 in range(s1, S):
+            c12 = _cross(slots, s1, s2)
+            if c12 <= par:
+                continue
+            pairs = [
+                (s3, s4)
+                for s3 in range(S)
+                for s4 in range(s3, S)
+                if _cross(slots, s3, s4) <= c12 and _edges_ok(slots, (s1, s2, s3, s4))
+            ]
+            th = thirds.get((s1, s2), [])
+            if pairs or th:
+                items.append(
+                    WorkItem(
+                        s1,
+                        s2,
+                        np.array(pairs, dtype=np.int64).reshape(-1, 2),
+                        np.array(th, dtype=np.int64),
+                    )
+                )
+    return items
+
+
+# ----------------------------------------------------------------------------- kernels
+
+
+@nb.njit(cache=True)
+def _arc(a: float, b: float, c: float, out: np.ndarray) -> int:
+    """psi with a cos + b sin + c >= 0 as intervals in [-pi, pi]; -> count (0..2)."""
+    r = math.hypot(a, b)
+    if c >= r:
+        out[0, 0], out[0, 1] = -math.pi, math.pi
+        return 1
+    if c < -r:
+        return 0
+    phi = math.atan2(b, a)
+    g = math.acos(-c / r)
+    lo, hi = phi - g, phi + g
+    if lo < -math.pi:
+        out[0, 0], out[0, 1] = lo + 2 * math.pi, math.pi
+        out[1, 0], out[1, 1] = -math.pi, hi
+        return 2
+    if hi > math.pi:
+        out[0, 0], out[0, 1] = lo, math.pi
+        out[1, 0], out[1, 1] = -math.pi, hi - 2 * math.pi
+        return 2
+    out[0, 0], out[0, 1] = lo, hi
+    return 1
+
+
+@nb.njit(cache=True)
+def _intersect(a: np.ndarray, na: int, b: np.ndarray, nb_: int, out: np.ndarray) -> int:
+    n = 0
+    for i in range(na):
+        for j in range(nb_):
+            lo = max(a[i, 0], b[j, 0])
+            hi = min(a[i, 1], b[j, 1])
+            if lo <= hi:
+                out[n, 0], out[n, 1] = lo, hi
+                n += 1
+    return n
+
+
+@nb.njit(cache=True)
+def _psi_set(lam: np.ndarray, mu: np.ndarray, dl: float, dm: float, out: np.ndarray) -> int:
+    """psi where lam, mu (affine in cos, sin: [k0, kc, ks]) lie in [-dl, 1+dl], [-dm, 1+dm]."""
+    cur = np.empty((16, 2))
+    tmp = np.empty((16, 2))
+    arc = np.empty((2, 2))
+    cur[0, 0], cur[0, 1] = -math.pi, math.pi
+    n = 1
+    for which in range(4):
+        if which == 0:
+            m = _arc(lam[1], lam[2], lam[0] + dl, arc)
+        elif which == 1:
+            m = _arc(-lam[1], -lam[2], 1 + dl - lam[0], arc)
+        elif which == 2:
+            m = _arc(mu[1], mu[2], mu[0] + dm, arc)
+        else:
+            m = _arc(-mu[1], -mu[2], 1 + dm - mu[0], arc)
+        n = _intersect(cur, n, arc, m, tmp)
+        for i in range(n):
+            cur[i, 0], cur[i, 1] = tmp[i, 0], tmp[i, 1]
+        if n == 0:
+            return 0
+    for i in range(n):
+        out[i, 0], out[i, 1] = cur[i, 0], cur[i, 1]
+    return n
+
+
+@nb.njit(cache=True)
+def _enclose(k: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
+    """Sound range of k0 + k1 cos + k2 sin + k3 cos2 + k4 sin2 over [lo, hi]."""
+    m = 0.5 * (lo + hi)
+    h = 0.5 * (hi - lo)
+    v = k[0] + k[1] * math.cos(m) + k[2] * math.sin(m) + k[3] * math.cos(2 * m)
+    v += k[4] * math.sin(2 * m)
+    lip = abs(k[1]) + abs(k[2]) + 2 * abs(k[3]) + 2 * abs(k[4])
+    return v - lip * h, v + lip * h
+
+
+@nb.njit(cache=True)
+def _moving_point(
+    q: np.ndarray, u0: np.ndarray, u1: np.ndarray, u2: np.ndarray, kx: np.ndarray, ky: np.ndarray
+) -> None:
+    """Trig coefficients of R(theta) (q + u0 + u1 cos + u2 sin) into kx, ky (5,)."""
+    v0x, v0y = q[0] + u0[0], q[1] + u0[1]
+    kx[0] = 0.5 * (u1[0] - u2[1])
+    kx[1] = v0x
+    kx[2] = -v0y
+    kx[3] = 0.5 * (u1[0] + u2[1])
+    kx[4] = 0.5 * (u2[0] - u1[1])
+    ky[0] = 0.5 * (u2[0] + u1[1])
+    ky[1] = v0y
+    ky[2] = v0x
+    ky[3] = 0.5 * (u1[1] - u2[0])
+    ky[4] = 0.5 * (u1[0] + u2[1])
+
+
+@nb.njit(cache=True)
+def _grow(buf: np.ndarray, need: int) -> np.ndarray:
+    if need <= buf.shape[0]:
+        return buf
+    new = np.empty(max(need, 2 * buf.shape[0]), dtype=buf.dtype)
+    new[: buf.shape[0]] = buf
+    return new
+
+
+@nb.njit(cache=True)
+def _compact(buf: np.ndarray, start: int, end: int) -> int:
+    """Sort buf[start:end] and drop repeats in place; -> new end."""
+    if end - start <= 1:
+        return end
+    seg = np.sort(buf[start:end])
+    n = start
+    for i in range(seg.shape[0]):
+        if i == 0 or seg[i] != seg[i - 1]:
+            buf[n] = seg[i]
+            n += 1
+    return n
+
+
+@nb.njit(cache=True)
+def _generate(
+    A: np.ndarray,
+    B: np.ndarray,
+    N: np.ndarray,
+    H: np.ndarray,
+    s1: int,
+    s2: int,
+    holes: np.ndarray,
+    pairs: np.ndarray,
+    thirds: np.ndarray,
+    lx: float,
+    ly: float,
+    sigma_min: float,
+    nx: int,
+    ny: int,
+    slack: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Candidates of one driver pair.
+
+    A, B (S, 2) offset segments, N (S, 2) normals, H (S,) offsets; holes (K, 2)
+    int second-peg holes; pairs (R, 2) right slot pairs; thirds (T,) third left
+    slots. -> type1 (M1,) packed (p2, pair, j3, j4, k) and type2 (M2,) packed
+    (p2, third, i3, j3) keys, each unique.
+    """
+    S = A.shape[0]
+    n1, n2 = N[s1], N[s2]
+    det = n1[0] * n2[1] - n1[1] * n2[0]
+    d1 = B[s1] - A[s1]
+    d2 = B[s2] - A[s2]
+    len1, len2 = math.hypot(d1[0], d1[1]), math.hypot(d2[0], d2[1])
+    dl, dm = slack / len1, slack / len2
+    used = np.zeros(S, dtype=np.bool_)
+    for r in range(pairs.shape[0]):
+        used[pairs[r, 0]] = True
+        used[pairs[r, 1]] = True
+    for r in range(thirds.shape[0]):
+        used[thirds[r]] = True
+    out1 = np.empty(1024, dtype=np.int64)
+    out2 = np.empty(1024, dtype=np.int64)
+    m1 = 0
+    m2 = 0
+    psi = np.empty((16, 2))
+    lam = np.empty(3)
+    mu = np.empty(3)
+    u0, u1, u2 = np.empty(2), np.empty(2), np.empty(2)
+    kxa, kya, kxb, kyb = np.empty(5), np.empty(5), np.empty(5), np.empty(5)
+    knum = np.empty(5)
+    kden = np.empty(5)
+    max_rows = 64
+    row_lo = np.zeros(S, dtype=np.int64)
+    row_n = np.zeros(S, dtype=np.int64)
+    xlo = np.empty((S, max_rows))
+    xhi = np.empty((S, max_rows))
+    n1d1 = n2[0] * d1[0] + n2[1] * d1[1]
+    for p in range(holes.shape[0]):
+        px, py = holes[p, 0] * lx, holes[p, 1] * ly
+        L = math.hypot(px, py)
+        # rule 2: contact parameters of both driver pegs as functions of psi
+        base = H[s2] - (n2[0] * A[s1, 0] + n2[1] * A[s1, 1])
+        lam[0] = base / n1d1
+        lam[1] = -L * n2[0] / n1d1
+        lam[2] = -L * n2[1] / n1d1
+        # q2 - A2 = A1 - A2 + lam d1 + L e(psi); mu = (q2 - A2) . d2 / |d2|^2
+        dd2 = d2[0] * d2[0] + d2[1] * d2[1]
+        off = (A[s1, 0] - A[s2, 0]) * d2[0] + (A[s1, 1] - A[s2, 1]) * d2[1]
+        dd = d1[0] * d2[0] + d1[1] * d2[1]
+        mu[0] = (off + lam[0] * dd) / dd2
+        mu[1] = (lam[1] * dd + L * d2[0]) / dd2
+        mu[2] = (lam[2] * dd + L * d2[1]) / dd2
+        npsi = _psi_set(lam, mu, dl, dm, psi)
+        if npsi == 0:
+            continue
+        ang = math.atan2(py, px)
+        # u(theta) = u0 + u1 cos + u2 sin from n1.u = -h1, n2.u = c (n2.P) + s (n2 x P) - h2
+        g1 = -H[s1]
+        dp = n2[0] * px + n2[1] * py
+        cp = n2[0] * py - n2[1] * px
+        u0[0] = (n2[1] * g1 - n1[1] * (-H[s2])) / det
+        u0[1] = (-n2[0] * g1 + n1[0] * (-H[s2])) / det
+        u1[0] = -n1[1] * dp / det
+        u1[1] = n1[0] * dp / det
+        u2[0] = -n1[1] * cp / det
+        u2[1] = n1[0] * cp / det
+        max_left = max(0.0, px)
+        start1, start2 = m1, m2
+        for iv in range(npsi):
+            t_lo = ang - psi[iv, 1]
+            t_hi = ang - psi[iv, 0]
+            # piece width from the largest Lipschitz constant of the used slots
+            lip = 1e-300
+            for s in range(S):
+                if not used[s]:
+                    continue
+                for q in (A[s], B[s]):
+                    _moving_point(q, u0, u1, u2, kxa, kya)
+                    lk = abs(kxa[1]) + abs(kxa[2]) + 2 * abs(kxa[3]) + 2 * abs(kxa[4])
+                    lk2 = abs(kya[1]) + abs(kya[2]) + 2 * abs(kya[3]) + 2 * abs(kya[4])
+                    lip = max(lip, lk, lk2)
+            width = min(MAX_PIECE, 2 * PIECE_FRACTION * min(lx, ly) / lip)
+            npieces = max(1, int(math.ceil((t_hi - t_lo) / width)))
+            for pc in range(npieces):
+                a = t_lo + (t_hi - t_lo) * pc / npieces
+                b = t_lo + (t_hi - t_lo) * (pc + 1) / npieces
+                # rule 3: rows and x ranges swept by each used slot on this piece
+                for s in range(S):
+                    row_n[s] = 0
+                    if not used[s]:
+                        continue
+                    _moving_point(A[s], u0, u1, u2, kxa, kya)
+                    _moving_point(B[s], u0, u1, u2, kxb, kyb)
+                    ya_lo, ya_hi = _enclose(kya, a, b)
+                    yb_lo, yb_hi = _enclose(kyb, a, b)
+                    xa_lo, xa_hi = _enclose(kxa, a, b)
+                    xb_lo, xb_hi = _enclose(kxb, a, b)
+                    y_lo, y_hi = min(ya_lo, yb_lo) - slack, max(ya_hi, yb_hi) + slack
+                    ex_lo, ex_hi = min(xa_lo, xb_lo) - slack, max(xa_hi, xb_hi) + slack
+                    j_lo = int(math.ceil(y_lo / ly))
+                    j_hi = int(math.floor(y_hi / ly))
+                    if j_hi < j_lo:
+                        continue
+                    if j_hi - j_lo + 1 > max_rows:
+                        j_hi = j_lo + max_rows - 1  # pragma: no cover - absurd sizes
+                    row_lo[s] = j_lo
+                    row_n[s] = j_hi - j_lo + 1
+                    ns = N[s]
+                    # crossing of the offset line with row Y: num / den
+                    nu0 = H[s] + ns[0] * u0[0] + ns[1] * u0[1]
+                    nu1 = ns[0] * u1[0] + ns[1] * u1[1]
+                    nu2 = ns[0] * u2[0] + ns[1] * u2[1]
+                    kden[0], kden[1], kden[2], kden[3], kden[4] = 0.0, ns[0], -ns[1], 0.0, 0.0
+                    d_lo, d_hi = _enclose(kden, a, b)
+                    for r in range(row_n[s]):
+                        Y = (j_lo + r) * ly
+                        lo_x, hi_x = ex_lo, ex_hi
+                        if d_lo > 0.0 or d_hi < 0.0:
+                            knum[0] = nu0
+                            knum[1] = nu1 - Y * ns[1]
+                            knum[2] = nu2 - Y * ns[0]
+                            knum[3] = 0.0
+                            knum[4] = 0.0
+                            q_lo, q_hi = _enclose(knum, a, b)
+                            c1, c2 = q_lo / d_lo, q_lo / d_hi
+                            c3, c4 = q_hi / d_lo, q_hi / d_hi
+                            lo_x = max(lo_x, min(min(c1, c2), min(c3, c4)) - slack)
+                            hi_x = min(hi_x, max(max(c1, c2), max(c3, c4)) + slack)
+                        xlo[s, r] = lo_x
+                        xhi[s, r] = hi_x
+                # rule 4: Type I right pairs
+                for r in range(pairs.shape[0]):
+                    s3, s4 = pairs[r, 0], pairs[r, 1]
+                    for r3 in range(row_n[s3]):
+                        j3 = row_lo[s3] + r3
+                        x3l = max(xlo[s3, r3], max_left + sigma_min - slack)
+                        x3h = xhi[s3, r3]
+                        if x3h < x3l:
+                            continue
+                        for r4 in range(row_n[s4]):
+                            j4 = row_lo[s4] + r4
+                            if ny > 0:
+                                jmin = min(min(0, holes[p, 1]), min(j3, j4))
+                                jmax = max(max(0, holes[p, 1]), max(j3, j4))
+                                if jmax - jmin + 1 > ny:
+                                    continue
+                            x4l = max(xlo[s4, r4], max_left + sigma_min - slack)
+                            x4h = xhi[s4, r4]
+                            if x4h < x4l:
+                                continue
+                            k_lo = int(math.ceil((x3l - x4h) / lx))
+                            k_hi = int(math.floor((x3h - x4l) / lx))
+                            for k in range(k_lo, k_hi + 1):
+                                if nx > 0 and abs(k) + 1 > nx:
+                                    continue
+                                if s3 == s4 and k == 0 and j3 == j4:
+                                    continue
+                                out1 = _grow(out1, m1 + 1)
+                                out1[m1] = (
+                                    ((r * PACK + (j3 + HALF)) * PACK + (j4 + HALF)) * PACK
+                                ) + (k + HALF)
+                                m1 += 1
+                # rule 5: Type II third left peg, absolute columns
+                for r in range(thirds.shape[0]):
+                    s3 = thirds[r]
+                    for r3 in range(row_n[s3]):
+                        j3 = row_lo[s3] + r3
+                        i_lo = int(math.ceil(xlo[s3, r3] / lx))
+                        i_hi = int(math.floor(xhi[s3, r3] / lx))
+                        for i3 in range(i_lo, i_hi + 1):
+                            if (i3 == 0 and j3 == 0) or (i3 == holes[p, 0] and j3 == holes[p, 1]):
+                                continue
+                            out2 = _grow(out2, m2 + 1)
+                            out2[m2] = ((r * PACK + (i3 + HALF)) * PACK) + (j3 + HALF)
+                            m2 += 1
+        # tag with the hole index and drop repeats from overlapping pieces
+        m1 = _compact(out1, start1, m1)
+        m2 = _compact(out2, start2, m2)
+        for i in range(start1, m1):
+            out1[i] = out1[i] * holes.shape[0] + p
+        for i in range(start2, m2):
+            out2[i] = out2[i] * holes.shape[0] + p
+    return out1[:m1].copy(), out2[:m2].copy()
+
+
+# ----------------------------------------------------------------------------- driver
+
+
+def _second_holes(kit: Kit, slots: Slots, s1: int, s2: int) -> np.ndarray:
+    pts = lattice_points_in_annulus(kit.lx, kit.ly, slots.dmin[s1, s2], slots.dmax[s1, s2])
+    pts = pts[(pts != 0).any(axis=1)]
+    if kit.nx is not None and kit.ny is not None:
+        pts = pts[(np.abs(pts[:, 0]) + 1 <= kit.nx) & (np.abs(pts[:, 1]) + 1 <= kit.ny)]
+    return np.ascontiguousarray(pts, dtype=np.int64)
+
+
+@dataclass
+class ItemStats:
+    candidates: int = 0  # full four-peg candidates pose-solved
+
+
+def run_item(
+    part: Part,
+    kit: Kit,
+    item: WorkItem,
+    slots: Slots | None = None,
+    stats: ItemStats | None = None,
+) -> Candidates:
+    """Valid (not yet canonical) configurations of one work item."""
+    slots = slots or make_slots(part, kit)
+    holes = _second_holes(kit, slots, item.s1, item.s2)
+    if not len(holes):
+        return Candidates.empty()
+    k1, k2 = _generate(
+        np.ascontiguousarray(slots.a),
+        np.ascontiguousarray(slots.b),
+        np.ascontiguousarray(slots.n),
+        np.ascontiguousarray(slots.h),
+        item.s1,
+        item.s2,
+        holes,
+        item.right_pairs,
+        item.thirds,
+        kit.lx,
+        kit.ly,
+        kit.sigma_min,
+        kit.nx or 0,
+        kit.ny or 0,
+        part.tol.search_slack,
+    )
+    out = []
+    K = len(holes)
+    if len(k1):
+        p = k1 % K
+        rest = k1 // K
+        k = rest % PACK - HALF
+        rest //= PACK
+        j4 = rest % PACK - HALF
+        rest //= PACK
+        j3 = rest % PACK - HALF
+        r = rest // PACK
+        combo = np.column_stack(
+            [
+                np.full(len(k1), item.s1),
+                np.full(len(k1), item.s2),
+                item.right_pairs[r, 0],
+                item.right_pairs[r, 1],
+            ]
+        )
+        hole = np.zeros((len(k1), 4, 2), dtype=np.int64)
+        hole[:, 1] = holes[p]
+        hole[:, 2, 1] = j3
+        hole[:, 3, 0] = -k
+        hole[:, 3, 1] = j4
+        cand = _solve1(kit, slots, combo, hole)
+        if stats is not None:
+            stats.candidates += len(k1)
+        out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
+    if len(k2):
+        p = k2 % K
+        rest = k2 // K
+        j3 = rest % PACK - HALF
+        rest //= PACK
+        i3 = rest % PACK - HALF
+        r = rest // PACK
+        for cand, n in _type2(part, kit, slots, item, holes[p], i3, j3, item.thirds[r]):
+            if stats is not None:
+                stats.candidates += n
+            out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
+    return Candidates.concat(out)
+
+
+def _solve1(kit: Kit, slots: Slots, combo: np.ndarray, hole: np.ndarray) -> Candidates:
+    n = slots.n[combo]
+    h = slots.h[combo]
+    c0 = hole * np.array([kit.lx, kit.ly])
+    theta, t, s, ok = solve_type1_fast(n, h, c0, RIGHT_TYPE1.astype(float))
+    rows, cols = np.nonzero(ok)
+    return Candidates(
+        kind=np.ones(len(rows), dtype=np.int8),
+        edge=slots.edge[combo[rows]],
+        radius=slots.radius[combo[rows]],
+        hole=hole[rows],
+        theta=theta[rows, cols],
+        t=t[rows, cols],
+        s=s[rows, cols],
+    )
+
+
+def _type2(
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    item: WorkItem,
+    p2: np.ndarray,
+    i3: np.ndarray,
+    j3: np.ndarray,
+    s3: np.ndarray,
+) -> Iterator[tuple[Candidates, int]]:
+    m = len(p2)
+    left = np.column_stack([np.full(m, item.s1), np.full(m, item.s2), s3])
+    hole3 = np.zeros((m, 3, 2), dtype=np.int64)
+    hole3[:, 1] = p2
+    hole3[:, 2, 0] = i3
+    hole3[:, 2, 1] = j3
+    scale = np.array([kit.lx, kit.ly])
+    theta, t, ok = solve_type2_left(slots.n[left], slots.h[left], hole3 * scale)
+    rows, cols = np.nonzero(ok)
+    if not len(rows):
+        return
+    left, hole3 = left[rows], hole3[rows]
+    theta, t = theta[rows, cols], t[rows, cols]
+    cos, sin = np.cos(theta), np.sin(theta)
+    ly = kit.ly
+    for s4 in range(len(slots)):
+        fine = (slots.edge[left] == slots.edge[s4]).sum(axis=1) <= 1
+        if not fine.any():
+            continue
+        # rule 5: rows crossed by the fourth slot's world segment at this pose
+        ya = sin * slots.a[s4, 0] + cos * slots.a[s4, 1] + t[:, 1]
+        yb = sin * slots.b[s4, 0] + cos * slots.b[s4, 1] + t[:, 1]
+        slack = part.tol.search_slack
+        j_lo = np.ceil((np.minimum(ya, yb) - slack) / ly).astype(np.int64)
+        j_hi = np.floor((np.maximum(ya, yb) + slack) / ly).astype(np.int64)
+        nrow = np.where(fine, np.maximum(j_hi - j_lo + 1, 0), 0)
+        if not nrow.sum():
+            continue
+        idx = np.repeat(np.arange(len(nrow)), nrow)
+        j4 = j_lo[idx] + (np.arange(len(idx)) - np.repeat(np.cumsum(nrow) - nrow, nrow))
+        hh = np.zeros((len(idx), 4, 2), dtype=np.int64)
+        hh[:, :3] = hole3[idx]
+        hh[:, 3, 1] = j4
+        if kit.ny is not None:
+            span = np.ptp(hh[..., 1], axis=1) + 1
+            keep = span <= kit.ny
+            idx, hh = idx[keep], hh[keep]
+        n4 = len(idx)
+        if not n4:
+            continue
+        s, ok4 = type2_offset(
+            np.broadcast_to(slots.n[s4], (n4, 2)),
+            np.broadcast_to(slots.h[s4], (n4,)),
+            hh[:, 3] * scale,
+            theta[idx],
+            t[idx],
+        )
+        combo = np.column_stack([left[idx], np.full(n4, s4)])[ok4]
+        yield (
+            Candidates(
+                kind=np.full(len(combo), 2, dtype=np.int8),
+                edge=slots.edge[combo],
+                radius=slots.radius[combo],
+                hole=hh[ok4],
+                theta=theta[idx][ok4],
+                t=t[idx][ok4],
+                s=s[ok4],
+            ),
+            n4,
+        )
+
+
+def enumerate_fast(part: Part, kit: Kit, stats: ItemStats | None = None) -> Iterator[Candidates]:
+    """Stream valid configurations, one batch per work item (not de-duplicated)."""
+    slots = make_slots(part, kit)
+    for item in work_items(part, kit, slots):
+        yield run_item(part, kit, item, slots, stats)

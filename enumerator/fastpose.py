@@ -1,0 +1,268 @@
+"""Compiled pose solver for Type I candidates (numba), used by the fast enumerator.
+
+Same contract as :func:`enumerator.pose.solve_type1`, different method, so the
+two check each other: the degree-2 trigonometric consistency polynomial is mapped
+to a quartic in ``t = tan(phi / 2)`` on two charts, ``theta = phi`` and
+``theta = pi + phi`` with ``phi`` in [-pi/2, pi/2], so ``|t| <= 1`` and no root
+hides at infinity (theta = pi is an ordinary point of the second chart). Real
+roots in [-1, 1] are isolated by the real roots of the derivative (recursively
+down to degree 1), so each monotone piece holds at most one root, found by
+safeguarded Newton steps; a critical point where the polynomial vanishes to
+rounding is a double root.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from enumerator.pose import type1_coefficients
+
+_ZERO_REL = 1e-12  # |P| below this fraction of its coefficient scale is zero
+
+
+@nb.njit(cache=True)
+def _wrap(th: float) -> float:
+    """Angle in (-pi, pi]."""
+    w = th - 2 * math.pi * math.floor((th + math.pi) / (2 * math.pi))
+    return w + 2 * math.pi if w <= -math.pi else w
+
+
+@nb.njit(cache=True)
+def _horner(p: np.ndarray, deg: int, t: float) -> float:
+    v = 0.0
+    for i in range(deg, -1, -1):
+        v = v * t + p[i]
+    return v
+
+
+@nb.njit(cache=True)
+def _root_on(p: np.ndarray, deg: int, lo: float, hi: float, flo: float, fhi: float) -> float:
+    """The root of a polynomial monotone on [lo, hi] with a sign change."""
+    dp = np.empty(4)
+    for i in range(1, deg + 1):
+        dp[i - 1] = i * p[i]
+    x = 0.5 * (lo + hi)
+    for _ in range(100):
+        fx = _horner(p, deg, x)
+        if fx == 0.0:
+            return x
+        if (fx < 0.0) == (flo < 0.0):
+            lo, flo = x, fx
+        else:
+            hi = x
+        d = _horner(dp, deg - 1, x)
+        nx = x - fx / d if d != 0.0 else 0.5 * (lo + hi)
+        if not (lo < nx < hi):
+            nx = 0.5 * (lo + hi)
+        if abs(nx - x) <= 1e-16 * max(1.0, abs(x)) or hi - lo <= 1e-16:
+            return nx
+        x = nx
+    return x
+
+
+@nb.njit(cache=True)
+def _roots_between(p: np.ndarray, deg: int, br: np.ndarray, nbr: int, out: np.ndarray) -> int:
+    """Roots of a polynomial monotone between consecutive sorted breakpoints."""
+    scale = 0.0
+    for i in range(deg + 1):
+        scale += abs(p[i])
+    if scale == 0.0:
+        return 0
+    tiny = _ZERO_REL * scale
+    n = 0
+    fprev = _horner(p, deg, br[0])
+    if abs(fprev) <= tiny:
+        out[n] = br[0]
+        n += 1
+    for k in range(1, nbr):
+        fk = _horner(p, deg, br[k])
+        if abs(fk) <= tiny:
+            if n == 0 or abs(out[n - 1] - br[k]) > 1e-15:
+                out[n] = br[k]
+                n += 1
+        elif abs(fprev) > tiny and (fprev < 0.0) != (fk < 0.0):
+            out[n] = _root_on(p, deg, br[k - 1], br[k], fprev, fk)
+            n += 1
+        fprev = fk
+    return n
+
+
+@nb.njit(cache=True)
+def _real_roots(p: np.ndarray, deg: int, lo: float, hi: float, out: np.ndarray) -> int:
+    """Real roots in [lo, hi] of sum p[i] t^i (formal degree ``deg`` <= 4).
+
+    Bottom-up without recursion: the roots of derivative j+1 split [lo, hi] into
+    pieces on which derivative j is monotone.
+    """
+    ders = np.zeros((deg + 1, deg + 1))
+    for i in range(deg + 1):
+        ders[0, i] = p[i]
+    for j in range(1, deg + 1):
+        for i in range(deg - j + 1):
+            ders[j, i] = (i + 1) * ders[j - 1, i + 1]
+    roots = np.empty(8)
+    nroots = 0  # roots of derivative j+1, starting with the constant (none)
+    br = np.empty(8)
+    for j in range(deg - 1, -1, -1):
+        nbr = 0
+        br[nbr] = lo
+        nbr += 1
+        for a in range(nroots):
+            if lo < roots[a] < hi and roots[a] > br[nbr - 1]:
+                br[nbr] = roots[a]
+                nbr += 1
+        br[nbr] = hi
+        nbr += 1
+        nroots = _roots_between(ders[j], deg - j, br, nbr, roots)
+    for a in range(nroots):
+        out[a] = roots[a]
+    return nroots
+
+
+@nb.njit(cache=True)
+def trig2_roots(k: np.ndarray, out: np.ndarray) -> int:
+    """Real roots in (-pi, pi] of k0 + k1c cos + k1s sin + k2c cos2 + k2s sin2.
+
+    k (5,), out (>= 8,) -> number of roots written (an identically zero
+    polynomial has none: its poses are a continuum, a degenerate case).
+    """
+    p = np.empty(5)
+    t = np.empty(8)
+    found = np.empty(8)
+    nf = 0
+    for chart in range(2):
+        sgn = 1.0 if chart == 0 else -1.0  # theta = pi + phi flips the odd terms
+        k0, k1c, k1s, k2c, k2s = k[0], sgn * k[1], sgn * k[2], k[3], k[4]
+        p[4] = k0 - k1c + k2c
+        p[3] = 2 * k1s - 4 * k2s
+        p[2] = 2 * k0 - 6 * k2c
+        p[1] = 2 * k1s + 4 * k2s
+        p[0] = k0 + k1c + k2c
+        nr = _real_roots(p, 4, -1.0, 1.0, t)
+        for r in range(nr):
+            th = 2.0 * math.atan(t[r]) + (0.0 if chart == 0 else math.pi)
+            found[nf] = th
+            nf += 1
+    # polish on the trigonometric form, wrap, and drop copies (chart seams, double roots)
+    n = 0
+    for r in range(nf):
+        th = found[r]
+        for _ in range(2):
+            c, s = math.cos(th), math.sin(th)
+            c2, s2 = math.cos(2 * th), math.sin(2 * th)
+            f = k[0] + k[1] * c + k[2] * s + k[3] * c2 + k[4] * s2
+            df = -k[1] * s + k[2] * c - 2 * k[3] * s2 + 2 * k[4] * c2
+            if df != 0.0:
+                step = f / df
+                if abs(step) < 1e-3:
+                    th -= step
+        th = _wrap(th)
+        dup = False
+        for q in range(n):
+            if abs(_wrap(th - out[q])) < 1e-9:
+                dup = True
+        if not dup:
+            out[n] = th
+            n += 1
+    return n
+
+
+@nb.njit(cache=True)
+def _solve_rows(
+    n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray, th: float, res: np.ndarray
+) -> bool:
+    """(t_x, t_y, s) at angle ``th`` from the best-conditioned three of four rows."""
+    c, s = math.cos(th), math.sin(th)
+    a = np.empty((4, 3))
+    b = np.empty(4)
+    for k in range(4):
+        nwx = c * n[k, 0] - s * n[k, 1]
+        nwy = s * n[k, 0] + c * n[k, 1]
+        a[k, 0] = -n[k, 0]
+        a[k, 1] = -n[k, 1]
+        a[k, 2] = right[k] * nwx
+        b[k] = h[k] - (nwx * c0[k, 0] + nwy * c0[k, 1])
+    best = 0.0
+    drop_best = -1
+    for drop in range(4):
+        r0, r1, r2 = (
+            (1, 2, 3)
+            if drop == 0
+            else (0, 2, 3)
+            if drop == 1
+            else ((0, 1, 3) if drop == 2 else (0, 1, 2))
+        )
+        det = (
+            a[r0, 0] * (a[r1, 1] * a[r2, 2] - a[r1, 2] * a[r2, 1])
+            - a[r0, 1] * (a[r1, 0] * a[r2, 2] - a[r1, 2] * a[r2, 0])
+            + a[r0, 2] * (a[r1, 0] * a[r2, 1] - a[r1, 1] * a[r2, 0])
+        )
+        if abs(det) > abs(best):
+            best = det
+            drop_best = drop
+    if drop_best < 0 or abs(best) <= 1e-12:
+        return False
+    drop = drop_best
+    r0, r1, r2 = (
+        (1, 2, 3)
+        if drop == 0
+        else (0, 2, 3)
+        if drop == 1
+        else ((0, 1, 3) if drop == 2 else (0, 1, 2))
+    )
+    x = np.empty(3)
+    for col in range(3):
+        m = np.empty((3, 3))
+        for rr, row in enumerate((r0, r1, r2)):
+            for cc in range(3):
+                m[rr, cc] = b[row] if cc == col else a[row, cc]
+        x[col] = (
+            m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+            - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+            + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0])
+        ) / best
+    res[0] = c * x[0] - s * x[1]
+    res[1] = s * x[0] + c * x[1]
+    res[2] = x[2]
+    return True
+
+
+@nb.njit(cache=True)
+def _solve_all(
+    k: np.ndarray, n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    N = k.shape[0]
+    theta = np.zeros((N, 4))
+    t = np.zeros((N, 4, 2))
+    s = np.zeros((N, 4))
+    ok = np.zeros((N, 4), dtype=np.bool_)
+    roots = np.empty(8)
+    res = np.empty(3)
+    for i in range(N):
+        nr = trig2_roots(k[i], roots)
+        m = 0
+        for r in range(nr):
+            if m >= 4:
+                break
+            if _solve_rows(n[i], h[i], c0[i], right, roots[r], res):
+                theta[i, m] = roots[r]
+                t[i, m, 0] = res[0]
+                t[i, m, 1] = res[1]
+                s[i, m] = res[2]
+                ok[i, m] = True
+                m += 1
+    return theta, t, s, ok
+
+
+def solve_type1_fast(
+    n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """All poses of Type I candidates; shapes as :func:`enumerator.pose.solve_type1`."""
+    n = np.ascontiguousarray(n, dtype=np.float64)
+    h = np.ascontiguousarray(h, dtype=np.float64)
+    c0 = np.ascontiguousarray(c0, dtype=np.float64)
+    k = np.ascontiguousarray(type1_coefficients(n, h, c0, right))
+    return _solve_all(k, n, h, c0, np.asarray(right, dtype=np.float64))
