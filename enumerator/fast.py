@@ -64,7 +64,8 @@ import numba as nb
 import numpy as np
 
 from enumerator.fastpose import solve_type1_fast
-from enumerator.kernels import lattice_points_in_annulus
+from enumerator.kernels import cross2, lattice_points_in_annulus, unrotate
+from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
 from enumerator.reference import Slots, make_slots
@@ -589,16 +590,22 @@ def _type2(
     theta, t = theta[rows, cols], t[rows, cols]
     cos, sin = np.cos(theta), np.sin(theta)
     ly = kit.ly
+    w_left = _left_wrenches(part, kit, slots, left, hole3, theta, t)
     for s4 in range(len(slots)):
         fine = (slots.edge[left] == slots.edge[s4]).sum(axis=1) <= 1
         if not fine.any():
             continue
-        # rule 5: rows crossed by the fourth slot's world segment at this pose
-        ya = sin * slots.a[s4, 0] + cos * slots.a[s4, 1] + t[:, 1]
-        yb = sin * slots.b[s4, 0] + cos * slots.b[s4, 1] + t[:, 1]
+        # rule 6: force closure and preload bound the fourth contact along its edge
+        u_lo, u_hi = _fourth_contact_range(part, slots, left, w_left, s4, cos, sin, fine)
+        # rule 5: rows crossed by that part of the fourth slot's world segment
+        a4 = slots.a[s4] + u_lo[:, None] * (slots.b[s4] - slots.a[s4])
+        b4 = slots.a[s4] + u_hi[:, None] * (slots.b[s4] - slots.a[s4])
+        ya = sin * a4[:, 0] + cos * a4[:, 1] + t[:, 1]
+        yb = sin * b4[:, 0] + cos * b4[:, 1] + t[:, 1]
         slack = part.tol.search_slack
         j_lo = np.ceil((np.minimum(ya, yb) - slack) / ly).astype(np.int64)
         j_hi = np.floor((np.maximum(ya, yb) + slack) / ly).astype(np.int64)
+        fine &= u_lo <= u_hi
         nrow = np.where(fine, np.maximum(j_hi - j_lo + 1, 0), 0)
         if not nrow.sum():
             continue
@@ -636,8 +643,100 @@ def _type2(
         )
 
 
+def _left_wrenches(
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    left: np.ndarray,
+    hole3: np.ndarray,
+    theta: np.ndarray,
+    t: np.ndarray,
+) -> np.ndarray:
+    """Part-frame wrenches of the three left contacts; -> (M, 3, 3) columns w_k."""
+    cw = hole3 * np.array([kit.lx, kit.ly])
+    c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    cp = unrotate(cw - t[:, None, :], c, s)
+    n = slots.n[left]
+    p = cp - slots.radius[left][..., None] * n
+    m = -n
+    tau = cross2(p - part.centroid, m)
+    return np.stack([m[..., 0], m[..., 1], tau], axis=1)
+
+
+def _fourth_contact_range(
+    part: Part,
+    slots: Slots,
+    left: np.ndarray,
+    w_left: np.ndarray,
+    s4: int,
+    cos: np.ndarray,
+    sin: np.ndarray,
+    live: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Contact parameters of the right peg that can give force closure and preload.
+
+    The minors lambda_1..3 are linear in the fourth wrench's torque, hence in the
+    contact parameter u; lambda_4 does not depend on it. Force closure needs all
+    four of one sign, so u lies where the three linear functions share lambda_4's
+    sign (an interval, widened by a slack). Preload needs the right contact to
+    push towards the left jaw (world x of the inward normal < 0). Empty ranges
+    come back with u_lo > u_hi. -> u_lo, u_hi (M,).
+    """
+    e = slots.edge[s4]
+    m = -part.edge_normal[e]
+    ea, eb = part.edge_a[e], part.edge_b[e]
+    M = len(cos)
+    w4 = np.empty((M, 3, 2))
+    for col, q in enumerate((ea, eb)):
+        w4[:, 0, col] = m[0]
+        w4[:, 1, col] = m[1]
+        w4[:, 2, col] = cross2(q - part.centroid, m)
+    lam = np.empty((M, 4, 2))  # minors at u = 0 and u = 1
+    for col in range(2):
+        full = np.concatenate([w_left, w4[:, :, col : col + 1]], axis=2)
+        for k in range(4):
+            cols = [q for q in range(4) if q != k]
+            lam[:, k, col] = (-1.0) ** (k + 1) * np.linalg.det(full[:, :, cols])
+    sgn = np.sign(lam[:, 3, 0])
+    u_lo = np.zeros(M)
+    u_hi = np.ones(M)
+    margin = 1e-9
+    for k in range(3):
+        a = lam[:, k, 0] * sgn  # must be >= 0 on the range: a + u (b - a) >= 0
+        b = lam[:, k, 1] * sgn
+        slope = b - a
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = -a / slope
+        up = slope > 0
+        down = slope < 0
+        u_lo = np.where(up, np.maximum(u_lo, root - margin), u_lo)
+        u_hi = np.where(down, np.minimum(u_hi, root + margin), u_hi)
+        flat_bad = (slope == 0) & (a < 0)
+        u_hi = np.where(flat_bad, -1.0, u_hi)
+    m_wx = cos * m[0] - sin * m[1]
+    dead = (sgn == 0) | (m_wx >= 0) | ~live
+    u_hi = np.where(dead, -1.0, u_hi)
+    return np.clip(u_lo - margin, 0, 1), np.where(u_hi < 0, -1.0, np.clip(u_hi + margin, 0, 1))
+
+
 def enumerate_fast(part: Part, kit: Kit, stats: ItemStats | None = None) -> Iterator[Candidates]:
     """Stream valid configurations, one batch per work item (not de-duplicated)."""
     slots = make_slots(part, kit)
     for item in work_items(part, kit, slots):
         yield run_item(part, kit, item, slots, stats)
+
+
+def enumerate_chunks(part: Part, kit: Kit) -> list[WorkItem]:
+    """Independent work items of one part (``part`` in the kit's units).
+
+    Their union is the full result; each can run in any process with
+    :func:`run_chunk`. Duplicates across chunks (the same (key, pose) reached
+    from two items) are removed by :func:`enumerator.keys.dedupe` or by the
+    store's unique key.
+    """
+    return work_items(part, kit)
+
+
+def run_chunk(part: Part, kit: Kit, item: WorkItem) -> Canonical:
+    """Canonical, de-duplicated configurations of one work item."""
+    return dedupe(part, canonicalise(part, kit, run_item(part, kit, item)))

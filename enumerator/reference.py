@@ -169,7 +169,7 @@ def _type2_candidates(
         combo = (s1, s2, s3, s4)
         if not _edges_ok(slots, combo):
             continue
-        bound = min(slots.dmax[s1, s4], slots.dmax[s2, s4], slots.dmax[s3, s4])
+        bound = slots.dmax[s1, s4]  # rows relative to peg 1; the others filter below
         for j4 in _rows(kit, bound):
             hh = hole.copy()
             hh[:, 3] = (0, j4)

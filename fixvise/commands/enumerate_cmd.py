@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+from db.settings import database_url
+from db.store import STORE_ERRORS, find_completed_run, open_store, store_result
 from enumerator.fast import run_item, work_items
 from enumerator.model import InputError, Kit, Part
 from enumerator.reference import make_slots, reference_work, run_reference_item
@@ -18,6 +20,8 @@ from fixvise.progress import progress
 EXAMPLES = """examples:
   fixvise enumerate examples/parts/wedge.json --kit examples/kits/metric-10.json
   fixvise enumerate part.json --kit kit.json --out part.result.json
+  fixvise enumerate part.json --kit kit.json --method reference   # the slow oracle
+  fixvise enumerate part.json --kit kit.json --db                  # store in the default SQLite
 """
 
 
@@ -35,14 +39,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--method",
         choices=["reference", "fast"],
-        default="reference",
-        help="enumerator: 'reference' is the brute-force oracle (default for now)",
+        default="fast",
+        help="enumerator: 'fast' (default) or 'reference', the slow brute-force oracle",
+    )
+    p.add_argument(
+        "--db",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="URL",
+        help="store the result in the SQL store (bare --db: $FIXVISE_DATABASE_URL or the "
+        "embedded SQLite default); a part already planned with this kit is not enumerated again",
     )
     p.add_argument("--out", metavar="RESULT.json", help="write the result here, not to stdout")
     p.set_defaults(func=run)
 
 
-def enumerate_part(part: Part, kit: Kit, method: str = "reference", show: bool = False) -> dict:
+def enumerate_part(part: Part, kit: Kit, method: str = "fast", show: bool = False) -> dict:
     """Plan ``part`` (in any units) with ``kit``; returns the result dictionary."""
     part = part.in_units(kit.units)
     if method == "fast":
@@ -69,9 +82,29 @@ def run(args: argparse.Namespace) -> int:
     kit = load_kit(args.kit)
     if args.out:
         check_out_path(args.out)
+    store = None
+    if args.db is not None:
+        try:
+            store = open_store(database_url(args.db or None))
+            done = find_completed_run(store, part, kit)
+        except STORE_ERRORS as exc:
+            raise InputError(f"--db: {exc}") from exc
+        if done is not None:
+            store.close()
+            print(
+                f"{part.name}: already planned with this kit (run {done.id}); nothing to do",
+                file=sys.stderr,
+            )
+            return 0
     t0 = time.perf_counter()
     result = enumerate_part(part, kit, args.method, show=True)
     seconds = time.perf_counter() - t0
+    if store is not None:
+        with store:
+            outcome = store_result(store, part, kit, result)
+        print(
+            f"stored: run {outcome.run.id}, {outcome.inserted} new configurations", file=sys.stderr
+        )
     if args.out:
         write_json_atomic(args.out, result)
     else:
