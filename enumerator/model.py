@@ -437,7 +437,8 @@ def build_part(
             raise InputError(f"{lw}: crosses or touches the outer loop")
         for q in range(k):
             if hp.distance(hole_polys[q]) <= eps:
-                kind = "overlaps" if hp.intersects(hole_polys[q]) else "touches"
+                # shared boundary points only: touching; a common area: overlapping
+                kind = "overlaps" if hp.intersection(hole_polys[q]).area > 0 else "touches"
                 if hp.contains(hole_polys[q]) or hole_polys[q].contains(hp):
                     kind = "is nested with"
                 raise InputError(f"{lw}: {kind} hole {q}")
