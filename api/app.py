@@ -1,0 +1,727 @@
+"""The FastAPI application: :func:`create_app` (settings in, app out).
+
+Routes live under ``/api`` (schema at ``/openapi.json``, docs at ``/docs``); the web
+viewer is at ``/viewer``. Every request that touches the store gets one session
+(:func:`read_session` or :func:`write_session`), closed when the request ends.
+"""
+
+from __future__ import annotations
+
+import hmac
+import importlib
+import math
+import tempfile
+from collections.abc import AsyncIterator, Iterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from fastapi import (
+    APIRouter,
+    Body,
+    Depends,
+    FastAPI,
+    File,
+    Form,
+    HTTPException,
+    Query,
+    Request,
+    UploadFile,
+)
+from fastapi.responses import FileResponse, JSONResponse, RedirectResponse, Response
+from pydantic import BaseModel, Field
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from api import data
+from api.limits import BodyLimit
+from api.settings import ApiSettings, hash_key
+from db.models import KitRow, PartRevisionRow, PartRow
+from db.queries import parts_without_fixtures
+from db.store import (
+    STORE_ERRORS,
+    Store,
+    find_kit,
+    kit_of,
+    open_store,
+    register_kit,
+    register_part_revision,
+)
+from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from ranking.family import Family, family_from_results
+from ranking.metrics import rank_result
+from viz import configuration_scene, family_scene, to_png, to_svg
+
+STATIC = Path(__file__).with_name("static")
+READ_METRICS = ("com", "ball")
+Metric = Literal["com", "ball"]
+
+
+# ----------------------------------------------------------------- dependencies
+
+
+def get_settings(request: Request) -> ApiSettings:
+    settings: ApiSettings = request.app.state.settings
+    return settings
+
+
+def get_store(request: Request) -> Store:
+    store: Store = request.app.state.store
+    return store
+
+
+def read_session(request: Request) -> Iterator[Session]:
+    """The request's session for reading."""
+    with get_store(request).session() as s:
+        yield s
+
+
+def write_session(request: Request) -> Iterator[Session]:
+    """The request's session for writing: committed when the route returns normally."""
+    with get_store(request).write_session() as s, s.begin():
+        yield s
+
+
+def _presented_key(request: Request) -> str | None:
+    key = request.headers.get("x-api-key")
+    if key:
+        return key
+    auth = request.headers.get("authorization", "")
+    scheme, _, token = auth.partition(" ")
+    if scheme.lower() == "bearer" and token.strip():
+        return token.strip()
+    return None
+
+
+def _key_in(key: str, digests: frozenset[str]) -> bool:
+    digest = hash_key(key)
+    # compare against every digest so the time does not tell which one matched
+    found = False
+    for d in digests:
+        found |= hmac.compare_digest(digest, d)
+    return found
+
+
+def _unauthorised(detail: str) -> HTTPException:
+    return HTTPException(401, detail, headers={"WWW-Authenticate": 'Bearer realm="fixvise"'})
+
+
+def require_write(request: Request) -> None:
+    s = get_settings(request)
+    key = _presented_key(request)
+    if key is None:
+        raise _unauthorised("writing needs an API key (X-API-Key or Authorization: Bearer)")
+    if not _key_in(key, s.write_key_hashes):
+        raise HTTPException(403, "this API key may not write")
+
+
+def require_read(request: Request) -> None:
+    s = get_settings(request)
+    if s.open_reads:
+        return
+    key = _presented_key(request)
+    if key is None:
+        raise _unauthorised("reading needs an API key (X-API-Key or Authorization: Bearer)")
+    if not _key_in(key, s.write_key_hashes | s.read_key_hashes):
+        raise HTTPException(403, "this API key may not read")
+
+
+ReadSession = Annotated[Session, Depends(read_session)]
+WriteSession = Annotated[Session, Depends(write_session)]
+Settings = Annotated[ApiSettings, Depends(get_settings)]
+
+
+# ----------------------------------------------------------------- bodies
+
+
+class PlanPart(BaseModel):
+    part: str | dict[str, Any] = Field(
+        description="a stored part's name, or a part in the part format of SPEC 8"
+    )
+    kit: int | dict[str, Any] = Field(description="a stored kit's id, or a kit (SPEC 8)")
+
+
+class PlanFamily(BaseModel):
+    family: str
+    kit: int | dict[str, Any] | None = Field(
+        default=None, description="kit id or kit; default the family's kit"
+    )
+
+
+class PlanDrop(BaseModel):
+    drop_dir: str = Field(description="a folder under the server's FIXVISE_DROP_ROOT")
+    kit: int | dict[str, Any] | None = None
+
+
+# ----------------------------------------------------------------- helpers
+
+
+def _finite(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def _metric_value(cfg: dict[str, Any], metric: str) -> float | None:
+    m = cfg.get("metrics", {}).get(metric, {})
+    v = m.get("value")
+    return float(v) if isinstance(v, int | float) else None
+
+
+def _ranked(request: Request, s: Session, rev: int, kit_id: int, metric: str) -> dict[str, Any]:
+    run = data.last_run(s, rev, kit_id)
+    if run is None:
+        raise data.NotFound(f"part revision {rev} has no completed run with kit {kit_id}")
+    metrics = (metric, *(m for m in READ_METRICS if m != metric))
+
+    def make() -> dict[str, Any]:
+        return rank_result(data.stored_result(s, rev, kit_id), metrics=metrics)
+
+    cache: data.Cache = request.app.state.cache
+    return cache.get(("ranked", rev, kit_id, run, metric), make)
+
+
+def _family(
+    request: Request, s: Session, name: str, metric: str, kit_id: int | None
+) -> tuple[data.FamilyResults, Family | None, list[dict[str, Any]]]:
+    fr = data.family_results(s, name, kit_id)
+    if not fr.planned:
+        return fr, None, []
+
+    def make() -> tuple[Family, list[dict[str, Any]]]:
+        results = [data.stored_result(s, rev, fr.kit_id) for _, rev, _ in fr.planned]
+        return family_from_results(results, metric, kit=fr.kit), results
+
+    cache: data.Cache = request.app.state.cache
+    fam, results = cache.get(("family", *fr.cache_key, metric), make)
+    return fr, fam, results
+
+
+def _config_id(results: list[dict[str, Any]], fam: Family, part: str, index: int) -> int | None:
+    names = list(fam.names)
+    cfgs = results[names.index(part)]["configurations"]
+    return int(cfgs[index]["id"]) if 0 <= index < len(cfgs) else None
+
+
+def _fixture_json(
+    f: Any, fam: Family, results: list[dict[str, Any]], only: list[str] | None = None
+) -> dict[str, Any]:
+    d: dict[str, Any] = f.to_dict(only)
+    d["m_max"] = f.m_max
+    for h in f.parts:
+        if h.part in d["parts"]:
+            d["parts"][h.part]["configuration_id"] = _config_id(results, fam, h.part, h.config)
+    return d
+
+
+def _kit_from(s: Session, spec: int | dict[str, Any] | None, register: bool) -> Kit | None:
+    if spec is None:
+        return None
+    if isinstance(spec, int):
+        try:
+            return kit_of(s, spec)
+        except STORE_ERRORS as exc:
+            raise data.NotFound(str(exc)) from None
+    kit = parse_kit(spec, where="kit")
+    if register:
+        register_kit(s, kit)
+    return kit
+
+
+def _jobs() -> Any:
+    try:
+        return importlib.import_module("jobs.submit")
+    except ImportError as exc:
+        raise HTTPException(
+            503, f"planning jobs are not available on this server ({exc})"
+        ) from None
+
+
+def _job_response(job_id: str, request: Request, **extra: Any) -> JSONResponse:
+    body = {"job_id": job_id, "status_url": str(request.url_for("job", job_id=job_id)), **extra}
+    return JSONResponse(body, status_code=202)
+
+
+def _picture(scene: Any, fmt: str) -> Response:
+    if fmt == "svg":
+        return Response(to_svg(scene), media_type="image/svg+xml")
+    return Response(to_png(scene), media_type="image/png")
+
+
+# ----------------------------------------------------------------- routes
+
+
+def _read_routes(r: APIRouter) -> None:
+    @r.get("/health", summary="the server is up and reaches its store")
+    def health(s: ReadSession) -> dict[str, Any]:
+        s.execute(select(1))
+        return {"status": "ok"}
+
+    @r.get("/kits", summary="stored kits")
+    def kits(s: ReadSession) -> dict[str, Any]:
+        rows = s.scalars(select(KitRow).order_by(KitRow.id))
+        return {"kits": [{"id": k.id, "kit": k.definition} for k in rows]}
+
+    @r.get("/kits/{kit_id}", summary="one stored kit")
+    def kit(kit_id: int, s: ReadSession) -> dict[str, Any]:
+        return {"id": kit_id, "kit": data.kit_row(s, kit_id).definition}
+
+    @r.get("/parts", summary="stored parts with their current revision")
+    def parts(
+        s: ReadSession,
+        offset: Annotated[int, Query(ge=0)] = 0,
+        limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    ) -> dict[str, Any]:
+        names = list(s.scalars(select(PartRow.name).order_by(PartRow.name)))
+        page = names[offset : offset + limit]
+        out = []
+        for n in page:
+            rev = data.revision_of(s, n)
+            out.append({"name": n, "revision_id": rev, "kits": data.planned_kits(s, rev)})
+        return {"total": len(names), "offset": offset, "limit": limit, "parts": out}
+
+    @r.get("/parts/{name}", summary="a stored part: current geometry and planned kits")
+    def part(name: str, s: ReadSession) -> dict[str, Any]:
+        rev = data.revision_of(s, name)
+        row = s.get(PartRevisionRow, rev)
+        assert row is not None
+        return {
+            "name": name,
+            "revision_id": rev,
+            "geometry": row.geometry,
+            "kits": data.planned_kits(s, rev),
+        }
+
+    @r.get(
+        "/parts/{name}/fixtures",
+        summary="a part's fixtures (layout keys), best first by a metric, paginated",
+    )
+    def fixtures(
+        name: str,
+        request: Request,
+        s: ReadSession,
+        settings: Settings,
+        kit: Annotated[int | None, Query(description="kit id (default: the only one)")] = None,
+        metric: Annotated[Metric, Query(description="sort key, lower is better")] = "com",
+        offset: Annotated[int, Query(ge=0)] = 0,
+        limit: Annotated[int, Query(ge=1)] = 20,
+        type: Annotated[Literal["I", "II"] | None, Query()] = None,
+    ) -> dict[str, Any]:
+        if limit > settings.max_page:
+            raise HTTPException(422, f"limit must be at most {settings.max_page}, got {limit}")
+        rev = data.revision_of(s, name)
+        kit_id = data.resolve_kit(s, rev, kit, name)
+        ranked = _ranked(request, s, rev, kit_id, metric)
+        by_key: dict[str, dict[str, Any]] = {}
+        for cfg in ranked["configurations"]:  # best first
+            if type is not None and cfg["type"] != type:
+                continue
+            f = by_key.get(cfg["key"])
+            if f is None:
+                by_key[cfg["key"]] = {
+                    "key": cfg["key"],
+                    "type": cfg["type"],
+                    "rank": cfg.get("rank"),
+                    "metric": metric,
+                    "value": _metric_value(cfg, metric),
+                    "metrics": {m: _metric_value(cfg, m) for m in READ_METRICS},
+                    "best_configuration_id": cfg["id"],
+                    "configuration_ids": [cfg["id"]],
+                }
+            else:
+                f["configuration_ids"].append(cfg["id"])
+        items = list(by_key.values())
+        for pos, f in enumerate(items, 1):
+            f["position"] = pos
+        return {
+            "part": name,
+            "revision_id": rev,
+            "kit_id": kit_id,
+            "metric": metric,
+            "counts": ranked["counts"],
+            "total": len(items),
+            "offset": offset,
+            "limit": limit,
+            "fixtures": items[offset : offset + limit],
+        }
+
+    @r.get(
+        "/configurations/{configuration_id}",
+        summary="one configuration with its metrics and worst-case contact forces",
+    )
+    def one_configuration(configuration_id: int, s: ReadSession) -> dict[str, Any]:
+        sc = data.configuration(s, configuration_id)
+        cfg = sc.result["configurations"][0]
+        scene = configuration_scene(sc.result, cfg)
+        info = scene.info
+        contacts = []
+        for k in range(4):
+            contacts.append(
+                {
+                    "peg": k + 1,
+                    **cfg["pegs"][k],
+                    "center": info["pegs"][k]["center"],
+                    "point": info["contacts"][k],
+                    "normal": info["normals"][k],
+                    "forces": {
+                        m: info["metrics"][m].get("forces", [None] * 4)[k] for m in READ_METRICS
+                    },
+                }
+            )
+        return {
+            "id": sc.id,
+            "part": sc.result["part"],
+            "revision_id": sc.revision_id,
+            "kit_id": sc.kit_id,
+            "units": sc.result["units"],
+            "configuration": cfg,
+            "gap": info["gap"],
+            "sigma": info["sigma"],
+            "metrics": info["metrics"],
+            "contacts": contacts,
+            "picture": {
+                "svg": f"/api/configurations/{sc.id}/picture.svg",
+                "png": f"/api/configurations/{sc.id}/picture.png",
+            },
+        }
+
+    @r.get(
+        "/configurations/{configuration_id}/picture.{fmt}",
+        summary="picture of one configuration (svg or png)",
+        response_class=Response,
+    )
+    def configuration_picture(
+        configuration_id: int,
+        fmt: Literal["svg", "png"],
+        s: ReadSession,
+        metric: Metric = "com",
+        m: Annotated[int, Query(ge=0, le=10_000)] = 0,
+    ) -> Response:
+        sc = data.configuration(s, configuration_id)
+        scene = configuration_scene(sc.result, sc.result["configurations"][0], metric=metric, m=m)
+        return _picture(scene, fmt)
+
+    @r.get("/families", summary="families with their members and kit")
+    def list_families(s: ReadSession) -> dict[str, Any]:
+        return {
+            "families": [
+                {"name": f.name, "kit_id": f.kit_id, "parts": f.members} for f in data.families(s)
+            ]
+        }
+
+    @r.get("/families/{name}", summary="one family")
+    def family(name: str, s: ReadSession) -> dict[str, Any]:
+        f = data.family_info(s, name)
+        return {"name": f.name, "kit_id": f.kit_id, "parts": f.members}
+
+    @r.get(
+        "/families/{name}/shared",
+        summary="fixtures that hold every planned part, best worst case first",
+    )
+    def family_shared(
+        name: str,
+        request: Request,
+        s: ReadSession,
+        settings: Settings,
+        metric: Metric = "com",
+        kit: int | None = None,
+        offset: Annotated[int, Query(ge=0)] = 0,
+        limit: Annotated[int, Query(ge=1)] = 20,
+    ) -> dict[str, Any]:
+        if limit > settings.max_page:
+            raise HTTPException(422, f"limit must be at most {settings.max_page}, got {limit}")
+        fr, fam, results = _family(request, s, name, metric, kit)
+        shared = fam.shared() if fam is not None else []
+        return {
+            "family": name,
+            "kit_id": fr.kit_id,
+            "metric": metric,
+            "parts": [p for p, _, _ in fr.planned],
+            "unplanned": fr.unplanned,
+            "total": len(shared),
+            "offset": offset,
+            "limit": limit,
+            "fixtures": [
+                _fixture_json(f, fam, results)  # type: ignore[arg-type]
+                for f in shared[offset : offset + limit]
+            ],
+        }
+
+    @r.get("/families/{name}/plan", summary="minimum changeover plan of a family")
+    def family_plan(
+        name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: int | None = None
+    ) -> dict[str, Any]:
+        fr, fam, results = _family(request, s, name, metric, kit)
+        body: dict[str, Any] = {
+            "family": name,
+            "kit_id": fr.kit_id,
+            "metric": metric,
+            "unplanned": fr.unplanned,
+        }
+        if fam is None:
+            body.update(fixtures=[], moves=[], unfixturable=[], status="nothing planned yet")
+            return body
+        plan = request.app.state.cache.get(("plan", *fr.cache_key, metric), lambda: fam.plan())
+        d = plan.to_dict()
+        d["fixtures"] = [
+            {**_fixture_json(f, fam, results, plan.parts_of(k)), "step": k + 1}
+            for k, f in enumerate(plan.fixtures)
+        ]
+        body.update(d)
+        body["status"] = plan.cover.status
+        body["worst"] = _finite(plan.worst())
+        body["peg_moves"] = plan.order.moves
+        return body
+
+    @r.get("/families/{name}/unfixturable", summary="parts that cannot be fixtured")
+    def family_unfixturable(
+        name: str,
+        request: Request,
+        s: ReadSession,
+        kit: int | None = None,
+        include_unplanned: bool = False,
+    ) -> dict[str, Any]:
+        fr, fam, _ = _family(request, s, name, "com", kit)
+        out: dict[str, dict[str, Any]] = {}
+        for p in parts_without_fixtures(s, name, fr.kit_id, include_unplanned=include_unplanned):
+            out[p.part] = {
+                "part": p.part,
+                "planned": p.run_id is not None,
+                "reason": "no valid configuration with this kit (zero fixtures)"
+                if p.run_id is not None
+                else "not planned with this kit yet",
+            }
+        if fam is not None:
+            for part_name, reason in fam.unfixturable():
+                out.setdefault(part_name, {"part": part_name, "planned": True, "reason": reason})
+        return {"family": name, "kit_id": fr.kit_id, "parts": sorted(out.values(), key=str)}
+
+    @r.get(
+        "/families/{name}/picture.{fmt}",
+        summary="every part of one fixture (key, m) drawn on the same pegs",
+        response_class=Response,
+    )
+    def family_picture(
+        name: str,
+        fmt: Literal["svg", "png"],
+        request: Request,
+        s: ReadSession,
+        key: Annotated[str, Query(min_length=5, max_length=2000)],
+        m: Annotated[int, Query(ge=0, le=10_000)] = 0,
+        metric: Metric = "com",
+        kit: int | None = None,
+    ) -> Response:
+        _, fam, results = _family(request, s, name, metric, kit)
+        if fam is None:
+            raise data.NotFound(f"family {name!r}: nothing planned yet")
+        f = next((f for f in fam.fixtures if f.key == key and f.m <= m <= f.m_max), None)
+        if f is None:
+            raise data.NotFound(f"family {name!r}: no fixture with key {key!r} at m={m}")
+        names = list(fam.names)
+        members = [
+            (results[names.index(h.part)], results[names.index(h.part)]["configurations"][h.config])
+            for h in f.parts
+        ]
+        scene = family_scene(members, m=m, title=f"{name}: {key} (m={m})")
+        return _picture(scene, fmt)
+
+    @r.get("/jobs/{job_id}", name="job", summary="a planning job's status and progress")
+    def job(job_id: str, settings: Settings) -> dict[str, Any]:
+        jobs = _jobs()
+        try:
+            st = jobs.job_status(settings.database_url, job_id)
+        except (KeyError, LookupError) as exc:
+            raise data.NotFound(f"job {job_id!r} does not exist ({exc})") from None
+        if st is None:
+            raise data.NotFound(f"job {job_id!r} does not exist")
+        return {"job_id": job_id, **dict(st)}
+
+
+def _write_routes(r: APIRouter) -> None:
+    @r.post("/parts", status_code=201, summary="store a part (JSON, SPEC 8); validated")
+    def submit_part(s: WriteSession, body: Annotated[Any, Body()]) -> dict[str, Any]:
+        part = parse_part(body, where="part")
+        rev = register_part_revision(s, part)
+        return {
+            "name": part.name,
+            "revision_id": rev.id,
+            "created": rev.created,
+            "edges": part.n_edges,
+            "geometry": part.to_dict(),
+        }
+
+    @r.post("/kits", status_code=201, summary="store a kit (JSON, SPEC 8); validated")
+    def submit_kit(s: WriteSession, body: Annotated[Any, Body()]) -> dict[str, Any]:
+        kit = parse_kit(body, where="kit")
+        existed = find_kit(s, kit) is not None
+        kit_id = register_kit(s, kit)
+        return {"id": kit_id, "created": not existed, "kit": kit.to_dict()}
+
+    @r.post("/plan/part", status_code=202, summary="plan one part with a kit: a job")
+    def plan_part(body: PlanPart, request: Request, s: WriteSession, settings: Settings) -> Any:
+        jobs = _jobs()
+        part: Part
+        if isinstance(body.part, str):
+            rev = data.revision_of(s, body.part)
+            row = s.get(PartRevisionRow, rev)
+            assert row is not None
+            part = parse_part(dict(row.geometry), where=f"stored part {body.part!r}")
+        else:
+            part = parse_part(body.part, where="part")
+        kit = _kit_from(s, body.kit, register=False)
+        assert kit is not None
+        job_id = jobs.submit_part(settings.database_url, part, kit, backend=settings.jobs_backend)
+        return _job_response(str(job_id), request, part=part.name)
+
+    @r.post("/plan/family", status_code=202, summary="plan every member of a family: jobs")
+    def plan_family(body: PlanFamily, request: Request, s: WriteSession, settings: Settings) -> Any:
+        jobs = _jobs()
+        info = data.family_info(s, body.family)
+        kit = _kit_from(s, body.kit, register=False)
+        if kit is None:
+            if info.kit_id is None:
+                raise HTTPException(422, f"family {body.family!r} has no kit: give 'kit'")
+            kit = kit_of(s, info.kit_id)
+        if not info.members:
+            raise HTTPException(422, f"family {body.family!r} has no parts")
+        parts = []
+        for name in info.members:
+            row = s.get(PartRevisionRow, data.revision_of(s, name))
+            assert row is not None
+            parts.append(parse_part(dict(row.geometry), where=f"stored part {name!r}"))
+        ids = [
+            str(
+                jobs.submit_part(
+                    settings.database_url,
+                    p,
+                    kit,
+                    backend=settings.jobs_backend,
+                    family=body.family,
+                )
+            )
+            for p in parts
+        ]
+        return _job_response(
+            ids[0],
+            request,
+            family=body.family,
+            jobs=[{"part": p.name, "job_id": j} for p, j in zip(parts, ids, strict=True)],
+        )
+
+    @r.post("/plan/drop", status_code=202, summary="plan a drop folder on the server: a job")
+    def plan_drop(body: PlanDrop, request: Request, s: WriteSession, settings: Settings) -> Any:
+        jobs = _jobs()
+        if settings.drop_root is None:
+            raise HTTPException(403, "planning drop folders over HTTP is off (FIXVISE_DROP_ROOT)")
+        folder = (settings.drop_root / body.drop_dir).resolve()
+        if not folder.is_relative_to(settings.drop_root):
+            raise HTTPException(422, f"drop_dir {body.drop_dir!r} is outside the drop root")
+        if not folder.is_dir():
+            raise HTTPException(422, f"drop_dir {body.drop_dir!r} is not a folder")
+        kit = _kit_from(s, body.kit, register=False)
+        job_id = jobs.submit_drop(
+            settings.database_url, str(folder), kit=kit, backend=settings.jobs_backend
+        )
+        return _job_response(str(job_id), request, drop_dir=body.drop_dir)
+
+
+def _dxf_route(r: APIRouter, settings: ApiSettings) -> bool:
+    """``POST /parts/dxf`` when the DXF reader (``jobs.dxf.read_dxf``) is installed."""
+    try:
+        dxf = importlib.import_module("jobs.dxf")
+    except ImportError:
+        return False
+    reader = getattr(dxf, "read_dxf", None)
+    if reader is None:
+        return False
+
+    @r.post("/parts/dxf", status_code=201, summary="store a part from a DXF upload")
+    def submit_dxf(
+        s: WriteSession,
+        file: Annotated[UploadFile, File(description="the DXF file")],
+        name: Annotated[str | None, Form(description="part name (default: file name)")] = None,
+        units: Annotated[Literal["mm", "in"] | None, Form()] = None,
+    ) -> dict[str, Any]:
+        raw = file.file.read(settings.max_upload_bytes + 1)
+        if len(raw) > settings.max_upload_bytes:
+            raise HTTPException(413, f"upload is larger than {settings.max_upload_bytes} bytes")
+        part_name = name or Path(file.filename or "part.dxf").stem
+        with tempfile.TemporaryDirectory(prefix="fixvise-dxf-") as tmp:
+            path = Path(tmp) / "upload.dxf"
+            path.write_bytes(raw)
+            part = reader(path, part_name, units=units, where=f"DXF upload {part_name!r}")
+        rev = register_part_revision(s, part)
+        return {
+            "name": part.name,
+            "revision_id": rev.id,
+            "created": rev.created,
+            "edges": part.n_edges,
+            "geometry": part.to_dict(),
+        }
+
+    return True
+
+
+# ----------------------------------------------------------------- the app
+
+
+def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
+    """The application for ``settings``; ``store`` (tests) replaces opening one."""
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        owned = app.state.store is None
+        if owned:
+            app.state.store = open_store(
+                settings.database_url, migrate_schema=settings.migrate_schema
+            )
+        try:
+            yield
+        finally:
+            if owned:
+                app.state.store.close()
+                app.state.store = None
+
+    app = FastAPI(
+        title="fixvise",
+        version="1",
+        summary="Modular fixture-vise planning: parts, kits, fixtures, family plans",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.store = store
+    app.state.cache = data.Cache()
+
+    reads = APIRouter(prefix="/api", dependencies=[Depends(require_read)], tags=["read"])
+    _read_routes(reads)
+    writes = APIRouter(prefix="/api", dependencies=[Depends(require_write)], tags=["write"])
+    _write_routes(writes)
+    app.state.dxf = _dxf_route(writes, settings)
+    app.include_router(reads)
+    app.include_router(writes)
+
+    @app.exception_handler(InputError)
+    async def bad_input(_: Request, exc: InputError) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=422)
+
+    @app.exception_handler(data.NotFound)
+    async def not_found(_: Request, exc: data.NotFound) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=404)
+
+    @app.exception_handler(data.Unprocessable)
+    async def unprocessable(_: Request, exc: data.Unprocessable) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=422)
+
+    @app.get("/", include_in_schema=False)
+    def root() -> RedirectResponse:
+        return RedirectResponse("/viewer")
+
+    @app.get("/viewer", include_in_schema=False)
+    def viewer() -> FileResponse:
+        return FileResponse(STATIC / "viewer.html", media_type="text/html")
+
+    def limit_for(path: str) -> int:
+        return settings.max_upload_bytes if path.endswith("/dxf") else settings.max_body_bytes
+
+    app.add_middleware(BodyLimit, limit_for=limit_for)
+    return app

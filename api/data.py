@@ -1,0 +1,278 @@
+"""What the API reads from the store, as SPEC-8 results and family plans.
+
+Every function takes the request's session. Results carry each configuration's store
+id (``"id"``) so that clients can ask for one configuration; rankings and family plans
+are computed by :mod:`ranking` from those results and cached by the caller, keyed by
+the completed runs they come from (a new run gives a new key).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from db.keys import RADIUS_SCALE, parse_key
+from db.models import (
+    ConfigurationRow,
+    FamilyMemberRow,
+    FamilyRow,
+    KitRow,
+    LayoutRow,
+    PartRevisionRow,
+    PartRow,
+    RunRow,
+)
+from db.queries import current_revision_id, list_fixtures
+from db.store import kit_of
+from enumerator.model import Kit, parse_part
+
+T = TypeVar("T")
+
+
+class NotFound(LookupError):
+    """The thing asked for is not in the store (HTTP 404)."""
+
+
+class Unprocessable(ValueError):
+    """The request names things that cannot be combined (HTTP 422)."""
+
+
+class Cache:
+    """A small thread-safe LRU for rankings and family plans."""
+
+    def __init__(self, size: int = 64) -> None:
+        self._size = size
+        self._data: OrderedDict[Hashable, Any] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: Hashable, make: Callable[[], T]) -> T:
+        with self._lock:
+            if key in self._data:
+                self._data.move_to_end(key)
+                hit: T = self._data[key]
+                return hit
+        value = make()
+        with self._lock:
+            self._data[key] = value
+            while len(self._data) > self._size:
+                self._data.popitem(last=False)
+        return value
+
+
+# ----------------------------------------------------------------- parts and kits
+
+
+def revision_of(s: Session, part: str) -> int:
+    rev = current_revision_id(s, part)
+    if rev is None:
+        raise NotFound(f"part {part!r} is not in the store")
+    return rev
+
+
+def kit_row(s: Session, kit_id: int) -> KitRow:
+    row = s.get(KitRow, kit_id)
+    if row is None:
+        raise NotFound(f"kit {kit_id} is not in the store")
+    return row
+
+
+def last_run(s: Session, revision_id: int, kit_id: int) -> int | None:
+    return s.scalar(
+        select(func.max(RunRow.id)).where(
+            RunRow.part_revision_id == revision_id,
+            RunRow.kit_id == kit_id,
+            RunRow.status == "completed",
+        )
+    )
+
+
+def planned_kits(s: Session, revision_id: int) -> list[int]:
+    return sorted(
+        s.scalars(
+            select(RunRow.kit_id)
+            .where(RunRow.part_revision_id == revision_id, RunRow.status == "completed")
+            .distinct()
+        )
+    )
+
+
+def resolve_kit(s: Session, revision_id: int, kit_id: int | None, part: str) -> int:
+    """The kit to read: the one given (it must exist), else the only one planned."""
+    if kit_id is not None:
+        kit_row(s, kit_id)
+        return kit_id
+    kits = planned_kits(s, revision_id)
+    if len(kits) == 1:
+        return kits[0]
+    if not kits:
+        raise NotFound(f"part {part!r} has not been planned with any kit yet")
+    raise Unprocessable(
+        f"part {part!r} was planned with kits {', '.join(map(str, kits))}: give kit=ID"
+    )
+
+
+def result_header(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
+    """A result without configurations: part, units, geometry in the kit's units, kit."""
+    rev = s.get(PartRevisionRow, revision_id)
+    if rev is None:
+        raise NotFound(f"part revision {revision_id} is not in the store")
+    kit = kit_of(s, kit_id)
+    geometry = dict(rev.geometry)
+    if rev.units != kit.units:
+        geometry = parse_part(geometry, where="stored part").in_units(kit.units).to_dict()
+    return {
+        "part": rev.part.name,
+        "units": kit.units,
+        "geometry": geometry,
+        "edge_map": rev.edge_map,
+        "kit": kit.to_dict(),
+    }
+
+
+def stored_result(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
+    """Every stored configuration of a revision with a kit, each with its ``id``."""
+    out = result_header(s, revision_id, kit_id)
+    configurations: list[dict[str, Any]] = []
+    after: str | None = None
+    while True:
+        page = list_fixtures(s, revision_id, kit_id, limit=1000, after=after)
+        for f in page.fixtures:
+            for p in f.poses:
+                cfg = p.to_spec(f.key, f.type)
+                cfg["id"] = p.configuration_id
+                configurations.append(cfg)
+        if page.next_after is None:
+            break
+        after = page.next_after
+    configurations.sort(key=lambda c: (c["key"], c["theta"]))
+    out["counts"] = page.counts.to_dict()
+    out["configurations"] = configurations
+    return out
+
+
+@dataclass(frozen=True)
+class StoredConfiguration:
+    id: int
+    revision_id: int
+    kit_id: int
+    result: dict[str, Any]  # header with this one configuration
+
+
+def configuration(s: Session, configuration_id: int) -> StoredConfiguration:
+    c = ConfigurationRow
+    row = s.execute(
+        select(
+            c.id,
+            c.part_revision_id,
+            c.kit_id,
+            c.theta,
+            c.x,
+            c.y,
+            c.gap_x,
+            c.e1,
+            c.e2,
+            c.e3,
+            c.e4,
+            LayoutRow.key,
+            LayoutRow.type,
+        )
+        .join(LayoutRow, LayoutRow.id == c.layout_id)
+        .where(c.id == configuration_id)
+    ).first()
+    if row is None:
+        raise NotFound(f"configuration {configuration_id} is not in the store")
+    cid, rev, kit_id, theta, x, y, gap_x, e1, e2, e3, e4, key, typ = row
+    slots = parse_key(key).slots
+    pegs = [
+        {"jaw": jaw, "i": i, "j": j, "radius": r / RADIUS_SCALE, "edge": int(e)}
+        for (jaw, i, j, r), e in zip(slots, (e1, e2, e3, e4), strict=True)
+    ]
+    cfg = {
+        "id": int(cid),
+        "key": key,
+        "type": typ,
+        "theta": theta,
+        "x": x,
+        "y": y,
+        "gap_x": gap_x,
+        "pegs": pegs,
+    }
+    result = result_header(s, int(rev), int(kit_id))
+    result["configurations"] = [cfg]
+    return StoredConfiguration(int(cid), int(rev), int(kit_id), result)
+
+
+# ----------------------------------------------------------------- families
+
+
+@dataclass(frozen=True)
+class FamilyInfo:
+    name: str
+    kit_id: int | None
+    members: list[str]
+
+
+def family_info(s: Session, name: str) -> FamilyInfo:
+    fam = s.scalar(select(FamilyRow).where(FamilyRow.name == name))
+    if fam is None:
+        raise NotFound(f"family {name!r} is not in the store")
+    members = list(
+        s.scalars(
+            select(PartRow.name)
+            .join(FamilyMemberRow, FamilyMemberRow.part_id == PartRow.id)
+            .where(FamilyMemberRow.family_id == fam.id)
+            .order_by(PartRow.name)
+        )
+    )
+    return FamilyInfo(fam.name, fam.kit_id, members)
+
+
+def families(s: Session) -> list[FamilyInfo]:
+    names = list(s.scalars(select(FamilyRow.name).order_by(FamilyRow.name)))
+    return [family_info(s, n) for n in names]
+
+
+@dataclass(frozen=True)
+class FamilyResults:
+    """The family's kit and, per member, its current revision and completed run."""
+
+    name: str
+    kit_id: int
+    kit: Kit
+    members: list[str]
+    planned: list[tuple[str, int, int]]  # (part, revision id, run id)
+    unplanned: list[str]
+
+    @property
+    def cache_key(self) -> tuple[Any, ...]:
+        return (self.name, self.kit_id, tuple(self.planned))
+
+
+def family_results(s: Session, name: str, kit_id: int | None = None) -> FamilyResults:
+    info = family_info(s, name)
+    revs = {m: current_revision_id(s, m) for m in info.members}
+    kid = kit_id if kit_id is not None else info.kit_id
+    if kid is None:
+        kits = sorted({k for r in revs.values() if r is not None for k in planned_kits(s, r)})
+        if len(kits) != 1:
+            found = ", ".join(map(str, kits)) or "none"
+            raise Unprocessable(
+                f"family {name!r} has no kit of its own; give kit=ID (kits planned: {found})"
+            )
+        kid = kits[0]
+    kit = kit_of(s, kid)
+    planned, unplanned = [], []
+    for m in info.members:
+        rev = revs[m]
+        run = None if rev is None else last_run(s, rev, kid)
+        if rev is None or run is None:
+            unplanned.append(m)
+        else:
+            planned.append((m, rev, run))
+    return FamilyResults(name, kid, kit, info.members, planned, unplanned)

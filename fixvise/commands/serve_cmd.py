@@ -1,0 +1,73 @@
+"""``fixvise serve``: the HTTP API and the web viewer (see :mod:`api`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from enumerator.model import InputError
+
+EXAMPLES = """examples:
+  fixvise serve                                   # 127.0.0.1:8000, $FIXVISE_DATABASE_URL
+  fixvise serve --host 0.0.0.0 --port 8080 --db postgresql+psycopg://fixvise@db/fixvise
+  fixvise serve --hash-key 'my secret key'        # the digest for FIXVISE_API_KEYS_SHA256
+
+settings (environment): FIXVISE_API_KEYS_SHA256 (write keys, SHA-256 hex digests),
+FIXVISE_API_READ_KEYS_SHA256, FIXVISE_API_OPEN_READS=true (reads without a key, for a
+trusted network), FIXVISE_API_MAX_BODY_BYTES, FIXVISE_API_MAX_UPLOAD_BYTES,
+FIXVISE_JOBS_BACKEND (local|celery), FIXVISE_DROP_ROOT. The viewer is at /viewer, the
+OpenAPI schema at /openapi.json and its docs at /docs.
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "serve",
+        help="serve the HTTP API and the web viewer",
+        description="Serve the fixvise HTTP API (OpenAPI at /openapi.json) and the web "
+        "viewer (/viewer) on the store at --db.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8000, help="port (default 8000)")
+    p.add_argument(
+        "--db",
+        metavar="URL",
+        default=None,
+        help="database URL (default $FIXVISE_DATABASE_URL, else the embedded SQLite file)",
+    )
+    p.add_argument(
+        "--hash-key", metavar="KEY", help="print the SHA-256 digest of KEY for the settings; exit"
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from api.settings import ApiSettings, SettingsError, hash_key
+
+    if args.hash_key is not None:
+        print(hash_key(args.hash_key))
+        return 0
+    if not 0 < args.port < 65536:
+        raise InputError(f"--port must be 1..65535, got {args.port}")
+    try:
+        settings = ApiSettings.from_env(db_url=args.db)
+    except SettingsError as exc:
+        raise InputError(str(exc)) from None
+    import uvicorn
+
+    from api.app import create_app
+    from db.store import STORE_ERRORS
+
+    try:
+        app = create_app(settings)
+    except STORE_ERRORS as exc:
+        raise InputError(f"--db: {exc}") from exc
+    if not settings.write_key_hashes:
+        print(
+            "fixvise serve: no write keys (FIXVISE_API_KEYS_SHA256): writes are refused",
+            file=sys.stderr,
+        )
+    uvicorn.run(app, host=args.host, port=args.port, log_level="info")
+    return 0

@@ -1,0 +1,116 @@
+"""``fixvise show``: a picture of a configuration (SVG, or PNG through matplotlib)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from enumerator.model import InputError
+
+EXAMPLES = """examples:
+  fixvise show examples/parts/wedge.json --kit examples/kits/metric-10.json --out wedge.svg
+  fixvise show part.json --kit kit.json --key 'L:0,0,2500000;1,0,2500000|R:0,1,2500000;0,2,2500000'
+  fixvise show part.json --kit kit.json --metric ball --out best.png --json
+  fixvise show --db sqlite:///fixvise.sqlite3 --part bracket-41 --kit 1 --out b41.png
+
+Draws the best configuration by --metric (lower is better), or the best one of --key:
+the part in its pose, both plates with their holes, the pegs, the jaw separation,
+contact normals and the worst-case contact forces. Without --out the SVG goes to stdout.
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "show",
+        help="draw a configuration of a part (SVG or PNG)",
+        description="Draw the best configuration of a part with a kit (or one of --key).",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("part", nargs="?", metavar="PART.json", help="part file (or --db/--part)")
+    p.add_argument(
+        "--kit", metavar="KIT.json|ID", help="kit file; with --db also a stored kit's id"
+    )
+    p.add_argument("--key", help="draw the best configuration of this layout key")
+    p.add_argument("--metric", choices=["com", "ball"], default="com", help="ranking metric")
+    p.add_argument("--m", type=int, default=0, metavar="M", help="plate placement (SPEC 6)")
+    p.add_argument("--out", metavar="FILE.svg|.png", help="output file (default: SVG on stdout)")
+    p.add_argument("--db", metavar="URL", help="read a stored part from this store")
+    p.add_argument("--part", dest="stored_part", metavar="NAME", help="stored part (with --db)")
+    p.add_argument("--json", action="store_true", help="print the drawn numbers as JSON")
+    p.set_defaults(func=run)
+
+
+def _stored(args: argparse.Namespace) -> dict[str, Any]:
+    from db.queries import current_revision_id
+    from db.settings import database_url
+    from db.store import STORE_ERRORS, find_kit, load_result, open_store
+    from fixvise.io import load_kit
+
+    try:
+        with open_store(database_url(args.db)) as store, store.session() as s:
+            rev = current_revision_id(s, args.stored_part)
+            if rev is None:
+                raise InputError(f"--part {args.stored_part!r} is not in the store")
+            if args.kit is None:
+                raise InputError("--kit KIT.json or a kit id is required")
+            if args.kit.isdigit():
+                kit_id: int | None = int(args.kit)
+            else:
+                kit_id = find_kit(s, load_kit(args.kit))
+                if kit_id is None:
+                    raise InputError(f"--kit {args.kit!r}: nothing was planned with this kit")
+            return load_result(s, rev, kit_id)  # type: ignore[arg-type]
+    except STORE_ERRORS as exc:
+        raise InputError(f"--db: {exc}") from exc
+
+
+def run(args: argparse.Namespace) -> int:
+    from fixvise.commands.enumerate_cmd import check_out_path, enumerate_part
+    from fixvise.io import load_kit, load_part
+    from ranking.metrics import rank_result
+
+    if args.out:
+        check_out_path(args.out)
+        if Path(args.out).suffix.lower() not in (".svg", ".png"):
+            raise InputError(f"--out {args.out!r}: the file must end in .svg or .png")
+    if args.m < 0:
+        raise InputError(f"--m must be >= 0, got {args.m}")
+    if args.db is not None or args.stored_part is not None:
+        if args.part is not None:
+            raise InputError("give PART.json or --db URL --part NAME, not both")
+        if args.stored_part is None:
+            raise InputError("--db needs --part NAME")
+        result = _stored(args)
+    else:
+        if args.part is None or args.kit is None:
+            raise InputError("give PART.json --kit KIT.json (or --db URL --part NAME --kit ID)")
+        result = enumerate_part(load_part(args.part), load_kit(args.kit), method="fast", show=True)
+    configs = result["configurations"]
+    if args.key is not None:
+        configs = [c for c in configs if c["key"] == args.key]
+        if not configs:
+            raise InputError(f"--key {args.key!r}: the part has no configuration with this key")
+    if not configs:
+        raise InputError(f"part {result['part']!r} has no valid configuration with this kit")
+    ranked = rank_result({**result, "configurations": configs}, metrics=(args.metric, "ball"))
+    best = ranked["configurations"][0]
+    from viz import configuration_scene, to_png, to_svg
+
+    scene = configuration_scene(ranked, best, metric=args.metric, m=args.m)
+    if args.out and args.out.lower().endswith(".png"):
+        Path(args.out).write_bytes(to_png(scene))
+    elif args.out:
+        Path(args.out).write_text(to_svg(scene), encoding="utf-8")
+    else:
+        sys.stdout.write(to_svg(scene))
+    if args.json:
+        json.dump(scene.info, sys.stdout if args.out else sys.stderr, indent=1, default=float)
+        print(file=sys.stdout if args.out else sys.stderr)
+    elif args.out:
+        v = scene.info["metrics"][args.metric].get("value")
+        print(f"{result['part']}: {best['key']} F_{args.metric}={v} -> {args.out}", file=sys.stderr)
+    return 0

@@ -1,0 +1,122 @@
+"""Pictures (``viz``), ``fixvise show`` and the DXF upload endpoint."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest_api import EXAMPLES, WRITE
+from fastapi.testclient import TestClient
+
+from fixvise.cli import main
+from ranking.metrics import rank_result
+from viz import configuration_scene, family_scene, to_png, to_svg
+
+pytest_plugins = ["conftest_db", "conftest_api"]
+
+MakeClient = Callable[..., TestClient]
+
+
+def test_configuration_picture(planned: list[tuple[Any, dict[str, Any]]], tmp_path: Path) -> None:
+    result = rank_result(planned[0][1])
+    best = result["configurations"][0]
+    scene = configuration_scene(result, best)
+    info = scene.info
+    assert info["forces"] == best["metrics"]["com"]["forces"]
+    assert info["sigma"] == pytest.approx(info["gap"])
+    svg = to_svg(scene)
+    root = ET.fromstring(svg)  # well-formed
+    assert root.tag.endswith("svg")
+    classes = [e.get("class", "") for e in root.iter()]
+    assert classes.count("peg peg-L") + classes.count("peg peg-R") == 4
+    assert classes.count("normal") == 4 and classes.count("part") == 1
+    assert sum(c == "force" for c in classes) == sum(f > 0 for f in info["forces"])
+    assert "plate plate-left" in classes and "plate plate-right" in classes
+    assert sum(c == "hole" for c in classes) > 8 and "sigma-label" in classes
+    png = to_png(configuration_scene(result, best, metric="ball", m=1))
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    (tmp_path / "best.png").write_bytes(png)
+
+
+def test_family_picture(planned: list[tuple[Any, dict[str, Any]]]) -> None:
+    from ranking.family import family_from_results
+
+    results = [r for _, r in planned[:3]]
+    fam = family_from_results(results)
+    f = fam.shared()[0]
+    members = [
+        (
+            results[fam.names.index(h.part)],
+            results[fam.names.index(h.part)]["configurations"][h.config],
+        )
+        for h in f.parts
+    ]
+    scene = family_scene(members, m=f.m)
+    assert [p["sigma"] for p in scene.info["parts"]] == pytest.approx([h.sigma for h in f.parts])
+    root = ET.fromstring(to_svg(scene))
+    assert sum(e.get("class") == "part" for e in root.iter()) == 3
+
+
+def test_show_command(tmp_path: Path) -> None:
+    part, kit = EXAMPLES / "parts" / "lbracket.json", EXAMPLES / "kits" / "metric-10.json"
+    out = tmp_path / "b.svg"
+    assert main(["show", str(part), "--kit", str(kit), "--out", str(out)]) == 0
+    assert "<svg" in out.read_text()
+    png = tmp_path / "b.png"
+    assert main(["show", str(part), "--kit", str(kit), "--metric", "ball", "--out", str(png)]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert main(["show", str(part), "--kit", str(kit), "--key", "L:nope", "--out", str(out)]) == 2
+    assert main(["show", str(part), "--kit", str(kit), "--out", str(tmp_path / "x.gif")]) == 2
+    assert main(["show", "--db", "sqlite:///nowhere.db"]) == 2
+    r = subprocess.run(
+        [sys.executable, "-m", "fixvise.cli", "show", "--help"], capture_output=True, text=True
+    )
+    assert r.returncode == 0 and "examples:" in r.stdout
+
+
+def test_show_stored_part(sqlite_api_url: str, tmp_path: Path) -> None:
+    out = tmp_path / "w.svg"
+    assert (
+        main(["show", "--db", sqlite_api_url, "--part", "wedge", "--kit", "1", "--out", str(out)])
+        == 0
+    )
+    assert out.read_text().count('class="peg ') == 4
+    assert main(["show", "--db", sqlite_api_url, "--part", "nope", "--kit", "1"]) == 2
+
+
+def test_serve_help_and_hash_key(capsys: pytest.CaptureFixture[str]) -> None:
+    from api.settings import hash_key
+
+    assert main(["serve", "--hash-key", "k"]) == 0
+    assert capsys.readouterr().out.strip() == hash_key("k")
+    assert main(["serve", "--port", "0"]) == 2
+
+
+def test_dxf_upload(sqlite_api_url: str, make_client: MakeClient, tmp_path: Path) -> None:
+    client = make_client(sqlite_api_url)
+    if "/api/parts/dxf" not in client.get("/openapi.json").json()["paths"]:
+        pytest.skip("jobs.dxf (the DXF reader) is not installed")
+    import ezdxf
+
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 4
+    doc.modelspace().add_lwpolyline(
+        [(0, 0), (40, 0), (40, 20), (0, 20)], close=True, dxfattribs={"layer": "PROFILE"}
+    )
+    path = tmp_path / "plate.dxf"
+    doc.saveas(path)
+    files = {"file": ("plate.dxf", path.read_bytes(), "application/dxf")}
+    r = client.post("/api/parts/dxf", files=files, data={"name": "dxf-plate"}, headers=WRITE)
+    assert r.status_code == 201, r.text
+    assert r.json()["name"] == "dxf-plate" and r.json()["edges"] == 4
+    bad = {"file": ("junk.dxf", b"this is not a dxf", "application/dxf")}
+    r = client.post("/api/parts/dxf", files=bad, headers=WRITE)
+    assert r.status_code == 422 and "DXF upload" in r.json()["detail"]
+    big = {"file": ("big.dxf", b"0" * (300 * 1024), "application/dxf")}
+    assert client.post("/api/parts/dxf", files=big, headers=WRITE).status_code == 413
+    assert client.post("/api/parts/dxf", files=files).status_code == 401

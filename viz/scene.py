@@ -1,0 +1,450 @@
+"""Drawing primitives of a configuration or of a family on one fixture, in world units.
+
+The world is the key frame of SPEC 3: left hole ``(i, j)`` at ``(i*lx, j*ly)``, right
+hole at ``(gap_x + i*lx, j*ly)``, the part at ``R(theta) p + (x, y)``; y points up.
+A placement ``m`` (SPEC 6) shifts the plates, not the pegs: ``mL`` free columns lie
+between the left pattern and the left plate's innermost column, ``mR = m - mL`` between
+the right pattern and the right plate's; the jaw separation is then ``gap - m*lx``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from ranking.contacts import contacts_from_result
+from ranking.metrics import compute_metrics, metric_json
+
+PALETTE = ("#1f5fa8", "#c8501e", "#2a8a3e", "#8a3ea8", "#a8861e", "#1e8aa8", "#a81e5a")
+FORCE_COLOUR = "#d62728"
+NORMAL_COLOUR = "#444444"
+
+
+@dataclass(frozen=True)
+class Shape:
+    """One primitive. ``kind``: polygon, circle, arrow, line or text."""
+
+    kind: str
+    points: tuple[tuple[float, float], ...]
+    radius: float = 0.0
+    fill: str = "none"
+    stroke: str = "#000000"
+    width: float = 1.0  # stroke width in pixels
+    opacity: float = 1.0
+    dash: bool = False
+    text: str = ""
+    size: float = 11.0  # text size in pixels
+    anchor: str = "middle"  # start, middle, end
+    css: str = ""  # class name in SVG (tests and the viewer find things by it)
+
+
+@dataclass
+class Scene:
+    """Shapes in drawing order, the world box they occupy, a title and the numbers shown."""
+
+    shapes: list[Shape] = field(default_factory=list)
+    title: str = ""
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def add(self, shape: Shape) -> None:
+        self.shapes.append(shape)
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        xs: list[float] = []
+        ys: list[float] = []
+        for s in self.shapes:
+            for x, y in s.points:
+                xs += [x - s.radius, x + s.radius]
+                ys += [y - s.radius, y + s.radius]
+        if not xs:
+            return (0.0, 0.0, 1.0, 1.0)
+        return (min(xs), min(ys), max(xs), max(ys))
+
+
+def _pt(v: Sequence[float] | np.ndarray) -> tuple[float, float]:
+    return (float(v[0]), float(v[1]))
+
+
+def _rot(theta: float) -> np.ndarray:
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+def _num(cfg: Mapping[str, Any], name: str) -> float:
+    v = cfg.get(name)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise InputError(f"configuration: {name!r} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _part_and_kit(result: Mapping[str, Any]) -> tuple[Part, Kit]:
+    if not isinstance(result, Mapping) or "geometry" not in result or "kit" not in result:
+        raise InputError("picture: expected a result with 'geometry' and 'kit'")
+    part = parse_part(dict(result["geometry"]), where="result geometry")
+    kit = parse_kit(result["kit"], where="result kit")
+    return part, kit
+
+
+def config_metrics(
+    result: Mapping[str, Any], cfg: Mapping[str, Any], metrics: Sequence[str] = ("com", "ball")
+) -> dict[str, Any]:
+    """The configuration's metric entries (value, worst wrench, forces): the ranked
+    result's own when present, else computed now."""
+    have = cfg.get("metrics")
+    if isinstance(have, Mapping) and all(m in have for m in metrics):
+        return {m: have[m] for m in metrics}
+    one = {k: v for k, v in result.items() if k != "configurations"}
+    one["configurations"] = [dict(cfg)]
+    cs, _ = contacts_from_result(one)
+    res = compute_metrics(cs, metrics)
+    return {name: metric_json(r, 0, cs.rho, name, 0.0) for name, r in res.items()}
+
+
+@dataclass(frozen=True)
+class _Placed:
+    """A configuration in the world: part loops, peg centres, contacts."""
+
+    loops: list[np.ndarray]
+    keepouts: list[np.ndarray]
+    centres: np.ndarray  # (4, 2)
+    radii: np.ndarray  # (4,)
+    jaws: list[str]
+    holes: list[tuple[int, int]]
+    contacts: np.ndarray  # (4, 2)
+    inward: np.ndarray  # (4, 2) unit normals the pegs push along
+    origin: np.ndarray  # (2,) the reference point o in the world
+    gap: float  # V7 gap: min right centre x - max left centre x
+
+
+def _place(part: Part, kit: Kit, cfg: Mapping[str, Any]) -> _Placed:
+    theta, x, y = _num(cfg, "theta"), _num(cfg, "x"), _num(cfg, "y")
+    gap_x = _num(cfg, "gap_x")
+    pegs = cfg.get("pegs")
+    if not isinstance(pegs, Sequence) or len(pegs) != 4:
+        raise InputError("configuration: 'pegs' must list 4 pegs")
+    rot, t = _rot(theta), np.array([x, y])
+    loops = [lp @ rot.T + t for lp in part.loops]
+    keepouts = [k @ rot.T + t for k in part.keepouts]
+    centres = np.zeros((4, 2))
+    radii = np.zeros(4)
+    jaws: list[str] = []
+    holes: list[tuple[int, int]] = []
+    contacts = np.zeros((4, 2))
+    inward = np.zeros((4, 2))
+    for k, peg in enumerate(pegs):
+        jaw = peg.get("jaw")
+        if jaw not in ("L", "R"):
+            raise InputError(f"configuration: peg {k}: jaw must be 'L' or 'R'")
+        i, j, e = int(peg["i"]), int(peg["j"]), int(peg["edge"])
+        if not 0 <= e < part.n_edges:
+            raise InputError(f"configuration: peg {k}: edge {e} does not exist")
+        r = float(peg["radius"])
+        centres[k] = ((gap_x if jaw == "R" else 0.0) + i * kit.lx, j * kit.ly)
+        radii[k] = r
+        jaws.append(jaw)
+        holes.append((i, j))
+        n_w = rot @ part.edge_normal[e]
+        contacts[k] = centres[k] - r * n_w
+        inward[k] = -n_w
+    left = [centres[k, 0] for k in range(4) if jaws[k] == "L"]
+    right = [centres[k, 0] for k in range(4) if jaws[k] == "R"]
+    gap = min(right) - max(left) if left and right else float("nan")
+    return _Placed(
+        loops, keepouts, centres, radii, jaws, holes, contacts, inward, rot @ part.centroid + t, gap
+    )
+
+
+def _split_placement(m: int, kit: Kit, w_left: int) -> tuple[int, int]:
+    """Free columns inside the left plate (mL) and the right plate (mR) for placement m."""
+    if kit.nx is None:
+        return 0, m
+    m_left = max(0, min(m, kit.nx - w_left))
+    return m_left, m - m_left
+
+
+def _plates(
+    scene: Scene,
+    kit: Kit,
+    placed: _Placed,
+    m: int,
+    extent: tuple[float, float, float, float],
+    right_offset: float,
+) -> tuple[float, float, float]:
+    """Draw both plates with their hole lattices; returns (x_left_inner, x_right_inner, y_top)."""
+    cols_l = [placed.holes[k][0] for k in range(4) if placed.jaws[k] == "L"]
+    cols_r = [placed.holes[k][0] for k in range(4) if placed.jaws[k] == "R"]
+    rows = [h[1] for h in placed.holes]
+    w_left = max(cols_l) - min(cols_l) + 1
+    m_left, m_right = _split_placement(m, kit, w_left)
+    inner_l = max(cols_l) + m_left
+    inner_r = min(cols_r) - m_right
+    xmin, ymin, xmax, ymax = extent
+    lx, ly = kit.lx, kit.ly
+    if kit.nx is not None and kit.ny is not None:
+        span = max(rows) - min(rows) + 1
+        j_lo = min(rows) - max(0, (kit.ny - span) // 2)
+        j_hi = j_lo + kit.ny - 1
+        l_lo, r_hi = inner_l - kit.nx + 1, inner_r + kit.nx - 1
+    else:
+        j_lo = min(min(rows), math.floor(ymin / ly)) - 1
+        j_hi = max(max(rows), math.ceil(ymax / ly)) + 1
+        l_lo = min(min(cols_l), math.floor(xmin / lx)) - 1
+        r_hi = max(max(cols_r), math.ceil((xmax - right_offset) / lx)) + 1
+    hole_r = 0.45 * min(kit.radii)
+    for lo, hi, dx, name in ((l_lo, inner_l, 0.0, "left"), (inner_r, r_hi, right_offset, "right")):
+        x0, x1 = dx + (lo - 0.5) * lx, dx + (hi + 0.5) * lx
+        y0, y1 = (j_lo - 0.5) * ly, (j_hi + 0.5) * ly
+        scene.add(
+            Shape(
+                "polygon",
+                ((x0, y0), (x1, y0), (x1, y1), (x0, y1)),
+                fill="#e4e7eb",
+                stroke="#9aa3ad",
+                css=f"plate plate-{name}",
+            )
+        )
+        for i in range(lo, hi + 1):
+            for j in range(j_lo, j_hi + 1):
+                scene.add(
+                    Shape(
+                        "circle",
+                        ((dx + i * lx, j * ly),),
+                        radius=hole_r,
+                        fill="#ffffff",
+                        stroke="#9aa3ad",
+                        width=0.6,
+                        css="hole",
+                    )
+                )
+    return inner_l * lx, right_offset + inner_r * lx, (j_hi + 0.5) * ly
+
+
+def _part_shapes(scene: Scene, placed: _Placed, colour: str, label: str, alpha: float) -> None:
+    outer, *holes = placed.loops
+    scene.add(
+        Shape(
+            "polygon",
+            tuple(_pt(p) for p in outer),
+            fill=colour,
+            stroke=colour,
+            width=1.5,
+            opacity=alpha,
+            text=label,
+            css="part",
+        )
+    )
+    for h in holes:
+        scene.add(
+            Shape(
+                "polygon", tuple(_pt(p) for p in h), fill="#ffffff", stroke=colour, css="hole-cut"
+            )
+        )
+    for ko in placed.keepouts:
+        scene.add(
+            Shape(
+                "polygon",
+                tuple(_pt(p) for p in ko),
+                fill="#ffd9d9",
+                stroke="#c05050",
+                dash=True,
+                css="keepout",
+            )
+        )
+
+
+def _pegs(scene: Scene, placed: _Placed, which: Sequence[int], colour: str) -> None:
+    for k in which:
+        scene.add(
+            Shape(
+                "circle",
+                (_pt(placed.centres[k]),),
+                radius=float(placed.radii[k]),
+                fill="#5a5a5a",
+                stroke=colour,
+                width=1.2,
+                css=f"peg peg-{placed.jaws[k]}",
+            )
+        )
+
+
+def _arrow_len(d: float) -> float:
+    return 0.18 * d
+
+
+def _separation(scene: Scene, xl: float, xr: float, y: float, sigma: float, ly: float) -> None:
+    ydim = y + 0.6 * ly
+    for xv in (xl, xr):
+        scene.add(Shape("line", ((xv, y - 0.5 * ly), (xv, ydim + 0.2 * ly)), dash=True, width=0.8))
+    scene.add(Shape("arrow", ((0.5 * (xl + xr), ydim), (xl, ydim)), width=1.0, css="sigma"))
+    scene.add(Shape("arrow", ((0.5 * (xl + xr), ydim), (xr, ydim)), width=1.0, css="sigma"))
+    scene.add(
+        Shape(
+            "text",
+            ((0.5 * (xl + xr), ydim + 0.25 * ly),),
+            text=f"jaw separation σ = {sigma:.4g}",
+            size=12,
+            css="sigma-label",
+        )
+    )
+
+
+def configuration_scene(
+    result: Mapping[str, Any],
+    cfg: Mapping[str, Any],
+    *,
+    metric: str = "com",
+    m: int = 0,
+    title: str | None = None,
+) -> Scene:
+    """One configuration: the part in its pose, both plates and hole lattices, the pegs,
+    the jaw separation, contact normals and the worst-case contact forces of ``metric``
+    (``com`` or ``ball``) as arrows scaled to the largest."""
+    part, kit = _part_and_kit(result)
+    placed = _place(part, kit, cfg)
+    mets = config_metrics(result, cfg, tuple(dict.fromkeys((metric, "com", "ball"))))
+    chosen = mets[metric]
+    forces = [float(f) for f in chosen.get("forces", [])] if "value" in chosen else []
+    sigma = placed.gap - m * kit.lx
+    d = part.diameter
+    scene = Scene(title=title or f"{result.get('part', part.name)}  {cfg.get('key', '')}")
+    pts = np.concatenate([*placed.loops, placed.centres])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    extent = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    gap_x = _num(cfg, "gap_x")
+    xl, xr, ytop = _plates(scene, kit, placed, m, extent, gap_x)
+    _part_shapes(scene, placed, PALETTE[0], str(result.get("part", part.name)), 0.35)
+    _pegs(scene, placed, range(4), "#222222")
+    _separation(scene, xl, xr, ytop, sigma, kit.ly)
+    ln = _arrow_len(d)
+    fmax = max(forces) if forces else 0.0
+    for k in range(4):
+        p, n = placed.contacts[k], placed.inward[k]
+        scene.add(
+            Shape("arrow", (_pt(p), _pt(p + 0.5 * ln * n)), stroke=NORMAL_COLOUR, css="normal")
+        )
+        scene.add(
+            Shape(
+                "text",
+                (_pt(placed.centres[k] + (placed.radii[k] + 0.03 * d) * -n),),
+                text=f"{k + 1}",
+                size=10,
+                css="peg-label",
+            )
+        )
+        if forces and fmax > 0:
+            length = 1.6 * ln * forces[k] / fmax
+            start = p - (placed.radii[k] * 2 + length) * n
+            end = p - placed.radii[k] * 2 * n
+            if forces[k] > 1e-9 * fmax:  # a zero force has no arrow, only its label
+                scene.add(
+                    Shape(
+                        "arrow",
+                        (_pt(start), _pt(end)),
+                        stroke=FORCE_COLOUR,
+                        width=2.2,
+                        css="force",
+                    )
+                )
+            scene.add(
+                Shape(
+                    "text",
+                    (_pt(start - 0.05 * d * n),),
+                    text=f"f{k + 1}={forces[k]:.3g}",
+                    size=10,
+                    stroke=FORCE_COLOUR,
+                    css="force-label",
+                )
+            )
+    o = placed.origin
+    scene.add(Shape("circle", (_pt(o),), radius=0.012 * d, fill="#000000", css="origin"))
+    if forces and "wrench" in chosen:
+        f = np.array(chosen["wrench"]["force"], dtype=float)
+        if np.linalg.norm(f) > 0:
+            w = f / np.linalg.norm(f) * ln
+            scene.add(
+                Shape("arrow", (_pt(o), _pt(o + w)), stroke="#7a1fa2", width=1.6, css="wrench")
+            )
+    scene.info = {
+        "part": result.get("part", part.name),
+        "key": cfg.get("key"),
+        "type": cfg.get("type"),
+        "theta": _num(cfg, "theta"),
+        "x": _num(cfg, "x"),
+        "y": _num(cfg, "y"),
+        "gap_x": gap_x,
+        "gap": placed.gap,
+        "m": m,
+        "sigma": sigma,
+        "metric": metric,
+        "metrics": mets,
+        "forces": forces,
+        "contacts": [_pt(p) for p in placed.contacts],
+        "normals": [_pt(n) for n in placed.inward],
+        "pegs": [
+            {"jaw": placed.jaws[k], "center": _pt(placed.centres[k]), "radius": placed.radii[k]}
+            for k in range(4)
+        ],
+        "units": kit.units,
+    }
+    return scene
+
+
+def family_scene(
+    members: Sequence[tuple[Mapping[str, Any], Mapping[str, Any]]],
+    *,
+    m: int = 0,
+    title: str = "",
+) -> Scene:
+    """Every part of a shared fixture drawn on the same pegs.
+
+    ``members`` lists ``(result, configuration)`` per part, all with one key. The left
+    jaw and its pegs do not move; the right jaw (with its pegs) sits at each part's own
+    jaw separation, drawn in the part's colour. The plates are drawn for the first part.
+    """
+    if not members:
+        raise InputError("family picture: no parts")
+    keys = {c.get("key") for _, c in members}
+    if len(keys) != 1:
+        raise InputError("family picture: the parts' configurations must share one key")
+    scene = Scene(title=title or f"shared fixture {next(iter(keys))}")
+    placed_all = []
+    for result, cfg in members:
+        part, kit = _part_and_kit(result)
+        placed_all.append((part, kit, _place(part, kit, cfg), cfg))
+    _part0, kit0, p0, cfg0 = placed_all[0]
+    pts = np.concatenate([np.concatenate([*p.loops, p.centres]) for _, _, p, _ in placed_all])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    extent = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    xl, xr, ytop = _plates(scene, kit0, p0, m, extent, _num(cfg0, "gap_x"))
+    parts_info: list[dict[str, Any]] = []
+    left = [k for k in range(4) if p0.jaws[k] == "L"]
+    for n, (part, kit, placed, _) in enumerate(placed_all):
+        colour = PALETTE[n % len(PALETTE)]
+        name = str(members[n][0].get("part", part.name))
+        _part_shapes(scene, placed, colour, name, 0.22)
+        right = [k for k in range(4) if placed.jaws[k] == "R"]
+        _pegs(scene, placed, right, colour)
+        sigma = placed.gap - m * kit.lx
+        parts_info.append({"part": name, "colour": colour, "sigma": sigma, "gap": placed.gap})
+    _pegs(scene, p0, left, "#222222")
+    _separation(scene, xl, xr, ytop, parts_info[0]["sigma"], kit0.ly)
+    bx0, by0, _bx1, by1 = scene.bounds()
+    for n, info in enumerate(parts_info):
+        scene.add(
+            Shape(
+                "text",
+                ((bx0, by0 - (n + 1) * 0.06 * (by1 - by0)),),
+                text=f"■ {info['part']}: σ = {info['sigma']:.4g}",
+                stroke=str(info["colour"]),
+                anchor="start",
+                size=12,
+                css="legend",
+            )
+        )
+    scene.info = {"key": next(iter(keys)), "m": m, "parts": parts_info, "units": kit0.units}
+    return scene
