@@ -589,58 +589,52 @@ def _type2(
     left, hole3 = left[rows], hole3[rows]
     theta, t = theta[rows, cols], t[rows, cols]
     cos, sin = np.cos(theta), np.sin(theta)
-    ly = kit.ly
     w_left = _left_wrenches(part, kit, slots, left, hole3, theta, t)
-    for s4 in range(len(slots)):
-        fine = (slots.edge[left] == slots.edge[s4]).sum(axis=1) <= 1
-        if not fine.any():
-            continue
-        # rule 6: force closure and preload bound the fourth contact along its edge
-        u_lo, u_hi = _fourth_contact_range(part, slots, left, w_left, s4, cos, sin, fine)
-        # rule 5: rows crossed by that part of the fourth slot's world segment
-        a4 = slots.a[s4] + u_lo[:, None] * (slots.b[s4] - slots.a[s4])
-        b4 = slots.a[s4] + u_hi[:, None] * (slots.b[s4] - slots.a[s4])
-        ya = sin * a4[:, 0] + cos * a4[:, 1] + t[:, 1]
-        yb = sin * b4[:, 0] + cos * b4[:, 1] + t[:, 1]
-        slack = part.tol.search_slack
-        j_lo = np.ceil((np.minimum(ya, yb) - slack) / ly).astype(np.int64)
-        j_hi = np.floor((np.maximum(ya, yb) + slack) / ly).astype(np.int64)
-        fine &= u_lo <= u_hi
-        nrow = np.where(fine, np.maximum(j_hi - j_lo + 1, 0), 0)
-        if not nrow.sum():
-            continue
-        idx = np.repeat(np.arange(len(nrow)), nrow)
-        j4 = j_lo[idx] + (np.arange(len(idx)) - np.repeat(np.cumsum(nrow) - nrow, nrow))
-        hh = np.zeros((len(idx), 4, 2), dtype=np.int64)
-        hh[:, :3] = hole3[idx]
-        hh[:, 3, 1] = j4
-        if kit.ny is not None:
-            span = np.ptp(hh[..., 1], axis=1) + 1
-            keep = span <= kit.ny
-            idx, hh = idx[keep], hh[keep]
-        n4 = len(idx)
-        if not n4:
-            continue
-        s, ok4 = type2_offset(
-            np.broadcast_to(slots.n[s4], (n4, 2)),
-            np.broadcast_to(slots.h[s4], (n4,)),
-            hh[:, 3] * scale,
-            theta[idx],
-            t[idx],
-        )
-        combo = np.column_stack([left[idx], np.full(n4, s4)])[ok4]
-        yield (
-            Candidates(
-                kind=np.full(len(combo), 2, dtype=np.int8),
-                edge=slots.edge[combo],
-                radius=slots.radius[combo],
-                hole=hh[ok4],
-                theta=theta[idx][ok4],
-                t=t[idx][ok4],
-                s=s[ok4],
-            ),
-            n4,
-        )
+    # every (pose, fourth slot) pair at once
+    S = len(slots)
+    edge_ok = (slots.edge[left][:, :, None] == slots.edge[None, None, :]).sum(axis=1) <= 1
+    u_lo, u_hi = _fourth_contact_range(part, slots, w_left, cos, sin)
+    live = edge_ok & (u_lo <= u_hi)
+    # rule 5: rows crossed by that part of the fourth slot's world segment
+    d = slots.b - slots.a  # (S, 2)
+    a4 = slots.a[None] + u_lo[..., None] * d[None]  # (M, S, 2)
+    b4 = slots.a[None] + u_hi[..., None] * d[None]
+    c_, s_ = cos[:, None], sin[:, None]
+    ya = s_ * a4[..., 0] + c_ * a4[..., 1] + t[:, 1:2]
+    yb = s_ * b4[..., 0] + c_ * b4[..., 1] + t[:, 1:2]
+    slack = part.tol.search_slack
+    ly = kit.ly
+    j_lo = np.ceil((np.minimum(ya, yb) - slack) / ly).astype(np.int64)
+    j_hi = np.floor((np.maximum(ya, yb) + slack) / ly).astype(np.int64)
+    nrow = np.where(live, np.maximum(j_hi - j_lo + 1, 0), 0).ravel()
+    if not nrow.sum():
+        return
+    flat = np.repeat(np.arange(len(nrow)), nrow)
+    j4 = j_lo.ravel()[flat] + (np.arange(len(flat)) - np.repeat(np.cumsum(nrow) - nrow, nrow))
+    idx, s4 = flat // S, flat % S
+    hh = np.zeros((len(idx), 4, 2), dtype=np.int64)
+    hh[:, :3] = hole3[idx]
+    hh[:, 3, 1] = j4
+    if kit.ny is not None:
+        keep = np.ptp(hh[..., 1], axis=1) + 1 <= kit.ny
+        idx, s4, hh = idx[keep], s4[keep], hh[keep]
+    n4 = len(idx)
+    if not n4:
+        return
+    s, ok4 = type2_offset(slots.n[s4], slots.h[s4], hh[:, 3] * scale, theta[idx], t[idx])
+    combo = np.column_stack([left[idx], s4])[ok4]
+    yield (
+        Candidates(
+            kind=np.full(len(combo), 2, dtype=np.int8),
+            edge=slots.edge[combo],
+            radius=slots.radius[combo],
+            hole=hh[ok4],
+            theta=theta[idx][ok4],
+            t=t[idx][ok4],
+            s=s[ok4],
+        ),
+        n4,
+    )
 
 
 def _left_wrenches(
@@ -652,7 +646,7 @@ def _left_wrenches(
     theta: np.ndarray,
     t: np.ndarray,
 ) -> np.ndarray:
-    """Part-frame wrenches of the three left contacts; -> (M, 3, 3) columns w_k."""
+    """Part-frame wrenches of the three left contacts; -> (M, 3, 3), w[:, :, k] = w_k."""
     cw = hole3 * np.array([kit.lx, kit.ly])
     c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
     cp = unrotate(cw - t[:, None, :], c, s)
@@ -664,59 +658,43 @@ def _left_wrenches(
 
 
 def _fourth_contact_range(
-    part: Part,
-    slots: Slots,
-    left: np.ndarray,
-    w_left: np.ndarray,
-    s4: int,
-    cos: np.ndarray,
-    sin: np.ndarray,
-    live: np.ndarray,
+    part: Part, slots: Slots, w_left: np.ndarray, cos: np.ndarray, sin: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Contact parameters of the right peg that can give force closure and preload.
+    """Contact parameters of a right peg on each slot that allow closure and preload.
 
-    The minors lambda_1..3 are linear in the fourth wrench's torque, hence in the
-    contact parameter u; lambda_4 does not depend on it. Force closure needs all
-    four of one sign, so u lies where the three linear functions share lambda_4's
-    sign (an interval, widened by a slack). Preload needs the right contact to
-    push towards the left jaw (world x of the inward normal < 0). Empty ranges
-    come back with u_lo > u_hi. -> u_lo, u_hi (M,).
+    With ``W = [w1 w2 w3 w4]`` the minors are ``lambda_4 = w1 . (w2 x w3)`` and, for
+    k < 4, ``+-w4 . (wi x wj)``: linear in w4, whose torque is linear in the contact
+    parameter u. Force closure needs all four of one sign, so u lies where the
+    three linear functions share lambda_4's sign (an interval, widened by a
+    margin). Preload needs the right contact to push towards the left jaw (world
+    x of its inward normal < 0). w_left (M, 3, 3), cos/sin (M,) -> u_lo, u_hi
+    (M, S); an empty range has u_lo > u_hi.
     """
-    e = slots.edge[s4]
-    m = -part.edge_normal[e]
+    w1, w2, w3 = w_left[:, :, 0], w_left[:, :, 1], w_left[:, :, 2]
+    c23, c13, c12 = np.cross(w2, w3), np.cross(w1, w3), np.cross(w1, w2)
+    lam4 = np.einsum("ij,ij->i", w1, c23)
+    sgn = np.sign(lam4)[:, None]
+    e = slots.edge
+    m = -part.edge_normal[e]  # (S, 2)
     ea, eb = part.edge_a[e], part.edge_b[e]
-    M = len(cos)
-    w4 = np.empty((M, 3, 2))
-    for col, q in enumerate((ea, eb)):
-        w4[:, 0, col] = m[0]
-        w4[:, 1, col] = m[1]
-        w4[:, 2, col] = cross2(q - part.centroid, m)
-    lam = np.empty((M, 4, 2))  # minors at u = 0 and u = 1
-    for col in range(2):
-        full = np.concatenate([w_left, w4[:, :, col : col + 1]], axis=2)
-        for k in range(4):
-            cols = [q for q in range(4) if q != k]
-            lam[:, k, col] = (-1.0) ** (k + 1) * np.linalg.det(full[:, :, cols])
-    sgn = np.sign(lam[:, 3, 0])
-    u_lo = np.zeros(M)
-    u_hi = np.ones(M)
+    tau0 = cross2(ea - part.centroid, m)
+    tau1 = cross2(eb - ea, m)
+    u_lo = np.zeros((len(cos), len(e)))
+    u_hi = np.ones((len(cos), len(e)))
     margin = 1e-9
-    for k in range(3):
-        a = lam[:, k, 0] * sgn  # must be >= 0 on the range: a + u (b - a) >= 0
-        b = lam[:, k, 1] * sgn
-        slope = b - a
+    for cvec, sign in ((c23, -1.0), (c13, 1.0), (c12, -1.0)):
+        a = sign * (np.outer(cvec[:, 0], m[:, 0]) + np.outer(cvec[:, 1], m[:, 1]))
+        a += sign * np.outer(cvec[:, 2], tau0)
+        slope = sign * np.outer(cvec[:, 2], tau1)
+        a, slope = a * sgn, slope * sgn  # need a + u slope >= 0
         with np.errstate(divide="ignore", invalid="ignore"):
             root = -a / slope
-        up = slope > 0
-        down = slope < 0
-        u_lo = np.where(up, np.maximum(u_lo, root - margin), u_lo)
-        u_hi = np.where(down, np.minimum(u_hi, root + margin), u_hi)
-        flat_bad = (slope == 0) & (a < 0)
-        u_hi = np.where(flat_bad, -1.0, u_hi)
-    m_wx = cos * m[0] - sin * m[1]
-    dead = (sgn == 0) | (m_wx >= 0) | ~live
-    u_hi = np.where(dead, -1.0, u_hi)
-    return np.clip(u_lo - margin, 0, 1), np.where(u_hi < 0, -1.0, np.clip(u_hi + margin, 0, 1))
+        u_lo = np.where(slope > 0, np.maximum(u_lo, root - margin), u_lo)
+        u_hi = np.where(slope < 0, np.minimum(u_hi, root + margin), u_hi)
+        u_hi = np.where((slope == 0) & (a < 0), -1.0, u_hi)
+    m_wx = np.outer(cos, m[:, 0]) - np.outer(sin, m[:, 1])
+    u_hi = np.where((sgn == 0) | (m_wx >= 0), -1.0, u_hi)
+    return np.clip(u_lo - margin, 0.0, 1.0), np.where(u_hi < 0, -1.0, np.clip(u_hi, 0.0, 1.0))
 
 
 def enumerate_fast(part: Part, kit: Kit, stats: ItemStats | None = None) -> Iterator[Candidates]:

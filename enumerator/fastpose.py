@@ -39,11 +39,8 @@ def _horner(p: np.ndarray, deg: int, t: float) -> float:
 
 
 @nb.njit(cache=True)
-def _root_on(p: np.ndarray, deg: int, lo: float, hi: float, flo: float, fhi: float) -> float:
-    """The root of a polynomial monotone on [lo, hi] with a sign change."""
-    dp = np.empty(4)
-    for i in range(1, deg + 1):
-        dp[i - 1] = i * p[i]
+def _root_on(p: np.ndarray, dp: np.ndarray, deg: int, lo: float, hi: float, flo: float) -> float:
+    """The root of a polynomial monotone on [lo, hi] with a sign change; dp = p'."""
     x = 0.5 * (lo + hi)
     for _ in range(100):
         fx = _horner(p, deg, x)
@@ -64,7 +61,9 @@ def _root_on(p: np.ndarray, deg: int, lo: float, hi: float, flo: float, fhi: flo
 
 
 @nb.njit(cache=True)
-def _roots_between(p: np.ndarray, deg: int, br: np.ndarray, nbr: int, out: np.ndarray) -> int:
+def _roots_between(
+    p: np.ndarray, dp: np.ndarray, deg: int, br: np.ndarray, nbr: int, out: np.ndarray
+) -> int:
     """Roots of a polynomial monotone between consecutive sorted breakpoints."""
     scale = 0.0
     for i in range(deg + 1):
@@ -84,28 +83,33 @@ def _roots_between(p: np.ndarray, deg: int, br: np.ndarray, nbr: int, out: np.nd
                 out[n] = br[k]
                 n += 1
         elif abs(fprev) > tiny and (fprev < 0.0) != (fk < 0.0):
-            out[n] = _root_on(p, deg, br[k - 1], br[k], fprev, fk)
+            out[n] = _root_on(p, dp, deg, br[k - 1], br[k], fprev)
             n += 1
         fprev = fk
     return n
 
 
 @nb.njit(cache=True)
-def _real_roots(p: np.ndarray, deg: int, lo: float, hi: float, out: np.ndarray) -> int:
+def _real_roots(
+    p: np.ndarray, deg: int, lo: float, hi: float, out: np.ndarray, work: np.ndarray
+) -> int:
     """Real roots in [lo, hi] of sum p[i] t^i (formal degree ``deg`` <= 4).
 
     Bottom-up without recursion: the roots of derivative j+1 split [lo, hi] into
     pieces on which derivative j is monotone.
     """
-    ders = np.zeros((deg + 1, deg + 1))
+    ders = work[: deg + 1, : deg + 2]  # row j: derivative j; column deg + 1 unused
+    for j in range(deg + 1):
+        for i in range(deg + 2):
+            ders[j, i] = 0.0
     for i in range(deg + 1):
         ders[0, i] = p[i]
     for j in range(1, deg + 1):
         for i in range(deg - j + 1):
             ders[j, i] = (i + 1) * ders[j - 1, i + 1]
-    roots = np.empty(8)
+    roots = work[deg + 1]
+    br = work[deg + 2]
     nroots = 0  # roots of derivative j+1, starting with the constant (none)
-    br = np.empty(8)
     for j in range(deg - 1, -1, -1):
         nbr = 0
         br[nbr] = lo
@@ -116,22 +120,22 @@ def _real_roots(p: np.ndarray, deg: int, lo: float, hi: float, out: np.ndarray) 
                 nbr += 1
         br[nbr] = hi
         nbr += 1
-        nroots = _roots_between(ders[j], deg - j, br, nbr, roots)
+        nroots = _roots_between(ders[j], ders[j + 1], deg - j, br, nbr, roots)
     for a in range(nroots):
         out[a] = roots[a]
     return nroots
 
 
 @nb.njit(cache=True)
-def trig2_roots(k: np.ndarray, out: np.ndarray) -> int:
+def trig2_roots(k: np.ndarray, out: np.ndarray, work: np.ndarray) -> int:
     """Real roots in (-pi, pi] of k0 + k1c cos + k1s sin + k2c cos2 + k2s sin2.
 
     k (5,), out (>= 8,) -> number of roots written (an identically zero
     polynomial has none: its poses are a continuum, a degenerate case).
     """
-    p = np.empty(5)
-    t = np.empty(8)
-    found = np.empty(8)
+    p = work[8]
+    t = work[9]
+    found = work[10]
     nf = 0
     for chart in range(2):
         sgn = 1.0 if chart == 0 else -1.0  # theta = pi + phi flips the odd terms
@@ -141,7 +145,7 @@ def trig2_roots(k: np.ndarray, out: np.ndarray) -> int:
         p[2] = 2 * k0 - 6 * k2c
         p[1] = 2 * k1s + 4 * k2s
         p[0] = k0 + k1c + k2c
-        nr = _real_roots(p, 4, -1.0, 1.0, t)
+        nr = _real_roots(p, 4, -1.0, 1.0, t, work)
         for r in range(nr):
             th = 2.0 * math.atan(t[r]) + (0.0 if chart == 0 else math.pi)
             found[nf] = th
@@ -172,12 +176,17 @@ def trig2_roots(k: np.ndarray, out: np.ndarray) -> int:
 
 @nb.njit(cache=True)
 def _solve_rows(
-    n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray, th: float, res: np.ndarray
+    n: np.ndarray,
+    h: np.ndarray,
+    c0: np.ndarray,
+    right: np.ndarray,
+    th: float,
+    res: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
 ) -> bool:
     """(t_x, t_y, s) at angle ``th`` from the best-conditioned three of four rows."""
     c, s = math.cos(th), math.sin(th)
-    a = np.empty((4, 3))
-    b = np.empty(4)
     for k in range(4):
         nwx = c * n[k, 0] - s * n[k, 1]
         nwy = s * n[k, 0] + c * n[k, 1]
@@ -213,20 +222,27 @@ def _solve_rows(
         if drop == 1
         else ((0, 1, 3) if drop == 2 else (0, 1, 2))
     )
-    x = np.empty(3)
-    for col in range(3):
-        m = np.empty((3, 3))
-        for rr, row in enumerate((r0, r1, r2)):
-            for cc in range(3):
-                m[rr, cc] = b[row] if cc == col else a[row, cc]
-        x[col] = (
-            m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
-            - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
-            + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0])
-        ) / best
-    res[0] = c * x[0] - s * x[1]
-    res[1] = s * x[0] + c * x[1]
-    res[2] = x[2]
+    # Cramer's rule on the chosen rows, without allocating
+    p0, p1, p2 = a[r0], a[r1], a[r2]
+    q0, q1, q2 = b[r0], b[r1], b[r2]
+    x0 = (
+        q0 * (p1[1] * p2[2] - p1[2] * p2[1])
+        - p0[1] * (q1 * p2[2] - p1[2] * q2)
+        + p0[2] * (q1 * p2[1] - p1[1] * q2)
+    ) / best
+    x1 = (
+        p0[0] * (q1 * p2[2] - p1[2] * q2)
+        - q0 * (p1[0] * p2[2] - p1[2] * p2[0])
+        + p0[2] * (p1[0] * q2 - q1 * p2[0])
+    ) / best
+    x2 = (
+        p0[0] * (p1[1] * q2 - q1 * p2[1])
+        - p0[1] * (p1[0] * q2 - q1 * p2[0])
+        + q0 * (p1[0] * p2[1] - p1[1] * p2[0])
+    ) / best
+    res[0] = c * x0 - s * x1
+    res[1] = s * x0 + c * x1
+    res[2] = x2
     return True
 
 
@@ -241,13 +257,16 @@ def _solve_all(
     ok = np.zeros((N, 4), dtype=np.bool_)
     roots = np.empty(8)
     res = np.empty(3)
+    work = np.zeros((11, 8))
+    a = np.empty((4, 3))
+    b = np.empty(4)
     for i in range(N):
-        nr = trig2_roots(k[i], roots)
+        nr = trig2_roots(k[i], roots, work)
         m = 0
         for r in range(nr):
             if m >= 4:
                 break
-            if _solve_rows(n[i], h[i], c0[i], right, roots[r], res):
+            if _solve_rows(n[i], h[i], c0[i], right, roots[r], res, a, b):
                 theta[i, m] = roots[r]
                 t[i, m, 0] = res[0]
                 t[i, m, 1] = res[1]

@@ -85,28 +85,40 @@ def _normalise(
     return pat, a_l, a_r, j0
 
 
-def _key_strings(right: np.ndarray, pat: np.ndarray, rcode: np.ndarray) -> tuple[list, list]:
-    """Key strings and the peg order (left sorted by (i,j,R), then right sorted)."""
-    keys, orders = [], []
-    for n in range(len(right)):
-        left = sorted(
-            (int(pat[n, k, 0]), int(pat[n, k, 1]), int(rcode[n, k]), k)
-            for k in range(4)
-            if not right[n, k]
+def _key_strings(
+    right: np.ndarray, pat: np.ndarray, rcode: np.ndarray
+) -> tuple[list[str], np.ndarray]:
+    """Key strings and the peg order (left sorted by (i, j, R), then right sorted).
+
+    right (N, 4) bool, pat (N, 4, 2) int, rcode (N, 4) int -> N strings, (N, 4) order.
+    """
+    n = len(right)
+    rows = np.repeat(np.arange(n), 4)
+    flat = np.lexsort(
+        (rcode.ravel(), pat[..., 1].ravel(), pat[..., 0].ravel(), right.ravel(), rows)
+    )
+    order = (flat % 4).reshape(n, 4)
+    idx = np.arange(n)[:, None]
+    i_s, j_s, r_s = pat[idx, order, 0], pat[idx, order, 1], rcode[idx, order]
+    n_left = (~right).sum(axis=1)
+    pegs = [
+        f"{i},{j},{r}"
+        for i, j, r in zip(
+            i_s.ravel().tolist(), j_s.ravel().tolist(), r_s.ravel().tolist(), strict=True
         )
-        rgt = sorted(
-            (int(pat[n, k, 0]), int(pat[n, k, 1]), int(rcode[n, k]), k)
-            for k in range(4)
-            if right[n, k]
-        )
-        keys.append(
-            "L:"
-            + ";".join(f"{i},{j},{r}" for i, j, r, _ in left)
-            + "|R:"
-            + ";".join(f"{i},{j},{r}" for i, j, r, _ in rgt)
-        )
-        orders.append([k for *_, k in left] + [k for *_, k in rgt])
-    return keys, orders
+    ]
+    keys = []
+    for k in range(n):
+        p0, p1, p2, p3 = pegs[4 * k : 4 * k + 4]
+        if n_left[k] == 2:
+            keys.append(f"L:{p0};{p1}|R:{p2};{p3}")
+        elif n_left[k] == 3:
+            keys.append(f"L:{p0};{p1};{p2}|R:{p3}")
+        elif n_left[k] == 1:
+            keys.append(f"L:{p0}|R:{p1};{p2};{p3}")
+        else:  # pragma: no cover - every configuration has pegs on both jaws
+            raise ValueError("a configuration needs pegs on both jaws")
+    return keys, order
 
 
 def canonicalise(part: Part, kit: Kit, c: Candidates) -> Canonical:
@@ -139,8 +151,7 @@ def canonicalise(part: Part, kit: Kit, c: Candidates) -> Canonical:
             use_rot[k] = rot_keys[k] < keys[k]
         else:
             use_rot[k] = not _in_split(float(theta[k]))
-    order = np.array([ro if u else o for o, ro, u in zip(orders, rot_orders, use_rot, strict=True)])
-    order = order.reshape(n, 4).astype(np.int64)
+    order = np.where(use_rot[:, None], rot_orders, orders)
     idx = np.arange(n)[:, None]
     sel_pat = np.where(use_rot[:, None, None], rot_pat, pat)
     sel_right = np.where(use_rot[:, None], rot_right, right)

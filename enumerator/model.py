@@ -342,6 +342,15 @@ def _collinear(pts: np.ndarray, eps: float) -> bool:
     return bool(off.max() <= eps)
 
 
+def _diameter(pts: np.ndarray) -> float:
+    """Largest distance between two points (over the convex hull's vertices)."""
+    hull = shapely.MultiPoint(pts).convex_hull
+    h = np.asarray(shapely.get_coordinates(hull))
+    if len(h) < 2:
+        return 0.0
+    return float(np.sqrt(((h[:, None, :] - h[None, :, :]) ** 2).sum(-1)).max())
+
+
 def _span(pts: np.ndarray) -> float:
     return float(np.max(np.ptp(pts, axis=0))) if len(pts) else 0.0
 
@@ -407,7 +416,7 @@ def build_part(
         if len(bad):
             raise InputError(f"{where}: {_loop_name(k)}: vertex {bad[0]} is not finite")
     all_pts = np.concatenate(raw_loops)
-    eps = LENGTH_REL * _span(all_pts)
+    eps = LENGTH_REL * _diameter(all_pts)
     loops: list[np.ndarray] = []
     edge_map: list[tuple[int, ...]] = []
     offsets = []
