@@ -245,3 +245,122 @@ class MetricRow(Base):
     value: Mapped[float] = mapped_column(Double)
     worst_wrench: Mapped[list[float] | None] = mapped_column(JSON)
     contact_forces: Mapped[list[float] | None] = mapped_column(JSON)
+
+
+# ----------------------------------------------------------------- jobs (issue 7)
+
+JOB_STATUSES = ("queued", "running", "done", "failed")
+JOB_PART_STATUSES = ("pending", "enumerating", "ranking", "done", "skipped", "rejected", "failed")
+
+
+class JobRow(Base):
+    """A planning job: a PLM drop or one part, run by the local runner or by Celery."""
+
+    __tablename__ = "jobs"
+    __table_args__ = (
+        CheckConstraint("status IN ('queued', 'running', 'done', 'failed')", name="status"),
+    )
+
+    id: Mapped[str] = mapped_column(String(36), primary_key=True)
+    kind: Mapped[str] = mapped_column(String(8))  # "drop" or "part"
+    backend: Mapped[str] = mapped_column(String(8))  # "local" or "celery"
+    status: Mapped[str] = mapped_column(String(16))
+    drop_dir: Mapped[str | None] = mapped_column(Text)
+    drop_key: Mapped[str | None] = mapped_column(String(64))
+    kit_id: Mapped[int] = mapped_column(ForeignKey("kits.id"))
+    kit_source: Mapped[str | None] = mapped_column(Text)
+    options: Mapped[dict[str, Any]] = mapped_column(JSON)  # what the tasks need of the settings
+    error: Mapped[str | None] = mapped_column(Text)
+    report: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+
+
+class JobPartRow(Base):
+    """One part of a job (a manifest row): its state in the pipeline and its outcome."""
+
+    __tablename__ = "job_parts"
+    __table_args__ = (
+        UniqueConstraint("job_id", "line"),
+        CheckConstraint(
+            "status IN ('pending', 'enumerating', 'ranking', 'done', 'skipped', 'rejected', "
+            "'failed')",
+            name="status",
+        ),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
+    line: Mapped[int] = mapped_column(Integer)  # manifest line (0: a part given directly)
+    part_number: Mapped[str] = mapped_column(Text)
+    revision: Mapped[str] = mapped_column(Text)
+    family: Mapped[str | None] = mapped_column(Text)
+    geometry: Mapped[str | None] = mapped_column(Text)  # path inside the drop
+    source: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # part JSON or manifest row
+    status: Mapped[str] = mapped_column(String(16))
+    reason: Mapped[str | None] = mapped_column(Text)
+    revision_id: Mapped[int | None] = mapped_column(ForeignKey("part_revisions.id"))
+    run_id: Mapped[int | None] = mapped_column(ForeignKey("enumeration_runs.id"))
+    n_chunks: Mapped[int | None] = mapped_column(Integer)
+    chunk_items: Mapped[int | None] = mapped_column(Integer)
+    n_fixtures: Mapped[int | None] = mapped_column(Integer)
+    n_configurations: Mapped[int | None] = mapped_column(Integer)
+    best_metric: Mapped[float | None] = mapped_column(Double)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+
+class JobChunkRow(Base):
+    """A finished enumeration chunk of a job part (completion is counted here, in SQL)."""
+
+    __tablename__ = "job_chunks"
+
+    job_part_id: Mapped[int] = mapped_column(
+        ForeignKey("job_parts.id", ondelete="CASCADE"), primary_key=True
+    )
+    chunk_index: Mapped[int] = mapped_column(Integer, primary_key=True)
+    configurations: Mapped[int] = mapped_column(Integer)  # found by the chunk (before merging)
+    finished_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+
+class JobFamilyRow(Base):
+    """A family touched by a job, planned once all its parts in the job are settled."""
+
+    __tablename__ = "job_families"
+
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    family: Mapped[str] = mapped_column(Text, primary_key=True)
+    status: Mapped[str] = mapped_column(String(16))  # pending, done, failed
+    plan_id: Mapped[int | None] = mapped_column(ForeignKey("family_plans.id"))
+    error: Mapped[str | None] = mapped_column(Text)
+
+
+class FamilyPlanRow(Base):
+    """A family's shared fixtures and changeover plan for one set of member revisions.
+
+    ``members_hash`` covers the member revisions and the metric: a family is planned
+    again only when a member changes."""
+
+    __tablename__ = "family_plans"
+    __table_args__ = (UniqueConstraint("family_id", "kit_id", "members_hash"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    family_id: Mapped[int] = mapped_column(ForeignKey("families.id", ondelete="CASCADE"))
+    kit_id: Mapped[int] = mapped_column(ForeignKey("kits.id"))
+    members_hash: Mapped[str] = mapped_column(String(64))
+    members: Mapped[list[Any]] = mapped_column(JSON)
+    metric: Mapped[str] = mapped_column(String(16))
+    plan: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+
+class DropClaimRow(Base):
+    """A drop claimed for planning, by the hash of its files: each is planned once."""
+
+    __tablename__ = "drop_claims"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    content_key: Mapped[str] = mapped_column(String(64), unique=True)
+    path: Mapped[str] = mapped_column(Text)
+    job_id: Mapped[str | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"))
+    error: Mapped[str | None] = mapped_column(Text)
+    claimed_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))

@@ -1,0 +1,74 @@
+"""Benchmark of the local runner: a generated family of parts with 1 and with 2 workers.
+
+    .venv/bin/python benchmarks/jobs.py [--parts 24] [--workers 1 2] [--db-dir DIR]
+
+Each run plans the same generated drop (``jobs.demo.write_family_drop``: brackets with
+a bolt hole, kit lx = ly = 10 mm, r = 2.5 mm) on a fresh SQLite store and reports the
+wall time (pool start, enumeration, ingest, ranking, family plan) and the speed-up over
+one worker. Target: at least 1.6x with 2 workers on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+# this file is named jobs.py: its own folder must not shadow the jobs package
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+sys.path.insert(0, str(_HERE.parent))
+
+from db.migrate import upgrade  # noqa: E402
+from jobs.demo import write_family_drop  # noqa: E402
+from jobs.settings import load_settings  # noqa: E402
+from jobs.submit import job_status, submit_drop  # noqa: E402
+
+
+def run(drop: Path, workers: int, root: Path, chunk_items: int) -> dict[str, object]:
+    url = f"sqlite:///{root / f'bench-{workers}.sqlite3'}"
+    upgrade(url)
+    settings = load_settings({"FIXVISE_DATABASE_URL": url}, chunk_items=chunk_items)
+    t0 = time.perf_counter()
+    job = submit_drop(url, drop, settings=settings, wait=True, workers=workers)
+    wall = time.perf_counter() - t0
+    r = job_status(url, job)["report"]
+    assert r is not None
+    return {
+        "workers": workers,
+        "wall_s": round(wall, 2),
+        "planned": r["summary"]["planned"],
+        "configurations": sum(p["configurations"] or 0 for p in r["parts"]),
+        "plan_fixtures": len(r["families"][0]["plan"]["fixtures"]),
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--parts", type=int, default=24)
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--chunk-items", type=int, default=8)
+    ap.add_argument("--db-dir", help="where the SQLite stores go (default: a temporary folder)")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(dir=args.db_dir) as tmp:
+        root = Path(tmp)
+        drop = write_family_drop(root / "drop", args.parts, family="BENCH")
+        rows = [run(drop, w, root, args.chunk_items) for w in args.workers]
+    base = rows[0]["wall_s"]
+    for r in rows:
+        r["speedup"] = round(float(base) / float(r["wall_s"]), 2)  # type: ignore[arg-type]
+    print(
+        f"{args.parts} parts, cpus available: {len(os.sched_getaffinity(0))}, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
+    for r in rows:
+        print(json.dumps(r))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,138 @@
+"""``fixvise plan``: plan a PLM drop; ``fixvise worker`` / ``fixvise nightly``: Celery."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from db.store import STORE_ERRORS
+from enumerator.model import InputError
+
+EXAMPLES = """examples:
+  fixvise plan examples/drop-demo                  # local runner, embedded SQLite
+  fixvise plan DROP --kit kit.json --workers 2 --json
+  fixvise plan DROP --db postgresql+psycopg://user@host/db --celery   # through the workers
+  fixvise worker                                   # a Celery worker (FIXVISE_* settings)
+  fixvise nightly                                  # Celery beat: scan FIXVISE_INBOX
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "plan",
+        help="plan a PLM drop (manifest.csv, geometry files, kit.json) and print the report",
+        description="Plan every part of the drop DROP_DIR: read and validate its manifest and "
+        "geometry (DXF or part JSON), enumerate new revisions, rank them, plan each family's "
+        "shared fixtures and changeover, and print the run report. Unchanged revisions are "
+        "not enumerated again. Exit status 2 when the drop is rejected as a whole; a drop with "
+        "rejected parts still plans the others, reports them and exits 0.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("drop", metavar="DROP_DIR", help="the drop folder")
+    p.add_argument("--kit", metavar="KIT.json", help="kit to plan with (overrides kit.json)")
+    p.add_argument(
+        "--db",
+        metavar="URL",
+        help="SQL store (default: $FIXVISE_DATABASE_URL or the embedded SQLite file)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="local worker processes (default: $FIXVISE_WORKERS or the number of CPUs)",
+    )
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument(
+        "--celery",
+        action="store_true",
+        help="run through the Celery workers ($FIXVISE_BROKER_URL) and wait for the report",
+    )
+    p.add_argument(
+        "--timeout", type=float, default=3600.0, help="with --celery: seconds to wait (3600)"
+    )
+    p.set_defaults(func=run)
+
+    w = sub.add_parser(
+        "worker",
+        help="start a Celery worker with the FIXVISE_* settings",
+        description="Start a Celery worker for the planning tasks (arguments after -- go to "
+        "celery worker).",
+    )
+    w.add_argument("celery_args", nargs=argparse.REMAINDER)
+    w.set_defaults(func=run_worker)
+    n = sub.add_parser(
+        "nightly",
+        help="start Celery beat: scan FIXVISE_INBOX on FIXVISE_SCAN_SCHEDULE",
+        description="Start Celery beat, which scans the inbox for new drops on the "
+        "schedule (arguments after -- go to celery beat).",
+    )
+    n.add_argument("celery_args", nargs=argparse.REMAINDER)
+    n.set_defaults(func=run_beat)
+
+
+def run(args: argparse.Namespace) -> int:
+    from jobs.report import format_report
+    from jobs.settings import load_settings
+    from jobs.submit import job_status, submit_drop
+
+    settings = load_settings(database_url=args.db or None)
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be at least 1, got {args.workers}")
+    backend = "celery" if args.celery else "local"
+    try:
+        job_id = submit_drop(
+            settings.database_url,
+            args.drop,
+            kit=args.kit,
+            backend=backend,
+            settings=settings,
+            wait=not args.celery,
+            workers=args.workers,
+        )
+        status = job_status(settings.database_url, job_id)
+        if args.celery:
+            deadline = time.monotonic() + args.timeout
+            while status["status"] not in ("done", "failed"):
+                if time.monotonic() > deadline:
+                    print(
+                        f"fixvise: job {job_id} not done after {args.timeout:g} s "
+                        f"({status['progress']:.0%}); it goes on in the workers",
+                        file=sys.stderr,
+                    )
+                    return 1
+                time.sleep(0.5)
+                status = job_status(settings.database_url, job_id)
+    except STORE_ERRORS as exc:
+        raise InputError(f"--db: {exc}") from exc
+    if status["status"] == "failed":
+        print(f"fixvise: job {job_id} failed: {status['error']}", file=sys.stderr)
+        return 1
+    report = status["report"]
+    if args.json:
+        json.dump(report, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        print(format_report(report))
+    return 0
+
+
+def _celery_args(extra: list[str]) -> list[str]:
+    return [a for a in extra if a != "--"]
+
+
+def run_worker(args: argparse.Namespace) -> int:
+    from jobs.celery_app import QUEUE, app
+
+    argv = ["worker", "--loglevel=INFO", "-Q", QUEUE, *_celery_args(args.celery_args)]
+    app.worker_main(argv)
+    return 0
+
+
+def run_beat(args: argparse.Namespace) -> int:
+    from jobs.celery_app import app
+
+    app.start(["beat", "--loglevel=INFO", *_celery_args(args.celery_args)])
+    return 0

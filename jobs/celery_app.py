@@ -1,0 +1,185 @@
+"""The Celery app: Redis as broker, results in the SQL store (no result backend).
+
+Tasks are thin: each takes ids, runs one pipeline step (:mod:`jobs.pipeline`), whose
+transactions the base task's :class:`~jobs.pipeline.Context` owns (one store per
+worker process), and sends the steps that follow once the step has committed.
+
+- ``acks_late`` with ``task_reject_on_worker_lost``: a task whose worker dies is
+  delivered again (Redis: after the broker's visibility timeout,
+  ``FIXVISE_VISIBILITY_TIMEOUT``; chunks must finish well inside it). Steps are
+  idempotent, so a redelivered chunk neither loses nor duplicates anything.
+- ``worker_prefetch_multiplier = 1``: a worker holds one task beyond those it runs.
+- Explicit soft and hard time limits; transient database and broker errors are
+  retried with exponential backoff (and jitter); any other failure marks the part
+  (or family) failed and lets the job go on.
+- Beat (``fixvise nightly``) runs :func:`scan_inbox` on ``FIXVISE_SCAN_SCHEDULE``.
+
+Settings come from :func:`jobs.settings.load_settings`, read once when this module
+is imported (the worker's and beat's environment).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+from celery import Celery, Task
+from celery.schedules import crontab, schedule
+from kombu.exceptions import OperationalError as KombuOperationalError
+from redis.exceptions import ConnectionError as RedisConnectionError
+from redis.exceptions import TimeoutError as RedisTimeoutError
+from sqlalchemy.exc import DisconnectionError, InterfaceError
+from sqlalchemy.exc import OperationalError as SAOperationalError
+from sqlalchemy.exc import TimeoutError as SATimeoutError
+
+from db.store import open_store
+from jobs.pipeline import Context, Step, fail_step, run_step
+from jobs.settings import Settings, load_settings
+
+#: errors worth retrying: the database or the broker is briefly away or busy
+TRANSIENT: tuple[type[BaseException], ...] = (
+    SAOperationalError,
+    InterfaceError,
+    DisconnectionError,
+    SATimeoutError,
+    KombuOperationalError,
+    RedisConnectionError,
+    RedisTimeoutError,
+    ConnectionError,
+)
+
+QUEUE = "fixvise"
+
+
+def beat_schedule(spec: str) -> Any:
+    """``FIXVISE_SCAN_SCHEDULE``: seconds (``"600"``) or a crontab ``"m h dom mon dow"``."""
+    try:
+        return schedule(float(spec))
+    except ValueError:
+        pass
+    fields = spec.split()
+    if len(fields) != 5:
+        raise ValueError(
+            f"FIXVISE_SCAN_SCHEDULE={spec!r}: use seconds or five crontab fields (m h dom mon dow)"
+        )
+    m, h, dom, mon, dow = fields
+    return crontab(minute=m, hour=h, day_of_month=dom, month_of_year=mon, day_of_week=dow)
+
+
+def make_app(settings: Settings) -> Celery:
+    app = Celery("fixvise", broker=settings.broker_url, set_as_current=True)
+    app.conf.update(
+        result_backend=None,
+        task_ignore_result=True,
+        task_acks_late=True,
+        task_reject_on_worker_lost=True,
+        worker_prefetch_multiplier=1,
+        task_soft_time_limit=settings.task_soft_time_limit,
+        task_time_limit=settings.task_time_limit,
+        task_default_queue=QUEUE,
+        task_serializer="json",
+        accept_content=["json"],
+        broker_connection_retry_on_startup=True,
+        broker_transport_options={
+            "visibility_timeout": settings.visibility_timeout,
+        },
+        worker_concurrency=settings.worker_concurrency or None,
+        worker_hijack_root_logger=False,
+        beat_schedule={
+            "scan-inbox": {
+                "task": "fixvise.scan_inbox",
+                "schedule": beat_schedule(settings.scan_schedule),
+            }
+        },
+        timezone="UTC",
+    )
+    app.conf.fixvise_settings = settings
+    return app
+
+
+settings = load_settings()
+app = make_app(settings)
+
+
+class PipelineTask(Task):
+    """Base task: owns the worker process's store and each step's transactions."""
+
+    abstract = True
+    acks_late = True
+    autoretry_for = TRANSIENT
+    retry_backoff = 2
+    retry_backoff_max = int(settings.retry_backoff_max)
+    retry_jitter = True
+    max_retries = settings.max_retries
+    _ctx: Context | None = None
+
+    @property
+    def ctx(self) -> Context:
+        if PipelineTask._ctx is None:
+            PipelineTask._ctx = Context(open_store(settings.database_url, migrate_schema=False))
+        return PipelineTask._ctx
+
+    def step(self, name: str, *args: Any) -> int:
+        """Run a pipeline step; send its follow-ups (after its commit). Their number."""
+        nxt = run_step(self.ctx, Step(name, tuple(args)))
+        dispatch(nxt)
+        return len(nxt)
+
+    def on_failure(
+        self, exc: BaseException, task_id: str, args: Any, kwargs: Any, einfo: Any
+    ) -> None:
+        name = self.name.removeprefix("fixvise.")
+        if name == "scan_inbox":
+            return
+        try:
+            dispatch(fail_step(self.ctx, Step(name, tuple(args)), exc))
+        except Exception:  # the store is away too: the job stays where it is (resumable)
+            pass
+
+
+def dispatch(steps: Iterable[Step]) -> None:
+    """Send steps to the broker as their tasks."""
+    for st in steps:
+        app.tasks[f"fixvise.{st.name}"].apply_async(args=list(st.args))
+
+
+@app.task(base=PipelineTask, bind=True, name="fixvise.start_job")
+def start_job(self: PipelineTask, job_id: str) -> int:
+    return self.step("start_job", job_id)
+
+
+@app.task(base=PipelineTask, bind=True, name="fixvise.ingest_part")
+def ingest_part(self: PipelineTask, job_part_id: int) -> int:
+    return self.step("ingest_part", job_part_id)
+
+
+@app.task(base=PipelineTask, bind=True, name="fixvise.enumerate_chunk")
+def enumerate_chunk(self: PipelineTask, job_part_id: int, index: int) -> int:
+    return self.step("enumerate_chunk", job_part_id, index)
+
+
+@app.task(base=PipelineTask, bind=True, name="fixvise.finalize_part")
+def finalize_part(self: PipelineTask, job_part_id: int) -> int:
+    return self.step("finalize_part", job_part_id)
+
+
+@app.task(base=PipelineTask, bind=True, name="fixvise.rank_part")
+def rank_part(self: PipelineTask, job_part_id: int) -> int:
+    return self.step("rank_part", job_part_id)
+
+
+@app.task(base=PipelineTask, bind=True, name="fixvise.plan_family")
+def plan_family(self: PipelineTask, job_id: str, family: str) -> int:
+    return self.step("plan_family", job_id, family)
+
+
+@app.task(base=PipelineTask, bind=True, name="fixvise.scan_inbox")
+def scan_inbox(self: PipelineTask) -> list[str]:
+    """Claim and start every new drop in the inbox (each drop once; see jobs.nightly)."""
+    from jobs.nightly import scan
+
+    if not settings.inbox:
+        return []
+    started, steps = scan(self.ctx, settings, backend="celery")
+    dispatch(steps)
+    return started

@@ -1,0 +1,90 @@
+"""The local runner: the pipeline's steps over a process pool, no Redis, no Celery.
+
+:func:`run_job` runs a job to its end on this machine: each step runs in a worker
+process (``concurrent.futures.ProcessPoolExecutor``; the processes are forked from
+a clean fork server that has the enumerator imported, and each opens its own
+store), and the steps it returns are submitted as soon as it finishes. The default
+store is the embedded SQLite file.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+from collections.abc import Iterable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+
+from db.store import open_store
+from jobs.pipeline import Context, Step, Steps, fail_step, resume_steps, run_step
+
+_CTX: Context | None = None
+PRELOAD = ["jobs.pipeline", "enumerator.fast", "ranking.metrics", "ranking.family"]
+
+
+def _init_worker(url: str) -> None:
+    global _CTX
+    _CTX = Context(open_store(url, migrate_schema=False))
+
+
+def _run_in_worker(step: Step) -> Steps:
+    assert _CTX is not None, "worker not initialised"
+    return run_step(_CTX, step)
+
+
+def default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _context() -> mp.context.BaseContext:
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(PRELOAD)
+        return ctx
+    return mp.get_context("spawn")  # pragma: no cover - not on Linux
+
+
+def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> int:
+    """Run ``steps`` and everything they lead to; the number of steps run.
+
+    A step that raises is recorded by :func:`jobs.pipeline.fail_step` (its part or
+    family fails, the rest goes on).
+    """
+    n = workers or default_workers()
+    main = Context(open_store(url, migrate_schema=False))
+    count = 0
+    try:
+        with ProcessPoolExecutor(
+            n, mp_context=_context(), initializer=_init_worker, initargs=(url,)
+        ) as pool:
+            pending: dict[Future[Steps], Step] = {}
+
+            def submit(batch: Iterable[Step]) -> None:
+                for st in batch:
+                    pending[pool.submit(_run_in_worker, st)] = st
+
+            submit(steps)
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for f in done:
+                    st = pending.pop(f)
+                    count += 1
+                    try:
+                        nxt = f.result()
+                    except Exception as exc:
+                        nxt = fail_step(main, st, exc)
+                    submit(nxt)
+    finally:
+        main.close()
+    return count
+
+
+def run_job(url: str, job_id: str, workers: int | None = None) -> int:
+    """Run (or resume) a job to its end; the number of steps run."""
+    with open_store(url, migrate_schema=False) as store:
+        ctx = Context(store)
+        with ctx.write() as s:
+            first = resume_steps(s, job_id)
+    return run_steps(url, first, workers)

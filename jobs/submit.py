@@ -1,0 +1,171 @@
+"""Submitting jobs and asking about them (the HTTP API calls these; so does the CLI).
+
+- :func:`submit_drop` validates a drop (whole-drop problems raise
+  :class:`~enumerator.model.InputError` before anything is stored), records a queued
+  job and starts it: ``backend="local"`` runs it on this machine (in a background
+  thread driving a process pool; ``wait=True`` blocks until it is done),
+  ``backend="celery"`` sends its first task to the broker.
+- :func:`submit_part` does the same for one validated part and a kit.
+- :func:`job_status` reads a job's state from the store: ``status`` ("queued",
+  "running", "done", "failed"), ``progress`` (0..1), ``error`` (str or None) and
+  ``report`` (the run report once done, else None).
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import func, select
+
+from db.models import JobChunkRow, JobPartRow, JobRow
+from db.store import Store, open_store
+from enumerator.model import InputError, Kit, Part, parse_kit
+from jobs.drop import load_drop
+from jobs.pipeline import Context, Step, create_drop_job, create_part_job, job_options
+from jobs.settings import Settings, load_settings
+
+BACKENDS = ("local", "celery")
+_THREADS: dict[str, threading.Thread] = {}
+_STORES: dict[str, Store] = {}
+_LOCK = threading.Lock()
+
+
+def _store(url: str) -> Store:
+    """One store per URL for this process (engines are pools: keep them)."""
+    with _LOCK:
+        st = _STORES.get(url)
+        if st is None:
+            st = _STORES[url] = open_store(url)
+        return st
+
+
+def _settings(db_url: str | None, settings: Settings | None) -> Settings:
+    s = settings or load_settings()
+    return s.with_(database_url=db_url) if db_url else s
+
+
+def _options(s: Settings) -> dict[str, Any]:
+    return job_options(s.profile_layer, s.chord_tol_mm, s.chunk_items, s.family_time_limit)
+
+
+def _check_backend(backend: str) -> None:
+    if backend not in BACKENDS:
+        raise InputError(f"unknown backend {backend!r} (use 'local' or 'celery')")
+
+
+def _kit_arg(kit: Kit | str | Path | dict[str, Any] | None) -> Kit | str | Path | None:
+    if isinstance(kit, dict):
+        return parse_kit(kit, where="kit")
+    return kit
+
+
+def _start(s: Settings, job_id: str, backend: str, wait: bool, workers: int | None) -> None:
+    if backend == "celery":
+        from jobs.celery_app import dispatch
+
+        dispatch([Step("start_job", (job_id,))])
+        return
+    from jobs.local import run_job
+
+    n = workers if workers is not None else (s.workers or None)
+    if wait:
+        run_job(s.database_url, job_id, n)
+        return
+    t = threading.Thread(
+        target=run_job, args=(s.database_url, job_id, n), name=f"fixvise-job-{job_id}", daemon=True
+    )
+    _THREADS[job_id] = t
+    t.start()
+
+
+def submit_drop(
+    db_url: str | None,
+    drop_dir: str | Path,
+    *,
+    kit: Kit | str | Path | dict[str, Any] | None = None,
+    backend: str = "local",
+    settings: Settings | None = None,
+    wait: bool = False,
+    workers: int | None = None,
+) -> str:
+    """Validate and submit a PLM drop; the job id. ``kit`` overrides the drop's kit.json."""
+    _check_backend(backend)
+    s = _settings(db_url, settings)
+    drop = load_drop(drop_dir, _kit_arg(kit), s.kit)
+    with _store(s.database_url).unit_of_work() as sess:
+        job_id = create_drop_job(sess, drop, _options(s), backend)
+    _start(s, job_id, backend, wait, workers)
+    return job_id
+
+
+def submit_part(
+    db_url: str | None,
+    part: Part,
+    kit: Kit,
+    *,
+    backend: str = "local",
+    family: str | None = None,
+    settings: Settings | None = None,
+    wait: bool = False,
+    workers: int | None = None,
+) -> str:
+    """Submit one validated part with a kit; the job id."""
+    _check_backend(backend)
+    s = _settings(db_url, settings)
+    with _store(s.database_url).unit_of_work() as sess:
+        job_id = create_part_job(sess, part, kit, _options(s), backend, family)
+    _start(s, job_id, backend, wait, workers)
+    return job_id
+
+
+def job_status(db_url: str | None, job_id: str) -> dict[str, Any]:
+    """``{"status", "progress", "error", "report"}`` of a job (LookupError: no such job)."""
+    url = db_url or load_settings().database_url
+    ctx = Context(_store(url))
+    with ctx.read() as s:
+        job = s.get(JobRow, job_id)
+        if job is None:
+            raise LookupError(f"job {job_id!r} does not exist")
+        progress = 1.0 if job.status == "done" else _progress(s, job_id)
+        error = job.error
+        if job.status == "done" and job.report:
+            failed = [p for p in job.report["parts"] if p["status"] == "failed"]
+            if failed:
+                error = "; ".join(f"{p['part_number']}: {p['reason']}" for p in failed)
+        return {
+            "status": job.status,
+            "progress": progress,
+            "error": error,
+            "report": job.report if job.status == "done" else None,
+        }
+
+
+def _progress(s: Any, job_id: str) -> float:
+    parts = list(s.scalars(select(JobPartRow).where(JobPartRow.job_id == job_id)))
+    if not parts:
+        return 0.0
+    total = 0.0
+    for jp in parts:
+        if jp.status in ("done", "skipped", "rejected", "failed"):
+            total += 1.0
+        elif jp.status == "ranking":
+            total += 0.9
+        elif jp.status == "enumerating" and jp.n_chunks:
+            done = s.scalar(
+                select(func.count())
+                .select_from(JobChunkRow)
+                .where(JobChunkRow.job_part_id == jp.id)
+            )
+            total += 0.1 + 0.75 * (done or 0) / jp.n_chunks
+    return min(0.99, total / len(parts))
+
+
+def wait_local(job_id: str, timeout: float | None = None) -> bool:
+    """Wait for a local background job started by this process; False on timeout."""
+    t = _THREADS.get(job_id)
+    if t is None:
+        return True
+    t.join(timeout)
+    return not t.is_alive()

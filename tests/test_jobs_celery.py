@@ -1,0 +1,287 @@
+"""Celery integration (issue 7): real Redis, PostgreSQL and worker processes.
+
+The workers are started by ``deploy/local-cluster.sh`` against a PostgreSQL database
+of this module's own and a Redis database of its own, with a short broker visibility
+timeout so that a task of a killed worker is delivered again within seconds.
+Redis or PostgreSQL unreachable: with CI=true the tests fail, otherwise they are
+skipped loudly.
+"""
+
+# ruff: noqa: E402
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+pytest.register_assert_rewrite("conftest_db")
+
+from conftest_db import _create_pg_database, pg_url_or_skip
+from sqlalchemy import func, select
+
+from db.migrate import upgrade
+from db.models import DropClaimRow, JobChunkRow, JobPartRow, JobRow, RunRow
+from db.store import open_store
+from fixvise.commands.enumerate_cmd import enumerate_part
+from jobs.demo import write_demo_drop, write_family_drop
+from jobs.drop import load_drop, load_part
+from jobs.pipeline import Context, stored_result
+from jobs.settings import load_settings
+from jobs.submit import job_status, submit_drop
+
+pytestmark = pytest.mark.integration
+
+REPO = Path(__file__).resolve().parent.parent
+SCRIPT = REPO / "deploy" / "local-cluster.sh"
+REDIS_URL = os.environ.get("FIXVISE_TEST_REDIS_URL", "redis://127.0.0.1:6379/11")
+VISIBILITY = 4
+
+
+def _redis_or_skip() -> None:
+    import redis
+
+    try:
+        redis.Redis.from_url(REDIS_URL, socket_connect_timeout=3).ping()
+    except Exception as exc:
+        reason = f"Redis at {REDIS_URL} is unreachable ({type(exc).__name__}: {exc})"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"CI=true and {reason}", pytrace=False)
+        msg = f"!!! SKIPPING CELERY TESTS: {reason} !!!"
+        warnings.warn(msg, stacklevel=2)
+        pytest.skip(msg)
+
+
+class Cluster:
+    def __init__(self, url: str, run_dir: Path) -> None:
+        self.url = url
+        self.dir = run_dir
+        self.env = {
+            **os.environ,
+            "FIXVISE_DATABASE_URL": url,
+            "FIXVISE_BROKER_URL": REDIS_URL,
+            "FIXVISE_CLUSTER_DIR": str(run_dir),
+            "FIXVISE_VISIBILITY_TIMEOUT": str(VISIBILITY),
+            "FIXVISE_NO_BEAT": "1",
+        }
+
+    def sh(self, *args: str) -> str:
+        out = subprocess.run(
+            ["bash", str(SCRIPT), *args], env=self.env, capture_output=True, text=True, timeout=120
+        )
+        assert out.returncode == 0, out.stdout + out.stderr
+        return out.stdout
+
+    def pid(self, name: str) -> int:
+        return int((self.dir / f"{name}.pid").read_text())
+
+    def log(self, name: str) -> str:
+        p = self.dir / f"{name}.log"
+        return p.read_text(errors="replace") if p.exists() else ""
+
+    def settings(self, **kw: Any) -> Any:
+        return load_settings(
+            {"FIXVISE_DATABASE_URL": self.url, "FIXVISE_BROKER_URL": REDIS_URL}, **kw
+        )
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
+    _redis_or_skip()
+    import redis
+
+    base = pg_url_or_skip()
+    url, drop = _create_pg_database(base)
+    redis.Redis.from_url(REDIS_URL).flushdb()
+    os.environ["FIXVISE_BROKER_URL"] = REDIS_URL  # the submitting side (this process)
+    c = Cluster(url, tmp_path_factory.mktemp("cluster"))
+    try:
+        upgrade(url)
+        c.sh("start")
+        yield c
+    finally:
+        try:
+            c.sh("stop")
+        finally:
+            drop()
+
+
+def _wait(url: str, job_id: str, timeout: float = 150.0) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        st = job_status(url, job_id)
+        if st["status"] in ("done", "failed"):
+            return st
+        time.sleep(0.3)
+    raise AssertionError(f"job {job_id} not done after {timeout} s: {job_status(url, job_id)}")
+
+
+def _stored(url: str, report: dict[str, Any]) -> dict[str, Any]:
+    """Per planned part: its stored configurations (rounded) and F_com values."""
+    from db.models import MetricRow
+
+    out = {}
+    with open_store(url) as store:
+        ctx = Context(store)
+        with ctx.read() as s:
+            for p in report["parts"]:
+                if p["status"] not in ("planned", "skipped"):
+                    continue
+                kit_id = s.get(RunRow, p["run_id"]).kit_id
+                result, ids = stored_result(s, p["revision_id"], kit_id)
+                vals = dict(
+                    s.execute(
+                        select(MetricRow.configuration_id, MetricRow.value).where(
+                            MetricRow.configuration_id.in_(ids), MetricRow.name == "F_com"
+                        )
+                    ).all()
+                )
+                out[p["part_number"]] = [
+                    (
+                        c["key"],
+                        round(c["theta"], 7),
+                        round(c["x"], 6),
+                        round(c["y"], 6),
+                        round(vals[cid], 6) if cid in vals else None,
+                    )
+                    for c, cid in zip(result["configurations"], ids, strict=True)
+                ]
+    return out
+
+
+def _rounded(v: Any) -> Any:
+    if isinstance(v, float):
+        return float(f"{v:.9g}")
+    if isinstance(v, dict):
+        return {k: _rounded(x) for k, x in v.items() if k != "seconds"}
+    if isinstance(v, list):
+        return [_rounded(x) for x in v]
+    return v
+
+
+def test_celery_gives_the_local_result_and_skips_a_second_submission(
+    cluster: Cluster, tmp_path: Path
+) -> None:
+    drop = write_demo_drop(tmp_path / "demo")
+    job = submit_drop(cluster.url, drop, backend="celery", settings=cluster.settings())
+    st = _wait(cluster.url, job)
+    assert st["status"] == "done" and st["error"] is None
+    r = st["report"]
+    assert r["summary"]["planned"] == 4 and r["summary"]["rejected"] == 1
+    assert r["families"][0]["plan"]["fixtures"]
+    local_url = f"sqlite:///{tmp_path / 'local.sqlite3'}"
+    upgrade(local_url)
+    local_job = submit_drop(local_url, drop, wait=True, workers=2)
+    local = job_status(local_url, local_job)["report"]
+    assert _stored(cluster.url, r) == _stored(local_url, local)
+    assert _rounded(r["families"][0]["plan"]) == _rounded(local["families"][0]["plan"])
+
+    with open_store(cluster.url) as store, store.session() as s:
+        runs = s.scalar(select(func.count()).select_from(RunRow))
+    job2 = submit_drop(cluster.url, drop, backend="celery", settings=cluster.settings())
+    r2 = _wait(cluster.url, job2)["report"]
+    assert r2["summary"]["skipped"] == 4 and r2["summary"]["planned"] == 0
+    with open_store(cluster.url) as store, store.session() as s:
+        assert s.scalar(select(func.count()).select_from(RunRow)) == runs
+        assert (
+            s.scalar(
+                select(func.count())
+                .select_from(JobChunkRow)
+                .join(JobPartRow, JobPartRow.id == JobChunkRow.job_part_id)
+                .where(JobPartRow.job_id == job2)
+            )
+            == 0
+        )
+
+
+def _running_chunk(log: str) -> bool:
+    """A chunk task received by the worker and not finished yet (solo pool)."""
+    import re
+
+    got = re.findall(r"Task fixvise\.enumerate_chunk\[([0-9a-f-]+)\] received", log)
+    done = set(re.findall(r"Task fixvise\.enumerate_chunk\[([0-9a-f-]+)\] succeeded", log))
+    return any(t not in done for t in got)
+
+
+def test_sigkill_mid_chunk_loses_and_duplicates_nothing(cluster: Cluster, tmp_path: Path) -> None:
+    drop = write_family_drop(tmp_path / "fam", 4, family="KILL")
+    settings = cluster.settings(chunk_items=1)
+    job = submit_drop(cluster.url, drop, backend="celery", settings=settings)
+    deadline = time.monotonic() + 60
+    killed = False
+    while time.monotonic() < deadline and not killed:
+        if _running_chunk(cluster.log("worker1")):
+            os.kill(cluster.pid("worker1"), signal.SIGKILL)
+            killed = True
+        else:
+            time.sleep(0.02)
+    assert killed, "worker1 never ran a chunk"
+    cluster.sh("start")  # worker1 again (worker2 goes on meanwhile)
+    st = _wait(cluster.url, job, timeout=180)
+    assert st["status"] == "done", st
+    r = st["report"]
+    assert r["summary"]["planned"] == 4
+    d = load_drop(drop)
+    with open_store(cluster.url) as store, store.session() as s:
+        for p in r["parts"]:
+            want = enumerate_part(load_part(d.entries[p["line"] - 2]), d.kit)["counts"]
+            assert (p["fixtures"], p["configurations"]) == (
+                want["fixtures"],
+                want["configurations"],
+            )
+            jp = s.scalar(
+                select(JobPartRow).where(JobPartRow.job_id == job, JobPartRow.line == p["line"])
+            )
+            assert jp is not None and jp.n_chunks and jp.n_chunks > 1
+            chunks = s.scalar(
+                select(func.count())
+                .select_from(JobChunkRow)
+                .where(JobChunkRow.job_part_id == jp.id)
+            )
+            assert chunks == jp.n_chunks
+            assert (
+                s.scalar(
+                    select(func.count())
+                    .select_from(RunRow)
+                    .where(RunRow.part_revision_id == jp.revision_id)
+                )
+                == 1
+            )
+
+
+def test_racing_scans_claim_a_drop_once(cluster: Cluster, tmp_path: Path) -> None:
+    from jobs.nightly import scan
+
+    inbox = tmp_path / "inbox"
+    write_demo_drop(inbox / "drop-1")
+    write_family_drop(inbox / "_incomplete", 2)  # ignored: still being written
+    settings = cluster.settings(inbox=str(inbox))
+    barrier = threading.Barrier(4)
+    started: list[list[str]] = []
+
+    def one() -> None:
+        with open_store(cluster.url) as store:
+            barrier.wait()
+            ids, _steps = scan(Context(store), settings, backend="celery")
+            started.append(ids)
+
+    threads = [threading.Thread(target=one) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert sorted(len(x) for x in started) == [0, 0, 0, 1]
+    with open_store(cluster.url) as store, store.session() as s:
+        assert s.scalar(select(func.count()).select_from(DropClaimRow)) == 1
+        (job_id,) = next(x for x in started if x)
+        assert s.get(JobRow, job_id) is not None
+    # seen again: nothing changes
+    with open_store(cluster.url) as store:
+        assert scan(Context(store), settings)[0] == []

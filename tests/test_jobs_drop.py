@@ -1,0 +1,199 @@
+"""PLM drops and the local runner (issue 7): manifest checks, kits, reports, skips."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from sqlalchemy import func, select
+
+from db.migrate import upgrade
+from db.models import JobChunkRow, JobPartRow, RunRow
+from db.store import open_store
+from enumerator.model import InputError
+from fixvise.cli import main
+from fixvise.commands.enumerate_cmd import enumerate_part
+from jobs.demo import write_demo_drop
+from jobs.drop import load_drop, load_part, read_manifest
+from jobs.settings import load_settings
+from jobs.submit import job_status, submit_drop
+
+REPO = Path(__file__).resolve().parent.parent
+DEMO = REPO / "examples" / "drop-demo"
+HEADER = "part_number,revision,family,geometry,units,accessible_edges\n"
+
+
+def _drop(tmp_path: Path, manifest: str, kit: bool = True) -> Path:
+    d = tmp_path / "drop"
+    d.mkdir(exist_ok=True)
+    (d / "manifest.csv").write_text(manifest)
+    if kit:
+        (d / "kit.json").write_text('{"units": "mm", "lx": 10, "ly": 10, "radii": [2.5]}')
+    return d
+
+
+def test_missing_and_unknown_columns_reject_the_drop(tmp_path: Path) -> None:
+    d = _drop(tmp_path, "part_number,family,geometry,colour\nA,F,a.dxf,red\n")
+    with pytest.raises(InputError, match=r"line 1: missing column\(s\) revision; unknown .*colour"):
+        read_manifest(d)
+
+
+def test_row_errors_carry_line_numbers(tmp_path: Path) -> None:
+    d = _drop(
+        tmp_path,
+        HEADER
+        + "A,1,F,a.dxf,mm,\n"
+        + "B,1,F,b.dxf,cm,\n"  # line 3: bad unit
+        + "A,1,F,c.dxf,mm,\n"  # line 4: duplicate of line 2
+        + "C,1,F,../outside.dxf,mm,\n"  # line 5: outside the drop
+        + "D,1,F,d.dxf,mm,0;x\n"  # line 6: bad edge list
+        + "E,,F,e.dxf,mm,\n",  # line 7: no revision
+    )
+    drop = load_drop(d)
+    errors = {e.line: e.error for e in drop.entries}
+    assert errors[2] is not None and "also line 4" in errors[2]
+    assert "line 3: units 'cm'" in (errors[3] or "")
+    assert "line 4: part A revision 1 is listed more than once (also line 2)" == errors[4]
+    assert "line 5" in (errors[5] or "") and "outside the drop folder" in (errors[5] or "")
+    assert "line 6: accessible_edges '0;x'" in (errors[6] or "")
+    assert "line 7: empty revision" == errors[7]
+
+
+def test_missing_geometry_file_rejects_that_part(tmp_path: Path) -> None:
+    d = _drop(tmp_path, HEADER + "A,1,F,a.dxf,mm,\n")
+    (entry,) = load_drop(d).entries
+    with pytest.raises(InputError, match=r"line 2: a.dxf: file does not exist"):
+        load_part(entry)
+
+
+def test_kit_choice(tmp_path: Path) -> None:
+    d = _drop(tmp_path, HEADER, kit=False)
+    with pytest.raises(InputError, match="has no kit"):
+        load_drop(d)
+    other = tmp_path / "k.json"
+    other.write_text('{"units": "in", "lx": 0.5, "ly": 0.5, "radii": [0.125]}')
+    assert load_drop(d, default_kit=other).kit.units == "in"
+    (d / "kit.json").write_text('{"units": "mm", "lx": 10, "ly": 10, "radii": [2.5]}')
+    assert load_drop(d, default_kit=other).kit.units == "mm"  # kit.json beats FIXVISE_KIT
+    assert load_drop(d, other, default_kit=None).kit.units == "in"  # --kit beats kit.json
+
+
+def test_cli_rejects_a_drop_without_kit_with_status_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("FIXVISE_KIT", raising=False)
+    d = _drop(tmp_path, HEADER + "A,1,F,a.dxf,mm,\n", kit=False)
+    url = f"sqlite:///{tmp_path / 's.sqlite3'}"
+    upgrade(url)
+    assert main(["plan", str(d), "--db", url]) == 2
+    assert "has no kit" in capsys.readouterr().err
+
+
+def test_settings_from_the_environment() -> None:
+    s = load_settings(
+        {
+            "FIXVISE_DATABASE_URL": "sqlite:///x.db",
+            "FIXVISE_CHORD_TOL": "0.01",
+            "FIXVISE_PROFILE_LAYER": "OUTLINE",
+            "FIXVISE_CHUNK_ITEMS": "3",
+        }
+    )
+    assert (s.database_url, s.chord_tol_mm, s.profile_layer, s.chunk_items) == (
+        "sqlite:///x.db",
+        0.01,
+        "OUTLINE",
+        3,
+    )
+    with pytest.raises(InputError, match="FIXVISE_CHORD_TOL"):
+        load_settings({"FIXVISE_CHORD_TOL": "-1"})
+
+
+def test_shipped_demo_drop_is_current(tmp_path: Path) -> None:
+    """examples/drop-demo is what jobs.demo writes (regenerate with python -m jobs.demo)."""
+    fresh = write_demo_drop(tmp_path / "demo")
+    assert sorted(p.name for p in DEMO.iterdir()) == sorted(p.name for p in fresh.iterdir())
+    for name in ("manifest.csv", "kit.json", "DEMO-130_A.json"):
+        assert (DEMO / name).read_text() == (fresh / name).read_text()
+
+
+def _runs(url: str) -> int:
+    with open_store(url) as store, store.session() as s:
+        return int(s.scalar(select(func.count()).select_from(RunRow)) or 0)
+
+
+def test_demo_drop_local_runner_end_to_end(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """README's command on the embedded default store: plans the good parts, reports the
+    bad one, skips unchanged revisions the second time, re-plans a changed family."""
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+    monkeypatch.delenv("FIXVISE_DATABASE_URL", raising=False)
+    drop = tmp_path / "drop-demo"
+    shutil.copytree(DEMO, drop)
+    assert main(["plan", str(drop), "--json", "--workers", "2"]) == 0
+    r1 = json.loads(capsys.readouterr().out)
+    assert r1["summary"] == {"planned": 4, "skipped": 0, "rejected": 1, "failed": 0, "pending": 0}
+    by = {p["part_number"]: p for p in r1["parts"]}
+    assert by["DEMO-900"]["status"] == "rejected"
+    assert "DEMO-900_A.dxf: profile on layer PROFILE is not closed" in by["DEMO-900"]["reason"]
+    settings = load_settings()
+    assert settings.database_url.startswith("sqlite:///" + str(tmp_path / "data"))
+    # the stored counts are the enumerator's
+    d = load_drop(drop)
+    for e in d.entries[:2]:
+        want = enumerate_part(load_part(e), d.kit)["counts"]
+        got = by[e.part_number]
+        assert (got["fixtures"], got["configurations"]) == (
+            want["fixtures"],
+            want["configurations"],
+        )
+    (fam,) = r1["families"]
+    assert fam["family"] == "DEMO" and fam["plan"]["fixtures"] and fam["shared_count"] >= 1
+    runs = _runs(settings.database_url)
+    assert runs == 4
+
+    # the same drop again: nothing is enumerated, the family plan is reused
+    job2 = submit_drop(None, drop, wait=True, workers=1)
+    r2 = job_status(None, job2)["report"]
+    assert r2["summary"]["planned"] == 0 and r2["summary"]["skipped"] == 4
+    assert _runs(settings.database_url) == runs
+    with open_store(settings.database_url) as store, store.session() as s:
+        n_chunks = s.scalar(
+            select(func.count())
+            .select_from(JobChunkRow)
+            .join(JobPartRow, JobPartRow.id == JobChunkRow.job_part_id)
+            .where(JobPartRow.job_id == job2)
+        )
+    assert n_chunks == 0
+    assert r2["families"][0]["plan_id"] == fam["plan_id"]
+
+    # a changed member: only it is enumerated, and the family is planned again
+    part = json.loads((drop / "DEMO-130_A.json").read_text())
+    part["outer"][2] = [37, 13]
+    (drop / "DEMO-130_A.json").write_text(json.dumps(part))
+    assert main(["plan", str(drop), "--workers", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "parts: 1 planned, 3 skipped, 1 rejected" in text
+    assert "changeover plan" in text and "unchanged: no member changed" not in text
+    assert _runs(settings.database_url) == runs + 1
+
+
+def test_shared_plm_drop_with_bad_open_part(shared_examples: Path, tmp_path: Path) -> None:
+    drop = shared_examples / "plm-drop-2026-12-01"
+    if not drop.is_dir():
+        pytest.skip(f"{drop} does not exist")
+    url = f"sqlite:///{tmp_path / 's.sqlite3'}"
+    upgrade(url)
+    job = submit_drop(url, drop, wait=True, workers=2)
+    st = job_status(url, job)
+    assert st["status"] == "done" and st["progress"] == 1.0
+    r = st["report"]
+    by = {p["part_number"]: p for p in r["parts"]}
+    assert by["BAD-OPEN"]["status"] == "rejected"
+    assert "profile on layer PROFILE is not closed" in by["BAD-OPEN"]["reason"]
+    assert all(
+        by[n]["status"] == "planned" and by[n]["fixtures"] > 0 for n in by if n != "BAD-OPEN"
+    )
+    assert r["families"][0]["family"] == "BRACKETS" and r["families"][0]["plan"]["fixtures"]
