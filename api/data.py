@@ -24,13 +24,13 @@ from db.models import (
     FamilyRow,
     KitRow,
     LayoutRow,
-    PartRevisionRow,
     PartRow,
     RunRow,
 )
 from db.queries import current_revision_id, list_fixtures
-from db.store import kit_of
-from enumerator.model import Kit, parse_part
+from db.store import StoreError, kit_of
+from db.store import result_header as store_result_header
+from enumerator.model import Kit
 
 T = TypeVar("T")
 
@@ -118,21 +118,11 @@ def resolve_kit(s: Session, revision_id: int, kit_id: int | None, part: str) -> 
 
 
 def result_header(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
-    """A result without configurations: part, units, geometry in the kit's units, kit."""
-    rev = s.get(PartRevisionRow, revision_id)
-    if rev is None:
-        raise NotFound(f"part revision {revision_id} is not in the store")
-    kit = kit_of(s, kit_id)
-    geometry = dict(rev.geometry)
-    if rev.units != kit.units:
-        geometry = parse_part(geometry, where="stored part").in_units(kit.units).to_dict()
-    return {
-        "part": rev.part.name,
-        "units": kit.units,
-        "geometry": geometry,
-        "edge_map": rev.edge_map,
-        "kit": kit.to_dict(),
-    }
+    """A result without configurations (the store's header, with the API's 404)."""
+    try:
+        return store_result_header(s, revision_id, kit_id)
+    except StoreError as exc:
+        raise NotFound(str(exc)) from None
 
 
 def stored_result(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:

@@ -540,12 +540,8 @@ def store_result(
             store.close()
 
 
-def load_result(session: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
-    """The stored configurations of a revision with a kit as a SPEC-8 result dict.
-
-    Configurations are sorted by key (code points), then theta; ``u`` and
-    ``lambda`` are included where stored.
-    """
+def result_header(session: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
+    """A result without configurations: part, units, geometry in the kit's units, kit."""
     rev = session.get(PartRevisionRow, revision_id)
     if rev is None:
         raise StoreError(f"part revision {revision_id} is not in the store")
@@ -553,6 +549,22 @@ def load_result(session: Session, revision_id: int, kit_id: int) -> dict[str, An
     geometry = dict(rev.geometry)
     if rev.units != kit.units:
         geometry = parse_part(geometry, where="stored part").in_units(kit.units).to_dict()
+    return {
+        "part": rev.part.name,
+        "units": kit.units,
+        "geometry": geometry,
+        "edge_map": rev.edge_map,
+        "kit": kit.to_dict(),
+    }
+
+
+def load_result(session: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
+    """The stored configurations of a revision with a kit as a SPEC-8 result dict.
+
+    Configurations are sorted by key (code points), then theta; ``u`` and
+    ``lambda`` are included where stored.
+    """
+    out = result_header(session, revision_id, kit_id)
     configurations: list[dict[str, Any]] = []
     after: str | None = None
     while True:
@@ -563,12 +575,6 @@ def load_result(session: Session, revision_id: int, kit_id: int) -> dict[str, An
             break
         after = page.next_after
     configurations.sort(key=lambda c: (c["key"], c["theta"]))
-    return {
-        "part": rev.part.name,
-        "units": kit.units,
-        "geometry": geometry,
-        "edge_map": rev.edge_map,
-        "kit": kit.to_dict(),
-        "counts": page.counts.to_dict(),
-        "configurations": configurations,
-    }
+    out["counts"] = page.counts.to_dict()
+    out["configurations"] = configurations
+    return out

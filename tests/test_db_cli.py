@@ -14,6 +14,7 @@ pytest.register_assert_rewrite("conftest_db")
 
 from conftest_db import K1, KIT_DICT, hand_result, rectangle
 
+from db.migrate import head_revision
 from fixvise.commands import COMMANDS, db_cmd
 
 pytest_plugins = ["conftest_db"]
@@ -43,7 +44,7 @@ def test_db_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert code == 2 and "fixvise db upgrade" in err
 
     code, out, _ = run(capsys, "upgrade", "--db", url)
-    assert code == 0 and "at migration 0001" in out
+    assert code == 0 and f"at migration {head_revision()}" in out
 
     part = rectangle("plate")
     part_file = _write(tmp_path / "part.json", {"name": "plate", "outer": part.to_dict()["outer"]})

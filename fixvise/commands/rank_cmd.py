@@ -12,13 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
-from pathlib import Path
 from typing import Any
 
 from enumerator.model import InputError
+from fixvise.io import load_json, write_json_atomic
 from ranking import METRICS, rank_result
 from ranking.metrics import DEFAULT_METRICS, METHODS
 
@@ -73,37 +71,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def read_json(path: str, what: str) -> Any:
-    """Parse a JSON file; unreadable or invalid files are bad input."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{what} file {path!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{what} file {path!r} cannot be read: {exc}") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(
-            f"{what} file {path!r} is not valid JSON: {exc.msg} at line {exc.lineno} "
-            f"column {exc.colno}"
-        ) from None
-
-
-def write_json(path: str, data: Any) -> None:
-    """Write JSON all at once (temporary file, then rename): no partial file on failure."""
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=target.parent or Path("."), prefix=f".{target.name}.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=1, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def chosen_metrics(args: argparse.Namespace) -> list[str]:
     if args.metric:
         return list(args.metric)
@@ -137,11 +104,11 @@ def run(args: argparse.Namespace) -> int:
     metrics = chosen_metrics(args)
     if args.task and "task" not in metrics:
         raise InputError("--task is given but --metric task is not")
-    result = read_json(args.result, "result")
-    task = read_json(args.task, "task") if args.task else None
+    result = load_json(args.result, "result")
+    task = load_json(args.task, "task") if args.task else None
     ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
     if args.out:
-        write_json(args.out, ranked)
+        write_json_atomic(args.out, ranked)
     if args.json:
         json.dump(ranked, sys.stdout, indent=1, allow_nan=False)
         sys.stdout.write("\n")
