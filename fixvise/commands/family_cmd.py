@@ -7,8 +7,10 @@ parts no fixture holds. Both enumerate each part with the kit (or read its enume
 result), compute the chosen metric and hand the results to :mod:`ranking.family`.
 With ``--json`` both print the same document ``{"shared": [...], "plan": {...}}``.
 
-Stored parts (``--db URL --family NAME``) are not offered yet: the store (``db/``)
-has not landed.
+Stored parts: ``--db [URL] --family NAME`` plans the family's members from the store,
+each member's current revision with ``--kit`` (default: the family's kit, else the only
+kit its members were planned with). Members without a completed run with that kit are
+listed as unfixturable ("not planned with this kit"), and so no fixture holds all parts.
 """
 
 from __future__ import annotations
@@ -19,9 +21,17 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from typing import Any
 
+from sqlalchemy import select
+from sqlalchemy.exc import OperationalError
+
+from db.models import FamilyRow
+from db.settings import database_url
+from db.store import STORE_ERRORS, StoreError, kit_of, load_result, open_store
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from fixvise.commands.db_cmd import _resolve_kit
 from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.io import load_json, load_kit
 from ranking.family import DEFAULT_TIME_LIMIT, Family, Fixture, Plan, family_from_results
@@ -32,6 +42,7 @@ EXAMPLES = """examples:
   fixvise family shared --kit kit.json a.json b.json --metric ball --json
   fixvise family plan --kit kit.json a.json b.json c.json
   fixvise family plan --kit kit.json a.result.json b.result.json --json
+  fixvise family plan --db --family brackets --kit kit.json     # stored parts
 
 PART.json is a part (SPEC 8), or an enumeration result of that part with this kit
 (fixvise enumerate --out), which is then not enumerated again.
@@ -60,8 +71,23 @@ def register(sub: argparse._SubParsersAction) -> None:
             epilog=EXAMPLES,
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
-        q.add_argument("parts", nargs="+", metavar="PART.json", help="parts or results")
-        q.add_argument("--kit", required=True, metavar="KIT.json", help="fixture kit (SPEC 8)")
+        q.add_argument("parts", nargs="*", metavar="PART.json", help="parts or results")
+        q.add_argument(
+            "--kit",
+            metavar="KIT.json",
+            help="fixture kit (SPEC 8); with --db also a stored kit id (default: the "
+            "family's kit, else the only kit its members were planned with)",
+        )
+        q.add_argument(
+            "--db",
+            nargs="?",
+            const="",
+            default=None,
+            metavar="URL",
+            help="plan the stored parts of --family (bare --db: $FIXVISE_DATABASE_URL or "
+            "the embedded SQLite default)",
+        )
+        q.add_argument("--family", metavar="NAME", help="with --db: the stored family")
         q.add_argument(
             "--metric",
             choices=list(METRICS),
@@ -112,8 +138,97 @@ def load_inputs(paths: Sequence[str], kit: Kit) -> list[Part | dict[str, Any]]:
     return out
 
 
-def build_family(args: argparse.Namespace) -> Family:
-    kit = load_kit(args.kit)
+NOT_PLANNED = "not planned with this kit"
+
+
+@dataclass(frozen=True)
+class Planned:
+    """A family and the members that have no stored result to plan (``--db`` only)."""
+
+    family: Family
+    unplanned: tuple[str, ...] = ()
+
+    @property
+    def n_parts(self) -> int:
+        return len(self.family.parts) + len(self.unplanned)
+
+    @property
+    def metric(self) -> str:
+        return self.family.metric
+
+    @property
+    def fixtures(self) -> tuple[Fixture, ...]:
+        return self.family.fixtures
+
+    def shared(self) -> list[Fixture]:
+        """Fixtures that hold every part; none while a member is not planned."""
+        return [] if self.unplanned else self.family.shared()
+
+    def unfixturable(self) -> list[tuple[str, str]]:
+        return [*self.family.unfixturable(), *((n, NOT_PLANNED) for n in self.unplanned)]
+
+    def plan(self, time_limit: float) -> Plan:
+        plan = self.family.plan(time_limit)
+        extra = tuple((n, NOT_PLANNED) for n in self.unplanned)
+        return replace(plan, unfixturable=plan.unfixturable + extra) if extra else plan
+
+
+def check_mode(args: argparse.Namespace) -> None:
+    """Exactly one source: PART.json files with --kit, or --db with --family."""
+    if args.parts and args.db is not None:
+        raise InputError("give PART.json files or --db (with --family), not both")
+    if not args.parts and args.db is None:
+        raise InputError("give PART.json files (with --kit), or --db with --family")
+    if args.db is None:
+        if args.family is not None:
+            raise InputError("--family needs --db")
+        if args.kit is None:
+            raise InputError("--kit KIT.json is required")
+    elif not args.family:
+        raise InputError("--db needs --family NAME")
+
+
+def stored_family(args: argparse.Namespace, task: Any) -> Planned:
+    """``--family`` from the store: each member's current revision's result with the kit."""
+    from jobs.pipeline import _members  # the pipeline's own member lookup, not a copy
+
+    try:
+        with open_store(database_url(args.db or None)) as store, store.session() as s:
+            fam = s.scalar(select(FamilyRow).where(FamilyRow.name == args.family))
+            if fam is None:
+                raise StoreError(f"family {args.family!r} is not in the store")
+            if args.kit is None and fam.kit_id is not None:
+                kit_id = fam.kit_id
+            else:
+                # no kit yet: only the members' current revisions are used here
+                revs = [r for _, r, _ in _members(s, fam.id, -1) if r is not None]
+                kit_id = _resolve_kit(s, args.kit, revs)
+            kit = kit_of(s, kit_id)
+            members = _members(s, fam.id, kit_id)
+            if not members:
+                raise StoreError(f"family {args.family!r} has no members")
+            results = [
+                load_result(s, rev, kit_id)
+                for _, rev, run in members
+                if rev is not None and run is not None
+            ]
+    except STORE_ERRORS as exc:
+        raise InputError(f"--db: {exc}") from exc
+    except OperationalError as exc:
+        raise InputError(f"--db: cannot use the database: {exc.orig}") from exc
+    unplanned = tuple(n for n, rev, run in members if rev is None or run is None)
+    if not results:
+        raise InputError(f"no member of family {args.family!r} is planned with kit {kit_id}")
+    print(
+        f"family {args.family!r}, kit {kit_id}: {len(results)} planned member(s), "
+        f"{len(unplanned)} not planned",
+        file=sys.stderr,
+    )
+    return Planned(family_from_results(results, args.metric, task, kit=kit), unplanned)
+
+
+def _options(args: argparse.Namespace) -> Any:
+    """Validate the metric options; the task JSON or ``None``."""
     if args.task and args.metric != "task":
         raise InputError("--task is given but --metric is not task")
     task = load_json(args.task, "task") if args.task else None
@@ -121,6 +236,12 @@ def build_family(args: argparse.Namespace) -> Family:
         raise InputError("--metric task needs --task T.json")
     if not math.isfinite(args.time_limit) or args.time_limit < 0:
         raise InputError(f"--time-limit must be a number >= 0, got {args.time_limit}")
+    return task
+
+
+def build_family(args: argparse.Namespace) -> Family:
+    kit = load_kit(args.kit)
+    task = _options(args)
     inputs = load_inputs(args.parts, kit)
     results = []
     for item in inputs:
@@ -165,9 +286,9 @@ def fixture_table(f: Fixture, names: Sequence[str] | None, metric: str) -> list[
     return lines
 
 
-def shared_text(fam: Family, top: int) -> str:
+def shared_text(fam: Planned, top: int) -> str:
     shared = fam.shared()
-    n = len(fam.parts)
+    n = fam.n_parts
     lines = [
         f"{n} part(s), metric F_{fam.metric} (lower is better); {len(fam.fixtures)} fixture(s) "
         f"hold at least one part, {len(shared)} hold all {n}"
@@ -186,9 +307,9 @@ def shared_text(fam: Family, top: int) -> str:
     return "\n".join(lines)
 
 
-def plan_text(fam: Family, plan: Plan) -> str:
+def plan_text(fam: Planned, plan: Plan) -> str:
     lines = [
-        f"plan for {len(fam.parts)} part(s), metric F_{fam.metric}: {plan.cover.status}; "
+        f"plan for {fam.n_parts} part(s), metric F_{fam.metric}: {plan.cover.status}; "
         f"worst part {_v(plan.worst())}",
         f"order: {plan.order.moves} peg move(s) between fixtures ({plan.order.method})",
     ]
@@ -207,14 +328,22 @@ def plan_text(fam: Family, plan: Plan) -> str:
 # --------------------------------------------------------------------------- run
 
 
-def _emit_json(fam: Family, plan: Plan) -> None:
+def _emit_json(fam: Planned, plan: Plan) -> None:
     doc = {"shared": [f.to_dict() for f in fam.shared()], "plan": plan.to_dict()}
     json.dump(doc, sys.stdout, indent=1, allow_nan=False)
     sys.stdout.write("\n")
 
 
+def load_family(args: argparse.Namespace) -> Planned:
+    """The family to query: from PART.json files, or from the store (``--db``)."""
+    check_mode(args)
+    if args.db is None:
+        return Planned(build_family(args))
+    return stored_family(args, _options(args))
+
+
 def run_shared(args: argparse.Namespace) -> int:
-    fam = build_family(args)
+    fam = load_family(args)
     if args.json:
         plan = fam.plan(args.time_limit)
         print(plan.cover.status, file=sys.stderr)
@@ -225,7 +354,7 @@ def run_shared(args: argparse.Namespace) -> int:
 
 
 def run_plan(args: argparse.Namespace) -> int:
-    fam = build_family(args)
+    fam = load_family(args)
     plan = fam.plan(args.time_limit)
     if args.json:
         print(plan.cover.status, file=sys.stderr)

@@ -5,6 +5,10 @@ SPEC 4 with :func:`ranking.rank_result` and writes the same result with
 ``"metrics"`` on each configuration, best first. Where the configurations come from
 is this module's business only: the ranking package takes a result dictionary (or,
 for other sources, a :class:`ranking.ContactSet`).
+
+With ``--db [URL] --part NAME`` the configurations are the stored ones of the part's
+current revision with ``--kit`` (:func:`db.store.load_result`), and the metrics are
+stored too (:func:`db.store.store_metrics`, one row per configuration and metric).
 """
 
 from __future__ import annotations
@@ -15,7 +19,15 @@ import math
 import sys
 from typing import Any
 
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.orm import Session
+
+from db.queries import current_revision_id, list_fixtures
+from db.settings import database_url
+from db.store import STORE_ERRORS, Metric, StoreError, find_completed_run, load_result, open_store
+from db.store import store_metrics as store_metric_rows
 from enumerator.model import InputError
+from fixvise.commands.db_cmd import _resolve_kit
 from fixvise.io import load_json, write_json_atomic
 from ranking import METRICS, rank_result
 from ranking.metrics import DEFAULT_METRICS, METHODS
@@ -24,7 +36,11 @@ EXAMPLES = """examples:
   fixvise rank part.result.json
   fixvise rank part.result.json --metric ball --out part.ranked.json
   fixvise rank part.result.json --metric task --task cut.json --mu 0.2 --json
+  fixvise rank --db --part bracket-41 --kit kit.json     # stored part; stores the metrics
 """
+
+#: Metric names in the store (``metrics.name``), as the planning pipeline writes them.
+STORED_NAMES = {"com": "F_com", "ball": "F_ball", "task": "F_task"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,7 +53,28 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("result", metavar="RESULT.json", help="enumeration result (SPEC 8)")
+    p.add_argument(
+        "result",
+        metavar="RESULT.json",
+        nargs="?",
+        help="enumeration result (SPEC 8); or a stored part with --db and --part",
+    )
+    p.add_argument(
+        "--db",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="URL",
+        help="rank a stored part revision and store its metrics (bare --db: "
+        "$FIXVISE_DATABASE_URL or the embedded SQLite default)",
+    )
+    p.add_argument("--part", metavar="NAME", help="with --db: the stored part (current revision)")
+    p.add_argument(
+        "--kit",
+        metavar="KIT.json|ID",
+        help="with --db: a kit JSON file or stored kit id (default: the only kit the part "
+        "was planned with)",
+    )
     p.add_argument(
         "--metric",
         action="append",
@@ -98,15 +135,105 @@ def table(ranked: dict[str, Any], top: int) -> str:
     return "\n".join(lines)
 
 
+def check_mode(args: argparse.Namespace) -> None:
+    """Exactly one source: RESULT.json, or ``--db`` with ``--part``."""
+    if (args.result is None) == (args.db is None):
+        raise InputError("give either RESULT.json or --db (with --part), not both or neither")
+    if args.db is None and (args.part is not None or args.kit is not None):
+        raise InputError("--part and --kit need --db")
+    if args.db is not None and not args.part:
+        raise InputError("--db needs --part NAME")
+
+
+def _configuration_ids(
+    s: Session, revision_id: int, kit_id: int, configs: list[dict[str, Any]]
+) -> list[int]:
+    """The store ids of ``load_result``'s configurations, in their order."""
+    ids: dict[tuple[str, float], int] = {}
+    after: str | None = None
+    while True:
+        page = list_fixtures(s, revision_id, kit_id, limit=1000, after=after)
+        for f in page.fixtures:
+            ids.update(((f.key, p.theta), p.configuration_id) for p in f.poses)
+        if page.next_after is None:
+            break
+        after = page.next_after
+    return [ids[(c["key"], c["theta"])] for c in configs]
+
+
+def stored_metrics(ranked: dict[str, Any], ids: list[int], task: Any, mu: float) -> list[Metric]:
+    """The metric rows of a ranked result whose configurations carry ``"_index"``, their
+    position in ``ids`` (removed here). Unranked entries are not stored. The worst wrench
+    is stored as the pipeline stores it, ``(fx, fy, torque / rho)``; ``F_task`` has
+    ``{"task", "mu"}`` as its parameters, ``F_com`` and ``F_ball`` none.
+    """
+    rho = float(ranked["ranking"]["rho"])
+    out = []
+    for cfg in ranked["configurations"]:
+        cid = ids[cfg.pop("_index")]
+        for name, entry in cfg["metrics"].items():
+            if entry.get("value") is None:
+                continue
+            w = entry["wrench"]
+            out.append(
+                Metric(
+                    cid,
+                    STORED_NAMES[name],
+                    float(entry["value"]),
+                    {"task": task, "mu": float(mu)} if name == "task" else None,
+                    [float(w["force"][0]), float(w["force"][1]), float(w["torque"]) / rho],
+                    [float(f) for f in entry["forces"]],
+                )
+            )
+    return out
+
+
+def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict[str, Any]:
+    """Rank ``--part``'s current revision with ``--kit`` from the store; store the metrics."""
+    try:
+        with open_store(database_url(args.db or None)) as store:
+            with store.session() as s:
+                rev = current_revision_id(s, args.part)
+                if rev is None:
+                    raise StoreError(f"part {args.part!r} is not in the store")
+                kit_id = _resolve_kit(s, args.kit, [rev])
+                if find_completed_run(s, rev, kit_id) is None:
+                    raise StoreError(
+                        f"part {args.part!r} (revision {rev}) has no completed run with kit "
+                        f"{kit_id}"
+                    )
+                result = load_result(s, rev, kit_id)
+                ids = _configuration_ids(s, rev, kit_id, result["configurations"])
+            for q, cfg in enumerate(result["configurations"]):
+                cfg["_index"] = q
+            ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
+            rows = stored_metrics(ranked, ids, task, args.mu)
+            with store.unit_of_work() as s:
+                new = store_metric_rows(s, rows)
+    except STORE_ERRORS as exc:
+        raise InputError(f"--db: {exc}") from exc
+    except OperationalError as exc:
+        raise InputError(f"--db: cannot use the database: {exc.orig}") from exc
+    print(
+        f"{args.part}: stored {new} new metric(s) of {len(rows)} (revision {rev}, kit {kit_id})",
+        file=sys.stderr,
+    )
+    return ranked
+
+
 def run(args: argparse.Namespace) -> int:
+    check_mode(args)
     if not math.isfinite(args.mu) or args.mu < 0:
         raise InputError(f"--mu must be a finite number >= 0, got {args.mu}")
     metrics = chosen_metrics(args)
     if args.task and "task" not in metrics:
         raise InputError("--task is given but --metric task is not")
-    result = load_json(args.result, "result")
     task = load_json(args.task, "task") if args.task else None
-    ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
+    if args.db is not None:
+        ranked = rank_stored(args, metrics, task)
+    else:
+        result = load_json(args.result, "result")
+        ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
     if args.out:
         write_json_atomic(args.out, ranked)
     if args.json:
