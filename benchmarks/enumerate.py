@@ -93,10 +93,12 @@ def run_reference(part_d: dict, kit_d: dict, timeout: float) -> tuple[dict, floa
     return out
 
 
-def table_examples(ref_timeout: float, quick: bool) -> None:
+def table_examples(ref_timeout: float, quick: bool, only: str | None = None) -> None:
     rows = [(ROOT / p, ROOT / k) for p, k in PAIRS]
     if SHARED.exists():
         rows += [(SHARED / p, SHARED / k) for p, k in SHARED_PAIRS]
+    if only:
+        rows = [r for r in rows if any(o in f"{r[0].stem}+{r[1].stem}" for o in only.split(","))]
     print("\n## Example parts with the kits that suit them\n")
     hdr = (
         "| part | kit | fixtures | type I | type II | configs | candidates | cand/config "
@@ -191,10 +193,11 @@ def main() -> None:
     ap.add_argument("--ref-timeout", type=float, default=600.0)
     ap.add_argument("--quick", action="store_true", help="no reference runs, fewer rows")
     ap.add_argument("--tables", default="examples,spacing,edges")
+    ap.add_argument("--only", help="example rows whose 'part+kit' contains one of these")
     args = ap.parse_args()
     tables = args.tables.split(",")
     if "examples" in tables:
-        table_examples(args.ref_timeout, args.quick)
+        table_examples(args.ref_timeout, args.quick, args.only)
     if "spacing" in tables:
         table_spacing(args.quick)
     if "edges" in tables:

@@ -1,4 +1,4 @@
-"""``fixvise family`` on two small real parts with the metric-10 kit (reference enumerator).
+"""``fixvise family`` on two small real parts with the metric-10 kit (fast enumerator, the default).
 
 The two parts are enumerated once per session (about 10-15 s each on a quiet machine);
 one more run enumerates a raw part through the command line itself.
@@ -29,7 +29,7 @@ def result_files(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
     out = []
     d = tmp_path_factory.mktemp("family")
     for path in PARTS:
-        res = enumerate_part(load_part(path), kit, "reference")
+        res = enumerate_part(load_part(path), kit, "fast")
         target = d / f"{path.stem}.result.json"
         write_json_atomic(target, res)
         out.append(target)

@@ -100,8 +100,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         q.add_argument(
             "--method",
             choices=["reference", "fast"],
-            default="reference",
-            help="enumerator for parts (default reference)",
+            default="fast",
+            help="enumerator for parts: fast (default) or the slow reference",
         )
         q.add_argument(
             "--time-limit",
