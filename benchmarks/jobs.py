@@ -1,6 +1,6 @@
 """Benchmark of the local runner: a generated family of parts with 1 and with 2 workers.
 
-    .venv/bin/python benchmarks/jobs.py [--parts 24] [--workers 1 2] [--db-dir DIR]
+    .venv/bin/python benchmarks/jobs.py [--parts 24] [--workers 1 2] [--kit KIT.json] [--db-dir DIR]
 
 Each run plans the same generated drop (``jobs.demo.write_family_drop``: brackets with
 a bolt hole, kit lx = ly = 10 mm, r = 2.5 mm) on a fresh SQLite store and reports the
@@ -53,10 +53,13 @@ def main() -> int:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--chunk-items", type=int, default=8)
     ap.add_argument("--db-dir", help="where the SQLite stores go (default: a temporary folder)")
+    ap.add_argument("--kit", help="plan the generated drop with this kit instead of its own")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(dir=args.db_dir) as tmp:
         root = Path(tmp)
         drop = write_family_drop(root / "drop", args.parts, family="BENCH")
+        if args.kit:
+            (drop / "kit.json").write_text(Path(args.kit).read_text())
         rows = [run(drop, w, root, args.chunk_items) for w in args.workers]
     base = rows[0]["wall_s"]
     for r in rows:
