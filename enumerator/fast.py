@@ -68,7 +68,7 @@ from enumerator.kernels import cross2, lattice_points_in_annulus, unrotate
 from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
-from enumerator.reference import Slots, make_slots
+from enumerator.reference import Slots, edges_ok, make_slots
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
 PIECE_FRACTION = 0.25  # enclosure error per piece, as a fraction of the hole spacing
@@ -92,11 +92,6 @@ def _cross(slots: Slots, a: int, b: int) -> float:
     return abs(float(na[0] * nb_[1] - na[1] * nb_[0]))
 
 
-def _edges_ok(slots: Slots, combo: tuple[int, ...]) -> bool:
-    edges = [int(slots.edge[s]) for s in combo]
-    return max(edges.count(e) for e in edges) <= 2
-
-
 def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkItem]:
     """The independent work items of one part; their union is the full result."""
     slots = slots or make_slots(part, kit)
@@ -104,7 +99,7 @@ def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkIte
     S = len(slots)
     thirds: dict[tuple[int, int], list[int]] = {}
     for tri in itertools.combinations_with_replacement(range(S), 3):
-        if not _edges_ok(slots, tri):
+        if not edges_ok(slots, tri):
             continue
         a, b, c = tri
         options = [((a, b), c), ((a, c), b), ((b, c), a)]
@@ -124,7 +119,7 @@ def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkIte
                 (s3, s4)
                 for s3 in range(S)
                 for s4 in range(s3, S)
-                if _cross(slots, s3, s4) <= c12 and _edges_ok(slots, (s1, s2, s3, s4))
+                if _cross(slots, s3, s4) <= c12 and edges_ok(slots, (s1, s2, s3, s4))
             ]
             th = thirds.get((s1, s2), [])
             if pairs or th:

@@ -69,7 +69,7 @@ def make_slots(part: Part, kit: Kit) -> Slots:
     return Slots(e, r, a, b, n, h, np.maximum(dmin - slack, 0.0), dmax + slack)
 
 
-def _edges_ok(slots: Slots, combo: tuple[int, ...]) -> bool:
+def edges_ok(slots: Slots, combo: tuple[int, ...]) -> bool:
     """No edge carries more than two pegs (V2)."""
     edges = [int(slots.edge[s]) for s in combo]
     return max(edges.count(e) for e in edges) <= 2
@@ -167,7 +167,7 @@ def _type2_candidates(
     hole, theta, t = hole[rows], theta[rows, cols], t[rows, cols]
     for s4 in range(len(slots)):
         combo = (s1, s2, s3, s4)
-        if not _edges_ok(slots, combo):
+        if not edges_ok(slots, combo):
             continue
         bound = slots.dmax[s1, s4]  # rows relative to peg 1; the others filter below
         for j4 in _rows(kit, bound):
@@ -210,13 +210,13 @@ def reference_work(part: Part, kit: Kit) -> list[tuple]:
     for left in pairs:
         for rgt in pairs:
             combo = (*left, *rgt)
-            if not _edges_ok(slots, combo):
+            if not edges_ok(slots, combo):
                 continue
             if _parallel(slots, *left, tol) and _parallel(slots, *rgt, tol):
                 continue  # V8 excludes these whatever the pose
             items.append(("I", combo))
     for left3 in itertools.combinations_with_replacement(S, 3):
-        if _edges_ok(slots, left3):
+        if edges_ok(slots, left3):
             items.append(("II", left3))
     return items
 
