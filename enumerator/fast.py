@@ -11,6 +11,12 @@ first in hole (0, 0) (lattice translations change neither key nor validity).
 
 Rules, and why each is sound:
 
+0. Edge quartets (paper 2.5). Four edges whose contacts cannot be in force
+   closure wherever they sit on the edges (their normals do not positively span
+   the plane, or no balancing combination lets the torque intervals cancel)
+   never reach the generator: :mod:`enumerator.quartets` proves the test exact
+   up to rounding, which only widens it. A Type II left triple is kept only if
+   some fourth slot passes. Work items are built there in one compiled pass.
 1. Driver choice. A Type I configuration and its 180-degree image have the same
    canonical key and pose (SPEC 3) and are valid together; the image swaps the
    jaw pairs. So it suffices to enumerate Type I configurations whose left pair
@@ -55,9 +61,8 @@ by :func:`enumerator.validity.check`, exactly as the reference does.
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numba as nb
@@ -68,7 +73,8 @@ from enumerator.kernels import cross2, lattice_points_in_annulus, unrotate
 from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
-from enumerator.reference import Slots, edges_ok, make_slots
+from enumerator.quartets import build_items, edge_wrenches
+from enumerator.reference import Slots, make_slots
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
 PIECE_FRACTION = 0.25  # enclosure error per piece, as a fraction of the hole spacing
@@ -87,51 +93,32 @@ class WorkItem:
     thirds: np.ndarray  # (T,) third left slots for Type II
 
 
-def _cross(slots: Slots, a: int, b: int) -> float:
-    na, nb_ = slots.n[a], slots.n[b]
-    return abs(float(na[0] * nb_[1] - na[1] * nb_[0]))
-
-
 def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkItem]:
-    """The independent work items of one part; their union is the full result."""
+    """The independent work items of one part; their union is the full result.
+
+    Quartets that fail rule 0 (edge-quartet force closure) or the edge-count rule
+    of V2 are left out here, so the generator never sees them.
+    """
     slots = slots or make_slots(part, kit)
-    par = part.tol.parallel
-    S = len(slots)
-    thirds: dict[tuple[int, int], list[int]] = {}
-    for tri in itertools.combinations_with_replacement(range(S), 3):
-        if not edges_ok(slots, tri):
-            continue
-        a, b, c = tri
-        options = [((a, b), c), ((a, c), b), ((b, c), a)]
-        crosses = [_cross(slots, *pair) for pair, _ in options]
-        best = int(np.argmax(crosses))
-        if crosses[best] <= par:
-            continue  # rule 1: three parallel left contacts
-        pair, third = options[best]
-        thirds.setdefault(pair, []).append(third)
-    items = []
-    for s1 in range(S):
-        for s2 in range(s1, S):
-            c12 = _cross(slots, s1, s2)
-            if c12 <= par:
-                continue
-            pairs = [
-                (s3, s4)
-                for s3 in range(S)
-                for s4 in range(s3, S)
-                if _cross(slots, s3, s4) <= c12 and edges_ok(slots, (s1, s2, s3, s4))
-            ]
-            th = thirds.get((s1, s2), [])
-            if pairs or th:
-                items.append(
-                    WorkItem(
-                        s1,
-                        s2,
-                        np.array(pairs, dtype=np.int64).reshape(-1, 2),
-                        np.array(th, dtype=np.int64),
-                    )
-                )
-    return items
+    m, tlo, thi = edge_wrenches(part)
+    drivers, pairs, pair_off, thirds, third_off = build_items(
+        np.ascontiguousarray(slots.edge, dtype=np.int64),
+        np.ascontiguousarray(slots.n),
+        m,
+        tlo,
+        thi,
+        part.tol.parallel,
+        part.tol.search_slack,
+    )
+    return [
+        WorkItem(
+            int(d[0]),
+            int(d[1]),
+            pairs[pair_off[i] : pair_off[i + 1]],
+            thirds[third_off[i] : third_off[i + 1]],
+        )
+        for i, d in enumerate(drivers)
+    ]
 
 
 # ----------------------------------------------------------------------------- kernels
@@ -472,6 +459,50 @@ class ItemStats:
     candidates: int = 0  # full four-peg candidates pose-solved
 
 
+BATCH = 20_000  # pending candidates that trigger a pose solve and check
+
+
+def run_items(
+    part: Part,
+    kit: Kit,
+    items: Iterable[WorkItem],
+    slots: Slots | None = None,
+    stats: ItemStats | None = None,
+) -> Iterator[Candidates]:
+    """Valid (not yet canonical) configurations of ``items``, in batches.
+
+    Candidates of several items are pose-solved and checked together, so items
+    that yield few candidates cost little more than their generation; at most
+    about BATCH candidates are held at once.
+    """
+    slots = slots or make_slots(part, kit)
+    A = np.ascontiguousarray(slots.a)
+    B = np.ascontiguousarray(slots.b)
+    N = np.ascontiguousarray(slots.n)
+    H = np.ascontiguousarray(slots.h)
+    pend1: list[tuple[np.ndarray, np.ndarray]] = []
+    pend2: list[tuple[np.ndarray, np.ndarray]] = []
+    size = 0
+    for item in items:
+        holes = _second_holes(kit, slots, item.s1, item.s2)
+        if not len(holes):
+            continue
+        k1, k2 = _generate(
+            A, B, N, H, item.s1, item.s2, holes, item.right_pairs, item.thirds,
+            kit.lx, kit.ly, kit.sigma_min, kit.nx or 0, kit.ny or 0, part.tol.search_slack,
+        )  # fmt: skip
+        if len(k1):
+            pend1.append(_decode1(item, holes, k1))
+        if len(k2):
+            pend2.append(_decode2(item, holes, k2))
+        size += len(k1) + len(k2)
+        if size >= BATCH:
+            yield _flush(part, kit, slots, pend1, pend2, stats)
+            pend1, pend2, size = [], [], 0
+    if size:
+        yield _flush(part, kit, slots, pend1, pend2, stats)
+
+
 def run_item(
     part: Part,
     kit: Kit,
@@ -480,63 +511,72 @@ def run_item(
     stats: ItemStats | None = None,
 ) -> Candidates:
     """Valid (not yet canonical) configurations of one work item."""
-    slots = slots or make_slots(part, kit)
-    holes = _second_holes(kit, slots, item.s1, item.s2)
-    if not len(holes):
-        return Candidates.empty()
-    k1, k2 = _generate(
-        np.ascontiguousarray(slots.a),
-        np.ascontiguousarray(slots.b),
-        np.ascontiguousarray(slots.n),
-        np.ascontiguousarray(slots.h),
-        item.s1,
-        item.s2,
-        holes,
-        item.right_pairs,
-        item.thirds,
-        kit.lx,
-        kit.ly,
-        kit.sigma_min,
-        kit.nx or 0,
-        kit.ny or 0,
-        part.tol.search_slack,
-    )
-    out = []
+    return Candidates.concat(list(run_items(part, kit, [item], slots, stats)))
+
+
+def _decode1(item: WorkItem, holes: np.ndarray, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Packed Type I keys -> slot combos (M, 4) and holes (M, 4, 2)."""
     K = len(holes)
-    if len(k1):
-        p = k1 % K
-        rest = k1 // K
-        k = rest % PACK - HALF
-        rest //= PACK
-        j4 = rest % PACK - HALF
-        rest //= PACK
-        j3 = rest % PACK - HALF
-        r = rest // PACK
-        combo = np.column_stack(
-            [
-                np.full(len(k1), item.s1),
-                np.full(len(k1), item.s2),
-                item.right_pairs[r, 0],
-                item.right_pairs[r, 1],
-            ]
-        )
-        hole = np.zeros((len(k1), 4, 2), dtype=np.int64)
-        hole[:, 1] = holes[p]
-        hole[:, 2, 1] = j3
-        hole[:, 3, 0] = -k
-        hole[:, 3, 1] = j4
+    p = k1 % K
+    rest = k1 // K
+    k = rest % PACK - HALF
+    rest //= PACK
+    j4 = rest % PACK - HALF
+    rest //= PACK
+    j3 = rest % PACK - HALF
+    r = rest // PACK
+    combo = np.empty((len(k1), 4), dtype=np.int64)
+    combo[:, 0] = item.s1
+    combo[:, 1] = item.s2
+    combo[:, 2:] = item.right_pairs[r]
+    hole = np.zeros((len(k1), 4, 2), dtype=np.int64)
+    hole[:, 1] = holes[p]
+    hole[:, 2, 1] = j3
+    hole[:, 3, 0] = -k
+    hole[:, 3, 1] = j4
+    return combo, hole
+
+
+def _decode2(item: WorkItem, holes: np.ndarray, k2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Packed Type II keys -> left slot triples (M, 3) and holes (M, 3, 2)."""
+    K = len(holes)
+    p = k2 % K
+    rest = k2 // K
+    j3 = rest % PACK - HALF
+    rest //= PACK
+    i3 = rest % PACK - HALF
+    r = rest // PACK
+    left = np.empty((len(k2), 3), dtype=np.int64)
+    left[:, 0] = item.s1
+    left[:, 1] = item.s2
+    left[:, 2] = item.thirds[r]
+    hole3 = np.zeros((len(k2), 3, 2), dtype=np.int64)
+    hole3[:, 1] = holes[p]
+    hole3[:, 2, 0] = i3
+    hole3[:, 2, 1] = j3
+    return left, hole3
+
+
+def _flush(
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    pend1: list[tuple[np.ndarray, np.ndarray]],
+    pend2: list[tuple[np.ndarray, np.ndarray]],
+    stats: ItemStats | None,
+) -> Candidates:
+    out = []
+    if pend1:
+        combo = np.concatenate([c for c, _ in pend1])
+        hole = np.concatenate([h for _, h in pend1])
         cand = _solve1(kit, slots, combo, hole)
         if stats is not None:
-            stats.candidates += len(k1)
+            stats.candidates += len(combo)
         out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
-    if len(k2):
-        p = k2 % K
-        rest = k2 // K
-        j3 = rest % PACK - HALF
-        rest //= PACK
-        i3 = rest % PACK - HALF
-        r = rest // PACK
-        for cand, n in _type2(part, kit, slots, item, holes[p], i3, j3, item.thirds[r]):
+    if pend2:
+        left = np.concatenate([c for c, _ in pend2])
+        hole3 = np.concatenate([h for _, h in pend2])
+        for cand, n in _type2(part, kit, slots, left, hole3):
             if stats is not None:
                 stats.candidates += n
             out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
@@ -564,18 +604,11 @@ def _type2(
     part: Part,
     kit: Kit,
     slots: Slots,
-    item: WorkItem,
-    p2: np.ndarray,
-    i3: np.ndarray,
-    j3: np.ndarray,
-    s3: np.ndarray,
+    left: np.ndarray,
+    hole3: np.ndarray,
 ) -> Iterator[tuple[Candidates, int]]:
-    m = len(p2)
-    left = np.column_stack([np.full(m, item.s1), np.full(m, item.s2), s3])
-    hole3 = np.zeros((m, 3, 2), dtype=np.int64)
-    hole3[:, 1] = p2
-    hole3[:, 2, 0] = i3
-    hole3[:, 2, 1] = j3
+    """Type II candidates from left triples (M, 3) in holes (M, 3, 2): the pose of
+    the three left contacts, then every fourth slot's rows at that pose."""
     scale = np.array([kit.lx, kit.ly])
     theta, t, ok = solve_type2_left(slots.n[left], slots.h[left], hole3 * scale)
     rows, cols = np.nonzero(ok)
@@ -693,10 +726,9 @@ def _fourth_contact_range(
 
 
 def enumerate_fast(part: Part, kit: Kit, stats: ItemStats | None = None) -> Iterator[Candidates]:
-    """Stream valid configurations, one batch per work item (not de-duplicated)."""
+    """Stream valid configurations in batches (not de-duplicated)."""
     slots = make_slots(part, kit)
-    for item in work_items(part, kit, slots):
-        yield run_item(part, kit, item, slots, stats)
+    yield from run_items(part, kit, work_items(part, kit, slots), slots, stats)
 
 
 def enumerate_chunks(part: Part, kit: Kit) -> list[WorkItem]:
@@ -710,6 +742,8 @@ def enumerate_chunks(part: Part, kit: Kit) -> list[WorkItem]:
     return work_items(part, kit)
 
 
-def run_chunk(part: Part, kit: Kit, item: WorkItem) -> Canonical:
-    """Canonical, de-duplicated configurations of one work item."""
-    return dedupe(part, canonicalise(part, kit, run_item(part, kit, item)))
+def run_chunk(part: Part, kit: Kit, item: WorkItem | Sequence[WorkItem]) -> Canonical:
+    """Canonical, de-duplicated configurations of one work item or several."""
+    items = [item] if isinstance(item, WorkItem) else list(item)
+    found = Candidates.concat(list(run_items(part, kit, items)))
+    return dedupe(part, canonicalise(part, kit, found))

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from db.settings import database_url
 from db.store import STORE_ERRORS, find_completed_run, open_store, store_result
-from enumerator.fast import run_item, work_items
+from enumerator.fast import run_items, work_items
 from enumerator.model import InputError, Kit, Part
 from enumerator.reference import make_slots, reference_work, run_reference_item
 from enumerator.result import build_result, collect
@@ -61,7 +61,7 @@ def enumerate_part(part: Part, kit: Kit, method: str = "fast", show: bool = Fals
     if method == "fast":
         slots = make_slots(part, kit)
         fitems = work_items(part, kit, slots)
-        batches = (run_item(part, kit, it, slots) for it in progress(fitems, "enumerate", show))
+        batches = run_items(part, kit, progress(fitems, "enumerate", show), slots)
     else:
         items = reference_work(part, kit)
         batches = (run_reference_item(part, kit, it) for it in progress(items, "enumerate", show))

@@ -1,0 +1,207 @@
+"""Edge-quartet pruning (paper 2.5): can four edges hold the part at all?
+
+A contact on edge ``e`` pushes along the inward normal ``m_e`` from a point on the
+edge, so its wrench is ``(m_e, tau)`` with the torque ``tau`` (about the centroid)
+somewhere in the interval ``[tlo_e, thi_e]`` spanned by the edge's endpoints. V5
+holds only if some ``lambda > 0`` has ``sum lambda_k w_k = 0`` (the signed minors
+are such a vector). Scale it to ``sum lambda = 1``: it lies in the polygon
+
+    P = {lambda >= 0, sum lambda = 1, sum lambda_k m_k = 0}
+
+and ``sum lambda_k tau_k = 0``, so ``f(lambda) = sum lambda_k tlo_k <= 0 <=
+g(lambda) = sum lambda_k thi_k``. Both are linear, so ``min_P f <= 0`` and
+``max_P g >= 0`` are necessary, and they are attained at vertices of P. A vertex
+has at most three non-zero entries (three equations in four unknowns), so it is
+the normalised null vector ``(n_j x n_k, n_k x n_i, n_i x n_j)`` of some triple
+whose entries share one sign. Therefore:
+
+- the normals positively span the plane only if some triple gives a vertex
+  (an empty P discards the quartet: the forces cannot balance);
+- the torque intervals must straddle zero at some vertex, as above.
+
+Conversely the two conditions are also sufficient for a point of P with
+``f <= 0 <= g`` (f <= g on P, and the segment between a vertex with f <= 0 and
+one with g >= 0 crosses f = 0 where g >= 0), which is why the test is exactly
+the paper's "force closure possible with contacts on the four segments" up to
+the strictness of ``lambda > 0``. Rounding only widens the test: near-zero
+null-vector entries are accepted as zero and the torque test has a margin far
+above rounding (``Tolerance.search_slack``), so nothing valid is discarded.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from enumerator.kernels import cross2
+from enumerator.model import Part
+
+_SIGN_REL = 1e-12  # null-vector entries below this fraction of their sum count as zero
+
+
+def edge_wrenches(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inward normals (E, 2) and torque ranges tlo, thi (E,) of contacts on each edge."""
+    m = -part.edge_normal
+    c = part.centroid
+    ta = cross2(part.edge_a - c, m)
+    tb = cross2(part.edge_b - c, m)
+    return (
+        np.ascontiguousarray(m),
+        np.ascontiguousarray(np.minimum(ta, tb)),
+        np.ascontiguousarray(np.maximum(ta, tb)),
+    )
+
+
+@nb.njit(cache=True)
+def fc_possible(
+    m: np.ndarray, tlo: np.ndarray, thi: np.ndarray, e: np.ndarray, margin: float
+) -> bool:
+    """Whether contacts on edges e (4,) can be in force closure (module docstring).
+
+    m (E, 2) inward normals, tlo/thi (E,) torque ranges, margin >= 0 a torque slack.
+    """
+    fmin = np.inf
+    gmax = -np.inf
+    for drop in range(4):
+        i0 = 1 if drop == 0 else 0
+        i1 = 2 if drop <= 1 else 1
+        i2 = 3 if drop <= 2 else 2
+        a, b, c = e[i0], e[i1], e[i2]
+        la = m[b, 0] * m[c, 1] - m[b, 1] * m[c, 0]
+        lb = m[c, 0] * m[a, 1] - m[c, 1] * m[a, 0]
+        lc = m[a, 0] * m[b, 1] - m[a, 1] * m[b, 0]
+        tot = abs(la) + abs(lb) + abs(lc)
+        if tot == 0.0:
+            continue
+        if la + lb + lc < 0.0:
+            la, lb, lc = -la, -lb, -lc
+        tiny = _SIGN_REL * tot
+        if la < -tiny or lb < -tiny or lc < -tiny:
+            continue
+        la, lb, lc = max(la, 0.0), max(lb, 0.0), max(lc, 0.0)
+        s = la + lb + lc
+        f = (la * tlo[a] + lb * tlo[b] + lc * tlo[c]) / s
+        g = (la * thi[a] + lb * thi[b] + lc * thi[c]) / s
+        fmin = min(fmin, f)
+        gmax = max(gmax, g)
+    return fmin <= margin and gmax >= -margin
+
+
+@nb.njit(cache=True)
+def _edges_ok(e: np.ndarray) -> bool:
+    for i in range(4):
+        cnt = 0
+        for j in range(4):
+            if e[j] == e[i]:
+                cnt += 1
+        if cnt > 2:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _cross(n: np.ndarray, a: int, b: int) -> float:
+    return abs(n[a, 0] * n[b, 1] - n[a, 1] * n[b, 0])
+
+
+@nb.njit(cache=True)
+def _driver_of(n: np.ndarray, x: int, y: int, z: int) -> tuple[int, int, int]:
+    """The Type II driver pair and third slot of a left triple (fast.py rule 1)."""
+    a, b, c = x, y, z
+    if a > b:
+        a, b = b, a
+    if b > c:
+        b, c = c, b
+    if a > b:
+        a, b = b, a
+    best = _cross(n, a, b)
+    pa, pb, third = a, b, c
+    v = _cross(n, a, c)
+    if v > best:
+        best, pa, pb, third = v, a, c, b
+    v = _cross(n, b, c)
+    if v > best:
+        best, pa, pb, third = v, b, c, a
+    return pa, pb, third
+
+
+@nb.njit(cache=True)
+def build_items(
+    slot_edge: np.ndarray,
+    n: np.ndarray,
+    m: np.ndarray,
+    tlo: np.ndarray,
+    thi: np.ndarray,
+    parallel: float,
+    margin: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Driver pairs with their Type I right pairs and Type II third slots.
+
+    slot_edge (S,), n (S, 2) slot normals; m, tlo, thi per edge (see fc_possible).
+    -> drivers (I, 2), pairs (P, 2), pair_off (I + 1,), thirds (T,), third_off (I + 1,)
+    in ascending slot order.
+    """
+    S = slot_edge.shape[0]
+    e = np.empty(4, dtype=np.int64)
+    drivers = np.empty((S * (S + 1) // 2, 2), dtype=np.int64)
+    pair_off = np.zeros(S * (S + 1) // 2 + 1, dtype=np.int64)
+    third_off = np.zeros(S * (S + 1) // 2 + 1, dtype=np.int64)
+    pairs = np.empty((1024, 2), dtype=np.int64)
+    thirds = np.empty(1024, dtype=np.int64)
+    ni = 0
+    npairs = 0
+    nthirds = 0
+    for s1 in range(S):
+        for s2 in range(s1, S):
+            c12 = _cross(n, s1, s2)
+            if c12 <= parallel:
+                continue
+            e[0], e[1] = slot_edge[s1], slot_edge[s2]
+            p0 = npairs
+            for s3 in range(S):
+                for s4 in range(s3, S):
+                    if _cross(n, s3, s4) > c12:
+                        continue
+                    e[2], e[3] = slot_edge[s3], slot_edge[s4]
+                    if not _edges_ok(e) or not fc_possible(m, tlo, thi, e, margin):
+                        continue
+                    if npairs == pairs.shape[0]:
+                        grown = np.empty((2 * npairs, 2), dtype=np.int64)
+                        grown[:npairs] = pairs
+                        pairs = grown
+                    pairs[npairs, 0], pairs[npairs, 1] = s3, s4
+                    npairs += 1
+            t0 = nthirds
+            for x in range(S):
+                pa, pb, third = _driver_of(n, s1, s2, x)
+                if pa != s1 or pb != s2 or third != x:
+                    continue
+                e[2] = slot_edge[x]
+                # some fourth (right) contact must make force closure possible
+                ok = False
+                for s4 in range(S):
+                    e[3] = slot_edge[s4]
+                    if _edges_ok(e) and fc_possible(m, tlo, thi, e, margin):
+                        ok = True
+                        break
+                if not ok:
+                    continue
+                if nthirds == thirds.shape[0]:
+                    grown1 = np.empty(2 * nthirds, dtype=np.int64)
+                    grown1[:nthirds] = thirds
+                    thirds = grown1
+                thirds[nthirds] = x
+                nthirds += 1
+            if npairs == p0 and nthirds == t0:
+                continue
+            drivers[ni, 0], drivers[ni, 1] = s1, s2
+            ni += 1
+            pair_off[ni] = npairs
+            third_off[ni] = nthirds
+    return (
+        drivers[:ni].copy(),
+        pairs[:npairs].copy(),
+        pair_off[: ni + 1].copy(),
+        thirds[:nthirds].copy(),
+        third_off[: ni + 1].copy(),
+    )
