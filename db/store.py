@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib.metadata
+import json
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -45,6 +46,7 @@ from db.settings import default_database_url, ensure_default_directory, is_defau
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 
 DEFAULT_CHUNK = 10_000
+METRIC_BATCH = 5_000  # metric rows per executemany in store_metrics
 
 
 class StoreError(RuntimeError):
@@ -280,25 +282,42 @@ class Metric:
 def store_metrics(session: Session, metrics: Sequence[Metric]) -> int:
     """Store metrics; one already stored (same configuration, name, parameters) stays.
 
-    Returns the number of new rows.
+    Returns the number of new rows. The rows go in as a few multi-row ``INSERT ...
+    ON CONFLICT DO NOTHING`` statements (SQLAlchemy's "insertmanyvalues" batches), in
+    the order given, not one statement per metric.
     """
-    n = 0
+    if not metrics:
+        return 0
+    hashes: dict[str, str] = {}
+    rows: list[dict[str, Any]] = []
     for m in metrics:
         params = dict(m.params or {})
-        n += _insert_ignore(
-            session,
-            MetricRow,
+        canon = json.dumps(params, sort_keys=True, separators=(",", ":"))
+        digest = hashes.get(canon)
+        if digest is None:
+            digest = hashes[canon] = content_hash(params)
+        rows.append(
             {
                 "configuration_id": m.configuration_id,
                 "name": m.name,
                 "params": params,
-                "params_hash": content_hash(params),
+                "params_hash": digest,
                 "value": float(m.value),
                 "worst_wrench": None if m.worst_wrench is None else list(m.worst_wrench),
                 "contact_forces": None if m.contact_forces is None else list(m.contact_forces),
-            },
-            ["configuration_id", "name", "params_hash"],
+            }
         )
+    dialect = session.get_bind().dialect.name
+    ins = pg_insert if dialect == "postgresql" else sqlite_insert
+    table = MetricRow.__table__
+    stmt = (
+        ins(table)
+        .on_conflict_do_nothing(index_elements=["configuration_id", "name", "params_hash"])
+        .returning(table.c.id)
+    )
+    n = 0
+    for k in range(0, len(rows), METRIC_BATCH):
+        n += len(session.execute(stmt, rows[k : k + METRIC_BATCH]).all())
     return n
 
 
