@@ -18,10 +18,9 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import clarabel
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
@@ -37,11 +36,15 @@ from ranking.tolerance import (
 )
 from ranking.worst import REASON_NOT_CLOSURE, WorstCase, empty_reasons
 
+if TYPE_CHECKING:
+    import cvxpy as cp
+
 N_CONTACTS = 4
 DEFAULT_CHUNK = 64  # blocks per Clarabel problem (measured fastest: benchmarks/rank.py)
 # Clarabel's answer is then checked by us; "almost solved" may well pass that check.
 ACCEPTED_STATUS = (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved)
-DPP_ACCEPTED = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)  # the same two, as cvxpy names them
+# the same two, as cvxpy names them (cvxpy.OPTIMAL, cvxpy.OPTIMAL_INACCURATE)
+DPP_ACCEPTED = ("optimal", "optimal_inaccurate")
 
 
 @dataclass(frozen=True)
@@ -242,6 +245,14 @@ class BatchSolver:
 
 
 # --------------------------------------------------------------------------- cvxpy
+# cvxpy is imported when first needed: it costs about half a second, and only the
+# DPP cross-check solves through it (every process importing ranking paid it before).
+
+
+def _cvxpy() -> Any:
+    import cvxpy
+
+    return cvxpy
 
 
 class PhiProblem:
@@ -252,6 +263,7 @@ class PhiProblem:
     """
 
     def __init__(self, n_rays: int) -> None:
+        cp = _cvxpy()
         self.gen = cp.Parameter((3, n_rays), name="gen")
         self.w = cp.Parameter(3, name="w")
         self.a = cp.Variable(n_rays, nonneg=True, name="a")
@@ -265,6 +277,7 @@ class SupportProblem:
     """Facet support ``max c.f, 0 <= f <= 1`` as a parametrised cvxpy problem (DPP)."""
 
     def __init__(self) -> None:
+        cp = _cvxpy()
         self.c = cp.Parameter(N_CONTACTS, name="c")
         self.f = cp.Variable(N_CONTACTS, name="f")
         self.lower = self.f >= 0
@@ -285,7 +298,7 @@ def _solve_quietly(problem: cp.Problem) -> None:
     """Solve with Clarabel; cvxpy's "may be inaccurate" warning is moot: we check."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-        problem.solve(solver=cp.CLARABEL, **solver_options())
+        problem.solve(solver=_cvxpy().CLARABEL, **solver_options())
 
 
 class DppSolver:
