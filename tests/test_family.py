@@ -14,6 +14,7 @@ import pytest
 from enumerator.model import InputError
 from ranking.family import (
     Peg,
+    _bottleneck,
     family_from_results,
     greedy_cover,
     order_by_moves,
@@ -380,6 +381,25 @@ def test_set_cover_is_exact_against_brute_force(seed: int) -> None:
     assert held[list(g.chosen)].any(axis=0).all()
     assert not g.optimal or g.count == count
     assert len(greedy_cover(held, rank)) == g.count
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_one_row_bottleneck_matches_the_milp(seed: int) -> None:
+    # k = 1 is solved without the MILP when one full row is strictly best: the same row
+    rng = np.random.default_rng(1000 + seed)
+    n_rows, n_cols = int(rng.integers(2, 40)), int(rng.integers(1, 8))
+    held = rng.random((n_rows, n_cols)) < 0.6
+    held[rng.integers(n_rows)] = True  # some row holds every column
+    rank = rng.integers(0, 50, size=(n_rows, n_cols)).astype(float)
+    fast = _bottleneck(held, rank, 1, 10.0)
+    milp_only = _bottleneck(held, rank, 1, 10.0, closed_form=False)
+    assert fast is not None and milp_only is not None
+    assert fast[1] and milp_only[1]
+    worst = [rank[f].max() for f in (fast[0][0], milp_only[0][0])]
+    assert worst[0] == worst[1]
+    full = held.all(axis=1)
+    if np.sum(full & (rank.max(axis=1) == worst[0])) == 1:
+        assert fast == milp_only
 
 
 def test_greedy_fallback_reports_its_bound() -> None:
