@@ -73,12 +73,14 @@ from enumerator.kernels import cross2, lattice_points_in_annulus, unrotate
 from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
+from enumerator.prefilter import loose_mask
 from enumerator.quartets import build_items, edge_wrenches
 from enumerator.reference import Slots, make_slots
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
 PIECE_FRACTION = 0.25  # enclosure error per piece, as a fraction of the hole spacing
 MAX_PIECE = 0.05  # rad
+REFINE_DEPTH = 3  # halvings of a piece before a candidate is pose-solved
 PACK = 1 << 12  # field width of packed candidate keys
 HALF = PACK // 2
 
@@ -189,14 +191,22 @@ def _psi_set(lam: np.ndarray, mu: np.ndarray, dl: float, dm: float, out: np.ndar
 
 
 @nb.njit(cache=True)
-def _enclose(k: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
-    """Sound range of k0 + k1 cos + k2 sin + k3 cos2 + k4 sin2 over [lo, hi]."""
+def _trig(lo: float, hi: float, tr: np.ndarray) -> None:
+    """tr (5,) <- cos m, sin m, cos 2m, sin 2m, h for the interval [m - h, m + h]."""
     m = 0.5 * (lo + hi)
-    h = 0.5 * (hi - lo)
-    v = k[0] + k[1] * math.cos(m) + k[2] * math.sin(m) + k[3] * math.cos(2 * m)
-    v += k[4] * math.sin(2 * m)
+    tr[0], tr[1] = math.cos(m), math.sin(m)
+    tr[2] = tr[0] * tr[0] - tr[1] * tr[1]
+    tr[3] = 2.0 * tr[0] * tr[1]
+    tr[4] = 0.5 * (hi - lo)
+
+
+@nb.njit(cache=True)
+def _enclose(k: np.ndarray, tr: np.ndarray) -> tuple[float, float]:
+    """Sound range of k0 + k1 cos + k2 sin + k3 cos2 + k4 sin2 over the interval of tr
+    (the mean-value bound; tr from :func:`_trig`)."""
+    v = k[0] + k[1] * tr[0] + k[2] * tr[1] + k[3] * tr[2] + k[4] * tr[3]
     lip = abs(k[1]) + abs(k[2]) + 2 * abs(k[3]) + 2 * abs(k[4])
-    return v - lip * h, v + lip * h
+    return v - lip * tr[4], v + lip * tr[4]
 
 
 @nb.njit(cache=True)
@@ -238,6 +248,165 @@ def _compact(buf: np.ndarray, start: int, end: int) -> int:
             buf[n] = seg[i]
             n += 1
     return n
+
+
+@nb.njit(cache=True)
+def _row_x(
+    co: np.ndarray, N: np.ndarray, s: int, Y: float, tr: np.ndarray, slack: float, knum: np.ndarray
+) -> tuple[float, float]:
+    """Enclosure of the world x where slot s's offset segment crosses row Y, theta in
+    the interval of tr (rule 3); empty (lo > hi) when the segment cannot reach the
+    row. co (S, 7, 5): per slot the trig coefficients of x_a, y_a, x_b, y_b, of the
+    denominator and of the numerator's constant and Y parts of the crossing."""
+    c = co[s]
+    ya_lo, ya_hi = _enclose(c[1], tr)
+    yb_lo, yb_hi = _enclose(c[3], tr)
+    if Y < min(ya_lo, yb_lo) - slack or Y > max(ya_hi, yb_hi) + slack:
+        return 1.0, -1.0
+    xa_lo, xa_hi = _enclose(c[0], tr)
+    xb_lo, xb_hi = _enclose(c[2], tr)
+    lo_x, hi_x = min(xa_lo, xb_lo) - slack, max(xa_hi, xb_hi) + slack
+    d_lo, d_hi = _enclose(c[4], tr)
+    if d_lo > 0.0 or d_hi < 0.0:
+        for i in range(5):
+            knum[i] = c[5, i] + Y * c[6, i]
+        q_lo, q_hi = _enclose(knum, tr)
+        c1, c2 = q_lo / d_lo, q_lo / d_hi
+        c3, c4 = q_hi / d_lo, q_hi / d_hi
+        lo_x = max(lo_x, min(min(c1, c2), min(c3, c4)) - slack)
+        hi_x = min(hi_x, max(max(c1, c2), max(c3, c4)) + slack)
+    return lo_x, hi_x
+
+
+@nb.njit(cache=True)
+def _coefficients(
+    A: np.ndarray,
+    B: np.ndarray,
+    N: np.ndarray,
+    H: np.ndarray,
+    u0: np.ndarray,
+    u1: np.ndarray,
+    u2: np.ndarray,
+    used: np.ndarray,
+    co: np.ndarray,
+) -> None:
+    """co (S, 7, 5) for :func:`_row_x` at the driver pose u(theta) = u0 + u1 cos + u2 sin."""
+    for s in range(A.shape[0]):
+        if not used[s]:
+            continue
+        _moving_point(A[s], u0, u1, u2, co[s, 0], co[s, 1])
+        _moving_point(B[s], u0, u1, u2, co[s, 2], co[s, 3])
+        ns = N[s]
+        co[s, 4, 0], co[s, 4, 1], co[s, 4, 2], co[s, 4, 3], co[s, 4, 4] = (
+            0.0, ns[0], -ns[1], 0.0, 0.0
+        )  # fmt: skip
+        # crossing of the offset line with row Y: x = (h + n.u - N_y Y) / N_x
+        co[s, 5, 0] = H[s] + ns[0] * u0[0] + ns[1] * u0[1]
+        co[s, 5, 1] = ns[0] * u1[0] + ns[1] * u1[1]
+        co[s, 5, 2] = ns[0] * u2[0] + ns[1] * u2[1]
+        co[s, 5, 3], co[s, 5, 4] = 0.0, 0.0
+        co[s, 6, 0], co[s, 6, 1], co[s, 6, 2], co[s, 6, 3], co[s, 6, 4] = (
+            0.0, -ns[1], -ns[0], 0.0, 0.0
+        )  # fmt: skip
+
+
+@nb.njit(cache=True)
+def _refine1(
+    co: np.ndarray,
+    N: np.ndarray,
+    s3: int,
+    s4: int,
+    y3: float,
+    y4: float,
+    dx: float,
+    x_min: float,
+    lo: float,
+    hi: float,
+    slack: float,
+    work: np.ndarray,
+    stack: np.ndarray,
+) -> bool:
+    """Whether some theta in [lo, hi] may put the right pegs on rows y3, y4 of slots
+    s3, s4 with X3 - X4 = dx and both right of x_min (rule 4 on halved pieces).
+
+    Every sub-interval test is an inclusion, so a False is a proof of emptiness.
+    """
+    tr, knum = work[0], work[1]
+    stack[0, 0], stack[0, 1], stack[0, 2] = lo, hi, 0.0
+    top = 1
+    while top > 0:
+        top -= 1
+        a, b, depth = stack[top, 0], stack[top, 1], stack[top, 2]
+        _trig(a, b, tr)
+        x3l, x3h = _row_x(co, N, s3, y3, tr, slack, knum)
+        x3l = max(x3l, x_min)
+        if x3h < x3l:
+            continue
+        x4l, x4h = _row_x(co, N, s4, y4, tr, slack, knum)
+        x4l = max(x4l, x_min)
+        if x4h < x4l or x3l - x4h > dx or x3h - x4l < dx:
+            continue
+        if depth >= REFINE_DEPTH:
+            return True
+        m = 0.5 * (a + b)
+        stack[top, 0], stack[top, 1], stack[top, 2] = a, m, depth + 1
+        stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = m, b, depth + 1
+        top += 2
+    return False
+
+
+@nb.njit(cache=True)
+def _refine2(
+    A: np.ndarray,
+    B: np.ndarray,
+    N: np.ndarray,
+    H: np.ndarray,
+    s: int,
+    px: float,
+    py: float,
+    u0: np.ndarray,
+    u1: np.ndarray,
+    u2: np.ndarray,
+    lo: float,
+    hi: float,
+    slack: float,
+    work: np.ndarray,
+    stack: np.ndarray,
+) -> bool:
+    """Whether the fixed hole (px, py) may lie on slot s's offset segment for some
+    theta in [lo, hi] (rule 5 on halved pieces): its signed distance from the
+    moving offset line and its contact parameter are trigonometric of degree 1."""
+    ns = N[s]
+    d0, d1 = B[s, 0] - A[s, 0], B[s, 1] - A[s, 1]
+    dd = d0 * d0 + d1 * d1
+    du = slack / math.sqrt(dd)
+    kg, ku, tr = work[0], work[1], work[2]
+    kg[0] = -(H[s] + ns[0] * u0[0] + ns[1] * u0[1])
+    kg[1] = ns[0] * px + ns[1] * py - (ns[0] * u1[0] + ns[1] * u1[1])
+    kg[2] = ns[0] * py - ns[1] * px - (ns[0] * u2[0] + ns[1] * u2[1])
+    ku[0] = -(u0[0] * d0 + u0[1] * d1 + A[s, 0] * d0 + A[s, 1] * d1) / dd
+    ku[1] = (px * d0 + py * d1 - (u1[0] * d0 + u1[1] * d1)) / dd
+    ku[2] = (py * d0 - px * d1 - (u2[0] * d0 + u2[1] * d1)) / dd
+    kg[3], kg[4], ku[3], ku[4] = 0.0, 0.0, 0.0, 0.0
+    stack[0, 0], stack[0, 1], stack[0, 2] = lo, hi, 0.0
+    top = 1
+    while top > 0:
+        top -= 1
+        a, b, depth = stack[top, 0], stack[top, 1], stack[top, 2]
+        _trig(a, b, tr)
+        g_lo, g_hi = _enclose(kg, tr)
+        if g_lo > slack or g_hi < -slack:
+            continue
+        w_lo, w_hi = _enclose(ku, tr)
+        if w_lo > 1.0 + du or w_hi < -du:
+            continue
+        if depth >= REFINE_DEPTH:
+            return True
+        m = 0.5 * (a + b)
+        stack[top, 0], stack[top, 1], stack[top, 2] = a, m, depth + 1
+        stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = m, b, depth + 1
+        top += 2
+    return False
 
 
 @nb.njit(cache=True)
@@ -286,10 +455,12 @@ def _generate(
     lam = np.empty(3)
     mu = np.empty(3)
     u0, u1, u2 = np.empty(2), np.empty(2), np.empty(2)
-    kxa, kya, kxb, kyb = np.empty(5), np.empty(5), np.empty(5), np.empty(5)
     knum = np.empty(5)
-    kden = np.empty(5)
     max_rows = 64
+    work = np.empty((6, 5))
+    co = np.zeros((S, 7, 5))
+    tr = np.empty(5)
+    stack = np.empty((2 * REFINE_DEPTH + 4, 3))
     row_lo = np.zeros(S, dtype=np.int64)
     row_n = np.zeros(S, dtype=np.int64)
     xlo = np.empty((S, max_rows))
@@ -325,6 +496,7 @@ def _generate(
         u2[0] = -n1[1] * cp / det
         u2[1] = n1[0] * cp / det
         max_left = max(0.0, px)
+        _coefficients(A, B, N, H, u0, u1, u2, used, co)
         start1, start2 = m1, m2
         for iv in range(npsi):
             t_lo = ang - psi[iv, 1]
@@ -334,60 +506,32 @@ def _generate(
             for s in range(S):
                 if not used[s]:
                     continue
-                for q in (A[s], B[s]):
-                    _moving_point(q, u0, u1, u2, kxa, kya)
-                    lk = abs(kxa[1]) + abs(kxa[2]) + 2 * abs(kxa[3]) + 2 * abs(kxa[4])
-                    lk2 = abs(kya[1]) + abs(kya[2]) + 2 * abs(kya[3]) + 2 * abs(kya[4])
-                    lip = max(lip, lk, lk2)
+                for q in range(4):
+                    c = co[s, q]
+                    lip = max(lip, abs(c[1]) + abs(c[2]) + 2 * abs(c[3]) + 2 * abs(c[4]))
             width = min(MAX_PIECE, 2 * PIECE_FRACTION * min(lx, ly) / lip)
             npieces = max(1, int(math.ceil((t_hi - t_lo) / width)))
             for pc in range(npieces):
                 a = t_lo + (t_hi - t_lo) * pc / npieces
                 b = t_lo + (t_hi - t_lo) * (pc + 1) / npieces
+                _trig(a, b, tr)
                 # rule 3: rows and x ranges swept by each used slot on this piece
                 for s in range(S):
                     row_n[s] = 0
                     if not used[s]:
                         continue
-                    _moving_point(A[s], u0, u1, u2, kxa, kya)
-                    _moving_point(B[s], u0, u1, u2, kxb, kyb)
-                    ya_lo, ya_hi = _enclose(kya, a, b)
-                    yb_lo, yb_hi = _enclose(kyb, a, b)
-                    xa_lo, xa_hi = _enclose(kxa, a, b)
-                    xb_lo, xb_hi = _enclose(kxb, a, b)
-                    y_lo, y_hi = min(ya_lo, yb_lo) - slack, max(ya_hi, yb_hi) + slack
-                    ex_lo, ex_hi = min(xa_lo, xb_lo) - slack, max(xa_hi, xb_hi) + slack
-                    j_lo = int(math.ceil(y_lo / ly))
-                    j_hi = int(math.floor(y_hi / ly))
+                    ya_lo, ya_hi = _enclose(co[s, 1], tr)
+                    yb_lo, yb_hi = _enclose(co[s, 3], tr)
+                    j_lo = int(math.ceil((min(ya_lo, yb_lo) - slack) / ly))
+                    j_hi = int(math.floor((max(ya_hi, yb_hi) + slack) / ly))
                     if j_hi < j_lo:
                         continue
                     if j_hi - j_lo + 1 > max_rows:
                         j_hi = j_lo + max_rows - 1  # pragma: no cover - absurd sizes
                     row_lo[s] = j_lo
                     row_n[s] = j_hi - j_lo + 1
-                    ns = N[s]
-                    # crossing of the offset line with row Y: num / den
-                    nu0 = H[s] + ns[0] * u0[0] + ns[1] * u0[1]
-                    nu1 = ns[0] * u1[0] + ns[1] * u1[1]
-                    nu2 = ns[0] * u2[0] + ns[1] * u2[1]
-                    kden[0], kden[1], kden[2], kden[3], kden[4] = 0.0, ns[0], -ns[1], 0.0, 0.0
-                    d_lo, d_hi = _enclose(kden, a, b)
                     for r in range(row_n[s]):
-                        Y = (j_lo + r) * ly
-                        lo_x, hi_x = ex_lo, ex_hi
-                        if d_lo > 0.0 or d_hi < 0.0:
-                            knum[0] = nu0
-                            knum[1] = nu1 - Y * ns[1]
-                            knum[2] = nu2 - Y * ns[0]
-                            knum[3] = 0.0
-                            knum[4] = 0.0
-                            q_lo, q_hi = _enclose(knum, a, b)
-                            c1, c2 = q_lo / d_lo, q_lo / d_hi
-                            c3, c4 = q_hi / d_lo, q_hi / d_hi
-                            lo_x = max(lo_x, min(min(c1, c2), min(c3, c4)) - slack)
-                            hi_x = min(hi_x, max(max(c1, c2), max(c3, c4)) + slack)
-                        xlo[s, r] = lo_x
-                        xhi[s, r] = hi_x
+                        xlo[s, r], xhi[s, r] = _row_x(co, N, s, (j_lo + r) * ly, tr, slack, knum)
                 # rule 4: Type I right pairs
                 for r in range(pairs.shape[0]):
                     s3, s4 = pairs[r, 0], pairs[r, 1]
@@ -415,6 +559,11 @@ def _generate(
                                     continue
                                 if s3 == s4 and k == 0 and j3 == j4:
                                     continue
+                                if not _refine1(
+                                    co, N, s3, s4, j3 * ly, j4 * ly, k * lx,
+                                    max_left + sigma_min - slack, a, b, slack, work, stack,
+                                ):  # fmt: skip
+                                    continue
                                 out1 = _grow(out1, m1 + 1)
                                 out1[m1] = (
                                     ((r * PACK + (j3 + HALF)) * PACK + (j4 + HALF)) * PACK
@@ -429,6 +578,11 @@ def _generate(
                         i_hi = int(math.floor(xhi[s3, r3] / lx))
                         for i3 in range(i_lo, i_hi + 1):
                             if (i3 == 0 and j3 == 0) or (i3 == holes[p, 0] and j3 == holes[p, 1]):
+                                continue
+                            if not _refine2(
+                                A, B, N, H, s3, i3 * lx, j3 * ly, u0, u1, u2, a, b, slack,
+                                work, stack,
+                            ):  # fmt: skip
                                 continue
                             out2 = _grow(out2, m2 + 1)
                             out2[m2] = ((r * PACK + (i3 + HALF)) * PACK) + (j3 + HALF)
@@ -572,15 +726,21 @@ def _flush(
         cand = _solve1(kit, slots, combo, hole)
         if stats is not None:
             stats.candidates += len(combo)
-        out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
+        out.append(_checked(part, kit, cand))
     if pend2:
         left = np.concatenate([c for c, _ in pend2])
         hole3 = np.concatenate([h for _, h in pend2])
         for cand, n in _type2(part, kit, slots, left, hole3):
             if stats is not None:
                 stats.candidates += n
-            out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
+            out.append(_checked(part, kit, cand))
     return Candidates.concat(out)
+
+
+def _checked(part: Part, kit: Kit, cand: Candidates) -> Candidates:
+    """The candidates that pass V1-V8; the loose compiled pass only saves work."""
+    cand = cand.take(np.flatnonzero(loose_mask(part, kit, cand)))
+    return cand.take(np.flatnonzero(check(part, kit, cand)))
 
 
 def _solve1(kit: Kit, slots: Slots, combo: np.ndarray, hole: np.ndarray) -> Candidates:
@@ -617,6 +777,16 @@ def _type2(
     left, hole3 = left[rows], hole3[rows]
     theta, t = theta[rows, cols], t[rows, cols]
     cos, sin = np.cos(theta), np.sin(theta)
+    # the three left contacts must sit on their segments (V2, loosely)
+    cp = unrotate(hole3 * scale - t[:, None, :], cos[:, None], sin[:, None])
+    d = slots.b[left] - slots.a[left]
+    ln = np.linalg.norm(d, axis=-1)
+    along = np.einsum("mkj,mkj->mk", cp - slots.a[left], d) / ln
+    slack = part.tol.search_slack
+    on = ((along >= -slack) & (along <= ln + slack)).all(axis=1)
+    left, hole3, theta, t, cos, sin = left[on], hole3[on], theta[on], t[on], cos[on], sin[on]
+    if not len(left):
+        return
     w_left = _left_wrenches(part, kit, slots, left, hole3, theta, t)
     # every (pose, fourth slot) pair at once
     S = len(slots)
