@@ -19,9 +19,9 @@ import json
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import Any
+from typing import Any, cast
 
-from sqlalchemy import Engine, delete, select, update
+from sqlalchemy import Engine, Table, delete, select, update
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session, sessionmaker
@@ -309,7 +309,7 @@ def store_metrics(session: Session, metrics: Sequence[Metric]) -> int:
         )
     dialect = session.get_bind().dialect.name
     ins = pg_insert if dialect == "postgresql" else sqlite_insert
-    table = MetricRow.__table__
+    table = cast(Table, MetricRow.__table__)
     stmt = (
         ins(table)
         .on_conflict_do_nothing(index_elements=["configuration_id", "name", "params_hash"])
