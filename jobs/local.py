@@ -2,15 +2,22 @@
 
 :func:`run_job` runs a job to its end on this machine: each step runs in a worker
 process (``concurrent.futures.ProcessPoolExecutor``; the processes are forked from
-a clean fork server that has the enumerator imported, and each opens its own
-store), and the steps it returns are submitted as soon as it finishes. The default
-store is the embedded SQLite file.
+a fork server that has imported the pipeline and warmed up the enumerator, see
+:mod:`jobs.warmup`, and each opens its own store), and the steps it returns are
+submitted as soon as it finishes. The default store is the embedded SQLite file.
+
+Starting the pool is serial (the fork server's imports and numba warm-up take a
+second or so, once per process); while it starts, this process runs the job's
+light serial steps itself (``start_job``, ``ingest_part``: reading the drop and
+registering revisions), so the workers find the enumeration chunks waiting.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import threading
+from collections import deque
 from collections.abc import Iterable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
@@ -18,7 +25,9 @@ from db.store import open_store
 from jobs.pipeline import Context, Step, Steps, fail_step, resume_steps, run_step
 
 _CTX: Context | None = None
-PRELOAD = ["jobs.pipeline", "enumerator.fast", "ranking.metrics", "ranking.family"]
+PRELOAD = ["jobs.warmup"]  # imports the pipeline and warms up the enumerator (numba)
+#: steps this process may run itself while the pool is starting (light, I/O and SQL)
+INLINE = frozenset({"start_job", "ingest_part"})
 
 
 def _init_worker(url: str) -> None:
@@ -29,6 +38,34 @@ def _init_worker(url: str) -> None:
 def _run_in_worker(step: Step) -> Steps:
     assert _CTX is not None, "worker not initialised"
     return run_step(_CTX, step)
+
+
+def _ping() -> None:
+    """A no-op task: its answer means a worker is up."""
+
+
+def _start_pool(pool: ProcessPoolExecutor) -> threading.Event:
+    """Start the pool's first worker in a thread; the event is set once it answered
+    (or the start failed: the next submit then raises)."""
+    up = threading.Event()
+
+    def start() -> None:
+        try:
+            pool.submit(_ping).result()
+        except BaseException:  # a broken pool: the runner's own submit reports it
+            pass
+        finally:
+            up.set()
+
+    threading.Thread(target=start, name="fixvise-pool-start", daemon=True).start()
+    return up
+
+
+def _run_here(ctx: Context, step: Step) -> Steps:
+    try:
+        return run_step(ctx, step)
+    except Exception as exc:
+        return fail_step(ctx, step, exc)
 
 
 def default_workers() -> int:
@@ -55,17 +92,24 @@ def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> in
     n = workers or default_workers()
     main = Context(open_store(url, migrate_schema=False))
     count = 0
+    todo = deque(steps)
     try:
         with ProcessPoolExecutor(
             n, mp_context=_context(), initializer=_init_worker, initargs=(url,)
         ) as pool:
+            up = _start_pool(pool)
+            # while the pool starts, the light steps at the front run here
+            while todo and todo[0].name in INLINE and not up.is_set():
+                st = todo.popleft()
+                count += 1
+                todo.extend(_run_here(main, st))
             pending: dict[Future[Steps], Step] = {}
 
             def submit(batch: Iterable[Step]) -> None:
                 for st in batch:
                     pending[pool.submit(_run_in_worker, st)] = st
 
-            submit(steps)
+            submit(todo)
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for f in done:
