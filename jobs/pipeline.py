@@ -15,8 +15,9 @@ step run twice, or a step whose follow-ups were lost, re-emits what is still due
   revision (same content hash) with a completed run for the kit is *skipped*;
   otherwise start a run and emit one ``enumerate_chunk`` per chunk of the fast
   enumerator's work items.
-- ``enumerate_chunk(part, index)``: ``run_chunk`` on its work items, then
-  ``ingest_chunk`` and a row in ``job_chunks``, in one transaction. Completion is
+- ``enumerate_chunk(part, index)``: ``run_chunk`` on its work items and the
+  chunk's validation (``prepare_chunk``), then its ingest and a row in
+  ``job_chunks``, in one transaction. Completion is
   counted in SQL (under a row lock of the job part), not with a chord: the chunk
   that makes the count whole emits ``finalize_part``.
 - ``finalize_part(part)``: the run is completed with the stored counts.
@@ -47,7 +48,7 @@ from typing import Any
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from db.ingest import ingest_chunk
+from db.ingest import ingest_prepared, prepare_chunk
 from db.keys import content_hash
 from db.models import (
     ConfigurationRow,
@@ -497,13 +498,15 @@ def enumerate_chunk(ctx: Context, jp_id: int, index: int) -> Steps:
         configs: list[dict[str, Any]] = []
         if not already:
             part, kit, items = _planning_inputs(ctx, s, jp.revision_id, run.kit_id)
+    prepared = None
     if not already:
         mine = items[index * jp.chunk_items : (index + 1) * jp.chunk_items]
         cc = Canonical.concat([run_chunk(part, kit, it) for it in mine])
         configs = configuration_dicts(cc)
+        prepared = prepare_chunk(configs)  # validation before the write lock, not under it
     with ctx.write() as s:
-        if not already:
-            ingest_chunk(s, jp.run_id, configs)
+        if prepared is not None:
+            ingest_prepared(s, jp.run_id, prepared)
             _insert_ignore(
                 s,
                 JobChunkRow,
