@@ -6,7 +6,10 @@ hence the import side effect). It imports what the pipeline's steps use and plan
 one tiny part end to end (fast enumerator, SPEC-8 result, contact wrenches, the
 fast metrics), so that the numba functions are loaded from their cache (or
 compiled, after the enumerator changed) *once*, in the server, and every forked
-worker starts with them ready instead of loading them on its first step.
+worker starts with them ready instead of loading them on its first step. The
+modules the steps import lazily (the DXF reader, the family planner) are imported
+here too: workers are forked anew for every job, and the last step of a job (the
+family plan) would otherwise start with a fifth of a second of imports.
 
 Nothing here touches a store. A failure is swallowed: the warm-up only saves time,
 a worker that finds something cold loads it itself.
@@ -27,6 +30,8 @@ def warm() -> None:
     global SECONDS
     t0 = time.perf_counter()
     with contextlib.suppress(Exception):
+        import jobs.dxf  # noqa: F401  (ingest_part: ezdxf, shapely)
+        import ranking.family  # noqa: F401  (plan_family: scipy.optimize, pandas)
         from db.ingest import prepare_chunk
         from enumerator.fast import enumerate_chunks, run_chunk
         from enumerator.keys import Canonical
