@@ -1,17 +1,26 @@
 """Benchmark of the local runner: a generated family of parts with 1 and with 2 workers.
 
-    .venv/bin/python benchmarks/jobs.py [--parts 24] [--workers 1 2] [--kit KIT.json] [--db-dir DIR]
+    .venv/bin/python benchmarks/jobs.py [--parts 24] [--workers 1 2] [--kit KIT.json]
+        [--db-dir DIR] [--cold]
 
 Each run plans the same generated drop (``jobs.demo.write_family_drop``: brackets with
 a bolt hole, kit lx = ly = 10 mm, r = 2.5 mm) on a fresh SQLite store and reports the
 wall time (pool start, enumeration, ingest, ranking, family plan) and the speed-up over
 one worker. Target: at least 1.6x with 2 workers on 2 cores.
+
+The local runner forks its workers from a fork server that starts once per process
+(imports, numba warm-up: about a second). By default it is started first, timed and
+printed on its own line, so that every run starts the same way (as every job but the
+first one of a long-lived process does); otherwise the first run alone would pay it.
+``--cold`` runs each worker count in a fresh interpreter instead, so that every run
+pays it (as a one-off ``fixvise plan`` does).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing as mp
 import os
 import sys
 import tempfile
@@ -25,6 +34,7 @@ sys.path.insert(0, str(_HERE.parent))
 
 from db.migrate import upgrade  # noqa: E402
 from jobs.demo import write_family_drop  # noqa: E402
+from jobs.local import start_fork_server  # noqa: E402
 from jobs.settings import load_settings  # noqa: E402
 from jobs.submit import job_status, submit_drop  # noqa: E402
 
@@ -47,6 +57,21 @@ def run(drop: Path, workers: int, root: Path, chunk_items: int) -> dict[str, obj
     }
 
 
+def _run_cold(conn: object, drop: Path, workers: int, root: Path, chunk_items: int) -> None:
+    conn.send(run(drop, workers, root, chunk_items))  # type: ignore[attr-defined]
+
+
+def run_cold(drop: Path, workers: int, root: Path, chunk_items: int) -> dict[str, object]:
+    """:func:`run` in a fresh interpreter (its own fork server, started in the run)."""
+    ctx = mp.get_context("spawn")
+    here, there = ctx.Pipe()
+    p = ctx.Process(target=_run_cold, args=(there, drop, workers, root, chunk_items))
+    p.start()
+    row: dict[str, object] = here.recv()
+    p.join()
+    return row
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", type=int, default=24)
@@ -54,13 +79,21 @@ def main() -> int:
     ap.add_argument("--chunk-items", type=int, default=8)
     ap.add_argument("--db-dir", help="where the SQLite stores go (default: a temporary folder)")
     ap.add_argument("--kit", help="plan the generated drop with this kit instead of its own")
+    ap.add_argument(
+        "--cold", action="store_true", help="each run in a fresh interpreter (pays the fork server)"
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(dir=args.db_dir) as tmp:
         root = Path(tmp)
         drop = write_family_drop(root / "drop", args.parts, family="BENCH")
         if args.kit:
             (drop / "kit.json").write_text(Path(args.kit).read_text())
-        rows = [run(drop, w, root, args.chunk_items) for w in args.workers]
+        if args.cold:
+            server = None
+            rows = [run_cold(drop, w, root, args.chunk_items) for w in args.workers]
+        else:
+            server = start_fork_server()
+            rows = [run(drop, w, root, args.chunk_items) for w in args.workers]
     base = rows[0]["wall_s"]
     for r in rows:
         r["speedup"] = round(float(base) / float(r["wall_s"]), 2)  # type: ignore[arg-type]
@@ -68,6 +101,10 @@ def main() -> int:
         f"{args.parts} parts, cpus available: {len(os.sched_getaffinity(0))}, "
         f"load average {os.getloadavg()[0]:.1f}"
     )
+    if server is None:
+        print("cold: each run in a fresh interpreter, its wall time includes the fork server")
+    else:
+        print(f"fork server started in {server:.2f} s (before the runs, not in their wall times)")
     for r in rows:
         print(json.dumps(r))
     return 0

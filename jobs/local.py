@@ -17,6 +17,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import threading
+import time
 from collections import deque
 from collections.abc import Iterable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -66,6 +67,19 @@ def _run_here(ctx: Context, step: Step) -> Steps:
         return run_step(ctx, step)
     except Exception as exc:
         return fail_step(ctx, step, exc)
+
+
+def start_fork_server() -> float:
+    """Start this process's fork server (imports and warm-up, :mod:`jobs.warmup`) and
+    wait until it forks a worker; the seconds it took (about 0 when it was running).
+
+    Every local job pays this once per process, at its start (its first light steps
+    run meanwhile); a long-lived process can call it up front.
+    """
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(1, mp_context=_context()) as pool:
+        pool.submit(_ping).result()
+    return time.perf_counter() - t0
 
 
 def default_workers() -> int:
