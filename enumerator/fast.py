@@ -78,9 +78,9 @@ from enumerator.quartets import build_items, edge_wrenches
 from enumerator.reference import Slots, make_slots
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
-PIECE_FRACTION = 0.25  # enclosure error per piece, as a fraction of the hole spacing
-MAX_PIECE = 0.05  # rad
-REFINE_DEPTH = 3  # halvings of a piece before a candidate is pose-solved
+PIECE_FRACTION = 0.125  # enclosure error per piece, as a fraction of the hole spacing
+MAX_PIECE = 0.025  # rad
+REFINE_DEPTH = 2  # halvings of a piece before a candidate is pose-solved
 PACK = 1 << 12  # field width of packed candidate keys
 HALF = PACK // 2
 
@@ -498,6 +498,10 @@ def _generate(
         max_left = max(0.0, px)
         _coefficients(A, B, N, H, u0, u1, u2, used, co)
         start1, start2 = m1, m2
+        seen1 = {np.int64(0)}
+        seen2 = {np.int64(0)}
+        seen1.clear()
+        seen2.clear()
         for iv in range(npsi):
             t_lo = ang - psi[iv, 1]
             t_hi = ang - psi[iv, 0]
@@ -559,15 +563,18 @@ def _generate(
                                     continue
                                 if s3 == s4 and k == 0 and j3 == j4:
                                     continue
+                                key = (r * PACK + (j3 + HALF)) * PACK + (j4 + HALF)
+                                key = key * PACK + (k + HALF)
+                                if key in seen1:
+                                    continue  # found on an earlier piece of this hole
                                 if not _refine1(
                                     co, N, s3, s4, j3 * ly, j4 * ly, k * lx,
                                     max_left + sigma_min - slack, a, b, slack, work, stack,
                                 ):  # fmt: skip
                                     continue
+                                seen1.add(key)
                                 out1 = _grow(out1, m1 + 1)
-                                out1[m1] = (
-                                    ((r * PACK + (j3 + HALF)) * PACK + (j4 + HALF)) * PACK
-                                ) + (k + HALF)
+                                out1[m1] = key
                                 m1 += 1
                 # rule 5: Type II third left peg, absolute columns
                 for r in range(thirds.shape[0]):
@@ -579,13 +586,17 @@ def _generate(
                         for i3 in range(i_lo, i_hi + 1):
                             if (i3 == 0 and j3 == 0) or (i3 == holes[p, 0] and j3 == holes[p, 1]):
                                 continue
+                            key = ((r * PACK + (i3 + HALF)) * PACK) + (j3 + HALF)
+                            if key in seen2:
+                                continue
                             if not _refine2(
                                 A, B, N, H, s3, i3 * lx, j3 * ly, u0, u1, u2, a, b, slack,
                                 work, stack,
                             ):  # fmt: skip
                                 continue
+                            seen2.add(key)
                             out2 = _grow(out2, m2 + 1)
-                            out2[m2] = ((r * PACK + (i3 + HALF)) * PACK) + (j3 + HALF)
+                            out2[m2] = key
                             m2 += 1
         # tag with the hole index and drop repeats from overlapping pieces
         m1 = _compact(out1, start1, m1)

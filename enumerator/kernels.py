@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+
+import numba as nb
 import numpy as np
 
 
@@ -48,6 +51,57 @@ def points_inside(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         x_at = a[:, 0] + (py - ay) * (b[:, 0] - a[:, 0]) / (by - ay)
     crossings = np.count_nonzero(straddle & (px < x_at), axis=-1)
     return (crossings % 2) == 1
+
+
+@nb.njit(cache=True)
+def _disks_clear(
+    p: np.ndarray, r: np.ndarray, a: np.ndarray, b: np.ndarray, eps: float
+) -> np.ndarray:
+    N, K, E = p.shape[0], p.shape[1], a.shape[0]
+    out = np.ones(N, dtype=np.bool_)
+    for i in range(N):
+        for k in range(K):
+            px, py = p[i, k, 0], p[i, k, 1]
+            need = r[i, k] - eps
+            crossings = 0
+            for e in range(E):
+                dx, dy = b[e, 0] - a[e, 0], b[e, 1] - a[e, 1]
+                dd = dx * dx + dy * dy
+                if dd <= 0.0:
+                    dd = 1.0
+                qx, qy = px - a[e, 0], py - a[e, 1]
+                u = min(max((qx * dx + qy * dy) / dd, 0.0), 1.0)
+                rx, ry = qx - u * dx, qy - u * dy
+                if math.sqrt(rx * rx + ry * ry) < need:
+                    out[i] = False
+                    break
+                if (a[e, 1] > py) != (b[e, 1] > py):
+                    x_at = a[e, 0] + (py - a[e, 1]) * dx / (b[e, 1] - a[e, 1])
+                    if px < x_at:
+                        crossings += 1
+            if not out[i] or crossings % 2 == 1:
+                out[i] = False
+                break
+    return out
+
+
+def disks_clear(
+    p: np.ndarray, r: np.ndarray, a: np.ndarray, b: np.ndarray, eps: float
+) -> np.ndarray:
+    """Compiled ``(point_segment_distance(p, a, b) >= r - eps).all`` and not
+    ``points_inside(p, a, b)`` for every disk of a row, without the (N, K, E) array.
+
+    p (N, K, 2) centres, r (N, K) radii, a, b (E, 2) edges of closed loops -> (N,) bool.
+    """
+    return np.asarray(
+        _disks_clear(
+            np.ascontiguousarray(p, dtype=np.float64),
+            np.ascontiguousarray(r, dtype=np.float64),
+            np.ascontiguousarray(a, dtype=np.float64),
+            np.ascontiguousarray(b, dtype=np.float64),
+            float(eps),
+        )
+    )
 
 
 def segment_distance_bounds(

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from enumerator.model import Kit, Part
@@ -87,10 +88,10 @@ def _normalise(
 
 def _key_strings(
     right: np.ndarray, pat: np.ndarray, rcode: np.ndarray
-) -> tuple[list[str], np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray]:
     """Key strings and the peg order (left sorted by (i, j, R), then right sorted).
 
-    right (N, 4) bool, pat (N, 4, 2) int, rcode (N, 4) int -> N strings, (N, 4) order.
+    right (N, 4) bool, pat (N, 4, 2) int, rcode (N, 4) int -> (N,) object str, (N, 4) order.
     """
     n = len(right)
     rows = np.repeat(np.arange(n), 4)
@@ -101,23 +102,34 @@ def _key_strings(
     idx = np.arange(n)[:, None]
     i_s, j_s, r_s = pat[idx, order, 0], pat[idx, order, 1], rcode[idx, order]
     n_left = (~right).sum(axis=1)
-    pegs = [
-        f"{i},{j},{r}"
-        for i, j, r in zip(
-            i_s.ravel().tolist(), j_s.ravel().tolist(), r_s.ravel().tolist(), strict=True
-        )
-    ]
-    keys = []
-    for k in range(n):
-        p0, p1, p2, p3 = pegs[4 * k : 4 * k + 4]
-        if n_left[k] == 2:
-            keys.append(f"L:{p0};{p1}|R:{p2};{p3}")
-        elif n_left[k] == 3:
-            keys.append(f"L:{p0};{p1};{p2}|R:{p3}")
-        elif n_left[k] == 1:
-            keys.append(f"L:{p0}|R:{p1};{p2};{p3}")
-        else:  # pragma: no cover - every configuration has pegs on both jaws
-            raise ValueError("a configuration needs pegs on both jaws")
+    if (n_left == 0).any() or (n_left == 4).any():  # pragma: no cover - both jaws always
+        raise ValueError("a configuration needs pegs on both jaws")
+    # each distinct peg (i, j, R) is formatted once
+    if n == 0:
+        return np.empty(0, dtype=object), order
+    radii, r_idx = np.unique(r_s.ravel(), return_inverse=True)
+    ii, jj = i_s.ravel() - i_s.min(), j_s.ravel() - j_s.min()  # >= 0 for packing
+    span_j, span_r = int(jj.max()) + 1, len(radii)
+    packed = (ii * span_j + jj) * span_r + np.asarray(r_idx).ravel()
+    uniq, inverse = np.unique(packed, return_inverse=True)
+    u_r = radii[uniq % span_r]
+    u_j = (uniq // span_r) % span_j + j_s.min()
+    u_i = (uniq // span_r) // span_j + i_s.min()
+    peg = [f"{i},{j},{r}" for i, j, r in zip(u_i.tolist(), u_j.tolist(), u_r.tolist(), strict=True)]
+    code = np.asarray(inverse).reshape(n, 4)
+    keys = np.empty(n, dtype=object)
+    for nl in (1, 2, 3):
+        rows_nl = np.flatnonzero(n_left == nl)
+        if not len(rows_nl):
+            continue
+        cols = [[peg[q] for q in code[rows_nl, c].tolist()] for c in range(4)]
+        if nl == 2:
+            made = [f"L:{a};{b}|R:{c};{d}" for a, b, c, d in zip(*cols, strict=True)]
+        elif nl == 3:
+            made = [f"L:{a};{b};{c}|R:{d}" for a, b, c, d in zip(*cols, strict=True)]
+        else:
+            made = [f"L:{a}|R:{b};{c};{d}" for a, b, c, d in zip(*cols, strict=True)]
+        keys[rows_nl] = made
     return keys, order
 
 
@@ -125,7 +137,8 @@ def canonicalise(part: Part, kit: Kit, c: Candidates) -> Canonical:
     """Canonical key, key-frame pose and gap, and key-ordered pegs of each candidate."""
     lx, ly = kit.lx, kit.ly
     right = c.right
-    rcode = np.vectorize(radius_code, otypes=[np.int64])(c.radius) if len(c) else c.edge * 0
+    # np.rint rounds half to even, as round() in radius_code does
+    rcode = np.rint(c.radius * 1_000_000).astype(np.int64)
     pat, a_l, a_r, j0 = _normalise(right, c.hole)
     theta = wrap_angle(c.theta)
     x = c.t[:, 0] - a_l * lx
@@ -140,26 +153,22 @@ def canonicalise(part: Part, kit: Kit, c: Candidates) -> Canonical:
     rot_x = -x + gap - ra_l * lx
     rot_y = -y - rj0 * ly
     rot_gap = gap + (ra_r - ra_l) * lx
-    rot_keys, rot_orders = _key_strings(rot_right, rot_pat, rcode)
+    t1 = c.kind == 1
+    rot_keys, rot_orders = keys.copy(), orders.copy()
+    if t1.any():
+        rot_keys[t1], rot_orders[t1] = _key_strings(rot_right[t1], rot_pat[t1], rcode[t1])
 
     n = len(c)
-    use_rot = np.zeros(n, dtype=bool)
-    for k in range(n):
-        if c.kind[k] != 1:
-            continue
-        if rot_keys[k] != keys[k]:
-            use_rot[k] = rot_keys[k] < keys[k]
-        else:
-            use_rot[k] = not _in_split(float(theta[k]))
+    ka, ra = keys, rot_keys
+    # equal keys: the representative theta lies in [-1, pi - 1)
+    in_split = ((theta - THETA_SPLIT) % (2 * math.pi)) < math.pi
+    use_rot = t1 & np.where(ra != ka, ra < ka, ~in_split)
     order = np.where(use_rot[:, None], rot_orders, orders)
     idx = np.arange(n)[:, None]
     sel_pat = np.where(use_rot[:, None, None], rot_pat, pat)
     sel_right = np.where(use_rot[:, None], rot_right, right)
     return Canonical(
-        key=np.array(
-            [rk if u else k_ for k_, rk, u in zip(keys, rot_keys, use_rot, strict=True)],
-            dtype=object,
-        ),
+        key=np.where(use_rot, ra, ka),
         kind=c.kind.copy(),
         theta=np.where(use_rot, rot_theta, theta),
         x=np.where(use_rot, rot_x, x),
@@ -170,12 +179,6 @@ def canonicalise(part: Part, kit: Kit, c: Candidates) -> Canonical:
         radius=c.radius[idx, order],
         edge=c.edge[idx, order],
     )
-
-
-def _in_split(theta: float) -> bool:
-    """Is theta (mod 2 pi) in [-1, pi - 1)?"""
-    w = (theta - THETA_SPLIT) % (2 * math.pi)
-    return w < math.pi
 
 
 def dedupe(part: Part, cc: Canonical) -> Canonical:
@@ -192,38 +195,68 @@ def dedupe(part: Part, cc: Canonical) -> Canonical:
     ox = np.cos(cc.theta) * o[0] - np.sin(cc.theta) * o[1] + cc.x
     oy = np.sin(cc.theta) * o[0] + np.cos(cc.theta) * o[1] + cc.y
     edge_rank = cc.edge @ np.array([1 << 48, 1 << 32, 1 << 16, 1])
-    order = sorted(range(len(cc)), key=lambda k: (cc.key[k], float(cc.theta[k]), int(edge_rank[k])))
-    keep: list[int] = []
-    group: list[int] = []
-    current = None
-    for k in order:
-        if cc.key[k] != current:
-            keep.extend(_merge_group(group, cc, ox, oy, edge_rank, tol.pose_theta, tol.pose_pos))
-            group, current = [], cc.key[k]
-        group.append(k)
-    keep.extend(_merge_group(group, cc, ox, oy, edge_rank, tol.pose_theta, tol.pose_pos))
-    return cc.take(np.array(keep, dtype=np.int64))
+    _, key_rank = np.unique(cc.key, return_inverse=True)
+    # by key, then theta, then edges (a stable sort, as sorted() on those tuples)
+    order = np.lexsort((edge_rank, cc.theta, np.asarray(key_rank).ravel()))
+    ranks = np.asarray(key_rank).ravel()[order]
+    starts = np.flatnonzero(np.r_[True, ranks[1:] != ranks[:-1]])
+    ends = np.r_[starts[1:], len(order)]
+    keep = _merge_groups(
+        order.astype(np.int64), starts.astype(np.int64), ends.astype(np.int64),
+        np.ascontiguousarray(cc.theta, dtype=np.float64), ox, oy, edge_rank.astype(np.int64),
+        tol.pose_theta, tol.pose_pos,
+    )  # fmt: skip
+    return cc.take(keep)
 
 
-def _merge_group(
-    group: list[int],
-    cc: Canonical,
+@nb.njit(cache=True)
+def _merge_groups(
+    order: np.ndarray,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    theta: np.ndarray,
     ox: np.ndarray,
     oy: np.ndarray,
     edge_rank: np.ndarray,
     dtheta: float,
     dpos: float,
-) -> list[int]:
-    reps: list[int] = []
-    for k in group:
-        dup = None
-        for pos, q in enumerate(reps):
-            dt = abs(math.remainder(float(cc.theta[k] - cc.theta[q]), 2 * math.pi))
-            if dt <= dtheta and math.hypot(ox[k] - ox[q], oy[k] - oy[q]) <= dpos:
-                dup = pos
-                break
-        if dup is None:
-            reps.append(k)
-        elif edge_rank[k] < edge_rank[reps[dup]]:
-            reps[dup] = k
-    return sorted(reps, key=lambda k: float(cc.theta[k]))
+) -> np.ndarray:
+    """Representatives of each key group (order[starts[g]:ends[g]], theta-sorted).
+
+    Within a group a configuration joins the first representative with an equal
+    pose, replacing it when its edge tuple is smaller; representatives come out
+    sorted by theta (stable), groups in key order.
+    """
+    out = np.empty(order.shape[0], dtype=np.int64)
+    reps = np.empty(order.shape[0], dtype=np.int64)
+    n_out = 0
+    two_pi = 2.0 * math.pi
+    for g in range(starts.shape[0]):
+        nr = 0
+        for pos in range(starts[g], ends[g]):
+            k = order[pos]
+            dup = -1
+            for r in range(nr):
+                q = reps[r]
+                x = theta[k] - theta[q]
+                dt = abs(x - two_pi * math.floor(x / two_pi + 0.5))
+                if dt <= dtheta and math.hypot(ox[k] - ox[q], oy[k] - oy[q]) <= dpos:
+                    dup = r
+                    break
+            if dup < 0:
+                reps[nr] = k
+                nr += 1
+            elif edge_rank[k] < edge_rank[reps[dup]]:
+                reps[dup] = k
+        # stable insertion sort by theta
+        for i in range(1, nr):
+            v = reps[i]
+            j = i - 1
+            while j >= 0 and theta[reps[j]] > theta[v]:
+                reps[j + 1] = reps[j]
+                j -= 1
+            reps[j + 1] = v
+        for i in range(nr):
+            out[n_out] = reps[i]
+            n_out += 1
+    return out[:n_out].copy()

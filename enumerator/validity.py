@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from enumerator.kernels import cross2, point_segment_distance, points_inside, unrotate
+from enumerator.kernels import cross2, disks_clear, unrotate
 from enumerator.model import Kit, Part
 
 RIGHT_TYPE1 = np.array([False, False, True, True])
@@ -174,13 +174,9 @@ def _check_all(part: Part, kit: Kit, c: Candidates, detail: bool) -> np.ndarray:
     )
 
     # V3: clearance from every edge of every loop, centre outside the material, keep-outs
-    dist = point_segment_distance(cp, part.edge_a, part.edge_b)  # (N, 4, E)
-    clear = (dist >= r[..., None] - eps).all(axis=(1, 2))
-    clear &= ~points_inside(cp, part.edge_a, part.edge_b).any(axis=1)
+    clear = disks_clear(cp, r, part.edge_a, part.edge_b, eps)
     for ko in part.keepouts:
-        ka, kb = ko, np.roll(ko, -1, axis=0)
-        kd = point_segment_distance(cp, ka, kb).min(axis=-1)
-        clear &= (kd >= r - eps).all(axis=1) & ~points_inside(cp, ka, kb).any(axis=1)
+        clear &= disks_clear(cp, r, ko, np.roll(ko, -1, axis=0), eps)
     rules[:, 2] = clear
 
     # V4: distinct holes per jaw, disjoint disks
