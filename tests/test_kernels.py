@@ -17,7 +17,7 @@ B = np.vstack([np.roll(OUTER, -1, axis=0), np.roll(HOLE, -1, axis=0)])
 
 def _numpy(p: np.ndarray, r: np.ndarray, eps: float) -> np.ndarray:
     clear = (point_segment_distance(p, A, B) >= r[..., None] - eps).all(axis=(1, 2))
-    return clear & ~points_inside(p, A, B).any(axis=1)
+    return np.asarray(clear & ~points_inside(p, A, B).any(axis=1))
 
 
 @settings(max_examples=100, deadline=None)
