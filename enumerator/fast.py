@@ -69,7 +69,7 @@ import numba as nb
 import numpy as np
 
 from enumerator.fastpose import solve_type1_fast
-from enumerator.kernels import cross2, lattice_points_in_annulus, unrotate
+from enumerator.kernels import cross2, unrotate
 from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
@@ -455,7 +455,6 @@ def _generate(
     lam = np.empty(3)
     mu = np.empty(3)
     u0, u1, u2 = np.empty(2), np.empty(2), np.empty(2)
-    knum = np.empty(5)
     max_rows = 64
     work = np.empty((6, 5))
     co = np.zeros((S, 7, 5))
@@ -534,8 +533,29 @@ def _generate(
                         j_hi = j_lo + max_rows - 1  # pragma: no cover - absurd sizes
                     row_lo[s] = j_lo
                     row_n[s] = j_hi - j_lo + 1
+                    # as _row_x, with the row-independent enclosures hoisted
+                    c = co[s]
+                    xa_lo, xa_hi = _enclose(c[0], tr)
+                    xb_lo, xb_hi = _enclose(c[2], tr)
+                    ex_lo, ex_hi = min(xa_lo, xb_lo) - slack, max(xa_hi, xb_hi) + slack
+                    d_lo, d_hi = _enclose(c[4], tr)
+                    crossing = d_lo > 0.0 or d_hi < 0.0
+                    if crossing:
+                        v5 = c[5, 0] + c[5, 1] * tr[0] + c[5, 2] * tr[1]
+                        v6 = c[6, 0] + c[6, 1] * tr[0] + c[6, 2] * tr[1]
                     for r in range(row_n[s]):
-                        xlo[s, r], xhi[s, r] = _row_x(co, N, s, (j_lo + r) * ly, tr, slack, knum)
+                        Y = (j_lo + r) * ly
+                        lo_x, hi_x = ex_lo, ex_hi
+                        if crossing:
+                            # numerator c5 + Y c6 has no second harmonic (see _coefficients)
+                            v = v5 + Y * v6
+                            lip = abs(c[5, 1] + Y * c[6, 1]) + abs(c[5, 2] + Y * c[6, 2])
+                            q_lo, q_hi = v - lip * tr[4], v + lip * tr[4]
+                            c1, c2 = q_lo / d_lo, q_lo / d_hi
+                            c3, c4 = q_hi / d_lo, q_hi / d_hi
+                            lo_x = max(lo_x, min(min(c1, c2), min(c3, c4)) - slack)
+                            hi_x = min(hi_x, max(max(c1, c2), max(c3, c4)) + slack)
+                        xlo[s, r], xhi[s, r] = lo_x, hi_x
                 # rule 4: Type I right pairs
                 for r in range(pairs.shape[0]):
                     s3, s4 = pairs[r, 0], pairs[r, 1]
@@ -611,12 +631,38 @@ def _generate(
 # ----------------------------------------------------------------------------- driver
 
 
+@nb.njit(cache=True)
+def _annulus_holes(lx: float, ly: float, rmin: float, rmax: float, nx: int, ny: int) -> np.ndarray:
+    """Holes (i, j) != (0, 0) with rmin <= |(i lx, j ly)| <= rmax, inside bounded
+    plates when nx, ny > 0, in the order of lattice_points_in_annulus; -> (K, 2)."""
+    if rmax < 0 or rmax < rmin:
+        return np.zeros((0, 2), dtype=np.int64)
+    ni, nj = int(math.floor(rmax / lx)), int(math.floor(rmax / ly))
+    out = np.empty(((2 * ni + 1) * (2 * nj + 1), 2), dtype=np.int64)
+    n = 0
+    for i in range(-ni, ni + 1):
+        for j in range(-nj, nj + 1):
+            if i == 0 and j == 0:
+                continue
+            if nx > 0 and (abs(i) + 1 > nx or abs(j) + 1 > ny):
+                continue
+            d = math.hypot(i * lx, j * ly)
+            if rmin <= d <= rmax:
+                out[n, 0], out[n, 1] = i, j
+                n += 1
+    return out[:n].copy()
+
+
 def _second_holes(kit: Kit, slots: Slots, s1: int, s2: int) -> np.ndarray:
-    pts = lattice_points_in_annulus(kit.lx, kit.ly, slots.dmin[s1, s2], slots.dmax[s1, s2])
-    pts = pts[(pts != 0).any(axis=1)]
-    if kit.nx is not None and kit.ny is not None:
-        pts = pts[(np.abs(pts[:, 0]) + 1 <= kit.nx) & (np.abs(pts[:, 1]) + 1 <= kit.ny)]
-    return np.ascontiguousarray(pts, dtype=np.int64)
+    bounded = kit.nx is not None and kit.ny is not None
+    return _annulus_holes(
+        kit.lx,
+        kit.ly,
+        float(slots.dmin[s1, s2]),
+        float(slots.dmax[s1, s2]),
+        (kit.nx or 0) if bounded else 0,
+        (kit.ny or 0) if bounded else 0,
+    )
 
 
 @dataclass

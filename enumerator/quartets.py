@@ -24,8 +24,10 @@ Conversely the two conditions are also sufficient for a point of P with
 one with g >= 0 crosses f = 0 where g >= 0), which is why the test is exactly
 the paper's "force closure possible with contacts on the four segments" up to
 the strictness of ``lambda > 0``. Rounding only widens the test: near-zero
-null-vector entries are accepted as zero and the torque test has a margin far
-above rounding (``Tolerance.search_slack``), so nothing valid is discarded.
+null-vector entries are accepted as zero, a triple of nearly parallel normals
+(whose null vector is rounding noise) keeps the quartet, and the torque test has
+a margin far above rounding (``Tolerance.search_slack``), so nothing valid is
+discarded.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from enumerator.kernels import cross2
 from enumerator.model import Part
 
 _SIGN_REL = 1e-12  # null-vector entries below this fraction of their sum count as zero
+_DEGENERATE = 1e-9  # a triple of unit normals this close to parallel is not decided
 
 
 def edge_wrenches(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -53,26 +56,34 @@ def edge_wrenches(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @nb.njit(cache=True)
-def fc_possible(
-    m: np.ndarray, tlo: np.ndarray, thi: np.ndarray, e: np.ndarray, margin: float
+def _fc(
+    C: np.ndarray,
+    tlo: np.ndarray,
+    thi: np.ndarray,
+    e0: int,
+    e1: int,
+    e2: int,
+    e3: int,
+    margin: float,
 ) -> bool:
-    """Whether contacts on edges e (4,) can be in force closure (module docstring).
-
-    m (E, 2) inward normals, tlo/thi (E,) torque ranges, margin >= 0 a torque slack.
-    """
+    """fc_possible with the normals' cross products C (E, E) precomputed."""
     fmin = np.inf
     gmax = -np.inf
     for drop in range(4):
-        i0 = 1 if drop == 0 else 0
-        i1 = 2 if drop <= 1 else 1
-        i2 = 3 if drop <= 2 else 2
-        a, b, c = e[i0], e[i1], e[i2]
-        la = m[b, 0] * m[c, 1] - m[b, 1] * m[c, 0]
-        lb = m[c, 0] * m[a, 1] - m[c, 1] * m[a, 0]
-        lc = m[a, 0] * m[b, 1] - m[a, 1] * m[b, 0]
+        if drop == 0:
+            a, b, c = e1, e2, e3
+        elif drop == 1:
+            a, b, c = e0, e2, e3
+        elif drop == 2:
+            a, b, c = e0, e1, e3
+        else:
+            a, b, c = e0, e1, e2
+        la, lb, lc = C[b, c], C[c, a], C[a, b]
         tot = abs(la) + abs(lb) + abs(lc)
         if tot == 0.0:
-            continue
+            continue  # three parallel normals: P's vertices lie on other triples
+        if tot <= _DEGENERATE:
+            return True  # nearly parallel: the null vector is rounding; keep the quartet
         if la + lb + lc < 0.0:
             la, lb, lc = -la, -lb, -lc
         tiny = _SIGN_REL * tot
@@ -85,6 +96,27 @@ def fc_possible(
         fmin = min(fmin, f)
         gmax = max(gmax, g)
     return fmin <= margin and gmax >= -margin
+
+
+@nb.njit(cache=True)
+def _crosses(m: np.ndarray) -> np.ndarray:
+    E = m.shape[0]
+    C = np.empty((E, E))
+    for a in range(E):
+        for b in range(E):
+            C[a, b] = m[a, 0] * m[b, 1] - m[a, 1] * m[b, 0]
+    return C
+
+
+@nb.njit(cache=True)
+def fc_possible(
+    m: np.ndarray, tlo: np.ndarray, thi: np.ndarray, e: np.ndarray, margin: float
+) -> bool:
+    """Whether contacts on edges e (4,) can be in force closure (module docstring).
+
+    m (E, 2) inward normals, tlo/thi (E,) torque ranges, margin >= 0 a torque slack.
+    """
+    return _fc(_crosses(m), tlo, thi, e[0], e[1], e[2], e[3], margin)
 
 
 @nb.njit(cache=True)
@@ -142,6 +174,11 @@ def build_items(
     in ascending slot order.
     """
     S = slot_edge.shape[0]
+    C = _crosses(m)
+    X = np.empty((S, S))
+    for a in range(S):
+        for b in range(S):
+            X[a, b] = _cross(n, a, b)
     e = np.empty(4, dtype=np.int64)
     drivers = np.empty((S * (S + 1) // 2, 2), dtype=np.int64)
     pair_off = np.zeros(S * (S + 1) // 2 + 1, dtype=np.int64)
@@ -153,17 +190,17 @@ def build_items(
     nthirds = 0
     for s1 in range(S):
         for s2 in range(s1, S):
-            c12 = _cross(n, s1, s2)
+            c12 = X[s1, s2]
             if c12 <= parallel:
                 continue
             e[0], e[1] = slot_edge[s1], slot_edge[s2]
             p0 = npairs
             for s3 in range(S):
                 for s4 in range(s3, S):
-                    if _cross(n, s3, s4) > c12:
+                    if X[s3, s4] > c12:
                         continue
                     e[2], e[3] = slot_edge[s3], slot_edge[s4]
-                    if not _edges_ok(e) or not fc_possible(m, tlo, thi, e, margin):
+                    if not _edges_ok(e) or not _fc(C, tlo, thi, e[0], e[1], e[2], e[3], margin):
                         continue
                     if npairs == pairs.shape[0]:
                         grown = np.empty((2 * npairs, 2), dtype=np.int64)
@@ -181,7 +218,7 @@ def build_items(
                 ok = False
                 for s4 in range(S):
                     e[3] = slot_edge[s4]
-                    if _edges_ok(e) and fc_possible(m, tlo, thi, e, margin):
+                    if _edges_ok(e) and _fc(C, tlo, thi, e[0], e[1], e[2], e[3], margin):
                         ok = True
                         break
                 if not ok:
