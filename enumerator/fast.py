@@ -442,11 +442,16 @@ def _generate(
     len1, len2 = math.hypot(d1[0], d1[1]), math.hypot(d2[0], d2[1])
     dl, dm = slack / len1, slack / len2
     used = np.zeros(S, dtype=np.bool_)
+    as_third = np.zeros(S, dtype=np.bool_)
     for r in range(pairs.shape[0]):
         used[pairs[r, 0]] = True
         used[pairs[r, 1]] = True
     for r in range(thirds.shape[0]):
         used[thirds[r]] = True
+        as_third[thirds[r]] = True
+    alive = np.zeros(S, dtype=np.bool_)
+    arc_pairs = np.empty(pairs.shape[0], dtype=np.int64)
+    arc_thirds = np.empty(thirds.shape[0], dtype=np.int64)
     out1 = np.empty(1024, dtype=np.int64)
     out2 = np.empty(1024, dtype=np.int64)
     m1 = 0
@@ -514,14 +519,46 @@ def _generate(
                     lip = max(lip, abs(c[1]) + abs(c[2]) + 2 * abs(c[3]) + 2 * abs(c[4]))
             width = min(MAX_PIECE, 2 * PIECE_FRACTION * min(lx, ly) / lip)
             npieces = max(1, int(math.ceil((t_hi - t_lo) / width)))
+            # rule 3 on the whole arc first: the slots that can reach a row at all
+            # (and, as right pegs, lie right of x_min), and the pairs and thirds of those
+            _trig(t_lo, t_hi, tr)
+            x_min = max_left + sigma_min - slack
+            for s in range(S):
+                alive[s] = False
+                if not used[s]:
+                    continue
+                ya_lo, ya_hi = _enclose(co[s, 1], tr)
+                yb_lo, yb_hi = _enclose(co[s, 3], tr)
+                if math.floor((max(ya_hi, yb_hi) + slack) / ly) < math.ceil(
+                    (min(ya_lo, yb_lo) - slack) / ly
+                ):
+                    continue
+                if not as_third[s]:
+                    xa_lo, xa_hi = _enclose(co[s, 0], tr)
+                    xb_lo, xb_hi = _enclose(co[s, 2], tr)
+                    if max(xa_hi, xb_hi) + slack < x_min:
+                        continue
+                alive[s] = True
+            n_ap = 0
+            for r in range(pairs.shape[0]):
+                if alive[pairs[r, 0]] and alive[pairs[r, 1]]:
+                    arc_pairs[n_ap] = r
+                    n_ap += 1
+            n_at = 0
+            for r in range(thirds.shape[0]):
+                if alive[thirds[r]]:
+                    arc_thirds[n_at] = r
+                    n_at += 1
+            if n_ap == 0 and n_at == 0:
+                continue
             for pc in range(npieces):
                 a = t_lo + (t_hi - t_lo) * pc / npieces
                 b = t_lo + (t_hi - t_lo) * (pc + 1) / npieces
                 _trig(a, b, tr)
-                # rule 3: rows and x ranges swept by each used slot on this piece
+                # rule 3: rows and x ranges swept by each live slot on this piece
                 for s in range(S):
                     row_n[s] = 0
-                    if not used[s]:
+                    if not alive[s]:
                         continue
                     ya_lo, ya_hi = _enclose(co[s, 1], tr)
                     yb_lo, yb_hi = _enclose(co[s, 3], tr)
@@ -557,7 +594,8 @@ def _generate(
                             hi_x = min(hi_x, max(max(c1, c2), max(c3, c4)) + slack)
                         xlo[s, r], xhi[s, r] = lo_x, hi_x
                 # rule 4: Type I right pairs
-                for r in range(pairs.shape[0]):
+                for ap in range(n_ap):
+                    r = arc_pairs[ap]
                     s3, s4 = pairs[r, 0], pairs[r, 1]
                     for r3 in range(row_n[s3]):
                         j3 = row_lo[s3] + r3
@@ -597,7 +635,8 @@ def _generate(
                                 out1[m1] = key
                                 m1 += 1
                 # rule 5: Type II third left peg, absolute columns
-                for r in range(thirds.shape[0]):
+                for at in range(n_at):
+                    r = arc_thirds[at]
                     s3 = thirds[r]
                     for r3 in range(row_n[s3]):
                         j3 = row_lo[s3] + r3

@@ -109,6 +109,46 @@ def _crosses(m: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True)
+def _triple_tables(
+    C: np.ndarray, tlo: np.ndarray, thi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """f and g (module docstring) at the vertex of each edge triple, (E, E, E) each:
+    +inf / -inf where the triple gives no vertex, -inf / +inf where it is too
+    nearly parallel to decide (so any quartet holding it passes)."""
+    E = C.shape[0]
+    F = np.full((E, E, E), np.inf)
+    G = np.full((E, E, E), -np.inf)
+    for a in range(E):
+        for b in range(E):
+            for c in range(E):
+                la, lb, lc = C[b, c], C[c, a], C[a, b]
+                tot = abs(la) + abs(lb) + abs(lc)
+                if tot == 0.0:
+                    continue
+                if tot <= _DEGENERATE:
+                    F[a, b, c], G[a, b, c] = -np.inf, np.inf
+                    continue
+                if la + lb + lc < 0.0:
+                    la, lb, lc = -la, -lb, -lc
+                tiny = _SIGN_REL * tot
+                if la < -tiny or lb < -tiny or lc < -tiny:
+                    continue
+                la, lb, lc = max(la, 0.0), max(lb, 0.0), max(lc, 0.0)
+                sm = la + lb + lc
+                F[a, b, c] = (la * tlo[a] + lb * tlo[b] + lc * tlo[c]) / sm
+                G[a, b, c] = (la * thi[a] + lb * thi[b] + lc * thi[c]) / sm
+    return F, G
+
+
+@nb.njit(cache=True)
+def _fc4(F: np.ndarray, G: np.ndarray, e0: int, e1: int, e2: int, e3: int, margin: float) -> bool:
+    """The quartet test from the triple tables: min f <= margin and max g >= -margin."""
+    f = min(min(F[e1, e2, e3], F[e0, e2, e3]), min(F[e0, e1, e3], F[e0, e1, e2]))
+    g = max(max(G[e1, e2, e3], G[e0, e2, e3]), max(G[e0, e1, e3], G[e0, e1, e2]))
+    return f <= margin and g >= -margin
+
+
+@nb.njit(cache=True)
 def fc_possible(
     m: np.ndarray, tlo: np.ndarray, thi: np.ndarray, e: np.ndarray, margin: float
 ) -> bool:
@@ -175,6 +215,7 @@ def build_items(
     """
     S = slot_edge.shape[0]
     C = _crosses(m)
+    F, G = _triple_tables(C, tlo, thi)
     X = np.empty((S, S))
     for a in range(S):
         for b in range(S):
@@ -200,7 +241,7 @@ def build_items(
                     if X[s3, s4] > c12:
                         continue
                     e[2], e[3] = slot_edge[s3], slot_edge[s4]
-                    if not _edges_ok(e) or not _fc(C, tlo, thi, e[0], e[1], e[2], e[3], margin):
+                    if not _edges_ok(e) or not _fc4(F, G, e[0], e[1], e[2], e[3], margin):
                         continue
                     if npairs == pairs.shape[0]:
                         grown = np.empty((2 * npairs, 2), dtype=np.int64)
@@ -218,7 +259,7 @@ def build_items(
                 ok = False
                 for s4 in range(S):
                     e[3] = slot_edge[s4]
-                    if _edges_ok(e) and _fc(C, tlo, thi, e[0], e[1], e[2], e[3], margin):
+                    if _edges_ok(e) and _fc4(F, G, e[0], e[1], e[2], e[3], margin):
                         ok = True
                         break
                 if not ok:

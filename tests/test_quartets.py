@@ -92,3 +92,21 @@ def test_known_cases() -> None:
     assert not fc_possible(m2, lo, hi, e, 0.0)
     # edge indices select rows
     assert fc_possible(np.vstack([m2, m]), np.r_[lo, lo], np.r_[hi, hi], e + 4, 0.0)
+
+
+def test_triple_tables_give_the_same_answers() -> None:
+    from enumerator.quartets import _crosses, _fc4, _triple_tables
+
+    rng = np.random.default_rng(3)
+    ang = rng.uniform(-np.pi, np.pi, 9)
+    ang[3] = ang[2] + np.pi  # an antiparallel pair
+    m = np.column_stack([np.cos(ang), np.sin(ang)])
+    tlo = rng.uniform(-5, 5, 9)
+    thi = tlo + rng.uniform(0, 4, 9)
+    F, G = _triple_tables(_crosses(m), tlo, thi)
+    seen = set()
+    for e in rng.integers(0, 9, (3000, 4)):
+        a = fc_possible(m, tlo, thi, e, 1e-9)
+        assert a == _fc4(F, G, e[0], e[1], e[2], e[3], 1e-9), e
+        seen.add(a)
+    assert seen == {True, False}
