@@ -164,11 +164,16 @@ def _intersect(a: np.ndarray, na: int, b: np.ndarray, nb_: int, out: np.ndarray)
 
 
 @nb.njit(cache=True)
-def _psi_set(lam: np.ndarray, mu: np.ndarray, dl: float, dm: float, out: np.ndarray) -> int:
-    """psi where lam, mu (affine in cos, sin: [k0, kc, ks]) lie in [-dl, 1+dl], [-dm, 1+dm]."""
-    cur = np.empty((16, 2))
-    tmp = np.empty((16, 2))
-    arc = np.empty((2, 2))
+def _psi_set(
+    lam: np.ndarray, mu: np.ndarray, dl: float, dm: float, out: np.ndarray, buf: np.ndarray
+) -> int:
+    """psi where lam, mu (affine in cos, sin: [k0, kc, ks]) lie in [-dl, 1+dl], [-dm, 1+dm].
+
+    out (16, 2) the intervals; buf (34, 2) scratch. -> number of intervals.
+    """
+    cur = buf[:16]
+    tmp = buf[16:32]
+    arc = buf[32:]
     cur[0, 0], cur[0, 1] = -math.pi, math.pi
     n = 1
     for which in range(4):
@@ -457,6 +462,9 @@ def _generate(
     m1 = 0
     m2 = 0
     psi = np.empty((16, 2))
+    psi_buf = np.empty((34, 2))
+    seen1 = {np.int64(0)}  # packed candidates already found for the current hole
+    seen2 = {np.int64(0)}
     lam = np.empty(3)
     mu = np.empty(3)
     u0, u1, u2 = np.empty(2), np.empty(2), np.empty(2)
@@ -485,7 +493,7 @@ def _generate(
         mu[0] = (off + lam[0] * dd) / dd2
         mu[1] = (lam[1] * dd + L * d2[0]) / dd2
         mu[2] = (lam[2] * dd + L * d2[1]) / dd2
-        npsi = _psi_set(lam, mu, dl, dm, psi)
+        npsi = _psi_set(lam, mu, dl, dm, psi, psi_buf)
         if npsi == 0:
             continue
         ang = math.atan2(py, px)
@@ -502,8 +510,6 @@ def _generate(
         max_left = max(0.0, px)
         _coefficients(A, B, N, H, u0, u1, u2, used, co)
         start1, start2 = m1, m2
-        seen1 = {np.int64(0)}
-        seen2 = {np.int64(0)}
         seen1.clear()
         seen2.clear()
         for iv in range(npsi):
