@@ -889,29 +889,19 @@ def _type2(
     left, hole3, theta, t, cos, sin = left[on], hole3[on], theta[on], t[on], cos[on], sin[on]
     if not len(left):
         return
-    w_left = _left_wrenches(part, kit, slots, left, hole3, theta, t)
-    # every (pose, fourth slot) pair at once
-    S = len(slots)
-    edge_ok = (slots.edge[left][:, :, None] == slots.edge[None, None, :]).sum(axis=1) <= 1
-    u_lo, u_hi = _fourth_contact_range(part, slots, w_left, cos, sin)
-    live = edge_ok & (u_lo <= u_hi)
-    # rule 5: rows crossed by that part of the fourth slot's world segment
-    d = slots.b - slots.a  # (S, 2)
-    a4 = slots.a[None] + u_lo[..., None] * d[None]  # (M, S, 2)
-    b4 = slots.a[None] + u_hi[..., None] * d[None]
-    c_, s_ = cos[:, None], sin[:, None]
-    ya = s_ * a4[..., 0] + c_ * a4[..., 1] + t[:, 1:2]
-    yb = s_ * b4[..., 0] + c_ * b4[..., 1] + t[:, 1:2]
-    slack = part.tol.search_slack
-    ly = kit.ly
-    j_lo = np.ceil((np.minimum(ya, yb) - slack) / ly).astype(np.int64)
-    j_hi = np.floor((np.maximum(ya, yb) + slack) / ly).astype(np.int64)
-    nrow = np.where(live, np.maximum(j_hi - j_lo + 1, 0), 0).ravel()
-    if not nrow.sum():
+    # rule 5 and the closure/preload range of the fourth contact, every (pose, slot)
+    e = slots.edge
+    idx, s4, j4 = _fourth_candidates(
+        np.ascontiguousarray(theta), np.ascontiguousarray(t), np.ascontiguousarray(left),
+        np.ascontiguousarray(hole3 * scale), np.ascontiguousarray(e, dtype=np.int64),
+        np.ascontiguousarray(slots.radius), np.ascontiguousarray(slots.n),
+        np.ascontiguousarray(slots.a), np.ascontiguousarray(slots.b),
+        np.ascontiguousarray(part.edge_a), np.ascontiguousarray(part.edge_b),
+        np.ascontiguousarray(part.edge_normal), np.ascontiguousarray(part.centroid, dtype=float),
+        kit.ly, part.tol.search_slack,
+    )  # fmt: skip
+    if not len(idx):
         return
-    flat = np.repeat(np.arange(len(nrow)), nrow)
-    j4 = j_lo.ravel()[flat] + (np.arange(len(flat)) - np.repeat(np.cumsum(nrow) - nrow, nrow))
-    idx, s4 = flat // S, flat % S
     hh = np.zeros((len(idx), 4, 2), dtype=np.int64)
     hh[:, :3] = hole3[idx]
     hh[:, 3, 1] = j4
@@ -935,6 +925,125 @@ def _type2(
         ),
         n4,
     )
+
+
+@nb.njit(cache=True)
+def _fourth_candidates(
+    theta: np.ndarray,
+    t: np.ndarray,
+    left: np.ndarray,
+    cw: np.ndarray,
+    slot_edge: np.ndarray,
+    radius: np.ndarray,
+    n: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    ea: np.ndarray,
+    eb: np.ndarray,
+    en: np.ndarray,
+    o: np.ndarray,
+    ly: float,
+    slack: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(pose, fourth slot, row) candidates of Type II poses (rule 5).
+
+    theta (M,), t (M, 2) poses of three left contacts on slots left (M, 3) with
+    world centres cw (M, 3, 2). For each slot the right contact's parameter must
+    lie where closure and preload are possible (:func:`_fourth_contact_range`, the
+    numpy statement of the same rule, tested equal); the rows crossed by that part
+    of the slot's world segment are the candidates. -> idx, s4, j4 (K,) each.
+    """
+    M, S = theta.shape[0], slot_edge.shape[0]
+    cap = max(16, 4 * M)
+    out_i = np.empty(cap, dtype=np.int64)
+    out_s = np.empty(cap, dtype=np.int64)
+    out_j = np.empty(cap, dtype=np.int64)
+    k = 0
+    w = np.empty((3, 3))
+    margin = 1e-9
+    for i in range(M):
+        c, sn = math.cos(theta[i]), math.sin(theta[i])
+        for q in range(3):
+            sl = left[i, q]
+            x, y = cw[i, q, 0] - t[i, 0], cw[i, q, 1] - t[i, 1]
+            px = c * x + sn * y - radius[sl] * n[sl, 0]
+            py = -sn * x + c * y - radius[sl] * n[sl, 1]
+            mx, my = -n[sl, 0], -n[sl, 1]
+            w[q, 0], w[q, 1] = mx, my
+            w[q, 2] = (px - o[0]) * my - (py - o[1]) * mx
+        # c23 = w2 x w3, c13 = w1 x w3, c12 = w1 x w2 and lambda_4 = w1 . c23
+        c23 = (
+            w[1, 1] * w[2, 2] - w[1, 2] * w[2, 1],
+            w[1, 2] * w[2, 0] - w[1, 0] * w[2, 2],
+            w[1, 0] * w[2, 1] - w[1, 1] * w[2, 0],
+        )
+        c13 = (
+            w[0, 1] * w[2, 2] - w[0, 2] * w[2, 1],
+            w[0, 2] * w[2, 0] - w[0, 0] * w[2, 2],
+            w[0, 0] * w[2, 1] - w[0, 1] * w[2, 0],
+        )
+        c12 = (
+            w[0, 1] * w[1, 2] - w[0, 2] * w[1, 1],
+            w[0, 2] * w[1, 0] - w[0, 0] * w[1, 2],
+            w[0, 0] * w[1, 1] - w[0, 1] * w[1, 0],
+        )
+        lam4 = w[0, 0] * c23[0] + w[0, 1] * c23[1] + w[0, 2] * c23[2]
+        sgn = 1.0 if lam4 > 0 else (-1.0 if lam4 < 0 else 0.0)
+        if sgn == 0.0:
+            continue
+        for s4 in range(S):
+            e = slot_edge[s4]
+            same = 0
+            for q in range(3):
+                if slot_edge[left[i, q]] == e:
+                    same += 1
+            if same > 1:
+                continue
+            mx, my = -en[e, 0], -en[e, 1]
+            if c * mx - sn * my >= 0.0:
+                continue  # preload: the right contact must push towards the left jaw
+            tau0 = (ea[e, 0] - o[0]) * my - (ea[e, 1] - o[1]) * mx
+            tau1 = (eb[e, 0] - ea[e, 0]) * my - (eb[e, 1] - ea[e, 1]) * mx
+            u_lo, u_hi = 0.0, 1.0
+            for which in range(3):
+                if which == 0:
+                    cv, sign = c23, -1.0
+                elif which == 1:
+                    cv, sign = c13, 1.0
+                else:
+                    cv, sign = c12, -1.0
+                aa = sign * (cv[0] * mx + cv[1] * my + cv[2] * tau0) * sgn
+                slope = sign * cv[2] * tau1 * sgn
+                if slope > 0:
+                    u_lo = max(u_lo, -aa / slope - margin)
+                elif slope < 0:
+                    u_hi = min(u_hi, -aa / slope + margin)
+                elif aa < 0:
+                    u_hi = -1.0
+            if u_hi < 0:
+                continue
+            u_lo = min(max(u_lo - margin, 0.0), 1.0)
+            u_hi = min(max(u_hi, 0.0), 1.0)
+            if u_lo > u_hi:
+                continue
+            dx, dy = b[s4, 0] - a[s4, 0], b[s4, 1] - a[s4, 1]
+            ax, ay = a[s4, 0] + u_lo * dx, a[s4, 1] + u_lo * dy
+            bx, by = a[s4, 0] + u_hi * dx, a[s4, 1] + u_hi * dy
+            ya = sn * ax + c * ay + t[i, 1]
+            yb = sn * bx + c * by + t[i, 1]
+            j_lo = int(math.ceil((min(ya, yb) - slack) / ly))
+            j_hi = int(math.floor((max(ya, yb) + slack) / ly))
+            for j in range(j_lo, j_hi + 1):
+                if k == cap:
+                    cap *= 2
+                    g_i = np.empty(cap, dtype=np.int64)
+                    g_s = np.empty(cap, dtype=np.int64)
+                    g_j = np.empty(cap, dtype=np.int64)
+                    g_i[:k], g_s[:k], g_j[:k] = out_i[:k], out_s[:k], out_j[:k]
+                    out_i, out_s, out_j = g_i, g_s, g_j
+                out_i[k], out_s[k], out_j[k] = i, s4, j
+                k += 1
+    return out_i[:k].copy(), out_s[:k].copy(), out_j[:k].copy()
 
 
 def _left_wrenches(
