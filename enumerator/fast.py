@@ -43,20 +43,41 @@ Rules, and why each is sound:
    y-range of the segment's endpoints, and on a row its x lies within both the
    bounded x-range of the endpoints and the enclosure of the offset line's
    crossing ``(h + n.u - N_y Y) / N_x`` (used when ``N_x`` keeps one sign).
+   Before the pieces, the same enclosures over a whole arc of the theta set
+   decide which slots can reach any row there (and, for slots used only by
+   right pegs, reach ``x_min`` below); pairs and thirds of other slots are not
+   visited on that arc. An enclosure of a wider interval contains those of its
+   pieces, so this only skips work that would find nothing.
 4. Right pair offsets (4.2.7). Both right pegs move with the jaw offset, so only
    ``X3 - X4 = k lx`` is fixed; on each piece ``k`` ranges over the integers in
    the enclosure of ``X3 - X4``, computed from the same piece (both pegs see the
    same theta, which is tighter than the paper's whole-range Minkowski
    difference and still an inclusion). Right pegs must also lie at least
    ``sigma_min`` to the right of both left pegs (V7), and bounded plates limit
-   row and column spans (V7).
+   row and column spans (V7). A candidate ``(pair, rows, k)`` is then tested
+   again on the halves of its piece, down to REFINE_DEPTH halvings: it survives
+   only if some sub-interval still admits both pegs on their rows, right of
+   ``x_min``, with ``X3 - X4 = k lx``. The sub-intervals cover the piece and each
+   test is an inclusion, so a candidate dropped here has no valid pose in the
+   piece; one already found on an earlier piece of the same hole is not tested
+   again (it is kept).
 5. Type II third peg (4.2.8). The third left peg's hole must lie in the swept
-   region of its slot (rule 3, absolute columns). After the three-contact pose
-   solve, the right peg's row must be crossed by the fourth slot's world
-   segment at that pose.
+   region of its slot (rule 3, absolute columns), and then, on halves of the
+   piece as in rule 4, the hole's signed distance from the moving offset line
+   must be able to vanish with its contact parameter in [0, 1] (both are
+   trigonometric of degree 1 in theta, enclosed by the same bound). After the
+   three-contact pose solve, poses whose three left contacts leave their
+   segments (by more than the slack) are dropped (V2), and the right peg's row
+   must be crossed by that part of the fourth slot's world segment on which the
+   right contact could still give force closure and preload (the three signed
+   minors that involve it are linear in its contact parameter, and they must
+   share the sign of the fourth; a right contact must push towards the left
+   jaw, V6 for a single right peg).
 
-Every surviving candidate is pose-solved (all roots) and checked against V1-V8
-by :func:`enumerator.validity.check`, exactly as the reference does.
+Every surviving candidate is pose-solved (all roots), passed through a compiled
+and deliberately loose V2/V5 test (:mod:`enumerator.prefilter`, which never
+drops a candidate the check accepts), and checked against V1-V8 by
+:func:`enumerator.validity.check`, exactly as the reference does.
 """
 
 from __future__ import annotations
