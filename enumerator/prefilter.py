@@ -1,11 +1,12 @@
-"""A compiled, deliberately loose first pass of V2 (contact) and V5 (force closure).
+"""A compiled, deliberately loose first pass of V7's gap, V2 (contact) and V5 (closure).
 
 :func:`loose_mask` keeps every candidate that :func:`enumerator.validity.check`
 could accept and drops most that it would not, at a fraction of the cost; the
 check still decides. It is looser than the SPEC on purpose: the contact offset may
 miss by ``slack`` (far above ``eps``), the contact parameter may leave [0, 1] by
-``slack`` in length, and force closure is refused only when a signed minor has the
-wrong sign by more than ``FC_LOOSE`` of the largest, or all minors vanish.
+``slack`` in length, the jaw gap may fall short of ``sigma_min`` by ``slack``, and
+force closure is refused only when a signed minor has the wrong sign by more than
+``FC_LOOSE`` of the largest, or all minors vanish.
 """
 
 from __future__ import annotations
@@ -45,12 +46,23 @@ def _loose(
     s: np.ndarray,
     lx: float,
     ly: float,
+    sigma_min: float,
     slack: float,
 ) -> np.ndarray:
     N = kind.shape[0]
     out = np.zeros(N, dtype=np.bool_)
     w = np.empty((3, 4))
     for i in range(N):
+        # V7's gap between the jaws' pegs
+        max_left, min_right = -np.inf, np.inf
+        for k in range(4):
+            right = (k >= 2) if kind[i] == 1 else (k == 3)
+            if right:
+                min_right = min(min_right, hole[i, k, 0] * lx + s[i])
+            else:
+                max_left = max(max_left, hole[i, k, 0] * lx)
+        if min_right - max_left < sigma_min - slack:
+            continue
         c, sn = math.cos(theta[i]), math.sin(theta[i])
         ok = True
         for k in range(4):
@@ -107,6 +119,7 @@ def loose_mask(part: Part, kit: Kit, c: Candidates) -> np.ndarray:
             np.ascontiguousarray(c.s, dtype=float),
             kit.lx,
             kit.ly,
+            kit.sigma_min,
             part.tol.search_slack,
         )
     )
