@@ -29,6 +29,7 @@ _CTX: Context | None = None
 PRELOAD = ["jobs.warmup"]  # imports the pipeline and warms up the enumerator (numba)
 #: steps this process may run itself while the pool is starting (light, I/O and SQL)
 INLINE = frozenset({"start_job", "ingest_part"})
+INLINE_AFTER = 0.1  # seconds to wait for the pool before running steps here
 
 
 def _init_worker(url: str) -> None:
@@ -112,7 +113,10 @@ def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> in
             n, mp_context=_context(), initializer=_init_worker, initargs=(url,)
         ) as pool:
             up = _start_pool(pool)
-            # while the pool starts, the light steps at the front run here
+            # while the pool starts (a fork server that is already up forks a worker in a
+            # few hundredths of a second: then nothing runs here), the light steps at the
+            # front run here
+            up.wait(INLINE_AFTER)
             while todo and todo[0].name in INLINE and not up.is_set():
                 st = todo.popleft()
                 count += 1
