@@ -11,6 +11,11 @@ modules the steps import lazily (the DXF reader, the family planner) are importe
 here too: workers are forked anew for every job, and the last step of a job (the
 family plan) would otherwise start with a fifth of a second of imports.
 
+Last, everything the server holds is moved out of the garbage collector's sight
+(``gc.freeze()``): a forked worker's full collections would otherwise walk the whole
+inherited heap (numba, scipy, SQLAlchemy: a tenth of a second each, several per job
+and worker).
+
 Nothing here touches a store. A failure is swallowed: the warm-up only saves time,
 a worker that finds something cold loads it itself.
 """
@@ -18,6 +23,7 @@ a worker that finds something cold loads it itself.
 from __future__ import annotations
 
 import contextlib
+import gc
 import time
 
 import jobs.pipeline  # noqa: F401  (what every step imports)
@@ -57,6 +63,8 @@ def warm() -> None:
         if result["configurations"]:
             cs, _ = contacts_from_result(result)
             compute_metrics(cs, ("com", "ball"), method="fast")
+    gc.collect()
+    gc.freeze()  # the workers inherit these objects: their collections skip them
     SECONDS = time.perf_counter() - t0
 
 
