@@ -81,7 +81,15 @@ def _triples(text: str, key: str) -> tuple[Triple, ...]:
 @lru_cache(maxsize=65536)
 def parse_key(key: str) -> Pattern:
     """Parse ``L:i,j,R;...|R:i,j,R;...`` and check that it is normalised (SPEC 3)."""
-    if not isinstance(key, str) or not key.startswith("L:") or "|R:" not in key:
+    if not isinstance(key, str):
+        raise LayoutKeyError(f"layout key {key!r}: expected 'L:...|R:...'")
+    return _parse_key(key)
+
+
+@lru_cache(maxsize=1 << 16)
+def _parse_key(key: str) -> Pattern:
+    # every pose of a layout carries its key: parse each key once
+    if not key.startswith("L:") or "|R:" not in key:
         raise LayoutKeyError(f"layout key {key!r}: expected 'L:...|R:...'")
     left_s, right_s = key[2:].split("|R:", 1)
     left, right = _triples(left_s, key), _triples(right_s, key)

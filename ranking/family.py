@@ -48,7 +48,7 @@ import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from itertools import pairwise, permutations
 from typing import Any
 
@@ -124,6 +124,12 @@ def parse_key(key: str) -> Layout:
     """The layout of a key string ``L:i,j,R;...|R:i,j,R;...``; bad keys are bad input."""
     if not isinstance(key, str):
         raise InputError(f"layout key must be a string, got {key!r}")
+    return _parse_key(key)
+
+
+@lru_cache(maxsize=1 << 16)
+def _parse_key(key: str) -> Layout:
+    # a family's members share keys and each key has several poses: parse each once
     try:
         left_s, right_s = key.split("|")
         if not (left_s.startswith("L:") and right_s.startswith("R:")):
