@@ -45,6 +45,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
@@ -59,6 +60,7 @@ from db.models import (
     JobFamilyRow,
     JobPartRow,
     JobRow,
+    LayoutRow,
     MetricRow,
     PartRevisionRow,
     PartRow,
@@ -661,8 +663,63 @@ def _attach_metric(
     return result
 
 
+def member_configs(s: Session, revision_id: int, kit_id: int, metric: str) -> Any | None:
+    """A family member's arrays straight from the store (one query, no result dicts);
+    ``None`` when some configuration has no stored value of ``metric`` (the caller then
+    goes through :func:`stored_result`, and ranking.family computes the metric).
+
+    The same arrays as ``part_configs(stored_result(...))`` with the stored metric:
+    configurations by key, then theta; the V7 gap is ``gap_x`` less the left pattern's
+    width, since each jaw's pattern starts at column 0 in the key's frame.
+    """
+    from ranking.family import configs_from_arrays
+
+    name = STORED_METRICS.get(metric)
+    rev = s.get(PartRevisionRow, revision_id)
+    if name is None or rev is None:
+        return None
+    kit = kit_of(s, kit_id)
+    rows = s.execute(
+        select(
+            LayoutRow.key,
+            ConfigurationRow.theta,
+            ConfigurationRow.id,
+            ConfigurationRow.x,
+            ConfigurationRow.y,
+            ConfigurationRow.gap_x,
+            LayoutRow.width_left,
+            MetricRow.value,
+        )
+        .join(LayoutRow, LayoutRow.id == ConfigurationRow.layout_id)
+        .outerjoin(
+            MetricRow,
+            (MetricRow.configuration_id == ConfigurationRow.id) & (MetricRow.name == name),
+        )
+        .where(ConfigurationRow.part_revision_id == revision_id, ConfigurationRow.kit_id == kit_id)
+    ).all()
+    if any(r[7] is None for r in rows) or len({r[2] for r in rows}) != len(rows):
+        return None  # unranked, or one name stored with several parameter sets
+    rows = sorted(rows, key=lambda r: (r[0], r[1], r[2]))
+    theta = np.array([r[1] for r in rows], dtype=float)
+    gap_x = np.array([r[5] for r in rows], dtype=float)
+    width = np.array([r[6] for r in rows], dtype=float)
+    geometry = parse_part(dict(rev.geometry), where="stored part").in_units(kit.units).to_dict()
+    return configs_from_arrays(
+        rev.part.name,
+        kit,
+        geometry,
+        [r[0] for r in rows],
+        theta,
+        np.array([r[3] for r in rows], dtype=float),
+        np.array([r[4] for r in rows], dtype=float),
+        gap_x,
+        (gap_x + 0.0) - (width - 1) * kit.lx,
+        np.array([r[7] for r in rows], dtype=float),
+    )
+
+
 def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
-    from ranking.family import family_from_results
+    from ranking.family import family_from_configs, part_configs
 
     with ctx.read() as s:
         job = _job(s, job_id)
@@ -689,22 +746,29 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
                 )
             )
         )
-        results = []
+        parts: list[Any] = []
+        error = None
         if existing is None:
             for _n, rev, run in members:
                 if run is None or rev is None:
                     continue
-                r, ids = stored_result(s, rev, kit_id)
-                results.append(_attach_metric(s, r, ids, metric))
+                pc = member_configs(s, rev, kit_id, metric)
+                if pc is None:  # not ranked: the metric is computed from the result
+                    r, ids = stored_result(s, rev, kit_id)
+                    try:
+                        pc = part_configs(_attach_metric(s, r, ids, metric), metric)
+                    except InputError as exc:
+                        error = str(exc)
+                        break
+                parts.append(pc)
     plan: dict[str, Any] | None = None
-    error = None
     t0 = time.perf_counter()
-    if existing is None:
-        if not results:
+    if existing is None and error is None:
+        if not parts:
             error = "no member of the family is planned with this kit"
         else:
             try:
-                fam = family_from_results(results, metric, kit=kit)
+                fam = family_from_configs(parts, metric, kit=kit)
                 plan = fam.to_json(float(options.get("family_time_limit", 20.0)))
                 plan["metric"] = metric
                 plan["seconds"] = time.perf_counter() - t0

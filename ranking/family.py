@@ -304,6 +304,36 @@ def part_configs(
     )
 
 
+def configs_from_arrays(
+    name: str,
+    kit: Kit,
+    geometry: Mapping[str, Any],
+    keys: Sequence[str],
+    theta: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    gap_x: np.ndarray,
+    gap: np.ndarray,
+    metric: np.ndarray,
+) -> PartConfigs:
+    """:class:`PartConfigs` of arrays already in result order (key, then theta), as a
+    store holds them: what :func:`part_configs` builds from a result's dicts."""
+    where = f"configurations of part {name!r}"
+    eps = LENGTH_REL * _diameter(geometry, where)
+    return PartConfigs(
+        name,
+        tuple(parse_key(k).key for k in keys),
+        theta=np.asarray(theta, dtype=float),
+        x=np.asarray(x, dtype=float),
+        y=np.asarray(y, dtype=float),
+        gap_x=np.asarray(gap_x, dtype=float),
+        gap=np.asarray(gap, dtype=float),
+        metric=np.asarray(metric, dtype=float),
+        eps=eps,
+        kit=kit,
+    )
+
+
 # --------------------------------------------------------------------------- fixtures
 
 
@@ -1076,7 +1106,17 @@ def family_from_results(
     """
     if not results:
         raise InputError("a family needs at least one part")
-    parts = tuple(part_configs(r, metric, task, mu) for r in results)
+    return family_from_configs([part_configs(r, metric, task, mu) for r in results], metric, kit)
+
+
+def family_from_configs(
+    parts: Sequence[PartConfigs], metric: str = "com", kit: Kit | None = None
+) -> Family:
+    """A :class:`Family` from members' arrays (:func:`part_configs` or
+    :func:`configs_from_arrays`); the same checks as :func:`family_from_results`."""
+    if not parts:
+        raise InputError("a family needs at least one part")
+    parts = tuple(parts)
     kits = {pc.kit for pc in parts}
     if kit is not None:
         kits.add(kit)

@@ -197,3 +197,44 @@ def test_shared_plm_drop_with_bad_open_part(shared_examples: Path, tmp_path: Pat
         by[n]["status"] == "planned" and by[n]["fixtures"] > 0 for n in by if n != "BAD-OPEN"
     )
     assert r["families"][0]["family"] == "BRACKETS" and r["families"][0]["plan"]["fixtures"]
+
+
+def test_family_members_read_straight_from_the_store_match_their_results(
+    tmp_path: Path,
+) -> None:
+    """plan_family's one-query member arrays equal part_configs of the stored results."""
+    import numpy as np
+
+    from db.models import FamilyRow
+    from jobs.pipeline import _attach_metric, _members, member_configs, stored_result
+    from ranking.family import part_configs
+
+    url = f"sqlite:///{tmp_path / 'f.sqlite3'}"
+    upgrade(url)
+    submit_drop(url, write_demo_drop(tmp_path / "demo"), wait=True, workers=1)
+    with open_store(url) as store, store.session() as s:
+        fam_id = s.scalar(select(FamilyRow.id).where(FamilyRow.name == "DEMO"))
+        kit_id = s.scalar(select(RunRow.kit_id).limit(1))
+        assert fam_id is not None and kit_id is not None
+        members = [
+            (n, r) for n, r, run in _members(s, fam_id, kit_id) if run is not None and r is not None
+        ]
+        assert len(members) >= 3
+        for metric in ("com", "ball"):
+            for _name, rev in members:
+                assert rev is not None
+                fast = member_configs(s, rev, kit_id, metric)
+                res, ids = stored_result(s, rev, kit_id)
+                slow = part_configs(_attach_metric(s, res, ids, metric), metric)
+                assert fast is not None and len(fast) == len(slow) > 0
+                assert (fast.name, fast.key, fast.eps, fast.kit) == (
+                    slow.name,
+                    slow.key,
+                    slow.eps,
+                    slow.kit,
+                )
+                for f in ("theta", "x", "y", "gap_x", "gap", "metric"):
+                    np.testing.assert_array_equal(getattr(fast, f), getattr(slow, f), f)
+        # an unknown metric is not stored: the caller falls back to the results
+        first = members[0][1]
+        assert first is not None and member_configs(s, first, kit_id, "task") is None
