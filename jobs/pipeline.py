@@ -82,7 +82,6 @@ from db.store import (
     store_metrics,
 )
 from enumerator.fast import WorkItem, enumerate_chunks, run_chunk
-from enumerator.keys import Canonical
 from enumerator.model import InputError, Kit, Part, parse_part
 from enumerator.result import configuration_dicts
 from jobs.drop import Drop, Entry, load_part
@@ -503,7 +502,7 @@ def enumerate_chunk(ctx: Context, jp_id: int, index: int) -> Steps:
     prepared = None
     if not already:
         mine = items[index * jp.chunk_items : (index + 1) * jp.chunk_items]
-        cc = Canonical.concat([run_chunk(part, kit, it) for it in mine])
+        cc = run_chunk(part, kit, mine)
         configs = configuration_dicts(cc)
         prepared = prepare_chunk(configs)  # validation before the write lock, not under it
     with ctx.write() as s:
