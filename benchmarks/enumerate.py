@@ -13,7 +13,8 @@ Prints three tables (figures, not assertions):
 3. random star-shaped parts with 6 to 48 edges (time per configuration).
 
 Each fast run is timed after a warm-up run of the same input, so numba's
-compilation is not counted; the reference needs no warm-up.
+compilation is not counted, and the fastest of --repeat timed runs is reported (on a
+shared machine noise only adds time); the reference runs once and needs no warm-up.
 """
 
 from __future__ import annotations
@@ -62,13 +63,19 @@ def _load(path: Path, kind: str) -> dict:
     return json.loads(path.read_text())
 
 
+REPEAT = 3  # timed fast runs per input; the fastest is reported (noise only adds time)
+
+
 def run_fast(part: Part, kit: Kit) -> tuple[dict, int, float]:
     part = part.in_units(kit.units)
     collect(part, kit, enumerate_fast(part, kit))  # warm-up (numba cache, imports)
-    stats = ItemStats()
-    t0 = time.perf_counter()
-    cc = collect(part, kit, enumerate_fast(part, kit, stats))
-    return counts(cc), stats.candidates, time.perf_counter() - t0
+    best = math.inf
+    for _ in range(REPEAT):
+        stats = ItemStats()
+        t0 = time.perf_counter()
+        cc = collect(part, kit, enumerate_fast(part, kit, stats))
+        best = min(best, time.perf_counter() - t0)
+    return counts(cc), stats.candidates, best
 
 
 def _ref_worker(part_d: dict, kit_d: dict, q: mp.Queue) -> None:
@@ -194,7 +201,10 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="no reference runs, fewer rows")
     ap.add_argument("--tables", default="examples,spacing,edges")
     ap.add_argument("--only", help="example rows whose 'part+kit' contains one of these")
+    ap.add_argument("--repeat", type=int, default=3, help="timed fast runs per input")
     args = ap.parse_args()
+    global REPEAT
+    REPEAT = max(1, args.repeat)
     tables = args.tables.split(",")
     if "examples" in tables:
         table_examples(args.ref_timeout, args.quick, args.only)

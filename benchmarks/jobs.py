@@ -1,12 +1,14 @@
 """Benchmark of the local runner: a generated family of parts with 1 and with 2 workers.
 
-    .venv/bin/python benchmarks/jobs.py [--parts 24] [--workers 1 2] [--kit KIT.json]
-        [--db-dir DIR] [--cold]
+    .venv/bin/python benchmarks/jobs.py [--parts 24] [--workers 1 2] [--repeat 3]
+        [--kit KIT.json] [--db-dir DIR] [--cold]
 
 Each run plans the same generated drop (``jobs.demo.write_family_drop``: brackets with
 a bolt hole, kit lx = ly = 10 mm, r = 2.5 mm) on a fresh SQLite store and reports the
 wall time (pool start, enumeration, ingest, ranking, family plan) and the speed-up over
-one worker. Target: at least 1.6x with 2 workers on 2 cores.
+one worker. Target: at least 1.6x with 2 workers on 2 cores. With ``--repeat N`` the
+worker counts take turns N times (1, 2, 1, 2, ...) so that a passing disturbance hits
+both; the speed-up is that of the median wall times, and every run is printed.
 
 The local runner forks its workers from a fork server that starts once per process
 (imports, numba warm-up: about a second). By default it is started first, timed and
@@ -40,7 +42,7 @@ from jobs.submit import job_status, submit_drop  # noqa: E402
 
 
 def run(drop: Path, workers: int, root: Path, chunk_items: int) -> dict[str, object]:
-    url = f"sqlite:///{root / f'bench-{workers}.sqlite3'}"
+    url = f"sqlite:///{root / f'bench-{workers}-{time.monotonic_ns()}.sqlite3'}"
     upgrade(url)
     settings = load_settings({"FIXVISE_DATABASE_URL": url}, chunk_items=chunk_items)
     t0 = time.perf_counter()
@@ -77,6 +79,7 @@ def main() -> int:
     ap.add_argument("--parts", type=int, default=24)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--chunk-items", type=int, default=8)
+    ap.add_argument("--repeat", type=int, default=3, help="runs per worker count (median)")
     ap.add_argument("--db-dir", help="where the SQLite stores go (default: a temporary folder)")
     ap.add_argument("--kit", help="plan the generated drop with this kit instead of its own")
     ap.add_argument(
@@ -88,12 +91,19 @@ def main() -> int:
         drop = write_family_drop(root / "drop", args.parts, family="BENCH")
         if args.kit:
             (drop / "kit.json").write_text(Path(args.kit).read_text())
-        if args.cold:
-            server = None
-            rows = [run_cold(drop, w, root, args.chunk_items) for w in args.workers]
-        else:
-            server = start_fork_server()
-            rows = [run(drop, w, root, args.chunk_items) for w in args.workers]
+        server = None if args.cold else start_fork_server()
+        one = run_cold if args.cold else run
+        runs: dict[int, list[dict[str, object]]] = {w: [] for w in args.workers}
+        for _ in range(max(1, args.repeat)):
+            for w in args.workers:
+                runs[w].append(one(drop, w, root, args.chunk_items))
+    rows = []
+    for w in args.workers:
+        walls = sorted(float(r["wall_s"]) for r in runs[w])  # type: ignore[arg-type]
+        row = dict(runs[w][0])
+        row["wall_s"] = round(walls[len(walls) // 2], 2)
+        row["runs_s"] = [r["wall_s"] for r in runs[w]]
+        rows.append(row)
     base = rows[0]["wall_s"]
     for r in rows:
         r["speedup"] = round(float(base) / float(r["wall_s"]), 2)  # type: ignore[arg-type]
@@ -105,6 +115,7 @@ def main() -> int:
         print("cold: each run in a fresh interpreter, its wall time includes the fork server")
     else:
         print(f"fork server started in {server:.2f} s (before the runs, not in their wall times)")
+    print(f"median of {max(1, args.repeat)} runs per worker count")
     for r in rows:
         print(json.dumps(r))
     return 0
