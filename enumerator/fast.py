@@ -337,6 +337,15 @@ def _coefficients(
 
 
 @nb.njit(cache=True)
+def _push_halves(stack: np.ndarray, top: int, a: float, b: float, depth: float) -> int:
+    """Push both halves of [a, b] one level deeper onto the bisection stack; -> new top."""
+    m = 0.5 * (a + b)
+    stack[top, 0], stack[top, 1], stack[top, 2] = a, m, depth + 1
+    stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = m, b, depth + 1
+    return top + 2
+
+
+@nb.njit(cache=True)
 def _refine1(
     co: np.ndarray,
     N: np.ndarray,
@@ -374,10 +383,7 @@ def _refine1(
             continue
         if depth >= REFINE_DEPTH:
             return True
-        m = 0.5 * (a + b)
-        stack[top, 0], stack[top, 1], stack[top, 2] = a, m, depth + 1
-        stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = m, b, depth + 1
-        top += 2
+        top = _push_halves(stack, top, a, b, depth)
     return False
 
 
@@ -428,10 +434,7 @@ def _refine2(
             continue
         if depth >= REFINE_DEPTH:
             return True
-        m = 0.5 * (a + b)
-        stack[top, 0], stack[top, 1], stack[top, 2] = a, m, depth + 1
-        stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = m, b, depth + 1
-        top += 2
+        top = _push_halves(stack, top, a, b, depth)
     return False
 
 

@@ -56,6 +56,31 @@ def edge_wrenches(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @nb.njit(cache=True)
+def _triple_fg(
+    C: np.ndarray, tlo: np.ndarray, thi: np.ndarray, a: int, b: int, c: int
+) -> tuple[float, float]:
+    """f and g at the vertex of P on edges (a, b, c): (inf, -inf) when they give none
+    (three parallel normals: P's vertices then lie on other triples), (-inf, inf) when
+    they are too nearly parallel to decide (the null vector is rounding)."""
+    la, lb, lc = C[b, c], C[c, a], C[a, b]
+    tot = abs(la) + abs(lb) + abs(lc)
+    if tot == 0.0:
+        return np.inf, -np.inf
+    if tot <= _DEGENERATE:
+        return -np.inf, np.inf
+    if la + lb + lc < 0.0:
+        la, lb, lc = -la, -lb, -lc
+    tiny = _SIGN_REL * tot
+    if la < -tiny or lb < -tiny or lc < -tiny:
+        return np.inf, -np.inf
+    la, lb, lc = max(la, 0.0), max(lb, 0.0), max(lc, 0.0)
+    s = la + lb + lc
+    f = (la * tlo[a] + lb * tlo[b] + lc * tlo[c]) / s
+    g = (la * thi[a] + lb * thi[b] + lc * thi[c]) / s
+    return f, g
+
+
+@nb.njit(cache=True)
 def _fc(
     C: np.ndarray,
     tlo: np.ndarray,
@@ -78,21 +103,7 @@ def _fc(
             a, b, c = e0, e1, e3
         else:
             a, b, c = e0, e1, e2
-        la, lb, lc = C[b, c], C[c, a], C[a, b]
-        tot = abs(la) + abs(lb) + abs(lc)
-        if tot == 0.0:
-            continue  # three parallel normals: P's vertices lie on other triples
-        if tot <= _DEGENERATE:
-            return True  # nearly parallel: the null vector is rounding; keep the quartet
-        if la + lb + lc < 0.0:
-            la, lb, lc = -la, -lb, -lc
-        tiny = _SIGN_REL * tot
-        if la < -tiny or lb < -tiny or lc < -tiny:
-            continue
-        la, lb, lc = max(la, 0.0), max(lb, 0.0), max(lc, 0.0)
-        s = la + lb + lc
-        f = (la * tlo[a] + lb * tlo[b] + lc * tlo[c]) / s
-        g = (la * thi[a] + lb * thi[b] + lc * thi[c]) / s
+        f, g = _triple_fg(C, tlo, thi, a, b, c)
         fmin = min(fmin, f)
         gmax = max(gmax, g)
     return fmin <= margin and gmax >= -margin
@@ -116,27 +127,12 @@ def _triple_tables(
     +inf / -inf where the triple gives no vertex, -inf / +inf where it is too
     nearly parallel to decide (so any quartet holding it passes)."""
     E = C.shape[0]
-    F = np.full((E, E, E), np.inf)
-    G = np.full((E, E, E), -np.inf)
+    F = np.empty((E, E, E))
+    G = np.empty((E, E, E))
     for a in range(E):
         for b in range(E):
             for c in range(E):
-                la, lb, lc = C[b, c], C[c, a], C[a, b]
-                tot = abs(la) + abs(lb) + abs(lc)
-                if tot == 0.0:
-                    continue
-                if tot <= _DEGENERATE:
-                    F[a, b, c], G[a, b, c] = -np.inf, np.inf
-                    continue
-                if la + lb + lc < 0.0:
-                    la, lb, lc = -la, -lb, -lc
-                tiny = _SIGN_REL * tot
-                if la < -tiny or lb < -tiny or lc < -tiny:
-                    continue
-                la, lb, lc = max(la, 0.0), max(lb, 0.0), max(lc, 0.0)
-                sm = la + lb + lc
-                F[a, b, c] = (la * tlo[a] + lb * tlo[b] + lc * tlo[c]) / sm
-                G[a, b, c] = (la * thi[a] + lb * thi[b] + lc * thi[c]) / sm
+                F[a, b, c], G[a, b, c] = _triple_fg(C, tlo, thi, a, b, c)
     return F, G
 
 
