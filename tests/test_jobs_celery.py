@@ -15,8 +15,9 @@ import signal
 import subprocess
 import threading
 import time
+import uuid
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +44,36 @@ REPO = Path(__file__).resolve().parent.parent
 SCRIPT = REPO / "deploy" / "local-cluster.sh"
 REDIS_URL = os.environ.get("FIXVISE_TEST_REDIS_URL", "redis://127.0.0.1:6379/11")
 VISIBILITY = 4
+_LOCK = "fixvise:test-session"
+
+
+def _claim_redis_db() -> tuple[str, Callable[[], None]]:
+    """A Redis database of this test session's own, flushed.
+
+    Two test sessions on one machine (two checkouts at once) sharing a database
+    would take each other's tasks and flush each other's queues; each claims one of
+    databases 11-15 with ``SET NX`` instead. An explicit FIXVISE_TEST_REDIS_URL is
+    used as it is.
+    """
+    import redis
+
+    if "FIXVISE_TEST_REDIS_URL" in os.environ:
+        redis.Redis.from_url(REDIS_URL).flushdb()
+        return REDIS_URL, lambda: None
+    token = f"{os.getpid()}-{uuid.uuid4()}"
+    for db in range(11, 16):
+        url = f"redis://127.0.0.1:6379/{db}"
+        r = redis.Redis.from_url(url)
+        if r.set(_LOCK, token, nx=True, ex=3600):
+            r.flushdb()
+            r.set(_LOCK, token, ex=3600)
+
+            def release(r: Any = r) -> None:
+                if r.get(_LOCK) == token.encode():
+                    r.delete(_LOCK)
+
+            return url, release
+    pytest.fail("Redis databases 11-15 are all claimed by other test sessions", pytrace=False)
 
 
 def _redis_or_skip() -> None:
@@ -60,13 +91,14 @@ def _redis_or_skip() -> None:
 
 
 class Cluster:
-    def __init__(self, url: str, run_dir: Path) -> None:
+    def __init__(self, url: str, run_dir: Path, broker: str) -> None:
         self.url = url
         self.dir = run_dir
+        self.broker = broker
         self.env = {
             **os.environ,
             "FIXVISE_DATABASE_URL": url,
-            "FIXVISE_BROKER_URL": REDIS_URL,
+            "FIXVISE_BROKER_URL": broker,
             "FIXVISE_CLUSTER_DIR": str(run_dir),
             "FIXVISE_VISIBILITY_TIMEOUT": str(VISIBILITY),
             "FIXVISE_NO_BEAT": "1",
@@ -88,20 +120,18 @@ class Cluster:
 
     def settings(self, **kw: Any) -> Any:
         return load_settings(
-            {"FIXVISE_DATABASE_URL": self.url, "FIXVISE_BROKER_URL": REDIS_URL}, **kw
+            {"FIXVISE_DATABASE_URL": self.url, "FIXVISE_BROKER_URL": self.broker}, **kw
         )
 
 
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
     _redis_or_skip()
-    import redis
-
     base = pg_url_or_skip()
+    broker, release = _claim_redis_db()
     url, drop = _create_pg_database(base)
-    redis.Redis.from_url(REDIS_URL).flushdb()
-    os.environ["FIXVISE_BROKER_URL"] = REDIS_URL  # the submitting side (this process)
-    c = Cluster(url, tmp_path_factory.mktemp("cluster"))
+    os.environ["FIXVISE_BROKER_URL"] = broker  # the submitting side (this process)
+    c = Cluster(url, tmp_path_factory.mktemp("cluster"), broker)
     try:
         upgrade(url)
         c.sh("start")
@@ -111,6 +141,7 @@ def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
             c.sh("stop")
         finally:
             drop()
+            release()
 
 
 def _wait(url: str, job_id: str, timeout: float = 150.0) -> dict[str, Any]:
