@@ -794,17 +794,23 @@ def run_item(
     return Candidates.concat(list(run_items(part, kit, [item], slots, stats)))
 
 
+def _unpack(
+    packed: np.ndarray, n_holes: int, n_fields: int
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Keys packed by _generate, ``((r * PACK + f1) * PACK + ... + fn) * n_holes + p``
+    with each field offset by HALF -> p, r and [f1, ..., fn]."""
+    p = packed % n_holes
+    rest = packed // n_holes
+    fields = []
+    for _ in range(n_fields):
+        fields.append(rest % PACK - HALF)
+        rest //= PACK
+    return p, rest, fields[::-1]
+
+
 def _decode1(item: WorkItem, holes: np.ndarray, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Packed Type I keys -> slot combos (M, 4) and holes (M, 4, 2)."""
-    K = len(holes)
-    p = k1 % K
-    rest = k1 // K
-    k = rest % PACK - HALF
-    rest //= PACK
-    j4 = rest % PACK - HALF
-    rest //= PACK
-    j3 = rest % PACK - HALF
-    r = rest // PACK
+    p, r, (j3, j4, k) = _unpack(k1, len(holes), 3)
     combo = np.empty((len(k1), 4), dtype=np.int64)
     combo[:, 0] = item.s1
     combo[:, 1] = item.s2
@@ -819,13 +825,7 @@ def _decode1(item: WorkItem, holes: np.ndarray, k1: np.ndarray) -> tuple[np.ndar
 
 def _decode2(item: WorkItem, holes: np.ndarray, k2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Packed Type II keys -> left slot triples (M, 3) and holes (M, 3, 2)."""
-    K = len(holes)
-    p = k2 % K
-    rest = k2 // K
-    j3 = rest % PACK - HALF
-    rest //= PACK
-    i3 = rest % PACK - HALF
-    r = rest // PACK
+    p, r, (i3, j3) = _unpack(k2, len(holes), 2)
     left = np.empty((len(k2), 3), dtype=np.int64)
     left[:, 0] = item.s1
     left[:, 1] = item.s2
