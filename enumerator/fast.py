@@ -783,17 +783,6 @@ def run_items(
         yield _flush(part, kit, slots, pend1, pend2, stats)
 
 
-def run_item(
-    part: Part,
-    kit: Kit,
-    item: WorkItem,
-    slots: Slots | None = None,
-    stats: ItemStats | None = None,
-) -> Candidates:
-    """Valid (not yet canonical) configurations of one work item."""
-    return Candidates.concat(list(run_items(part, kit, [item], slots, stats)))
-
-
 def _unpack(
     packed: np.ndarray, n_holes: int, n_fields: int
 ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
