@@ -629,22 +629,20 @@ def _bottleneck(
 
     Variables: x_f (row chosen), y_e (pair e = (f, p) used), z. Constraints: sum x = k;
     each column uses one pair; y_e <= x_f; rank_e y_e <= z. Minimise z.
-    ``k = 1`` with one strictly best full row needs no MILP (``closed_form=False``
-    forces it, for tests).
+    ``k = 1`` with a full row needs no MILP (``closed_form=False`` forces it, for
+    tests).
     """
     n_rows, n_cols = held.shape
     if k == 1 and closed_form:
         # One row holds every column: its bottleneck is its own worst rank, so the
-        # optimum is the full row with the smallest worst rank. When that row is
-        # unique it is exactly what the MILP proves optimal (and the MILP, with a
-        # variable for every held pair, takes seconds on a family with a thousand
-        # distinct fixtures); on a tie the MILP chooses, as before.
+        # optimum is the full row with the smallest worst rank, which is what the
+        # MILP proves optimal (and the MILP, with a variable for every held pair,
+        # takes seconds on a family with a thousand distinct fixtures). Among tied
+        # rows the first one is taken: rows come in the family's fixture order.
         full = np.flatnonzero(held.all(axis=1))
         if len(full):
             worst = rank[full].max(axis=1)
-            best = np.flatnonzero(worst == worst.min())
-            if len(best) == 1:
-                return [int(full[best[0]])], True
+            return [int(full[int(np.argmin(worst))])], True
     pf, pp = np.nonzero(held)
     n_pairs = len(pf)
     n_var = n_rows + n_pairs + 1

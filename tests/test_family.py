@@ -385,7 +385,8 @@ def test_set_cover_is_exact_against_brute_force(seed: int) -> None:
 
 @pytest.mark.parametrize("seed", range(40))
 def test_one_row_bottleneck_matches_the_milp(seed: int) -> None:
-    # k = 1 is solved without the MILP when one full row is strictly best: the same row
+    # k = 1 with a full row is solved without the MILP: the same optimum, the first of
+    # the tied rows, and the same row when it is unique
     rng = np.random.default_rng(1000 + seed)
     n_rows, n_cols = int(rng.integers(2, 40)), int(rng.integers(1, 8))
     held = rng.random((n_rows, n_cols)) < 0.6
@@ -398,7 +399,9 @@ def test_one_row_bottleneck_matches_the_milp(seed: int) -> None:
     worst = [rank[f].max() for f in (fast[0][0], milp_only[0][0])]
     assert worst[0] == worst[1]
     full = held.all(axis=1)
-    if np.sum(full & (rank.max(axis=1) == worst[0])) == 1:
+    tied = np.flatnonzero(full & (rank.max(axis=1) == worst[0]))
+    assert fast[0] == [int(tied[0])]
+    if len(tied) == 1:
         assert fast == milp_only
 
 
