@@ -493,7 +493,7 @@ def _generate(
     mu = np.empty(3)
     u0, u1, u2 = np.empty(2), np.empty(2), np.empty(2)
     max_rows = 64
-    work = np.empty((6, 5))
+    work = np.empty((3, 5))  # scratch rows for the refinements
     co = np.zeros((S, 7, 5))
     tr = np.empty(5)
     stack = np.empty((2 * REFINE_DEPTH + 4, 3))

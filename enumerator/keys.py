@@ -104,9 +104,9 @@ def _key_strings(
     n_left = (~right).sum(axis=1)
     if (n_left == 0).any() or (n_left == 4).any():  # pragma: no cover - both jaws always
         raise ValueError("a configuration needs pegs on both jaws")
-    # each distinct peg (i, j, R) is formatted once
     if n == 0:
         return np.empty(0, dtype=object), order
+    # each distinct peg (i, j, R) is formatted once
     radii, r_idx = np.unique(r_s.ravel(), return_inverse=True)
     ii, jj = i_s.ravel() - i_s.min(), j_s.ravel() - j_s.min()  # >= 0 for packing
     span_j, span_r = int(jj.max()) + 1, len(radii)
@@ -159,16 +159,15 @@ def canonicalise(part: Part, kit: Kit, c: Candidates) -> Canonical:
         rot_keys[t1], rot_orders[t1] = _key_strings(rot_right[t1], rot_pat[t1], rcode[t1])
 
     n = len(c)
-    ka, ra = keys, rot_keys
     # equal keys: the representative theta lies in [-1, pi - 1)
     in_split = ((theta - THETA_SPLIT) % (2 * math.pi)) < math.pi
-    use_rot = t1 & np.where(ra != ka, ra < ka, ~in_split)
+    use_rot = t1 & np.where(rot_keys != keys, rot_keys < keys, ~in_split)
     order = np.where(use_rot[:, None], rot_orders, orders)
     idx = np.arange(n)[:, None]
     sel_pat = np.where(use_rot[:, None, None], rot_pat, pat)
     sel_right = np.where(use_rot[:, None], rot_right, right)
     return Canonical(
-        key=np.where(use_rot, ra, ka),
+        key=np.where(use_rot, rot_keys, keys),
         kind=c.kind.copy(),
         theta=np.where(use_rot, rot_theta, theta),
         x=np.where(use_rot, rot_x, x),

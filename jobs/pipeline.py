@@ -43,7 +43,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from sqlalchemy import func, select, update
@@ -88,6 +88,9 @@ from jobs.drop import Drop, Entry, load_part
 
 TERMINAL = ("done", "skipped", "rejected", "failed")
 METRIC = "com"
+if TYPE_CHECKING:  # ranking is imported where it is used (workers start light)
+    from ranking.family import PartConfigs
+
 STORED_METRICS = {"com": "F_com", "ball": "F_ball"}
 
 
@@ -662,7 +665,7 @@ def _attach_metric(
     return result
 
 
-def member_configs(s: Session, revision_id: int, kit_id: int, metric: str) -> Any | None:
+def member_configs(s: Session, revision_id: int, kit_id: int, metric: str) -> PartConfigs | None:
     """A family member's arrays straight from the store (one query, no result dicts);
     ``None`` when some configuration has no stored value of ``metric`` (the caller then
     goes through :func:`stored_result`, and ranking.family computes the metric).
@@ -712,7 +715,7 @@ def member_configs(s: Session, revision_id: int, kit_id: int, metric: str) -> An
         np.array([r[3] for r in rows], dtype=float),
         np.array([r[4] for r in rows], dtype=float),
         gap_x,
-        (gap_x + 0.0) - (width - 1) * kit.lx,
+        gap_x - (width - 1) * kit.lx,
         np.array([r[7] for r in rows], dtype=float),
     )
 
@@ -745,7 +748,7 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
                 )
             )
         )
-        parts: list[Any] = []
+        parts: list[PartConfigs] = []
         error = None
         if existing is None:
             for _n, rev, run in members:
