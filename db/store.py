@@ -16,12 +16,13 @@ from __future__ import annotations
 import contextlib
 import importlib.metadata
 import json
+import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import Any, cast
+from typing import Any
 
-from sqlalchemy import Engine, Table, delete, select, update
+from sqlalchemy import Engine, delete, select, update
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session, sessionmaker
@@ -279,45 +280,85 @@ class Metric:
     contact_forces: Sequence[float] | None = None
 
 
-def store_metrics(session: Session, metrics: Sequence[Metric]) -> int:
-    """Store metrics; one already stored (same configuration, name, parameters) stays.
+@dataclass(frozen=True)
+class PreparedMetrics:
+    """Metric rows ready to insert: ``(configuration_id, name, params, params_hash,
+    value, worst_wrench, contact_forces)`` with the JSON columns already encoded.
 
-    Returns the number of new rows. The rows go in as a few multi-row ``INSERT ...
-    ON CONFLICT DO NOTHING`` statements (SQLAlchemy's "insertmanyvalues" batches), in
-    the order given, not one statement per metric.
+    Encoding is most of the cost of storing metrics; a step prepares its rows before
+    it takes the write lock (on SQLite one writer at a time) and only inserts under it.
     """
-    if not metrics:
-        return 0
-    hashes: dict[str, str] = {}
-    rows: list[dict[str, Any]] = []
+
+    rows: tuple[tuple[int, str, str, str, float, str | None, str | None], ...]
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+
+def _json_or_none(values: Sequence[float] | None, what: str) -> str | None:
+    if values is None:
+        return None
+    try:
+        return json.dumps([float(v) for v in values], allow_nan=False, separators=(",", ":"))
+    except ValueError:
+        raise ValueError(f"{what}: not all finite ({list(values)})") from None
+
+
+def prepare_metrics(metrics: Sequence[Metric]) -> PreparedMetrics:
+    """Validate and encode metrics for :func:`store_metrics` (no database needed)."""
+    hashes: dict[str, tuple[str, str]] = {}
+    rows = []
     for m in metrics:
         params = dict(m.params or {})
         canon = json.dumps(params, sort_keys=True, separators=(",", ":"))
-        digest = hashes.get(canon)
-        if digest is None:
-            digest = hashes[canon] = content_hash(params)
+        enc = hashes.get(canon)
+        if enc is None:
+            enc = hashes[canon] = (canon, content_hash(params))
+        where = f"metric {m.name!r} of configuration {m.configuration_id}"
+        value = float(m.value)
+        if math.isnan(value):
+            raise ValueError(f"{where}: the value is NaN")
         rows.append(
-            {
-                "configuration_id": m.configuration_id,
-                "name": m.name,
-                "params": params,
-                "params_hash": digest,
-                "value": float(m.value),
-                "worst_wrench": None if m.worst_wrench is None else list(m.worst_wrench),
-                "contact_forces": None if m.contact_forces is None else list(m.contact_forces),
-            }
+            (
+                int(m.configuration_id),
+                str(m.name),
+                enc[0],
+                enc[1],
+                value,
+                _json_or_none(m.worst_wrench, f"{where}, worst_wrench"),
+                _json_or_none(m.contact_forces, f"{where}, contact_forces"),
+            )
         )
-    dialect = session.get_bind().dialect.name
-    ins = pg_insert if dialect == "postgresql" else sqlite_insert
-    table = cast(Table, MetricRow.__table__)
-    stmt = (
-        ins(table)
-        .on_conflict_do_nothing(index_elements=["configuration_id", "name", "params_hash"])
-        .returning(table.c.id)
+    return PreparedMetrics(tuple(rows))
+
+
+_METRIC_COLUMNS = "configuration_id, name, params, params_hash, value, worst_wrench, contact_forces"
+
+
+def store_metrics(session: Session, metrics: Sequence[Metric] | PreparedMetrics) -> int:
+    """Store metrics; one already stored (same configuration, name, parameters) stays.
+
+    Returns the number of new rows. The rows go in as plain ``executemany`` of one
+    ``INSERT ... ON CONFLICT DO NOTHING`` (the driver's own, no ORM), in the order
+    given; pass :class:`PreparedMetrics` to have the encoding done beforehand.
+    """
+    prepared = metrics if isinstance(metrics, PreparedMetrics) else prepare_metrics(metrics)
+    if not prepared.rows:
+        return 0
+    conn = session.connection()
+    if conn.dialect.name == "postgresql":
+        # the JSON columns get text: an explicit cast, whatever type the driver sends
+        values = "%s, %s, CAST(%s AS JSON), %s, %s, CAST(%s AS JSON), CAST(%s AS JSON)"
+    else:
+        values = "?, ?, ?, ?, ?, ?, ?"
+    sql = (
+        f"INSERT INTO {MetricRow.__tablename__} ({_METRIC_COLUMNS}) VALUES ({values}) "
+        "ON CONFLICT (configuration_id, name, params_hash) DO NOTHING"
     )
     n = 0
+    rows = list(prepared.rows)
     for k in range(0, len(rows), METRIC_BATCH):
-        n += len(session.execute(stmt, rows[k : k + METRIC_BATCH]).all())
+        n += max(0, conn.exec_driver_sql(sql, rows[k : k + METRIC_BATCH]).rowcount)
     return n
 
 

@@ -66,7 +66,7 @@ from db.models import (
     PartRow,
     RunRow,
 )
-from db.queries import current_revision_id, list_fixtures
+from db.queries import list_fixtures
 from db.store import (
     Metric,
     Store,
@@ -76,6 +76,7 @@ from db.store import (
     find_completed_run,
     finish_run,
     kit_of,
+    prepare_metrics,
     register_kit,
     register_part_revision,
     start_run,
@@ -617,8 +618,9 @@ def rank_part(ctx: Context, jp_id: int) -> Steps:
         com = res["com"]
         vals = [float(v) for v, ok in zip(com.value, com.ok, strict=True) if ok]
         best = min(vals) if vals else None
+    prepared = prepare_metrics(metrics)  # encoded here, not under the write lock
     with ctx.write() as s:
-        store_metrics(s, metrics)
+        store_metrics(s, prepared)
         jp = _job_part(s, jp_id, lock=True)
         if jp.status != "ranking":
             return []
@@ -627,18 +629,45 @@ def rank_part(ctx: Context, jp_id: int) -> Steps:
 
 
 def _members(s: Session, family_id: int, kit_id: int) -> list[tuple[str, int | None, int | None]]:
-    """(part, current revision, completed run with the kit or None) of a family's members."""
-    names = s.scalars(
-        select(PartRow.name)
+    """(part, current revision, completed run with the kit or None) of a family's members.
+
+    The current revision is the most recently registered one (as
+    :func:`db.queries.current_revision_id`), the run the latest completed one (as
+    :func:`db.store.find_completed_run`); three queries for the whole family.
+    """
+    parts = s.execute(
+        select(PartRow.id, PartRow.name)
         .join(FamilyMemberRow, FamilyMemberRow.part_id == PartRow.id)
         .where(FamilyMemberRow.family_id == family_id)
         .order_by(PartRow.name)
     ).all()
+    current: dict[int, tuple[Any, int]] = {}
+    for pid, rid, at in s.execute(
+        select(PartRevisionRow.part_id, PartRevisionRow.id, PartRevisionRow.registered_at).where(
+            PartRevisionRow.part_id.in_(
+                select(FamilyMemberRow.part_id).where(FamilyMemberRow.family_id == family_id)
+            )
+        )
+    ):
+        if pid not in current or (at, rid) > current[pid]:
+            current[pid] = (at, rid)
+    revs = [current[pid][1] for pid, _ in parts if pid in current]
+    runs: dict[int, int] = {}
+    for k in range(0, len(revs), 500):
+        for rev, run in s.execute(
+            select(RunRow.part_revision_id, func.max(RunRow.id))
+            .where(
+                RunRow.part_revision_id.in_(revs[k : k + 500]),
+                RunRow.kit_id == kit_id,
+                RunRow.status == "completed",
+            )
+            .group_by(RunRow.part_revision_id)
+        ):
+            runs[int(rev)] = int(run)
     out: list[tuple[str, int | None, int | None]] = []
-    for n in names:
-        rev = current_revision_id(s, n)
-        run = None if rev is None else find_completed_run(s, rev, kit_id)
-        out.append((n, rev, None if run is None else run.id))
+    for pid, name in parts:
+        rev = current[pid][1] if pid in current else None
+        out.append((name, rev, None if rev is None else runs.get(rev)))
     return out
 
 
@@ -666,58 +695,86 @@ def _attach_metric(
 
 
 def member_configs(s: Session, revision_id: int, kit_id: int, metric: str) -> PartConfigs | None:
-    """A family member's arrays straight from the store (one query, no result dicts);
-    ``None`` when some configuration has no stored value of ``metric`` (the caller then
-    goes through :func:`stored_result`, and ranking.family computes the metric).
+    """A family member's arrays straight from the store (no result dicts); ``None``
+    when some configuration has no stored value of ``metric`` (the caller then goes
+    through :func:`stored_result`, and ranking.family computes the metric).
 
     The same arrays as ``part_configs(stored_result(...))`` with the stored metric:
     configurations by key, then theta; the V7 gap is ``gap_x`` less the left pattern's
     width, since each jaw's pattern starts at column 0 in the key's frame.
     """
+    return members_configs(s, [revision_id], kit_id, metric)[0]
+
+
+def members_configs(
+    s: Session, revision_ids: Sequence[int], kit_id: int, metric: str
+) -> list[PartConfigs | None]:
+    """:func:`member_configs` of several revisions, in a few queries for them all."""
     from ranking.family import configs_from_arrays
 
     name = STORED_METRICS.get(metric)
-    rev = s.get(PartRevisionRow, revision_id)
-    if name is None or rev is None:
-        return None
+    if name is None:
+        return [None] * len(revision_ids)
     kit = kit_of(s, kit_id)
-    rows = s.execute(
-        select(
-            LayoutRow.key,
-            ConfigurationRow.theta,
-            ConfigurationRow.id,
-            ConfigurationRow.x,
-            ConfigurationRow.y,
-            ConfigurationRow.gap_x,
-            LayoutRow.width_left,
-            MetricRow.value,
+    wanted = list(dict.fromkeys(revision_ids))
+    revs: dict[int, tuple[str, dict[str, Any]]] = {}
+    rows_of: dict[int, list[Any]] = {r: [] for r in wanted}
+    for k in range(0, len(wanted), 500):
+        batch = wanted[k : k + 500]
+        for rid, pname, geometry in s.execute(
+            select(PartRevisionRow.id, PartRow.name, PartRevisionRow.geometry)
+            .join(PartRow, PartRow.id == PartRevisionRow.part_id)
+            .where(PartRevisionRow.id.in_(batch))
+        ):
+            revs[int(rid)] = (str(pname), dict(geometry))
+        for row in s.execute(
+            select(
+                ConfigurationRow.part_revision_id,
+                LayoutRow.key,
+                ConfigurationRow.theta,
+                ConfigurationRow.id,
+                ConfigurationRow.x,
+                ConfigurationRow.y,
+                ConfigurationRow.gap_x,
+                LayoutRow.width_left,
+                MetricRow.value,
+            )
+            .join(LayoutRow, LayoutRow.id == ConfigurationRow.layout_id)
+            .outerjoin(
+                MetricRow,
+                (MetricRow.configuration_id == ConfigurationRow.id) & (MetricRow.name == name),
+            )
+            .where(ConfigurationRow.part_revision_id.in_(batch), ConfigurationRow.kit_id == kit_id)
+        ):
+            rows_of[int(row[0])].append(row[1:])
+    out: dict[int, PartConfigs | None] = {}
+    for rid in wanted:
+        rows = rows_of[rid]
+        if (
+            rid not in revs
+            or any(r[7] is None for r in rows)
+            or len({r[2] for r in rows}) != len(rows)
+        ):
+            out[rid] = None  # no such revision, unranked, or one name with several parameters
+            continue
+        rows.sort(key=lambda r: (r[0], r[1], r[2]))
+        pname, geometry = revs[rid]
+        gap_x = np.array([r[5] for r in rows], dtype=float)
+        width = np.array([r[6] for r in rows], dtype=float)
+        part = parse_part(geometry, where="stored part").in_units(kit.units)
+        out[rid] = configs_from_arrays(
+            pname,
+            kit,
+            part.to_dict(),
+            [r[0] for r in rows],
+            np.array([r[1] for r in rows], dtype=float),
+            np.array([r[3] for r in rows], dtype=float),
+            np.array([r[4] for r in rows], dtype=float),
+            gap_x,
+            gap_x - (width - 1) * kit.lx,
+            np.array([r[7] for r in rows], dtype=float),
         )
-        .join(LayoutRow, LayoutRow.id == ConfigurationRow.layout_id)
-        .outerjoin(
-            MetricRow,
-            (MetricRow.configuration_id == ConfigurationRow.id) & (MetricRow.name == name),
-        )
-        .where(ConfigurationRow.part_revision_id == revision_id, ConfigurationRow.kit_id == kit_id)
-    ).all()
-    if any(r[7] is None for r in rows) or len({r[2] for r in rows}) != len(rows):
-        return None  # unranked, or one name stored with several parameter sets
-    rows = sorted(rows, key=lambda r: (r[0], r[1], r[2]))
-    theta = np.array([r[1] for r in rows], dtype=float)
-    gap_x = np.array([r[5] for r in rows], dtype=float)
-    width = np.array([r[6] for r in rows], dtype=float)
-    geometry = parse_part(dict(rev.geometry), where="stored part").in_units(kit.units).to_dict()
-    return configs_from_arrays(
-        rev.part.name,
-        kit,
-        geometry,
-        [r[0] for r in rows],
-        theta,
-        np.array([r[3] for r in rows], dtype=float),
-        np.array([r[4] for r in rows], dtype=float),
-        gap_x,
-        gap_x - (width - 1) * kit.lx,
-        np.array([r[7] for r in rows], dtype=float),
-    )
+    return [out[r] for r in revision_ids]
 
 
 def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
@@ -751,10 +808,8 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
         parts: list[PartConfigs] = []
         error = None
         if existing is None:
-            for _n, rev, run in members:
-                if run is None or rev is None:
-                    continue
-                pc = member_configs(s, rev, kit_id, metric)
+            planned = [rev for _n, rev, run in members if run is not None and rev is not None]
+            for rev, pc in zip(planned, members_configs(s, planned, kit_id, metric), strict=True):
                 if pc is None:  # not ranked: the metric is computed from the result
                     r, ids = stored_result(s, rev, kit_id)
                     try:

@@ -575,7 +575,9 @@ def solve_cover(
     a = csr_matrix(held.T.astype(float))
     best: list[int] = greedy
     method, optimal, bound = "greedy", False, 1
-    if time_limit > 0:
+    if len(greedy) == 1:  # one row covers everything: nothing beats it
+        optimal = True
+    elif time_limit > 0:
         res = milp(
             np.ones(n_rows),
             constraints=LinearConstraint(a, lb=np.ones(n_cols), ub=np.inf),
@@ -925,11 +927,15 @@ class Family:
         bad_names = {p for p, _ in bad}
         names = [n for n in self.names if n not in bad_names]
         rows = _distinct_rows(self.fixtures, names)
-        held = np.array([[f.held(n) is not None for n in names] for f in rows], dtype=bool)
-        held = held.reshape(len(rows), len(names))
-        values = np.array(
-            [[h.metric if (h := f.held(n)) is not None else np.inf for n in names] for f in rows]
-        ).reshape(len(rows), len(names))
+        col = {n: c for c, n in enumerate(names)}
+        held = np.zeros((len(rows), len(names)), dtype=bool)
+        values = np.full((len(rows), len(names)), np.inf)
+        for r, f in enumerate(rows):
+            for h in f.parts:
+                c = col.get(h.part)
+                if c is not None:
+                    held[r, c] = True
+                    values[r, c] = h.metric
         rank = _dense_rank(values, held)
         cover = solve_cover(held, rank, time_limit)
         chosen = sorted(cover.chosen, key=lambda f: (rows[f].worst, rows[f].key, rows[f].m))

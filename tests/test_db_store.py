@@ -29,7 +29,7 @@ from db import ingest
 from db.engine import StoreURLError, make_engine
 from db.ingest import IngestError, ingest_chunk, ingest_chunks
 from db.keys import LayoutKeyError, kit_hash, parse_key, revision_hash, theta_code
-from db.models import ConfigurationRow, LayoutRow, PartRevisionRow, RunRow
+from db.models import ConfigurationRow, LayoutRow, MetricRow, PartRevisionRow, RunRow
 from db.queries import fixture_counts, integrity_problems
 from db.settings import ENV_VAR, database_url, default_database_url
 from db.store import (
@@ -40,6 +40,7 @@ from db.store import (
     finish_run,
     load_result,
     open_store,
+    prepare_metrics,
     register_kit,
     register_part_revision,
     start_run,
@@ -252,6 +253,26 @@ def test_metrics(db_session: Session) -> None:
     ]
     assert store_metrics(db_session, m) == 2
     assert store_metrics(db_session, m) == 0
+    assert store_metrics(db_session, prepare_metrics(m)) == 0
+    db_session.expire_all()
+    rows = {r.name: r for r in db_session.scalars(select(MetricRow))}
+    assert set(rows) == {"F_ball", "F_task"}
+    ball, task = rows["F_ball"], rows["F_task"]
+    assert (ball.value, ball.params, ball.worst_wrench) == (2.5, {}, [1.0, 0.0, 0.0])
+    assert ball.contact_forces == [0.1, 0.2, 0.3, 0.4]
+    assert task.params == {"mu": 0.2, "wrenches": [[1, 0, 0]]}
+    assert task.worst_wrench is None and task.contact_forces is None
+    # the same parameters in another key order are the same metric
+    again = Metric(cid, "F_task", 9.0, {"wrenches": [[1, 0, 0]], "mu": 0.2})
+    assert store_metrics(db_session, [again]) == 0
+    assert store_metrics(db_session, prepare_metrics([Metric(cid, "F_com", 1.0)])) == 1
+
+
+def test_metrics_bad_values_name_the_metric() -> None:
+    with pytest.raises(ValueError, match="metric 'F_ball' of configuration 7: the value is NaN"):
+        prepare_metrics([Metric(7, "F_ball", math.nan)])
+    with pytest.raises(ValueError, match="configuration 7, worst_wrench: not all finite"):
+        prepare_metrics([Metric(7, "F_ball", 1.0, None, [math.inf, 0.0, 0.0])])
 
 
 def test_delete_part_revision(db_session: Session) -> None:

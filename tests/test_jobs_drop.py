@@ -203,10 +203,21 @@ def test_family_members_read_straight_from_the_store_match_their_results(
     tmp_path: Path,
 ) -> None:
     """plan_family's one-query member arrays equal part_configs of the stored results."""
+    from dataclasses import replace
+
     import numpy as np
 
-    from db.models import FamilyRow
-    from jobs.pipeline import _attach_metric, _members, member_configs, stored_result
+    from db.models import FamilyRow, PartRevisionRow
+    from db.queries import current_revision_id
+    from db.store import find_completed_run, register_part_revision
+    from enumerator.model import parse_part
+    from jobs.pipeline import (
+        _attach_metric,
+        _members,
+        member_configs,
+        members_configs,
+        stored_result,
+    )
     from ranking.family import part_configs
 
     url = f"sqlite:///{tmp_path / 'f.sqlite3'}"
@@ -238,3 +249,27 @@ def test_family_members_read_straight_from_the_store_match_their_results(
         # an unknown metric is not stored: the caller falls back to the results
         first = members[0][1]
         assert first is not None and member_configs(s, first, kit_id, "task") is None
+        # the batch loader keeps the order asked for, repeats included
+        revs = [r for _n, r in members]
+        both = members_configs(s, [*revs, revs[0]], kit_id, "com")
+        assert [pc.name for pc in both if pc is not None] == [n for n, _r in members] + [
+            members[0][0]
+        ]
+
+    # _members (three queries for the family) agrees with the per-part lookups, also
+    # once a member has a newer revision that is not planned yet
+    with open_store(url) as store, store.unit_of_work() as s:
+        rev = s.get(PartRevisionRow, members[0][1])
+        assert rev is not None
+        newer = parse_part(dict(rev.geometry), where="test").scaled(1.01, "mm")
+        register_part_revision(s, replace(newer, name=rev.part.name))
+    with open_store(url) as store, store.session() as s:
+        got = _members(s, fam_id, kit_id)
+        want = []
+        for n, _r, _run in got:
+            cur = current_revision_id(s, n)
+            done = None if cur is None else find_completed_run(s, cur, kit_id)
+            want.append((n, cur, None if done is None else done.id))
+        assert got == want
+        assert got[0][1] != members[0][1] and got[0][2] is None
+        assert all(run is not None for _n, _r, run in got[1:])
