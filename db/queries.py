@@ -12,7 +12,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from sqlalchemy import Row, and_, distinct, exists, func, select
+from sqlalchemy import Row, Select, and_, distinct, exists, func, select
 from sqlalchemy.orm import Session
 
 from db.keys import RADIUS_SCALE, parse_key
@@ -28,6 +28,25 @@ from db.models import (
 )
 
 _IN_BATCH = 500
+
+
+def raw_rows(session: Session, stmt: Select[Any]) -> list[tuple[Any, ...]]:
+    """All rows of a Core ``select`` as the driver's plain tuples, without SQLAlchemy's
+    result processing (several times faster on large reads). Only for columns the
+    driver already returns as the Python values wanted (numbers, text): no JSON or
+    date columns, whose conversion SQLAlchemy would do."""
+    conn = session.connection()
+    compiled = stmt.compile(dialect=conn.dialect, compile_kwargs={"render_postcompile": True})
+    params = compiled.construct_params()
+    args: Any = (
+        tuple(params[k] for k in compiled.positiontup or ()) if compiled.positional else params
+    )
+    cur = conn.connection.cursor()
+    try:
+        cur.execute(str(compiled), args)
+        return [tuple(r) for r in cur.fetchall()]
+    finally:
+        cur.close()
 
 
 @dataclass(frozen=True)

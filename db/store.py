@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib.metadata
 import json
 import math
@@ -67,6 +68,7 @@ def _now() -> datetime:
     return datetime.now(UTC)
 
 
+@functools.cache  # the code that runs is the version installed when it was imported
 def enumerator_version() -> str:
     try:
         return importlib.metadata.version("fixvise")
@@ -367,14 +369,21 @@ def store_metrics(session: Session, metrics: Sequence[Metric] | PreparedMetrics)
 
 def create_family(session: Session, name: str, kit_id: int | None = None) -> int:
     """The family's id, creating it if needed (and setting its kit when given)."""
-    _insert_ignore(
-        session, FamilyRow, {"name": name, "kit_id": kit_id, "created_at": _now()}, ["name"]
-    )
-    fam_id = session.scalar(select(FamilyRow.id).where(FamilyRow.name == name))
-    assert fam_id is not None
-    if kit_id is not None:
+    found = session.execute(
+        select(FamilyRow.id, FamilyRow.kit_id).where(FamilyRow.name == name)
+    ).first()
+    if found is None:
+        _insert_ignore(
+            session, FamilyRow, {"name": name, "kit_id": kit_id, "created_at": _now()}, ["name"]
+        )
+        found = session.execute(
+            select(FamilyRow.id, FamilyRow.kit_id).where(FamilyRow.name == name)
+        ).first()
+    assert found is not None
+    fam_id, current = found
+    if kit_id is not None and current != kit_id:
         session.execute(update(FamilyRow).where(FamilyRow.id == fam_id).values(kit_id=kit_id))
-    return fam_id
+    return int(fam_id)
 
 
 def add_family_members(session: Session, family_id: int, part_names: Sequence[str]) -> None:

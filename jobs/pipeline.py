@@ -66,7 +66,7 @@ from db.models import (
     PartRow,
     RunRow,
 )
-from db.queries import list_fixtures
+from db.queries import list_fixtures, raw_rows
 from db.store import (
     Metric,
     Store,
@@ -431,8 +431,12 @@ def ingest_part(ctx: Context, jp_id: int) -> Steps:
         job = _job(s, jp.job_id)
         options = dict(job.options)
         kit_id = job.kit_id
+        kit = kit_of(s, kit_id)
+    # everything that needs no store is done here, not under the write lock
+    items: list[WorkItem] = []
     try:
         part = _load_job_part(jp, options)
+        items = enumerate_chunks(part.in_units(kit.units), kit)
         error = None
     except InputError as exc:
         error = str(exc)
@@ -443,7 +447,6 @@ def ingest_part(ctx: Context, jp_id: int) -> Steps:
         if error is not None:
             _set_part(s, jp, status="rejected", reason=error)
             return settle(s, jp.job_id)
-        kit = kit_of(s, kit_id)
         rev = register_part_revision(s, part)
         if jp.family:
             fam_id = create_family(s, jp.family, kit_id)
@@ -472,7 +475,6 @@ def ingest_part(ctx: Context, jp_id: int) -> Steps:
                 best_metric=None if best is None else float(best),
             )
             return settle(s, jp.job_id)
-        items = enumerate_chunks(part.in_units(kit.units), kit)
         per = int(options.get("chunk_items", 8))
         n_chunks = math.ceil(len(items) / per)
         run_id = start_run(s, rev.id, kit_id)
@@ -718,7 +720,7 @@ def members_configs(
     kit = kit_of(s, kit_id)
     wanted = list(dict.fromkeys(revision_ids))
     revs: dict[int, tuple[str, dict[str, Any]]] = {}
-    rows_of: dict[int, list[Any]] = {r: [] for r in wanted}
+    rows: list[tuple[Any, ...]] = []
     for k in range(0, len(wanted), 500):
         batch = wanted[k : k + 500]
         for rid, pname, geometry in s.execute(
@@ -727,7 +729,8 @@ def members_configs(
             .where(PartRevisionRow.id.in_(batch))
         ):
             revs[int(rid)] = (str(pname), dict(geometry))
-        for row in s.execute(
+        rows += raw_rows(
+            s,
             select(
                 ConfigurationRow.part_revision_id,
                 LayoutRow.key,
@@ -744,35 +747,37 @@ def members_configs(
                 MetricRow,
                 (MetricRow.configuration_id == ConfigurationRow.id) & (MetricRow.name == name),
             )
-            .where(ConfigurationRow.part_revision_id.in_(batch), ConfigurationRow.kit_id == kit_id)
-        ):
-            rows_of[int(row[0])].append(row[1:])
+            .where(ConfigurationRow.part_revision_id.in_(batch), ConfigurationRow.kit_id == kit_id),
+        )
+    rows.sort(key=lambda r: (r[0], r[1], r[2], r[3]))  # by member, then key, theta, id
+    cols: list[tuple[Any, ...]] = list(zip(*rows, strict=True)) if rows else [()] * 9
+    rev = np.array(cols[0], dtype=np.int64)
+    keys = cols[1]
+    theta, ids, x, y, gap_x, width = (np.array(c, dtype=float) for c in cols[2:8])
+    value = np.array(cols[8], dtype=float)  # a missing value (NULL) becomes NaN
     out: dict[int, PartConfigs | None] = {}
     for rid in wanted:
-        rows = rows_of[rid]
+        a, b = np.searchsorted(rev, [rid, rid + 1])
         if (
             rid not in revs
-            or any(r[7] is None for r in rows)
-            or len({r[2] for r in rows}) != len(rows)
+            or np.isnan(value[a:b]).any()
+            or (ids[a + 1 : b] == ids[a : b - 1]).any()
         ):
             out[rid] = None  # no such revision, unranked, or one name with several parameters
             continue
-        rows.sort(key=lambda r: (r[0], r[1], r[2]))
         pname, geometry = revs[rid]
-        gap_x = np.array([r[5] for r in rows], dtype=float)
-        width = np.array([r[6] for r in rows], dtype=float)
         part = parse_part(geometry, where="stored part").in_units(kit.units)
         out[rid] = configs_from_arrays(
             pname,
             kit,
             part.to_dict(),
-            [r[0] for r in rows],
-            np.array([r[1] for r in rows], dtype=float),
-            np.array([r[3] for r in rows], dtype=float),
-            np.array([r[4] for r in rows], dtype=float),
-            gap_x,
-            gap_x - (width - 1) * kit.lx,
-            np.array([r[7] for r in rows], dtype=float),
+            keys[a:b],
+            theta[a:b],
+            x[a:b],
+            y[a:b],
+            gap_x[a:b],
+            gap_x[a:b] - (width[a:b] - 1) * kit.lx,
+            value[a:b],
         )
     return [out[r] for r in revision_ids]
 

@@ -102,22 +102,29 @@ class Layout:
     def pegs(self) -> frozenset[Peg]:
         return frozenset(self.left + self.right)
 
+    @cached_property
+    def _widths(self) -> tuple[int, int]:
+        left = [p.i for p in self.left]
+        right = [p.i for p in self.right]
+        return max(left) - min(left) + 1, max(right) - min(right) + 1
+
     @property
     def w_left(self) -> int:
         """Column span ``wL`` of the left pattern."""
-        return max(p.i for p in self.left) - min(p.i for p in self.left) + 1
+        return self._widths[0]
 
     @property
     def w_right(self) -> int:
-        return max(p.i for p in self.right) - min(p.i for p in self.right) + 1
+        return self._widths[1]
 
     def placements(self, kit: Kit) -> int | None:
         """``M = (nx - wL) + (nx - wR)``; ``None`` on unbounded plates, -1 if it cannot fit."""
         if kit.nx is None:
             return None
-        if self.w_left > kit.nx or self.w_right > kit.nx:
+        wl, wr = self._widths
+        if wl > kit.nx or wr > kit.nx:
             return -1
-        return (kit.nx - self.w_left) + (kit.nx - self.w_right)
+        return (kit.nx - wl) + (kit.nx - wr)
 
 
 def parse_key(key: str) -> Layout:
@@ -320,9 +327,10 @@ def configs_from_arrays(
     store holds them: what :func:`part_configs` builds from a result's dicts."""
     where = f"configurations of part {name!r}"
     eps = LENGTH_REL * _diameter(geometry, where)
+    canon = {k: parse_key(k).key for k in set(keys)}
     return PartConfigs(
         name,
-        tuple(parse_key(k).key for k in keys),
+        tuple(canon[k] for k in keys),
         theta=np.asarray(theta, dtype=float),
         x=np.asarray(x, dtype=float),
         y=np.asarray(y, dtype=float),
@@ -469,6 +477,154 @@ def key_fixtures(
             )
         out.append(Fixture(key, m, m_max, tuple(held)))
     return out
+
+
+@dataclass(frozen=True)
+class FixtureTable:
+    """Every fixture of a family as flat arrays, in quality order (most parts, then
+    best worst case, then key, then ``m``): what :func:`key_fixtures` gives for every
+    key, without an object per fixture.
+
+    Fixture ``f`` is ``(keys[key[f]], m[f] .. m_max[f])``; it holds the parts
+    ``part[offsets[f]:offsets[f + 1]]`` (indices into the family, increasing) with
+    their configurations ``config[...]`` (indices into each part's arrays).
+    """
+
+    keys: tuple[str, ...]  # distinct keys, sorted
+    key: np.ndarray  # (F,) int64 index into keys
+    m: np.ndarray  # (F,) int64
+    m_max: np.ndarray  # (F,) int64
+    worst: np.ndarray  # (F,) float: largest metric of the held parts
+    offsets: np.ndarray  # (F + 1,) int64
+    part: np.ndarray  # (H,) int64
+    config: np.ndarray  # (H,) int64
+
+    def __len__(self) -> int:
+        return len(self.m)
+
+    @property
+    def n_parts(self) -> np.ndarray:
+        """(F,) number of parts each fixture holds."""
+        return np.diff(self.offsets)
+
+    def fixture(self, f: int, parts: Sequence[PartConfigs], kit: Kit) -> Fixture:
+        """Fixture ``f`` as a :class:`Fixture` (``parts``: the family's members)."""
+        m = int(self.m[f])
+        held = []
+        for k in range(int(self.offsets[f]), int(self.offsets[f + 1])):
+            pc, q = parts[int(self.part[k])], int(self.config[k])
+            held.append(
+                Held(
+                    part=pc.name,
+                    config=q,
+                    theta=float(pc.theta[q]),
+                    x=float(pc.x[q]),
+                    y=float(pc.y[q]),
+                    gap_x=float(pc.gap_x[q]),
+                    gap=float(pc.gap[q]),
+                    sigma=float(pc.gap[q] - m * kit.lx),
+                    metric=float(pc.metric[q]),
+                )
+            )
+        return Fixture(self.keys[int(self.key[f])], m, int(self.m_max[f]), tuple(held))
+
+
+def _ragged_take(offsets: np.ndarray, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices of the segments ``order`` of a ragged array, and their new offsets."""
+    counts = np.diff(offsets)[order]
+    new = np.zeros(len(order) + 1, dtype=np.int64)
+    np.cumsum(counts, out=new[1:])
+    within = np.arange(int(new[-1]), dtype=np.int64) - np.repeat(new[:-1], counts)
+    return np.repeat(offsets[:-1][order], counts) + within, new
+
+
+def fixture_table(parts: Sequence[PartConfigs], kit: Kit) -> FixtureTable:
+    """Every fixture of the family, vectorised: the same runs as :func:`key_fixtures`.
+
+    Each configuration's placements ``lo..hi`` (:func:`placement_range`) cut its key's
+    placement axis; between consecutive cuts of a key (an elementary interval) the set
+    of usable configurations is constant. Every (configuration, interval it covers)
+    pair is listed, the best configuration of each part per interval kept (smallest
+    metric, then smallest index), and consecutive intervals with the same choices
+    merged into one run.
+    """
+    n = np.array([len(pc) for pc in parts], dtype=np.int64)
+    empty = np.zeros(0, dtype=np.int64)
+    none = FixtureTable((), empty, empty, empty, np.zeros(0), np.zeros(1, np.int64), empty, empty)
+    if not n.sum():
+        return none
+    all_keys = [k for pc in parts for k in pc.key]
+    keys = tuple(sorted(set(all_keys)))
+    code = {k: c for c, k in enumerate(keys)}
+    kc = np.fromiter((code[k] for k in all_keys), dtype=np.int64, count=len(all_keys))
+    pi = np.repeat(np.arange(len(parts), dtype=np.int64), n)
+    q = np.concatenate([np.arange(k, dtype=np.int64) for k in n])
+    gap = np.concatenate([np.asarray(pc.gap, dtype=float) for pc in parts])
+    eps = np.repeat(np.array([pc.eps for pc in parts], dtype=float), n)
+    metric = np.concatenate([np.asarray(pc.metric, dtype=float) for pc in parts])
+    # placement_range, element-wise (the same floating-point operations)
+    hi = np.floor((gap - kit.sigma_min + eps) / kit.lx)
+    lo = np.zeros_like(hi)
+    if math.isfinite(kit.sigma_max):
+        lo = np.maximum(0.0, np.ceil((gap - kit.sigma_max - eps) / kit.lx))
+    if kit.nx is not None:
+        live = np.unique(kc[lo <= hi])
+        big = np.full(len(keys), np.inf)
+        big[live] = [parse_key(keys[c]).placements(kit) for c in live]
+        hi = np.minimum(hi, big[kc])
+    keep = lo <= hi
+    if not keep.any():
+        return none
+    kc, pi, q, metric = kc[keep], pi[keep], q[keep], metric[keep]
+    lo_i, hi_i = lo[keep].astype(np.int64), hi[keep].astype(np.int64)
+    # cuts of each key's axis as one sorted code: key * span + placement
+    span = int(hi_i.max()) + 2
+    if (len(keys) + 1) * span >= 2**62:  # pragma: no cover - placements beyond any plate
+        raise InputError("placements too large to tabulate")
+    cuts = np.unique(np.concatenate([kc * span + lo_i, kc * span + hi_i + 1]))
+    start = np.searchsorted(cuts, kc * span + lo_i)
+    stop = np.searchsorted(cuts, kc * span + hi_i + 1)
+    # (configuration, elementary interval) pairs
+    count = stop - start
+    first = np.zeros(len(count) + 1, dtype=np.int64)
+    np.cumsum(count, out=first[1:])
+    rep = np.repeat(np.arange(len(count)), count)
+    iv = start[rep] + np.arange(int(first[-1]), dtype=np.int64) - first[rep]
+    p_part, p_q, p_met = pi[rep], q[rep], metric[rep]
+    # the best configuration of each part in each interval
+    order = np.lexsort((p_q, p_met, p_part, iv))
+    iv, p_part, p_q = iv[order], p_part[order], p_q[order]
+    head = np.ones(len(iv), dtype=bool)
+    head[1:] = (iv[1:] != iv[:-1]) | (p_part[1:] != p_part[:-1])
+    iv, c_part, c_q = iv[head], p_part[head], p_q[head]
+    # one group per interval (its choices, by part)
+    g0 = np.flatnonzero(np.r_[True, iv[1:] != iv[:-1]])
+    gn = np.diff(np.r_[g0, len(iv)])
+    giv = iv[g0]
+    # a group continues the previous run: the next interval, the same choices
+    same = np.zeros(len(g0), dtype=bool)
+    same[1:] = (giv[1:] == giv[:-1] + 1) & (gn[1:] == gn[:-1])
+    g_of = np.repeat(np.arange(len(g0)), gn)
+    prev = np.maximum(np.arange(len(iv)) - gn[g_of], 0)
+    eq = (c_part == c_part[prev]) & (c_q == c_q[prev])
+    same &= np.logical_and.reduceat(eq, g0)
+    run0 = np.flatnonzero(~same)  # first group of each run
+    run1 = np.r_[run0[1:], len(g0)] - 1  # last group of each run
+    f_key = cuts[giv[run0]] // span
+    f_m = cuts[giv[run0]] % span
+    f_mmax = cuts[giv[run1] + 1] % span - 1
+    f_off = np.zeros(len(run0) + 1, dtype=np.int64)
+    np.cumsum(gn[run0], out=f_off[1:])
+    idx, _ = _ragged_take(np.r_[g0, len(iv)].astype(np.int64), run0)
+    h_part, h_q = c_part[idx], c_q[idx]
+    h_met = np.concatenate([np.asarray(pc.metric, dtype=float) for pc in parts])[
+        np.r_[0, np.cumsum(n)[:-1]][h_part] + h_q
+    ]
+    worst = np.maximum.reduceat(h_met, f_off[:-1])
+    # quality order: most parts, best worst case, key, m
+    qo = np.lexsort((f_m, f_key, worst, -np.diff(f_off)))
+    idx, off = _ragged_take(f_off, qo)
+    return FixtureTable(keys, f_key[qo], f_m[qo], f_mmax[qo], worst[qo], off, h_part[idx], h_q[idx])
 
 
 def _quality_order(f: Fixture) -> tuple[Any, ...]:
@@ -875,18 +1031,20 @@ class Family:
     counts: Mapping[str, int] = field(default_factory=dict)
 
     @cached_property
+    def table(self) -> FixtureTable:
+        """Every fixture as flat arrays (:func:`fixture_table`), in quality order."""
+        return fixture_table(self.parts, self.kit)
+
+    @cached_property
     def fixtures(self) -> tuple[Fixture, ...]:
         """Every fixture that holds at least one part: most parts, then best, first."""
-        groups: dict[str, list[tuple[int, int]]] = {}
-        for pi, pc in enumerate(self.parts):
-            for q, k in enumerate(pc.key):
-                groups.setdefault(k, []).append((pi, q))
-        out = [
-            f
-            for key in sorted(groups)
-            for f in key_fixtures(key, self.parts, self.kit, groups[key])
-        ]
-        return tuple(sorted(out, key=_quality_order))
+        t = self.table
+        return tuple(t.fixture(f, self.parts, self.kit) for f in range(len(t)))
+
+    def _fixtures_at(self, rows: Iterable[int]) -> list[Fixture]:
+        if "fixtures" in self.__dict__:  # already built: no second copy
+            return [self.fixtures[f] for f in rows]
+        return [self.table.fixture(int(f), self.parts, self.kit) for f in rows]
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -894,12 +1052,11 @@ class Family:
 
     def shared(self) -> list[Fixture]:
         """The fixtures holding every part of the family, best worst-case first."""
-        n = len(self.parts)
-        return [f for f in self.fixtures if len(f.parts) == n]
+        return self._fixtures_at(np.flatnonzero(self.table.n_parts == len(self.parts)))
 
     def unfixturable(self) -> list[tuple[str, str]]:
         """Parts no fixture holds, with the reason."""
-        held = {h.part for f in self.fixtures for h in f.parts}
+        held = {self.parts[int(p)].name for p in np.unique(self.table.part)}
         out = []
         for pc in self.parts:
             if pc.name in held:
@@ -926,21 +1083,27 @@ class Family:
         bad = self.unfixturable()
         bad_names = {p for p, _ in bad}
         names = [n for n in self.names if n not in bad_names]
-        rows = _distinct_rows(self.fixtures, names)
+        t = self.table
+        rows = _distinct_rows(t, self.parts)
         col = {n: c for c, n in enumerate(names)}
+        part_col = np.array([col.get(pc.name, -1) for pc in self.parts], dtype=np.int64)
         held = np.zeros((len(rows), len(names)), dtype=bool)
         values = np.full((len(rows), len(names)), np.inf)
-        for r, f in enumerate(rows):
-            for h in f.parts:
-                c = col.get(h.part)
-                if c is not None:
-                    held[r, c] = True
-                    values[r, c] = h.metric
+        idx, off = _ragged_take(t.offsets, rows)
+        r_of = np.repeat(np.arange(len(rows)), np.diff(off))
+        c_of = part_col[t.part[idx]]
+        ok = c_of >= 0
+        held[r_of[ok], c_of[ok]] = True
+        values[r_of[ok], c_of[ok]] = _held_metrics(t, self.parts)[idx][ok]
         rank = _dense_rank(values, held)
         cover = solve_cover(held, rank, time_limit)
-        chosen = sorted(cover.chosen, key=lambda f: (rows[f].worst, rows[f].key, rows[f].m))
-        order = order_by_moves([rows[f].key for f in chosen], [rows[f].m for f in chosen])
-        fixtures = tuple(rows[chosen[k]] for k in order.order)
+        chosen = sorted(
+            cover.chosen,
+            key=lambda f: (t.worst[rows[f]], t.keys[t.key[rows[f]]], t.m[rows[f]]),
+        )
+        picked = dict(zip(chosen, self._fixtures_at(rows[chosen]), strict=True))
+        order = order_by_moves([picked[f].key for f in chosen], [picked[f].m for f in chosen])
+        fixtures = tuple(picked[chosen[k]] for k in order.order)
         index = {chosen[k]: pos for pos, k in enumerate(order.order)}
         assignment = {n: index[cover.assign[p]] for p, n in enumerate(names)}
         moves = []
@@ -980,17 +1143,27 @@ class Family:
         return pd.DataFrame(self.unfixturable(), columns=["part", "reason"])
 
 
-def _distinct_rows(fixtures: Sequence[Fixture], names: Sequence[str]) -> list[Fixture]:
-    """One fixture per distinct (held parts, metrics), the first by quality order."""
-    seen: set[tuple[Any, ...]] = set()
+def _held_metrics(t: FixtureTable, parts: Sequence[PartConfigs]) -> np.ndarray:
+    """(H,) the metric of each held (part, configuration) of the table."""
+    start = np.zeros(len(parts), dtype=np.int64)
+    np.cumsum([len(pc) for pc in parts[:-1]], out=start[1:])
+    metric = np.concatenate([np.asarray(pc.metric, dtype=float) for pc in parts] or [np.zeros(0)])
+    return metric[start[t.part] + t.config]
+
+
+def _distinct_rows(t: FixtureTable, parts: Sequence[PartConfigs]) -> np.ndarray:
+    """Rows of the table, one per distinct (held parts, their metrics): the first of
+    each in quality order (the set cover needs no more)."""
+    metric = _held_metrics(t, parts)
+    seen: set[bytes] = set()
     out = []
-    want = set(names)
-    for f in fixtures:
-        sig = tuple(sorted((h.part, h.metric) for h in f.parts if h.part in want))
-        if sig and sig not in seen:
+    for f in range(len(t)):
+        a, b = int(t.offsets[f]), int(t.offsets[f + 1])
+        sig = t.part[a:b].tobytes() + metric[a:b].tobytes()
+        if sig not in seen:
             seen.add(sig)
             out.append(f)
-    return out
+    return np.array(out, dtype=np.int64)
 
 
 def _dense_rank(values: np.ndarray, held: np.ndarray) -> np.ndarray:
