@@ -10,6 +10,9 @@ one worker. Target: at least 1.6x with 2 workers on 2 cores. With ``--repeat N``
 worker counts take turns N times (1, 2, 1, 2, ...) so that a passing disturbance hits
 both; the speed-up is that of the median wall times, and every run is printed.
 
+Each run also reports the CPU time stolen by the hypervisor while it ran (``steal_pct``,
+from ``/proc/stat``; on a shared virtual machine a run that meets steal is slowed by it).
+
 The local runner forks its workers from a fork server that starts once per process
 (imports, numba warm-up: about a second). By default it is started first, timed and
 printed on its own line, so that every run starts the same way (as every job but the
@@ -41,18 +44,39 @@ from jobs.settings import load_settings  # noqa: E402
 from jobs.submit import job_status, submit_drop  # noqa: E402
 
 
+def cpu_ticks() -> list[int] | None:
+    """The machine's CPU time counters (``/proc/stat``), or None where there are none."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(v) for v in f.readline().split()[1:9]]
+    except (OSError, ValueError):  # pragma: no cover - not Linux
+        return None
+
+
+def steal_percent(before: list[int] | None, after: list[int] | None) -> float | None:
+    """Share of CPU time the hypervisor gave to other guests ("steal") between two
+    readings: on a shared virtual machine it slows the runs that meet it."""
+    if before is None or after is None:
+        return None
+    d = [b - a for a, b in zip(before, after, strict=True)]
+    return round(100.0 * d[7] / max(1, sum(d)), 1)
+
+
 def run(drop: Path, workers: int, root: Path, chunk_items: int) -> dict[str, object]:
     url = f"sqlite:///{root / f'bench-{workers}-{time.monotonic_ns()}.sqlite3'}"
     upgrade(url)
     settings = load_settings({"FIXVISE_DATABASE_URL": url}, chunk_items=chunk_items)
+    ticks = cpu_ticks()
     t0 = time.perf_counter()
     job = submit_drop(url, drop, settings=settings, wait=True, workers=workers)
     wall = time.perf_counter() - t0
+    steal = steal_percent(ticks, cpu_ticks())
     r = job_status(url, job)["report"]
     assert r is not None
     return {
         "workers": workers,
         "wall_s": round(wall, 2),
+        "steal_pct": steal,
         "planned": r["summary"]["planned"],
         "configurations": sum(p["configurations"] or 0 for p in r["parts"]),
         "plan_fixtures": len(r["families"][0]["plan"]["fixtures"]),
@@ -103,6 +127,7 @@ def main() -> int:
         row = dict(runs[w][0])
         row["wall_s"] = round(walls[len(walls) // 2], 2)
         row["runs_s"] = [r["wall_s"] for r in runs[w]]
+        row["steal_pct"] = [r["steal_pct"] for r in runs[w]]
         rows.append(row)
     base = rows[0]["wall_s"]
     for r in rows:
