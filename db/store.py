@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
+import numpy as np
 from sqlalchemy import Engine, delete, select, update
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
@@ -332,6 +333,52 @@ def prepare_metrics(metrics: Sequence[Metric]) -> PreparedMetrics:
             )
         )
     return PreparedMetrics(tuple(rows))
+
+
+def prepare_metric_arrays(
+    name: str,
+    configuration_ids: Sequence[int] | np.ndarray,
+    values: Sequence[float] | np.ndarray,
+    worst_wrench: np.ndarray | None = None,
+    contact_forces: np.ndarray | None = None,
+    params: dict[str, Any] | None = None,
+) -> PreparedMetrics:
+    """:func:`prepare_metrics` of one metric for many configurations given as arrays:
+    ``configuration_ids`` and ``values`` (N,), ``worst_wrench`` (N, 3) and
+    ``contact_forces`` (N, k) or None, one ``params`` for all (the same rows, without a
+    :class:`Metric` per configuration)."""
+    ids = np.asarray(configuration_ids, dtype=np.int64).reshape(-1)
+    vals = np.asarray(values, dtype=float).reshape(-1)
+    if len(vals) != len(ids):
+        raise ValueError(f"metric {name!r}: {len(ids)} configurations but {len(vals)} values")
+    nan = np.flatnonzero(np.isnan(vals))
+    if len(nan):
+        raise ValueError(f"metric {name!r} of configuration {ids[nan[0]]}: the value is NaN")
+    encoded: list[list[str] | None] = []
+    for arr, what in ((worst_wrench, "worst_wrench"), (contact_forces, "contact_forces")):
+        if arr is None:
+            encoded.append(None)
+            continue
+        a = np.asarray(arr, dtype=float).reshape(len(ids), -1)
+        bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+        if len(bad):
+            raise ValueError(
+                f"metric {name!r} of configuration {ids[bad[0]]}, {what}: not all finite "
+                f"({a[bad[0]].tolist()})"
+            )
+        # the JSON of a list of finite floats (json.dumps writes float.__repr__ too)
+        encoded.append(["[" + ",".join(map(repr, row)) + "]" for row in a.tolist()])
+    p = dict(params or {})
+    canon = json.dumps(p, sort_keys=True, separators=(",", ":"))
+    digest = content_hash(p)
+    n = len(ids)
+    wrench = encoded[0] if encoded[0] is not None else [None] * n
+    forces = encoded[1] if encoded[1] is not None else [None] * n
+    rows = tuple(
+        (cid, name, canon, digest, v, w, f)
+        for cid, v, w, f in zip(ids.tolist(), vals.tolist(), wrench, forces, strict=True)
+    )
+    return PreparedMetrics(rows)
 
 
 _METRIC_COLUMNS = "configuration_id, name, params, params_hash, value, worst_wrench, contact_forces"

@@ -66,9 +66,9 @@ from db.models import (
     PartRow,
     RunRow,
 )
-from db.queries import list_fixtures, raw_rows
+from db.queries import list_fixtures, raw_rows, stored_pegs
 from db.store import (
-    Metric,
+    PreparedMetrics,
     Store,
     _insert_ignore,
     add_family_members,
@@ -76,7 +76,7 @@ from db.store import (
     find_completed_run,
     finish_run,
     kit_of,
-    prepare_metrics,
+    prepare_metric_arrays,
     register_kit,
     register_part_revision,
     start_run,
@@ -90,6 +90,7 @@ from jobs.drop import Drop, Entry, load_part
 TERMINAL = ("done", "skipped", "rejected", "failed")
 METRIC = "com"
 if TYPE_CHECKING:  # ranking is imported where it is used (workers start light)
+    from ranking.contacts import ContactSet
     from ranking.family import PartConfigs
 
 STORED_METRICS = {"com": "F_com", "ball": "F_ball"}
@@ -587,8 +588,26 @@ def stored_result(s: Session, revision_id: int, kit_id: int) -> tuple[dict[str, 
     return result, [r[2] for r in rows]
 
 
+def stored_contacts(s: Session, revision_id: int, kit_id: int) -> tuple[ContactSet, list[int]]:
+    """The contacts of a revision's stored configurations with a kit, and their ids
+    (straight from the configuration and layout columns, no result dictionaries)."""
+    from ranking.contacts import contacts_from_pegs
+
+    rev = s.get(PartRevisionRow, revision_id)
+    if rev is None:
+        raise LookupError(f"part revision {revision_id} does not exist")
+    kit = kit_of(s, kit_id)
+    where = f"stored revision {revision_id}"
+    part = parse_part(dict(rev.geometry), where=where).in_units(kit.units)
+    sp = stored_pegs(s, revision_id, kit_id)
+    ids = [int(v) for v in sp.ids]
+    cs = contacts_from_pegs(
+        part, kit, sp.pose, sp.gap_x, sp.right, sp.col, sp.row, sp.radius, sp.edge, where, ids
+    )
+    return cs, ids
+
+
 def rank_part(ctx: Context, jp_id: int) -> Steps:
-    from ranking.contacts import contacts_from_result
     from ranking.metrics import compute_metrics
 
     with ctx.read() as s:
@@ -598,29 +617,23 @@ def rank_part(ctx: Context, jp_id: int) -> Steps:
         assert jp.revision_id is not None and jp.run_id is not None
         run = s.get(RunRow, jp.run_id)
         assert run is not None
-        result, ids = stored_result(s, jp.revision_id, run.kit_id)
-    metrics: list[Metric] = []
+        cs, ids = stored_contacts(s, jp.revision_id, run.kit_id)
+    prepared = PreparedMetrics(())
     best: float | None = None
     if ids:
-        cs, _ = contacts_from_result(result)
         res = compute_metrics(cs, tuple(STORED_METRICS), method="fast")
+        cid = np.asarray(ids, dtype=np.int64)
+        rows: tuple[Any, ...] = ()
         for name, wc in res.items():
-            for q, cid in enumerate(ids):
-                if wc.ok[q]:
-                    metrics.append(
-                        Metric(
-                            cid,
-                            STORED_METRICS[name],
-                            float(wc.value[q]),
-                            None,
-                            [float(v) for v in wc.wrench[q]],
-                            [float(v) for v in wc.forces[q]],
-                        )
-                    )
+            ok = np.asarray(wc.ok, dtype=bool)
+            # encoded here, not under the write lock
+            rows += prepare_metric_arrays(
+                STORED_METRICS[name], cid[ok], wc.value[ok], wc.wrench[ok], wc.forces[ok]
+            ).rows
+        prepared = PreparedMetrics(rows)
         com = res["com"]
-        vals = [float(v) for v, ok in zip(com.value, com.ok, strict=True) if ok]
-        best = min(vals) if vals else None
-    prepared = prepare_metrics(metrics)  # encoded here, not under the write lock
+        vals = np.asarray(com.value, dtype=float)[np.asarray(com.ok, dtype=bool)]
+        best = float(vals.min()) if len(vals) else None
     with ctx.write() as s:
         store_metrics(s, prepared)
         jp = _job_part(s, jp_id, lock=True)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from enumerator.kernels import cross2, unrotate
-from enumerator.model import InputError, Part, parse_kit, parse_part
+from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 from ranking.tolerance import CONTACT_REL, FC_REL, LAMBDA_MIN
 
 N_CONTACTS = 4
@@ -200,7 +200,10 @@ def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
         raise InputError("result: 'configurations' must be a list")
     n = len(configs)
     pose = np.zeros((n, 3))
-    centres = np.zeros((n, N_CONTACTS, 2))
+    gap_x = np.zeros(n)
+    right = np.zeros((n, N_CONTACTS), dtype=bool)
+    col = np.zeros((n, N_CONTACTS), dtype=np.int64)
+    row = np.zeros((n, N_CONTACTS), dtype=np.int64)
     radii = np.zeros((n, N_CONTACTS))
     edges = np.zeros((n, N_CONTACTS), dtype=np.intp)
     n_edges = part.n_edges
@@ -212,7 +215,7 @@ def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
             if name not in cfg:
                 raise InputError(f"{where}: missing {name!r}")
         pose[q] = [_num(cfg[name], f"{where}: {name}") for name in ("theta", "x", "y")]
-        gap_x = _num(cfg["gap_x"], f"{where}: gap_x")
+        gap_x[q] = _num(cfg["gap_x"], f"{where}: gap_x")
         pegs = cfg["pegs"]
         if not isinstance(pegs, Sequence) or len(pegs) != N_CONTACTS:
             raise InputError(f"{where}: 'pegs' must list exactly {N_CONTACTS} pegs")
@@ -223,17 +226,59 @@ def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
             jaw = peg.get("jaw")
             if jaw not in ("L", "R"):
                 raise InputError(f"{pw}: jaw must be 'L' or 'R', got {jaw!r}")
-            i = _int(peg.get("i"), f"{pw}: i")
-            j = _int(peg.get("j"), f"{pw}: j")
+            col[q, k] = _int(peg.get("i"), f"{pw}: i")
+            row[q, k] = _int(peg.get("j"), f"{pw}: j")
             r = _num(peg.get("radius"), f"{pw}: radius")
             if r <= 0:
                 raise InputError(f"{pw}: radius must be positive, got {r:g}")
             e = _int(peg.get("edge"), f"{pw}: edge")
             if not 0 <= e < n_edges:
                 raise InputError(f"{pw}: edge {e} does not exist (edges are 0..{n_edges - 1})")
-            centres[q, k] = ((gap_x if jaw == "R" else 0.0) + i * kit.lx, j * kit.ly)
+            right[q, k] = jaw == "R"
             radii[q, k] = r
             edges[q, k] = e
+    return contacts_from_pegs(part, kit, pose, gap_x, right, col, row, radii, edges), part
+
+
+def contacts_from_pegs(
+    part: Part,
+    kit: Kit,
+    pose: np.ndarray,
+    gap_x: np.ndarray,
+    right: np.ndarray,
+    col: np.ndarray,
+    row: np.ndarray,
+    radii: np.ndarray,
+    edges: np.ndarray,
+    where: str = "result",
+    ids: Sequence[int] | None = None,
+) -> ContactSet:
+    """Contacts of configurations given as arrays (a store's columns, say).
+
+    ``pose`` (N, 3) ``theta, x, y``; ``gap_x`` (N,); per peg (N, 4): ``right`` (on the
+    right jaw), lattice column ``col`` and row ``row``, ``radii`` and the touched
+    ``edges`` of ``part`` (in the kit's units). A peg's centre is
+    ``((gap_x if right else 0) + col * lx, row * ly)``. Raises :class:`InputError`
+    naming the configuration (``ids[q]``, or its index) and peg when an edge does not
+    exist or a peg does not touch its edge.
+    """
+    n = len(pose)
+
+    def name(q: int) -> str:
+        return f"configuration {q if ids is None else ids[q]}"
+
+    edges = np.asarray(edges, dtype=np.intp).reshape(n, N_CONTACTS)
+    bad_edge = (edges < 0) | (edges >= part.n_edges)
+    if bad_edge.any():
+        q, k = (int(v) for v in np.argwhere(bad_edge)[0])
+        raise InputError(
+            f"{where}: {name(q)}: peg {k}: edge {edges[q, k]} does not exist "
+            f"(edges are 0..{part.n_edges - 1})"
+        )
+    centres = np.empty((n, N_CONTACTS, 2))
+    centres[..., 0] = np.where(right, np.asarray(gap_x, dtype=float)[:, None], 0.0) + col * kit.lx
+    centres[..., 1] = row * kit.ly
+    radii = np.asarray(radii, dtype=float)
     a, b, nrm = part.edge_a[edges], part.edge_b[edges], part.edge_normal[edges]
     points, normals, offset, u = peg_contacts(pose[:, 0], pose[:, 1:], centres, radii, a, b, nrm)
     slack = CONTACT_REL * part.diameter
@@ -242,7 +287,7 @@ def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
     if bad.any():
         q, k = (int(v) for v in np.argwhere(bad)[0])
         raise InputError(
-            f"result: configuration {q}: peg {k} does not touch edge {edges[q, k]} "
+            f"{where}: {name(q)}: peg {k} does not touch edge {edges[q, k]} "
             f"(distance off by {offset[q, k]:.3g}, contact parameter {u[q, k]:.6g})"
         )
-    return ContactSet(points, normals, part.centroid.copy(), part.rho), part
+    return ContactSet(points, normals, part.centroid.copy(), part.rho)

@@ -8,6 +8,7 @@ import copy
 import math
 from typing import Any
 
+import numpy as np
 import pytest
 
 pytest.register_assert_rewrite("conftest_db")  # before it is imported here
@@ -40,6 +41,7 @@ from db.store import (
     finish_run,
     load_result,
     open_store,
+    prepare_metric_arrays,
     prepare_metrics,
     register_kit,
     register_part_revision,
@@ -266,6 +268,31 @@ def test_metrics(db_session: Session) -> None:
     again = Metric(cid, "F_task", 9.0, {"wrenches": [[1, 0, 0]], "mu": 0.2})
     assert store_metrics(db_session, [again]) == 0
     assert store_metrics(db_session, prepare_metrics([Metric(cid, "F_com", 1.0)])) == 1
+
+
+def test_metric_arrays_prepare_the_same_rows() -> None:
+    rng = np.random.default_rng(3)
+    ids, vals = [5, 9, 11], rng.random(3)
+    wrench, forces = rng.normal(size=(3, 3)), rng.random((3, 4))
+    one = prepare_metric_arrays("F_com", ids, vals, wrench, forces)
+    each = prepare_metrics(
+        [
+            Metric(c, "F_com", v, None, list(w), list(f))
+            for c, v, w, f in zip(ids, vals, wrench, forces, strict=True)
+        ]
+    )
+    assert one.rows == each.rows
+    bare = prepare_metric_arrays("F_task", ids, vals, params={"mu": 0.2})
+    assert (
+        bare.rows
+        == prepare_metrics(
+            [Metric(c, "F_task", v, {"mu": 0.2}) for c, v in zip(ids, vals, strict=True)]
+        ).rows
+    )
+    with pytest.raises(ValueError, match="metric 'F_com' of configuration 9, contact_forces"):
+        prepare_metric_arrays("F_com", ids, vals, wrench, forces * [[1], [np.inf], [1]])
+    with pytest.raises(ValueError, match="configuration 11: the value is NaN"):
+        prepare_metric_arrays("F_com", ids, [1.0, 2.0, math.nan])
 
 
 def test_metrics_bad_values_name_the_metric() -> None:

@@ -273,3 +273,28 @@ def test_family_members_read_straight_from_the_store_match_their_results(
         assert got == want
         assert got[0][1] != members[0][1] and got[0][2] is None
         assert all(run is not None for _n, _r, run in got[1:])
+
+
+def test_stored_contacts_equal_the_contacts_of_the_stored_result(tmp_path: Path) -> None:
+    """rank_part's contacts from the store's columns are those of the SPEC-8 result."""
+    import numpy as np
+
+    from jobs.pipeline import stored_contacts, stored_result
+    from ranking.contacts import contacts_from_result
+
+    url = f"sqlite:///{tmp_path / 'c.sqlite3'}"
+    upgrade(url)
+    submit_drop(url, write_demo_drop(tmp_path / "demo"), wait=True, workers=1)
+    with open_store(url) as store, store.session() as s:
+        pairs = s.execute(select(RunRow.part_revision_id, RunRow.kit_id)).all()
+        assert len(pairs) >= 3
+        for rev, kit_id in pairs:
+            fast, ids = stored_contacts(s, rev, kit_id)
+            result, slow_ids = stored_result(s, rev, kit_id)
+            slow, _ = contacts_from_result(result)
+            assert sorted(ids) == sorted(slow_ids) and ids == sorted(ids) and len(ids) > 0
+            at = np.argsort(slow_ids)
+            np.testing.assert_array_equal(fast.points, slow.points[at])
+            np.testing.assert_array_equal(fast.normals, slow.normals[at])
+            np.testing.assert_array_equal(fast.o, slow.o)
+            assert fast.rho == slow.rho

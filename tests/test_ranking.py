@@ -352,3 +352,32 @@ def test_wrench_matrix_shape_and_torque() -> None:
     g = wrench_matrix(p, m, np.zeros(2), 2.0)
     assert g.shape == (1, 3, 4)
     assert np.allclose(g[0, 2], [0.5, -0.5, -0.5, 0.5])
+
+
+def test_contacts_from_pegs_names_the_configuration_of_a_peg_off_its_edge() -> None:
+    from enumerator.model import InputError, parse_kit, parse_part
+    from ranking.contacts import contacts_from_pegs
+
+    part = parse_part(
+        {"name": "sq", "units": "mm", "outer": [[0, 0], [20, 0], [20, 20], [0, 20]]}, where="t"
+    )
+    kit = parse_kit({"units": "mm", "lx": 10.0, "ly": 10.0, "radii": [2.5]}, where="t")
+    # the square moved by (2.5, -5), unrotated: left pegs centred on x = 0 touch its edge
+    # 3 (x = 2.5 in the world), right pegs centred on x = gap_x = 25 its edge 1 (x = 22.5)
+    pose = np.array([[0.0, 2.5, -5.0]])
+    gap_x = np.array([25.0])
+    right = np.array([[False, False, True, True]])
+    col = np.array([[0, 0, 0, 0]])
+    row = np.array([[0, 1, 0, 1]])
+    radii = np.full((1, 4), 2.5)
+    edges = np.array([[3, 3, 1, 1]])
+    cs = contacts_from_pegs(part, kit, pose, gap_x, right, col, row, radii, edges)
+    np.testing.assert_allclose(cs.points[0, :, 0], [0.0, 0.0, 20.0, 20.0], atol=1e-12)
+    with pytest.raises(InputError, match="stored: configuration 42: peg 2 does not touch edge 1"):
+        contacts_from_pegs(
+            part, kit, pose, gap_x + 1.0, right, col, row, radii, edges, "stored", [42]
+        )
+    with pytest.raises(InputError, match="configuration 42: peg 0: edge 9 does not exist"):
+        contacts_from_pegs(
+            part, kit, pose, gap_x, right, col, row, radii, np.array([[9, 3, 1, 1]]), "s", [42]
+        )
