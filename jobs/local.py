@@ -20,7 +20,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Iterable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, as_completed, wait
 
 from db.store import open_store
 from jobs.pipeline import Context, Step, Steps, fail_step, resume_steps, run_step
@@ -46,14 +46,20 @@ def _ping() -> None:
     """A no-op task: its answer means a worker is up."""
 
 
-def _start_pool(pool: ProcessPoolExecutor) -> threading.Event:
-    """Start the pool's first worker in a thread; the event is set once it answered
-    (or the start failed: the next submit then raises)."""
+def _start_pool(pool: ProcessPoolExecutor, n: int) -> threading.Event:
+    """Start the pool's ``n`` workers in a thread; the event is set once one answered
+    (or the start failed: the next submit then raises).
+
+    The pool forks a worker on a submit that finds none idle: ``n`` pings at once
+    fork them all now, instead of the last ones only when the job's first steps
+    have fanned out (a twentieth of a second each, lost from the start of the job).
+    """
     up = threading.Event()
 
     def start() -> None:
         try:
-            pool.submit(_ping).result()
+            pings = [pool.submit(_ping) for _ in range(n)]
+            next(as_completed(pings)).result()
         except BaseException:  # a broken pool: the runner's own submit reports it
             pass
         finally:
@@ -112,7 +118,7 @@ def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> in
         with ProcessPoolExecutor(
             n, mp_context=_context(), initializer=_init_worker, initargs=(url,)
         ) as pool:
-            up = _start_pool(pool)
+            up = _start_pool(pool, n)
             # while the pool starts (a fork server that is already up forks a worker in a
             # few hundredths of a second: then nothing runs here), the light steps at the
             # front run here
