@@ -46,6 +46,7 @@ from db.models import (
 )
 from db.queries import FixtureCounts, fixture_counts, list_fixtures
 from db.settings import default_database_url, ensure_default_directory, is_default_url
+from db.writelock import write_gate
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 
 DEFAULT_CHUNK = 10_000
@@ -90,6 +91,7 @@ class Store:
     def __post_init__(self) -> None:
         self._reader = sessionmaker(self.engine, expire_on_commit=False)
         self._writer = sessionmaker(writer(self.engine), expire_on_commit=False)
+        self._gate = write_gate(self.url)
 
     def session(self) -> Session:
         """A session for reading (a new unit of work)."""
@@ -101,8 +103,13 @@ class Store:
 
     @contextlib.contextmanager
     def unit_of_work(self) -> Iterator[Session]:
-        """``with store.unit_of_work() as s:`` a write session, committed on success."""
-        with self.write_session() as s, s.begin():
+        """``with store.unit_of_work() as s:`` a write session, committed on success.
+
+        On an SQLite file the unit of work first holds the database's write gate
+        (:mod:`db.writelock`): writers wait for each other there, woken at once.
+        """
+        gate = self._gate.hold() if self._gate is not None else contextlib.nullcontext()
+        with gate, self.write_session() as s, s.begin():
             yield s
 
     def close(self) -> None:
