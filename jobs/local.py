@@ -29,6 +29,8 @@ _CTX: Context | None = None
 PRELOAD = ["jobs.warmup"]  # imports the pipeline and warms up the enumerator (numba)
 #: steps this process may run itself while the pool is starting (light, I/O and SQL)
 INLINE = frozenset({"start_job", "ingest_part"})
+#: steps this process runs itself at once, without waiting for the pool
+FIRST = frozenset({"start_job"})
 INLINE_AFTER = 0.1  # seconds to wait for the pool before running steps here
 
 
@@ -119,9 +121,14 @@ def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> in
             n, mp_context=_context(), initializer=_init_worker, initargs=(url,)
         ) as pool:
             up = _start_pool(pool, n)
+            # the job's start (a few SQL statements) runs here while the workers fork
+            while todo and todo[0].name in FIRST:
+                st = todo.popleft()
+                count += 1
+                todo.extend(_run_here(main, st))
             # while the pool starts (a fork server that is already up forks a worker in a
-            # few hundredths of a second: then nothing runs here), the light steps at the
-            # front run here
+            # few hundredths of a second: then nothing more runs here), the light steps at
+            # the front run here
             up.wait(INLINE_AFTER)
             while todo and todo[0].name in INLINE and not up.is_set():
                 st = todo.popleft()
