@@ -779,11 +779,13 @@ def members_configs(
             out[rid] = None  # no such revision, unranked, or one name with several parameters
             continue
         pname, geometry = revs[rid]
-        part = parse_part(geometry, where="stored part").in_units(kit.units)
+        if geometry.get("units") != kit.units:  # the tolerance is in the kit's units
+            geometry = parse_part(geometry, where="stored part").in_units(kit.units).to_dict()
+        # (a stored geometry is a cleaned part's: parsing it again gives its own vertices)
         out[rid] = configs_from_arrays(
             pname,
             kit,
-            part.to_dict(),
+            geometry,
             keys[a:b],
             theta[a:b],
             x[a:b],
