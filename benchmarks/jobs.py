@@ -43,6 +43,8 @@ from jobs.local import start_fork_server  # noqa: E402
 from jobs.settings import load_settings  # noqa: E402
 from jobs.submit import job_status, submit_drop  # noqa: E402
 
+STEAL_WARN = 5.0  # percent of stolen CPU time above which a figure is flagged
+
 
 def cpu_ticks() -> list[int] | None:
     """The machine's CPU time counters (``/proc/stat``), or None where there are none."""
@@ -143,6 +145,14 @@ def main() -> int:
     print(f"median of {max(1, args.repeat)} runs per worker count")
     for r in rows:
         print(json.dumps(r))
+    for r in rows:
+        stolen = [v for v in r["steal_pct"] if v is not None]  # type: ignore[attr-defined]
+        if stolen and sorted(stolen)[len(stolen) // 2] > STEAL_WARN:
+            print(
+                f"warning: the hypervisor took {sorted(stolen)[len(stolen) // 2]}% of the CPU "
+                f"(median) from the {r['workers']}-worker runs: their times are the host's, "
+                "not only the code's; run again when the machine is quiet"
+            )
     return 0
 
 
