@@ -30,6 +30,9 @@ hold nothing are dropped): every placement of the run holds the same parts with 
 poses and metrics, only ``sigma`` differs. ``Fixture.m`` is the *smallest* placement of
 its run (the widest jaw separation); ``m_max`` the largest. No placement outside the runs
 holds any part, so this is exact on bounded and unbounded plates alike.
+:func:`fixture_table` computes the same runs for every key of a family at once, as flat
+arrays (a family's table; :class:`Fixture` objects are built only for what is returned),
+and is tested equal to :func:`key_fixtures`, which stays as its plain statement.
 
 Plan. :func:`solve_cover` is the exact set cover: fewest fixtures (MILP with HiGHS,
 ``scipy.optimize.milp``), then, among plans with that count, the smallest worst part
@@ -712,7 +715,8 @@ def solve_cover(
 
     ``held`` (F, P) bool: row ``f`` covers column ``p``; ``rank`` (F, P) quality of that
     pair, lower is better (only where held). Every column must be covered by some row.
-    Stage 1 minimises the count; stage 2 fixes the count and minimises the largest rank
+    Stage 1 minimises the count (no MILP when the greedy cover is one row: nothing is
+    fewer); stage 2 fixes the count and minimises the largest rank
     each column gets from its best chosen row (bottleneck MILP with assignment
     variables). ``time_limit`` (seconds) is shared by both; ``time_limit <= 0`` skips
     the MILPs (greedy only). Without a proof the result is the better of the MILP's
