@@ -11,7 +11,11 @@ worker counts take turns N times (1, 2, 1, 2, ...) so that a passing disturbance
 both; the speed-up is that of the median wall times, and every run is printed.
 
 Each run also reports the CPU time stolen by the hypervisor while it ran (``steal_pct``,
-from ``/proc/stat``; on a shared virtual machine a run that meets steal is slowed by it).
+from ``/proc/stat``; on a shared virtual machine a run that meets steal is slowed by it),
+and after each round the machine's own 2-core ceiling is measured: pure CPU work as long
+as the 1-worker run, twice in one process against once in each of two processes at once
+(no job can beat it; on a shared virtual machine it is often well below 2). The job's
+speed-up is printed as a share of that ceiling too.
 
 The local runner forks its workers from a fork server that starts once per process
 (imports, numba warm-up: about a second). By default it is started first, timed and
@@ -100,6 +104,38 @@ def run_cold(drop: Path, workers: int, root: Path, chunk_items: int) -> dict[str
     return row
 
 
+def _spin(n: int) -> int:
+    """Pure interpreter work (no memory traffic, no I/O): n loop turns."""
+    s = 0
+    for i in range(n):
+        s += i * i
+    return s
+
+
+def machine_ceiling(seconds: float) -> float:
+    """The machine's own 2-core speed-up right now, for work of about ``seconds``:
+    the same pure CPU work done twice in a row in this process, then once in each of
+    two processes at the same time. A perfectly parallel job cannot beat it; on a
+    shared virtual machine it is often well below 2, and changes from minute to
+    minute."""
+    turns = 200_000
+    t0 = time.perf_counter()
+    _spin(turns)
+    n = max(turns, int(seconds / 2 / ((time.perf_counter() - t0) / turns)))
+    t0 = time.perf_counter()
+    _spin(n)
+    _spin(n)
+    serial = time.perf_counter() - t0
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    procs = [ctx.Process(target=_spin, args=(n,)) for _ in range(2)]
+    t0 = time.perf_counter()
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    return round(serial / (time.perf_counter() - t0), 2)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", type=int, default=24)
@@ -120,9 +156,12 @@ def main() -> int:
         server = None if args.cold else start_fork_server()
         one = run_cold if args.cold else run
         runs: dict[int, list[dict[str, object]]] = {w: [] for w in args.workers}
+        ceilings: list[float] = []
         for _ in range(max(1, args.repeat)):
             for w in args.workers:
                 runs[w].append(one(drop, w, root, args.chunk_items))
+            # the machine's ceiling for work as long as one worker's run, right after it
+            ceilings.append(machine_ceiling(float(runs[args.workers[0]][-1]["wall_s"])))  # type: ignore[arg-type]
     rows = []
     for w in args.workers:
         walls = sorted(float(r["wall_s"]) for r in runs[w])  # type: ignore[arg-type]
@@ -145,6 +184,15 @@ def main() -> int:
     print(f"median of {max(1, args.repeat)} runs per worker count")
     for r in rows:
         print(json.dumps(r))
+    ceiling = sorted(ceilings)[len(ceilings) // 2]
+    print(
+        f"machine ceiling (pure CPU work as long as a 1-worker run, on 2 processes): "
+        f"median {ceiling} of {ceilings}; "
+        + ", ".join(
+            f"{r['workers']} workers: {float(r['speedup']) / ceiling:.0%} of it"  # type: ignore[arg-type]
+            for r in rows[1:]
+        )
+    )
     for r in rows:
         stolen = [v for v in r["steal_pct"] if v is not None]  # type: ignore[attr-defined]
         if stolen and sorted(stolen)[len(stolen) // 2] > STEAL_WARN:
