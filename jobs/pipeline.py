@@ -19,8 +19,10 @@ step run twice, or a step whose follow-ups were lost, re-emits what is still due
   chunk's validation (``prepare_chunk``), then its ingest and a row in
   ``job_chunks``, in one transaction. Completion is
   counted in SQL (under a row lock of the job part), not with a chord: the chunk
-  that makes the count whole emits ``finalize_part``.
-- ``finalize_part(part)``: the run is completed with the stored counts.
+  that makes the count whole completes the run in the same transaction (what
+  ``finalize_part`` does) and emits ``rank_part``.
+- ``finalize_part(part)``: the run is completed with the stored counts (for a part
+  with no chunks, and when a job resumes with every chunk stored).
 - ``rank_part(part)``: ``F_com`` and ``F_ball`` (the fast path) of every stored
   configuration, stored as metrics.
 - ``plan_family(job, family)``: once every part of the family in this job is
@@ -531,8 +533,26 @@ def enumerate_chunk(ctx: Context, jp_id: int, index: int) -> Steps:
             select(func.count()).select_from(JobChunkRow).where(JobChunkRow.job_part_id == jp_id)
         )
         if jp.status == "enumerating" and n_done == jp.n_chunks:
-            return [Step("finalize_part", (jp_id,))]
+            return _finalize(s, jp)  # the last chunk completes the run, in its transaction
         return []
+
+
+def _finalize(s: Session, jp: JobPartRow) -> Steps:
+    """Complete the run of a job part whose chunks are all stored (under its row lock)."""
+    assert jp.run_id is not None
+    info = finish_run(s, jp.run_id)
+    counts = info.counts
+    if info.status != "completed":
+        _set_part(s, jp, status="failed", reason=f"run {info.id} failed: {info.error}")
+        return settle(s, jp.job_id)
+    _set_part(
+        s,
+        jp,
+        status="ranking",
+        n_fixtures=None if counts is None else counts.fixtures,
+        n_configurations=None if counts is None else counts.configurations,
+    )
+    return [Step("rank_part", (jp.id,))]
 
 
 def finalize_part(ctx: Context, jp_id: int) -> Steps:
@@ -543,19 +563,7 @@ def finalize_part(ctx: Context, jp_id: int) -> Steps:
         assert jp.run_id is not None and jp.n_chunks is not None
         if len(_chunks_done(s, jp_id)) < jp.n_chunks:
             return part_resume_steps(s, jp)
-        info = finish_run(s, jp.run_id)
-        counts = info.counts
-        if info.status != "completed":
-            _set_part(s, jp, status="failed", reason=f"run {info.id} failed: {info.error}")
-            return settle(s, jp.job_id)
-        _set_part(
-            s,
-            jp,
-            status="ranking",
-            n_fixtures=None if counts is None else counts.fixtures,
-            n_configurations=None if counts is None else counts.configurations,
-        )
-        return [Step("rank_part", (jp_id,))]
+        return _finalize(s, jp)
 
 
 def stored_result(s: Session, revision_id: int, kit_id: int) -> tuple[dict[str, Any], list[int]]:
