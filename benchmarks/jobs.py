@@ -13,9 +13,11 @@ both; the speed-up is that of the median wall times, and every run is printed.
 Each run also reports the CPU time stolen by the hypervisor while it ran (``steal_pct``,
 from ``/proc/stat``; on a shared virtual machine a run that meets steal is slowed by it),
 and after each round the machine's own 2-core ceiling is measured: pure CPU work as long
-as the 1-worker run, twice in one process against once in each of two processes at once
-(no job can beat it; on a shared virtual machine it is often well below 2). The job's
-speed-up is printed as a share of that ceiling too.
+as the 1-worker run (at most ten seconds), twice in one process against once in each of
+two processes at once (no job can beat it; on a shared virtual machine it is often well
+below 2). The job's speed-up is printed as a share of that ceiling too. The larger
+family of the same parts: ``--kit examples/kits/metric-8-bounded.json`` (8 mm lattice,
+bounded plates; about 290,000 configurations instead of 5,000).
 
 The local runner forks its workers from a fork server that starts once per process
 (imports, numba warm-up: about a second). By default it is started first, timed and
@@ -48,6 +50,7 @@ from jobs.settings import load_settings  # noqa: E402
 from jobs.submit import job_status, submit_drop  # noqa: E402
 
 STEAL_WARN = 5.0  # percent of stolen CPU time above which a figure is flagged
+CEILING_MAX_S = 10.0  # seconds of work, at most, for the machine's ceiling
 
 
 def cpu_ticks() -> list[int] | None:
@@ -117,7 +120,9 @@ def machine_ceiling(seconds: float) -> float:
     the same pure CPU work done twice in a row in this process, then once in each of
     two processes at the same time. A perfectly parallel job cannot beat it; on a
     shared virtual machine it is often well below 2, and changes from minute to
-    minute."""
+    minute. At most ten seconds of work: longer, it would itself drain what the host
+    lends (after a minute on both cores it was seen to fall to 1.1)."""
+    seconds = min(seconds, CEILING_MAX_S)
     turns = 200_000
     t0 = time.perf_counter()
     _spin(turns)
@@ -186,7 +191,8 @@ def main() -> int:
         print(json.dumps(r))
     ceiling = sorted(ceilings)[len(ceilings) // 2]
     print(
-        f"machine ceiling (pure CPU work as long as a 1-worker run, on 2 processes): "
+        f"machine ceiling (pure CPU work as long as a 1-worker run, at most "
+        f"{CEILING_MAX_S:g} s, on 2 processes): "
         f"median {ceiling} of {ceilings}; "
         + ", ".join(
             f"{r['workers']} workers: {float(r['speedup']) / ceiling:.0%} of it"  # type: ignore[arg-type]
