@@ -370,19 +370,8 @@ def stored_pegs(session: Session, revision_id: int, kit_id: int) -> StoredPegs:
     peg_cols = [getattr(LayoutRow, f"p{k}_{c}") for k in range(1, 5) for c in "ijr"]
     rows = raw_rows(
         session,
-        select(
-            ConfigurationRow.id,
-            ConfigurationRow.theta,
-            ConfigurationRow.x,
-            ConfigurationRow.y,
-            ConfigurationRow.gap_x,
-            ConfigurationRow.e1,
-            ConfigurationRow.e2,
-            ConfigurationRow.e3,
-            ConfigurationRow.e4,
-            LayoutRow.type,
-            *peg_cols,
-        )
+        # id, then theta, x, y, gap_x and the edges e1..e4 of _CONFIG_COLUMNS
+        select(_CONFIG_COLUMNS[0], *_CONFIG_COLUMNS[3:11], LayoutRow.type, *peg_cols)
         .join(LayoutRow, LayoutRow.id == ConfigurationRow.layout_id)
         .where(ConfigurationRow.part_revision_id == revision_id, ConfigurationRow.kit_id == kit_id)
         .order_by(ConfigurationRow.id),

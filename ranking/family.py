@@ -410,6 +410,21 @@ class Fixture:
         }
 
 
+def _held(pc: PartConfigs, q: int, m: int, kit: Kit) -> Held:
+    """How placement ``m`` holds part ``pc`` with its configuration ``q``."""
+    return Held(
+        part=pc.name,
+        config=q,
+        theta=float(pc.theta[q]),
+        x=float(pc.x[q]),
+        y=float(pc.y[q]),
+        gap_x=float(pc.gap_x[q]),
+        gap=float(pc.gap[q]),
+        sigma=float(pc.gap[q] - m * kit.lx),
+        metric=float(pc.metric[q]),
+    )
+
+
 def placement_range(gap: float, eps: float, kit: Kit, big_m: int | None) -> tuple[int, int]:
     """Placements ``lo..hi`` (maybe empty, ``lo > hi``) with sigma = gap - m*lx in range."""
     hi = math.floor((gap - kit.sigma_min + eps) / kit.lx)
@@ -462,22 +477,7 @@ def key_fixtures(
             runs.append((start, stop - 1, choice))
     out = []
     for m, m_max, choice in runs:
-        held = []
-        for pi, q in choice:
-            pc = parts[pi]
-            held.append(
-                Held(
-                    part=pc.name,
-                    config=q,
-                    theta=float(pc.theta[q]),
-                    x=float(pc.x[q]),
-                    y=float(pc.y[q]),
-                    gap_x=float(pc.gap_x[q]),
-                    gap=float(pc.gap[q]),
-                    sigma=float(pc.gap[q] - m * kit.lx),
-                    metric=float(pc.metric[q]),
-                )
-            )
+        held = [_held(parts[pi], q, m, kit) for pi, q in choice]
         out.append(Fixture(key, m, m_max, tuple(held)))
     return out
 
@@ -513,22 +513,10 @@ class FixtureTable:
     def fixture(self, f: int, parts: Sequence[PartConfigs], kit: Kit) -> Fixture:
         """Fixture ``f`` as a :class:`Fixture` (``parts``: the family's members)."""
         m = int(self.m[f])
-        held = []
-        for k in range(int(self.offsets[f]), int(self.offsets[f + 1])):
-            pc, q = parts[int(self.part[k])], int(self.config[k])
-            held.append(
-                Held(
-                    part=pc.name,
-                    config=q,
-                    theta=float(pc.theta[q]),
-                    x=float(pc.x[q]),
-                    y=float(pc.y[q]),
-                    gap_x=float(pc.gap_x[q]),
-                    gap=float(pc.gap[q]),
-                    sigma=float(pc.gap[q] - m * kit.lx),
-                    metric=float(pc.metric[q]),
-                )
-            )
+        held = [
+            _held(parts[int(self.part[k])], int(self.config[k]), m, kit)
+            for k in range(int(self.offsets[f]), int(self.offsets[f + 1]))
+        ]
         return Fixture(self.keys[int(self.key[f])], m, int(self.m_max[f]), tuple(held))
 
 
