@@ -301,9 +301,6 @@ class PreparedMetrics:
 
     rows: tuple[tuple[int, str, str, str, float, str | None, str | None], ...]
 
-    def __len__(self) -> int:
-        return len(self.rows)
-
 
 def _json_or_none(values: Sequence[float] | None, what: str) -> str | None:
     if values is None:
@@ -412,7 +409,7 @@ def store_metrics(session: Session, metrics: Sequence[Metric] | PreparedMetrics)
         "ON CONFLICT (configuration_id, name, params_hash) DO NOTHING"
     )
     n = 0
-    rows = list(prepared.rows)
+    rows = list(prepared.rows)  # a list: exec_driver_sql reads a tuple as one row
     for k in range(0, len(rows), METRIC_BATCH):
         n += max(0, conn.exec_driver_sql(sql, rows[k : k + METRIC_BATCH]).rowcount)
     return n

@@ -608,9 +608,7 @@ def fixture_table(parts: Sequence[PartConfigs], kit: Kit) -> FixtureTable:
     np.cumsum(gn[run0], out=f_off[1:])
     idx, _ = _ragged_take(np.r_[g0, len(iv)].astype(np.int64), run0)
     h_part, h_q = c_part[idx], c_q[idx]
-    h_met = np.concatenate([np.asarray(pc.metric, dtype=float) for pc in parts])[
-        np.r_[0, np.cumsum(n)[:-1]][h_part] + h_q
-    ]
+    h_met = _metrics_of(parts, h_part, h_q)
     worst = np.maximum.reduceat(h_met, f_off[:-1])
     # quality order: most parts, best worst case, key, m
     qo = np.lexsort((f_m, f_key, worst, -np.diff(f_off)))
@@ -1086,7 +1084,7 @@ class Family:
         c_of = part_col[t.part[idx]]
         ok = c_of >= 0
         held[r_of[ok], c_of[ok]] = True
-        values[r_of[ok], c_of[ok]] = _held_metrics(t, self.parts)[idx][ok]
+        values[r_of[ok], c_of[ok]] = _metrics_of(self.parts, t.part, t.config)[idx][ok]
         rank = _dense_rank(values, held)
         cover = solve_cover(held, rank, time_limit)
         chosen = sorted(
@@ -1135,18 +1133,18 @@ class Family:
         return pd.DataFrame(self.unfixturable(), columns=["part", "reason"])
 
 
-def _held_metrics(t: FixtureTable, parts: Sequence[PartConfigs]) -> np.ndarray:
-    """(H,) the metric of each held (part, configuration) of the table."""
+def _metrics_of(parts: Sequence[PartConfigs], part: np.ndarray, config: np.ndarray) -> np.ndarray:
+    """(H,) the metric of each (part index, configuration index) pair."""
     start = np.zeros(len(parts), dtype=np.int64)
     np.cumsum([len(pc) for pc in parts[:-1]], out=start[1:])
     metric = np.concatenate([np.asarray(pc.metric, dtype=float) for pc in parts] or [np.zeros(0)])
-    return metric[start[t.part] + t.config]
+    return metric[start[part] + config]
 
 
 def _distinct_rows(t: FixtureTable, parts: Sequence[PartConfigs]) -> np.ndarray:
     """Rows of the table, one per distinct (held parts, their metrics): the first of
     each in quality order (the set cover needs no more)."""
-    metric = _held_metrics(t, parts)
+    metric = _metrics_of(parts, t.part, t.config)
     seen: set[bytes] = set()
     out = []
     for f in range(len(t)):
