@@ -47,6 +47,7 @@ from db.store import (
     register_kit,
     register_part_revision,
 )
+from enumerator.budget import WorkEstimate, check_work, estimate_part, kit_floor
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 from ranking.family import Family, family_from_results
 from ranking.metrics import rank_result
@@ -226,6 +227,10 @@ def _kit_from(s: Session, spec: int | dict[str, Any] | None, register: bool) -> 
     if register:
         register_kit(s, kit)
     return kit
+
+
+def _check_work(est: WorkEstimate, kit: Kit, settings: ApiSettings, where: str) -> None:
+    check_work(est, kit, settings.max_work, where, option=None)
 
 
 def _jobs() -> Any:
@@ -551,8 +556,11 @@ def _write_routes(r: APIRouter) -> None:
         }
 
     @r.post("/kits", status_code=201, summary="store a kit (JSON, SPEC 8); validated")
-    def submit_kit(s: WriteSession, body: Annotated[Any, Body()]) -> dict[str, Any]:
+    def submit_kit(
+        s: WriteSession, settings: Settings, body: Annotated[Any, Body()]
+    ) -> dict[str, Any]:
         kit = parse_kit(body, where="kit")
+        _check_work(kit_floor(kit), kit, settings, "kit")
         existed = find_kit(s, kit) is not None
         kit_id = register_kit(s, kit)
         return {"id": kit_id, "created": not existed, "kit": kit.to_dict()}
@@ -570,6 +578,7 @@ def _write_routes(r: APIRouter) -> None:
             part = parse_part(body.part, where="part")
         kit = _kit_from(s, body.kit, register=False)
         assert kit is not None
+        _check_work(estimate_part(part, kit), kit, settings, f"part {part.name!r}")
         job_id = jobs.submit_part(settings.database_url, part, kit, backend=settings.jobs_backend)
         return _job_response(str(job_id), request, part=part.name)
 
@@ -589,6 +598,8 @@ def _write_routes(r: APIRouter) -> None:
             row = s.get(PartRevisionRow, data.revision_of(s, name))
             assert row is not None
             parts.append(parse_part(dict(row.geometry), where=f"stored part {name!r}"))
+        for p in parts:  # every part is checked before any job is submitted
+            _check_work(estimate_part(p, kit), kit, settings, f"part {p.name!r}")
         ids = [
             str(
                 jobs.submit_part(
@@ -619,6 +630,8 @@ def _write_routes(r: APIRouter) -> None:
         if not folder.is_dir():
             raise HTTPException(422, f"drop_dir {body.drop_dir!r} is not a folder")
         kit = _kit_from(s, body.kit, register=False)
+        if kit is not None:
+            _check_work(kit_floor(kit), kit, settings, "kit")
         job_id = jobs.submit_drop(
             settings.database_url, str(folder), kit=kit, backend=settings.jobs_backend
         )

@@ -12,6 +12,8 @@
 - ``FIXVISE_JOBS_BACKEND``: ``local`` (default) or ``celery``, for triggered planning.
 - ``FIXVISE_DROP_ROOT``: the directory under which drop folders may be planned
   (unset: drop planning over HTTP is refused).
+- ``FIXVISE_MAX_WORK``: kits and parts whose estimated enumeration work is above
+  this are refused with 422 (:mod:`enumerator.budget`).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from db.settings import database_url
+from enumerator.budget import DEFAULT_MAX_WORK, max_work_from_env
 
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
 TRUE = {"1", "true", "yes", "on"}
@@ -86,6 +89,7 @@ class ApiSettings:
     drop_root: Path | None = None
     max_page: int = 200
     migrate_schema: bool | None = None  # None: the store's default (only the embedded one)
+    max_work: float = DEFAULT_MAX_WORK
 
     @classmethod
     def from_env(
@@ -113,4 +117,5 @@ class ApiSettings:
             ),
             jobs_backend=backend,
             drop_root=Path(drop).resolve() if drop else None,
+            max_work=max_work_from_env(env),
         )

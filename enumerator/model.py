@@ -22,6 +22,10 @@ from enumerator.tolerance import COLLINEAR, LENGTH_REL, Tolerance
 UNITS = ("mm", "in")
 MM_PER_UNIT = {"mm": 1.0, "in": 25.4}
 RADIUS_QUANTUM = 1e-6  # radii carry at most 6 decimals (SPEC 3)
+# Kit sizes beyond any workshop's, refused before any work grows with them: the
+# enumeration grows as radii^4, plate pictures and placements as nx and ny.
+MAX_RADII = 64
+MAX_PLATE_HOLES = 1000  # per side (nx, ny)
 
 
 class InputError(ValueError):
@@ -101,6 +105,10 @@ def parse_kit(data: Any, where: str = "kit") -> Kit:
     radii_in = data.get("radii")
     if not isinstance(radii_in, list) or not radii_in:
         raise InputError(f"{where}: radii must be a non-empty list of positive numbers")
+    if len(radii_in) > MAX_RADII:
+        raise InputError(
+            f"{where}: radii has {len(radii_in)} entries; a kit has at most {MAX_RADII} peg radii"
+        )
     radii: list[float] = []
     for k, r in enumerate(radii_in):
         v = _number(r, f"{where}: radii[{k}]")
@@ -116,6 +124,12 @@ def parse_kit(data: Any, where: str = "kit") -> Kit:
     if nx is not None:
         nx = _count(nx, f"{where}: nx")
         ny = _count(ny, f"{where}: ny")
+        for name, v in (("nx", nx), ("ny", ny)):
+            if v > MAX_PLATE_HOLES:
+                raise InputError(
+                    f"{where}: {name} = {v} holes; a plate has at most {MAX_PLATE_HOLES} "
+                    "holes per side (omit nx and ny for unbounded plates)"
+                )
     lx = spacing["lx"]
     smin_in = data.get("sigma_min")
     sigma_min = lx if smin_in is None else _number(smin_in, f"{where}: sigma_min")

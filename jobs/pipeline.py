@@ -84,6 +84,7 @@ from db.store import (
     start_run,
     store_metrics,
 )
+from enumerator.budget import DEFAULT_MAX_WORK, check_work, estimate_part
 from enumerator.fast import WorkItem, enumerate_chunks, run_chunk
 from enumerator.model import InputError, Kit, Part, parse_part
 from enumerator.result import configuration_dicts
@@ -143,7 +144,11 @@ class Context:
 
 
 def job_options(
-    profile_layer: str, chord_tol_mm: float, chunk_items: int, family_time_limit: float
+    profile_layer: str,
+    chord_tol_mm: float,
+    chunk_items: int,
+    family_time_limit: float,
+    max_work: float = DEFAULT_MAX_WORK,
 ) -> dict[str, Any]:
     return {
         "profile_layer": profile_layer,
@@ -151,6 +156,7 @@ def job_options(
         "chunk_items": chunk_items,
         "family_time_limit": family_time_limit,
         "metric": METRIC,
+        "max_work": max_work,
     }
 
 
@@ -439,6 +445,8 @@ def ingest_part(ctx: Context, jp_id: int) -> Steps:
     items: list[WorkItem] = []
     try:
         part = _load_job_part(jp, options)
+        limit = float(options.get("max_work", DEFAULT_MAX_WORK))
+        check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
         items = enumerate_chunks(part.in_units(kit.units), kit)
         error = None
     except InputError as exc:

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 from db.settings import database_url
+from enumerator.budget import DEFAULT_MAX_WORK, ENV_MAX_WORK, parse_max_work
 from enumerator.model import InputError
 
 DEFAULT_BROKER = "redis://127.0.0.1:6379/0"
@@ -37,6 +38,7 @@ class Settings:
     scan_schedule: str = "0 2 * * *"  # crontab (min hour dom month dow) or seconds
     worker_concurrency: int = 0  # Celery worker processes (0: the number of CPUs)
     family_time_limit: float = 20.0  # seconds for the changeover-plan MILP
+    max_work: float = DEFAULT_MAX_WORK  # parts estimated above this are rejected (budget)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -63,6 +65,7 @@ ENV: dict[str, str] = {
     "FIXVISE_SCAN_SCHEDULE": "scan_schedule",
     "FIXVISE_WORKER_CONCURRENCY": "worker_concurrency",
     "FIXVISE_FAMILY_TIME_LIMIT": "family_time_limit",
+    ENV_MAX_WORK: "max_work",
 }
 
 
@@ -70,6 +73,8 @@ def _parse(name: str, field: str, raw: str) -> Any:
     kind = type(getattr(Settings("x"), field))
     if field in ("kit", "inbox"):
         return raw or None
+    if field == "max_work":
+        return parse_max_work(raw, name)
     if kind is int:
         try:
             v = int(raw)

@@ -21,6 +21,7 @@ from sqlalchemy import func, select
 
 from db.models import JobChunkRow, JobPartRow, JobRow
 from db.store import Store, open_store
+from enumerator.budget import check_work, estimate_part, kit_floor
 from enumerator.model import InputError, Kit, Part, parse_kit
 from jobs.drop import load_drop
 from jobs.pipeline import Context, Step, create_drop_job, create_part_job, job_options
@@ -47,7 +48,9 @@ def _settings(db_url: str | None, settings: Settings | None) -> Settings:
 
 
 def _options(s: Settings) -> dict[str, Any]:
-    return job_options(s.profile_layer, s.chord_tol_mm, s.chunk_items, s.family_time_limit)
+    return job_options(
+        s.profile_layer, s.chord_tol_mm, s.chunk_items, s.family_time_limit, s.max_work
+    )
 
 
 def _check_backend(backend: str) -> None:
@@ -94,6 +97,8 @@ def submit_drop(
     _check_backend(backend)
     s = _settings(db_url, settings)
     drop = load_drop(drop_dir, _kit_arg(kit), s.kit)
+    # a kit that no part could be planned with refuses the whole drop
+    check_work(kit_floor(drop.kit), drop.kit, s.max_work, f"kit ({drop.kit_source})")
     with _store(s.database_url).unit_of_work() as sess:
         job_id = create_drop_job(sess, drop, _options(s), backend)
     _start(s, job_id, backend, wait, workers)
@@ -114,6 +119,7 @@ def submit_part(
     """Submit one validated part with a kit; the job id."""
     _check_backend(backend)
     s = _settings(db_url, settings)
+    check_work(estimate_part(part, kit), kit, s.max_work, f"part {part.name!r}")
     with _store(s.database_url).unit_of_work() as sess:
         job_id = create_part_job(sess, part, kit, _options(s), backend, family)
     _start(s, job_id, backend, wait, workers)

@@ -4,12 +4,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
 from db.settings import database_url
 from db.store import STORE_ERRORS, find_completed_run, open_store, store_result
+from enumerator.budget import (
+    DEFAULT_MAX_WORK,
+    ENV_MAX_WORK,
+    check_work,
+    estimate_part,
+    max_work_from_env,
+    parse_max_work,
+)
 from enumerator.fast import run_items, work_items
 from enumerator.model import InputError, Kit, Part
 from enumerator.reference import make_slots, reference_work, run_reference_item
@@ -52,12 +61,41 @@ def register(sub: argparse._SubParsersAction) -> None:
         "embedded SQLite default); a part already planned with this kit is not enumerated again",
     )
     p.add_argument("--out", metavar="RESULT.json", help="write the result here, not to stdout")
+    add_max_work(p)
     p.set_defaults(func=run)
 
 
-def enumerate_part(part: Part, kit: Kit, method: str = "fast", show: bool = False) -> dict:
-    """Plan ``part`` (in any units) with ``kit``; returns the result dictionary."""
+def add_max_work(p: argparse.ArgumentParser) -> None:
+    """The ``--max-work`` option of every command that enumerates."""
+    p.add_argument(
+        "--max-work",
+        metavar="N",
+        help="refuse a part whose estimated enumeration work (an upper count of candidate "
+        f"peg quartets) is above N (default: ${ENV_MAX_WORK} or {DEFAULT_MAX_WORK:g})",
+    )
+
+
+def max_work(args: argparse.Namespace) -> float:
+    """The work limit of this command: ``--max-work``, else the environment's."""
+    raw = getattr(args, "max_work", None)
+    if raw is not None:
+        return parse_max_work(raw, "--max-work")
+    return max_work_from_env(os.environ)
+
+
+def enumerate_part(
+    part: Part,
+    kit: Kit,
+    method: str = "fast",
+    show: bool = False,
+    limit: float = DEFAULT_MAX_WORK,
+) -> dict:
+    """Plan ``part`` (in any units) with ``kit``; returns the result dictionary.
+
+    A part whose estimated work is above ``limit`` is refused before any work.
+    """
     part = part.in_units(kit.units)
+    check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
     if method == "fast":
         slots = make_slots(part, kit)
         fitems = work_items(part, kit, slots)
@@ -80,6 +118,8 @@ def check_out_path(path: str) -> None:
 def run(args: argparse.Namespace) -> int:
     part = load_part(args.part)
     kit = load_kit(args.kit)
+    limit = max_work(args)
+    check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
     if args.out:
         check_out_path(args.out)
     store = None
@@ -97,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
             )
             return 0
     t0 = time.perf_counter()
-    result = enumerate_part(part, kit, args.method, show=True)
+    result = enumerate_part(part, kit, args.method, show=True, limit=limit)
     seconds = time.perf_counter() - t0
     if store is not None:
         with store:

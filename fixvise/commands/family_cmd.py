@@ -30,9 +30,10 @@ from sqlalchemy.exc import OperationalError
 from db.models import FamilyRow
 from db.settings import database_url
 from db.store import STORE_ERRORS, StoreError, kit_of, load_result, open_store
+from enumerator.budget import check_work, estimate_part
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 from fixvise.commands.db_cmd import _resolve_kit
-from fixvise.commands.enumerate_cmd import enumerate_part
+from fixvise.commands.enumerate_cmd import enumerate_part, max_work
 from fixvise.io import load_json, load_kit
 from ranking.family import DEFAULT_TIME_LIMIT, Family, Fixture, Plan, family_from_results
 from ranking.metrics import METRICS
@@ -244,11 +245,15 @@ def build_family(args: argparse.Namespace) -> Family:
     task = _options(args)
     inputs = load_inputs(args.parts, kit)
     results = []
+    limit = max_work(args)
+    for item in inputs:  # every part's work is checked before any is enumerated
+        if isinstance(item, Part):
+            check_work(estimate_part(item, kit), kit, limit, f"part {item.name!r}")
     for item in inputs:
         if isinstance(item, Part):
             t0 = time.perf_counter()
             try:
-                res = enumerate_part(item, kit, args.method, show=True)
+                res = enumerate_part(item, kit, args.method, show=True, limit=limit)
             except NotImplementedError as exc:
                 raise InputError(str(exc)) from None
             c = res["counts"]

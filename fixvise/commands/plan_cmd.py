@@ -53,6 +53,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--timeout", type=float, default=3600.0, help="with --celery: seconds to wait (3600)"
     )
+    p.add_argument(
+        "--max-work",
+        metavar="N",
+        help="reject a part whose estimated enumeration work (an upper count of candidate "
+        "peg quartets) is above N (default: $FIXVISE_MAX_WORK, else as in fixvise enumerate)",
+    )
     p.set_defaults(func=run)
 
     w = sub.add_parser(
@@ -74,11 +80,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from enumerator.budget import parse_max_work
     from jobs.report import format_report
     from jobs.settings import load_settings
     from jobs.submit import job_status, submit_drop
 
-    settings = load_settings(database_url=args.db or None)
+    limit = None if args.max_work is None else parse_max_work(args.max_work, "--max-work")
+    settings = load_settings(database_url=args.db or None, max_work=limit)
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     backend = "celery" if args.celery else "local"

@@ -69,7 +69,7 @@ def _stored(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fixvise.commands.enumerate_cmd import check_out_path, enumerate_part
+    from fixvise.commands.enumerate_cmd import check_out_path, enumerate_part, max_work
     from fixvise.io import load_kit, load_part
     from ranking.metrics import rank_result
 
@@ -88,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         if args.part is None or args.kit is None:
             raise InputError("give PART.json --kit KIT.json (or --db URL --part NAME --kit ID)")
-        result = enumerate_part(load_part(args.part), load_kit(args.kit), method="fast", show=True)
+        part, kit = load_part(args.part), load_kit(args.kit)
+        result = enumerate_part(part, kit, method="fast", show=True, limit=max_work(args))
     configs = result["configurations"]
     if args.key is not None:
         configs = [c for c in configs if c["key"] == args.key]

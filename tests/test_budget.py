@@ -1,0 +1,217 @@
+"""Bounded work (issue 15, item 2): the work estimate, its limit, and kit size limits,
+at every entry point (library, CLI, HTTP, jobs)."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest_api import WRITE, example_part
+from fastapi.testclient import TestClient
+
+from db.migrate import upgrade
+from enumerator.budget import (
+    DEFAULT_MAX_WORK,
+    WorkLimitError,
+    check_work,
+    estimate_part,
+    holes_in_disk,
+    kit_floor,
+    max_work_from_env,
+)
+from enumerator.fast import ItemStats, enumerate_fast
+from enumerator.model import MAX_PLATE_HOLES, MAX_RADII, InputError, parse_kit
+from fixvise.cli import main
+from fixvise.commands.enumerate_cmd import enumerate_part
+from jobs.drop import load_drop, load_part
+from jobs.settings import load_settings
+
+pytest_plugins = ["conftest_db", "conftest_api"]
+
+REPO = Path(__file__).resolve().parent.parent
+EXAMPLES = REPO / "examples"
+DEMO = EXAMPLES / "drop-demo"
+TINY = {"lx": 1e-6, "ly": 1e-6, "radii": [2.5]}  # the issue's exploding kit
+MANY_RADII = {"lx": 10, "ly": 10, "radii": [round(0.01 * (k + 1), 2) for k in range(2000)]}
+HUGE_PLATES = {"lx": 10, "ly": 10, "radii": [2.5], "nx": 100_000, "ny": 100_000}
+SIXTY_RADII = {"lx": 10, "ly": 10, "radii": [round(0.5 + 0.01 * k, 2) for k in range(60)]}
+
+
+def _kit(name: str) -> Any:
+    return parse_kit(json.loads((EXAMPLES / "kits" / name).read_text()))
+
+
+# ----------------------------------------------------------------- the estimate
+
+
+def test_holes_in_disk_counts_exactly() -> None:
+    for lx, ly, r in ((10, 10, 25), (8, 12.5, 49.9), (0.5, 0.5, 3.1), (10, 10, 9.99)):
+        brute = sum(
+            1 for i in range(-200, 201) for j in range(-200, 201) if math.hypot(i * lx, j * ly) <= r
+        )
+        assert holes_in_disk(lx, ly, r) == brute
+
+
+@pytest.mark.parametrize("kit_name", ["metric-10.json", "metric-8-bounded.json"])
+@pytest.mark.parametrize("part_name", ["wedge", "lbracket", "plate-with-hole"])
+def test_estimate_bounds_the_candidates_the_enumerator_solves(
+    kit_name: str, part_name: str
+) -> None:
+    kit = _kit(kit_name)
+    part = example_part(part_name).in_units(kit.units)
+    stats = ItemStats()
+    for _ in enumerate_fast(part, kit, stats):
+        pass
+    est = estimate_part(part, kit)
+    assert 0 < stats.candidates <= est.total <= DEFAULT_MAX_WORK
+    assert kit_floor(kit).total <= est.total
+
+
+def test_tiny_spacing_is_refused_naming_the_field_and_the_way_out() -> None:
+    kit = parse_kit(TINY)
+    part = example_part("wedge")
+    est = estimate_part(part, kit)
+    with pytest.raises(WorkLimitError) as err:
+        check_work(est, kit, DEFAULT_MAX_WORK, "part 'wedge'")
+    msg = str(err.value)
+    assert "part 'wedge'" in msg and "kit field 'lx'" in msg
+    assert f"{est.total:.3g}" in msg and "--max-work" in msg and "FIXVISE_MAX_WORK=" in msg
+    # the same kit is refused for every part: its floor is already above the limit
+    with pytest.raises(WorkLimitError, match="kit field 'lx'"):
+        check_work(kit_floor(kit), kit, DEFAULT_MAX_WORK, "kit")
+    # the library entry point refuses before it enumerates (no MemoryError)
+    with pytest.raises(WorkLimitError):
+        enumerate_part(part, kit)
+
+
+def test_many_radii_are_refused_naming_radii() -> None:
+    kit = parse_kit(SIXTY_RADII)
+    with pytest.raises(WorkLimitError, match="kit field 'radii': 60 radii on 4 accessible edges"):
+        check_work(estimate_part(example_part("wedge"), kit), kit, DEFAULT_MAX_WORK, "x")
+
+
+def test_kit_size_limits() -> None:
+    with pytest.raises(InputError, match=f"radii has 2000 entries; a kit has at most {MAX_RADII}"):
+        parse_kit(MANY_RADII)
+    with pytest.raises(InputError, match=f"nx = 100000 holes; .* at most {MAX_PLATE_HOLES}"):
+        parse_kit(HUGE_PLATES)
+    parse_kit({**HUGE_PLATES, "nx": MAX_PLATE_HOLES, "ny": MAX_PLATE_HOLES})
+
+
+def test_the_limit_is_a_setting() -> None:
+    assert max_work_from_env({}) == DEFAULT_MAX_WORK
+    assert max_work_from_env({"FIXVISE_MAX_WORK": "2.5e9"}) == 2.5e9
+    assert load_settings({"FIXVISE_MAX_WORK": "1e9"}).max_work == 1e9
+    for bad in ("lots", "-1", "inf", "0"):
+        with pytest.raises(InputError, match="FIXVISE_MAX_WORK"):
+            max_work_from_env({"FIXVISE_MAX_WORK": bad})
+        with pytest.raises(InputError, match="FIXVISE_MAX_WORK"):
+            load_settings({"FIXVISE_MAX_WORK": bad})
+
+
+# ----------------------------------------------------------------- the CLI
+
+
+def _write(tmp_path: Path, name: str, data: Any) -> str:
+    p = tmp_path / name
+    p.write_text(json.dumps(data))
+    return str(p)
+
+
+def test_cli_enumerate_refuses_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    wedge = str(EXAMPLES / "parts" / "wedge.json")
+    out = tmp_path / "r.json"
+    for kit, field in ((TINY, "kit field 'lx'"), (MANY_RADII, "radii has 2000 entries")):
+        kit_path = _write(tmp_path, "kit.json", kit)
+        assert main(["enumerate", wedge, "--kit", kit_path, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("fixvise: error: ") and field in err
+        assert not out.exists()
+    # the environment's limit applies, and --max-work overrides it
+    kit10 = str(EXAMPLES / "kits" / "metric-10.json")
+    monkeypatch.setenv("FIXVISE_MAX_WORK", "1000")
+    assert main(["enumerate", wedge, "--kit", kit10, "--out", str(out)]) == 2
+    assert "above the limit of 1e+03" in capsys.readouterr().err
+    assert main(["enumerate", wedge, "--kit", kit10, "--out", str(out), "--max-work", "1e12"]) == 0
+    assert out.exists()
+    assert main(["enumerate", wedge, "--kit", kit10, "--max-work", "many"]) == 2
+    assert "--max-work='many'" in capsys.readouterr().err
+
+
+def test_cli_plan_rejects_the_part_over_the_limit_and_plans_the_rest(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    drop = tmp_path / "drop"
+    shutil.copytree(DEMO, drop)
+    d = load_drop(drop)
+    good = [e for e in d.entries if e.error is None]
+    work = {}
+    for e in good:
+        try:
+            work[e.part_number] = estimate_part(load_part(e), d.kit).total
+        except InputError:
+            pass  # a part the drop rejects anyway
+    limit = min(work.values())  # every part but the smallest is over it
+    over = sorted(n for n, w in work.items() if w > limit)
+    assert over and len(over) < len(work)
+    url = f"sqlite:///{tmp_path / 'plan.sqlite3'}"
+    upgrade(url)
+    args = ["plan", str(drop), "--db", url, "--json", "--workers", "1", "--max-work", str(limit)]
+    assert main(args) == 0
+    report = json.loads(capsys.readouterr().out)
+    by = {p["part_number"]: p for p in report["parts"]}
+    for name in over:
+        assert by[name]["status"] == "rejected"
+        assert "too much enumeration work" in by[name]["reason"]
+    for name in set(work) - set(over):
+        assert by[name]["status"] == "planned", by[name]
+    # a kit that no part fits refuses the whole drop, before a job is stored
+    (drop / "kit.json").write_text(json.dumps(TINY))
+    assert main(["plan", str(drop), "--db", url]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "kit (kit.json): too much enumeration work" in err
+
+
+# ----------------------------------------------------------------- HTTP
+
+
+@pytest.fixture
+def client(sqlite_api_url: str, make_client: Any) -> TestClient:
+    c: TestClient = make_client(sqlite_api_url)
+    return c
+
+
+@pytest.mark.parametrize(
+    ("kit", "reason"),
+    [
+        (TINY, "kit: too much enumeration work"),
+        (MANY_RADII, "radii has 2000 entries"),
+        (HUGE_PLATES, "nx = 100000 holes"),
+    ],
+)
+def test_api_refuses_exploding_kits(client: TestClient, kit: Any, reason: str) -> None:
+    before = client.get("/api/kits").json()["kits"]
+    r = client.post("/api/kits", json=kit, headers=WRITE)
+    assert r.status_code == 422, r.text
+    assert reason in r.json()["detail"]
+    assert client.get("/api/kits").json()["kits"] == before
+    r = client.post("/api/plan/part", json={"part": "wedge", "kit": kit}, headers=WRITE)
+    assert r.status_code == 422 and reason.removeprefix("kit: ") in r.json()["detail"]
+
+
+def test_api_limit_is_the_servers_setting(sqlite_api_url: str, make_client: Any) -> None:
+    client: TestClient = make_client(sqlite_api_url, max_work=1000.0)
+    kit = _kit("metric-10.json").to_dict()
+    r = client.post("/api/plan/part", json={"part": "wedge", "kit": kit}, headers=WRITE)
+    assert r.status_code == 422
+    detail = r.json()["detail"]
+    assert "part 'wedge': too much enumeration work" in detail
+    assert "FIXVISE_MAX_WORK=" in detail and "--max-work" not in detail
+    r = client.post("/api/plan/family", json={"family": "trio", "kit": kit}, headers=WRITE)
+    assert r.status_code == 422 and "too much enumeration work" in r.json()["detail"]
