@@ -220,8 +220,7 @@ class Part:
     @cached_property
     def diameter(self) -> float:
         """``D``: the largest distance between two vertices."""
-        v = self.vertices
-        return float(np.sqrt(((v[:, None, :] - v[None, :, :]) ** 2).sum(-1)).max())
+        return _diameter(self.vertices)
 
     @cached_property
     def rho(self) -> float:
@@ -356,13 +355,22 @@ def _collinear(pts: np.ndarray, eps: float) -> bool:
     return bool(off.max() <= eps)
 
 
+_PAIR_BLOCK = 1 << 20  # vertex pairs at a time (about 16 MB of differences)
+
+
 def _diameter(pts: np.ndarray) -> float:
     """Largest distance between two points (over the convex hull's vertices)."""
     hull = shapely.MultiPoint(pts).convex_hull
     h = np.asarray(shapely.get_coordinates(hull))
     if len(h) < 2:
         return 0.0
-    return float(np.sqrt(((h[:, None, :] - h[None, :, :]) ** 2).sum(-1)).max())
+    # pairs in blocks: memory stays bounded on parts with many vertices (fine arcs)
+    best = 0.0
+    rows = max(1, _PAIR_BLOCK // len(h))
+    for k in range(0, len(h), rows):
+        d2 = ((h[k : k + rows, None, :] - h[None, :, :]) ** 2).sum(-1)
+        best = max(best, float(d2.max()))
+    return math.sqrt(best)
 
 
 def _span(pts: np.ndarray) -> float:

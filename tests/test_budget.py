@@ -215,3 +215,24 @@ def test_api_limit_is_the_servers_setting(sqlite_api_url: str, make_client: Any)
     assert "FIXVISE_MAX_WORK=" in detail and "--max-work" not in detail
     r = client.post("/api/plan/family", json={"family": "trio", "kit": kit}, headers=WRITE)
     assert r.status_code == 422 and "too much enumeration work" in r.json()["detail"]
+
+
+def test_diameter_of_a_fine_part_needs_bounded_memory() -> None:
+    """D is the largest vertex distance; it is found without all pairs at once (a part
+    of 3000 vertices took 144 MB for D alone; the pairs now go in blocks)."""
+    import tracemalloc
+
+    import numpy as np
+
+    from enumerator.model import build_part
+
+    t = np.linspace(0, 2 * np.pi, 3000, endpoint=False)
+    part = build_part("disc", "mm", np.c_[50 * np.cos(t), 50 * np.sin(t)])
+    tracemalloc.start()
+    try:
+        d = part.diameter
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert d == pytest.approx(100.0, rel=1e-12)
+    assert peak < 64e6
