@@ -19,6 +19,7 @@ from sqlalchemy.engine import URL
 from sqlalchemy.pool import NullPool
 
 from db.engine import make_engine, writer
+from db.errors import reaching
 
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 #: Key of the PostgreSQL advisory lock that serialises concurrent upgrades.
@@ -65,7 +66,7 @@ def upgrade(url: str | URL | Engine, revision: str = "head") -> None:
     """
     engine = url if isinstance(url, Engine) else make_engine(url, poolclass=NullPool)
     try:
-        with writer(engine).begin() as conn:
+        with reaching(engine.url), writer(engine).begin() as conn:
             upgrade_connection(conn, revision)
     finally:
         if engine is not url:

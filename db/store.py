@@ -31,6 +31,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from db import migrate
 from db.engine import StoreURLError, make_engine, normalize_url, writer
+from db.errors import reaching
 from db.ingest import IngestError, ingest_chunks, prepare_chunk
 from db.keys import content_hash, kit_content, kit_hash, revision_hash
 from db.models import (
@@ -138,10 +139,11 @@ def open_store(
     ensure_default_directory(url)
     engine = make_engine(norm, **engine_kwargs)
     try:
-        if migrate_schema if migrate_schema is not None else is_default:
-            migrate.upgrade(engine)
-        else:
-            migrate.check_current(engine)
+        with reaching(norm):
+            if migrate_schema if migrate_schema is not None else is_default:
+                migrate.upgrade(engine)
+            else:
+                migrate.check_current(engine)
     except migrate.NotMigratedError as exc:
         engine.dispose()
         raise StoreError(f"{norm.render_as_string(hide_password=True)}: {exc}") from None

@@ -7,17 +7,28 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from db.errors import DatabaseUnreachable
 from enumerator.model import InputError
 from fixvise import __version__
 from fixvise.commands import COMMANDS
 
 EXIT_BAD_INPUT = 2
+EXIT_NO_DATABASE = 3
+EXIT_STATUS = """exit status:
+  0    success
+  1    a job failed, or did not finish in --timeout
+  2    bad input, or the broker cannot be reached (one line on stderr; nothing stored)
+  3    the database cannot be reached (one line on stderr)
+  130  interrupted (Ctrl-C)
+"""
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fixvise",
         description="Plan modular fixture-vise configurations for parts and product families.",
+        epilog=EXIT_STATUS,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"fixvise {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -34,6 +45,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InputError as exc:
         print(f"fixvise: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except DatabaseUnreachable as exc:
+        print(f"fixvise: error: {exc}", file=sys.stderr)
+        return EXIT_NO_DATABASE
     except KeyboardInterrupt:
         print("fixvise: interrupted", file=sys.stderr)
         return 130

@@ -58,10 +58,13 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from api.app import create_app
-    from db.store import STORE_ERRORS
+    from db.store import STORE_ERRORS, open_store
 
     try:
-        app = create_app(settings)
+        # opened here, not in the app's startup: a store that cannot be reached or is
+        # not migrated is one line and an exit status, not a server traceback
+        store = open_store(settings.database_url, migrate_schema=settings.migrate_schema)
+        app = create_app(settings, store)
     except STORE_ERRORS as exc:
         raise InputError(f"--db: {exc}") from exc
     if not settings.write_key_hashes:
@@ -69,5 +72,8 @@ def run(args: argparse.Namespace) -> int:
             "fixvise serve: no write keys (FIXVISE_API_KEYS_SHA256): writes are refused",
             file=sys.stderr,
         )
-    uvicorn.run(app, host=args.host, port=args.port, log_level="info")
+    try:
+        uvicorn.run(app, host=args.host, port=args.port, log_level="info")
+    finally:
+        store.close()
     return 0

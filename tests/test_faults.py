@@ -1,0 +1,87 @@
+"""Clean errors on faults (issue 15): an unreachable or missing database, ids beyond
+bigint, absurd coordinates, NUL bytes. Real servers where a server is involved."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fixvise.cli import EXIT_NO_DATABASE, main
+
+REPO = Path(__file__).resolve().parent.parent
+EXAMPLES = REPO / "examples"
+WEDGE = str(EXAMPLES / "parts" / "wedge.json")
+KIT = str(EXAMPLES / "kits" / "metric-10.json")
+
+
+def _closed_port() -> int:
+    """A loopback port nothing listens on (connecting to it is refused)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _commands(url: str) -> list[list[str]]:
+    return [
+        ["plan", str(EXAMPLES / "drop-demo"), "--db", url],
+        ["enumerate", WEDGE, "--kit", KIT, "--db", url],
+        ["db", "upgrade", "--db", url],
+        ["db", "fixtures", "wedge", "--db", url],
+        ["rank", "--db", url, "--part", "wedge", "--kit", KIT],
+        ["family", "plan", "--db", url, "--family", "f"],
+        ["show", "--db", url, "--part", "wedge", "--kit", KIT],
+        ["serve", "--db", url, "--port", str(_closed_port())],
+    ]
+
+
+def test_unreachable_database_is_one_line_and_exit_3(capsys: pytest.CaptureFixture[str]) -> None:
+    port = _closed_port()
+    url = f"postgresql+psycopg://postgres@127.0.0.1:{port}/test"
+    want = f"fixvise: error: cannot reach the database at 127.0.0.1:{port}: connection refused\n"
+    for argv in _commands(url):
+        assert main(argv) == EXIT_NO_DATABASE, argv
+        assert capsys.readouterr().err == want, argv
+
+
+def test_missing_database_names_it(capsys: pytest.CaptureFixture[str]) -> None:
+    from conftest_db import pg_url_or_skip
+    from sqlalchemy.engine import make_url
+
+    base = make_url(pg_url_or_skip())
+    url = base.set(database="fixvise_no_such_database").render_as_string(hide_password=False)
+    for argv in _commands(url)[:3]:
+        assert main(argv) == EXIT_NO_DATABASE, argv
+        err = capsys.readouterr().err
+        assert err == (
+            f"fixvise: error: cannot reach the database at {base.host}:{base.port or 5432}: "
+            'database "fixvise_no_such_database" does not exist\n'
+        ), argv
+
+
+def test_unopenable_sqlite_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "no" / "such" / "dir" / "x.sqlite3"
+    assert main(["enumerate", WEDGE, "--kit", KIT, "--db", f"sqlite:///{path}"]) == 3
+    err = capsys.readouterr().err
+    assert (
+        err
+        == f"fixvise: error: cannot reach the database at {path}: unable to open database file\n"
+    )
+
+
+def test_exit_status_is_documented_and_the_console_script_returns_it() -> None:
+    url = f"postgresql+psycopg://postgres@127.0.0.1:{_closed_port()}/test"
+    help_text = subprocess.run(
+        [sys.executable, "-m", "fixvise.cli", "--help"], capture_output=True, text=True
+    ).stdout
+    assert "exit status:" in help_text and "3    the database cannot be reached" in help_text
+    r = subprocess.run(
+        [sys.executable, "-m", "fixvise.cli", "db", "upgrade", "--db", url],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == EXIT_NO_DATABASE
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
