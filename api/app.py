@@ -28,14 +28,18 @@ from fastapi import (
     Request,
     UploadFile,
 )
+from fastapi import Path as PathParam
 from fastapi.responses import FileResponse, JSONResponse, RedirectResponse, Response
 from pydantic import BaseModel, Field
 from sqlalchemy import select
+from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session
 
 from api import data
 from api.limits import BodyLimit
 from api.settings import ApiSettings, hash_key
+from db.errors import DatabaseUnreachable
+from db.errors import reason as db_reason
 from db.models import KitRow, PartRevisionRow, PartRow
 from db.queries import parts_without_fixtures
 from db.store import (
@@ -54,6 +58,8 @@ from ranking.metrics import rank_result
 from viz import configuration_scene, family_scene, to_png, to_svg
 
 STATIC = Path(__file__).with_name("static")
+ID_MAX = 2**63 - 1  # row ids are SQL bigints: a larger one is bad input, not a lookup
+KitQuery = Annotated[int | None, Query(ge=0, le=ID_MAX, description="kit id")]
 READ_METRICS = ("com", "ball")
 Metric = Literal["com", "ball"]
 
@@ -139,19 +145,21 @@ class PlanPart(BaseModel):
     part: str | dict[str, Any] = Field(
         description="a stored part's name, or a part in the part format of SPEC 8"
     )
-    kit: int | dict[str, Any] = Field(description="a stored kit's id, or a kit (SPEC 8)")
+    kit: Annotated[int, Field(ge=0, le=ID_MAX)] | dict[str, Any] = Field(
+        description="a stored kit's id, or a kit (SPEC 8)"
+    )
 
 
 class PlanFamily(BaseModel):
     family: str
-    kit: int | dict[str, Any] | None = Field(
+    kit: Annotated[int, Field(ge=0, le=ID_MAX)] | dict[str, Any] | None = Field(
         default=None, description="kit id or kit; default the family's kit"
     )
 
 
 class PlanDrop(BaseModel):
     drop_dir: str = Field(description="a folder under the server's FIXVISE_DROP_ROOT")
-    kit: int | dict[str, Any] | None = None
+    kit: Annotated[int, Field(ge=0, le=ID_MAX)] | dict[str, Any] | None = None
 
 
 # ----------------------------------------------------------------- helpers
@@ -268,7 +276,7 @@ def _read_routes(r: APIRouter) -> None:
         return {"kits": [{"id": k.id, "kit": k.definition} for k in rows]}
 
     @r.get("/kits/{kit_id}", summary="one stored kit")
-    def kit(kit_id: int, s: ReadSession) -> dict[str, Any]:
+    def kit(kit_id: Annotated[int, PathParam(ge=0, le=ID_MAX)], s: ReadSession) -> dict[str, Any]:
         return {"id": kit_id, "kit": data.kit_row(s, kit_id).definition}
 
     @r.get("/parts", summary="stored parts with their current revision")
@@ -306,7 +314,9 @@ def _read_routes(r: APIRouter) -> None:
         request: Request,
         s: ReadSession,
         settings: Settings,
-        kit: Annotated[int | None, Query(description="kit id (default: the only one)")] = None,
+        kit: Annotated[
+            int | None, Query(ge=0, le=ID_MAX, description="kit id (default: the only one)")
+        ] = None,
         metric: Annotated[Metric, Query(description="sort key, lower is better")] = "com",
         offset: Annotated[int, Query(ge=0)] = 0,
         limit: Annotated[int, Query(ge=1)] = 20,
@@ -354,7 +364,9 @@ def _read_routes(r: APIRouter) -> None:
         "/configurations/{configuration_id}",
         summary="one configuration with its metrics and worst-case contact forces",
     )
-    def one_configuration(configuration_id: int, s: ReadSession) -> dict[str, Any]:
+    def one_configuration(
+        configuration_id: Annotated[int, PathParam(ge=0, le=ID_MAX)], s: ReadSession
+    ) -> dict[str, Any]:
         sc = data.configuration(s, configuration_id)
         cfg = sc.result["configurations"][0]
         scene = configuration_scene(sc.result, cfg)
@@ -396,7 +408,7 @@ def _read_routes(r: APIRouter) -> None:
         response_class=Response,
     )
     def configuration_picture(
-        configuration_id: int,
+        configuration_id: Annotated[int, PathParam(ge=0, le=ID_MAX)],
         fmt: Literal["svg", "png"],
         s: ReadSession,
         metric: Metric = "com",
@@ -429,7 +441,7 @@ def _read_routes(r: APIRouter) -> None:
         s: ReadSession,
         settings: Settings,
         metric: Metric = "com",
-        kit: int | None = None,
+        kit: KitQuery = None,
         offset: Annotated[int, Query(ge=0)] = 0,
         limit: Annotated[int, Query(ge=1)] = 20,
     ) -> dict[str, Any]:
@@ -454,7 +466,7 @@ def _read_routes(r: APIRouter) -> None:
 
     @r.get("/families/{name}/plan", summary="minimum changeover plan of a family")
     def family_plan(
-        name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: int | None = None
+        name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: KitQuery = None
     ) -> dict[str, Any]:
         fr, fam, results = _family(request, s, name, metric, kit)
         body: dict[str, Any] = {
@@ -483,7 +495,7 @@ def _read_routes(r: APIRouter) -> None:
         name: str,
         request: Request,
         s: ReadSession,
-        kit: int | None = None,
+        kit: KitQuery = None,
         include_unplanned: bool = False,
     ) -> dict[str, Any]:
         fr, fam, _ = _family(request, s, name, "com", kit)
@@ -514,7 +526,7 @@ def _read_routes(r: APIRouter) -> None:
         key: Annotated[str, Query(min_length=5, max_length=2000)],
         m: Annotated[int, Query(ge=0, le=10_000)] = 0,
         metric: Metric = "com",
-        kit: int | None = None,
+        kit: KitQuery = None,
     ) -> Response:
         _, fam, results = _family(request, s, name, metric, kit)
         if fam is None:
@@ -716,6 +728,15 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
     @app.exception_handler(InputError)
     async def bad_input(_: Request, exc: InputError) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, status_code=422)
+
+    @app.exception_handler(DatabaseUnreachable)
+    async def no_database(_: Request, exc: DatabaseUnreachable) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=503)
+
+    @app.exception_handler(DBAPIError)
+    async def database_fault(_: Request, exc: DBAPIError) -> JSONResponse:
+        # the driver's reason only: SQL statements and parameters never reach a client
+        return JSONResponse({"detail": f"database error: {db_reason(exc)}"}, status_code=503)
 
     @app.exception_handler(data.NotFound)
     async def not_found(_: Request, exc: data.NotFound) -> JSONResponse:

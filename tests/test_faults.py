@@ -12,6 +12,8 @@ import pytest
 
 from fixvise.cli import EXIT_NO_DATABASE, main
 
+pytest_plugins = ["conftest_db", "conftest_api"]
+
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"
 WEDGE = str(EXAMPLES / "parts" / "wedge.json")
@@ -85,3 +87,32 @@ def test_exit_status_is_documented_and_the_console_script_returns_it() -> None:
     )
     assert r.returncode == EXIT_NO_DATABASE
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+
+
+# ----------------------------------------------------------------- HTTP: ids beyond bigint
+
+HUGE = "99999999999999999999"  # > 2**63 - 1
+
+
+@pytest.mark.parametrize("backend", ["sqlite", "pg"])
+def test_ids_beyond_bigint_are_bad_input_not_500(
+    backend: str, request: pytest.FixtureRequest, make_client: object
+) -> None:
+    from conftest_api import WRITE
+
+    url = request.getfixturevalue("sqlite_api_url" if backend == "sqlite" else "pg_api_url")
+    client = make_client(url)  # type: ignore[operator]
+    for path in (
+        f"/api/configurations/{HUGE}",
+        f"/api/configurations/{HUGE}/picture.svg",
+        f"/api/kits/{HUGE}",
+        f"/api/parts/wedge/fixtures?kit={HUGE}",
+        f"/api/families/trio/shared?kit={HUGE}",
+        f"/api/families/trio/plan?kit={HUGE}",
+        f"/api/configurations/-{HUGE}",
+    ):
+        r = client.get(path)
+        assert r.status_code == 422, (path, r.status_code, r.text)
+    r = client.post("/api/plan/part", json={"part": "wedge", "kit": int(HUGE)}, headers=WRITE)
+    assert r.status_code == 422, r.text
+    assert client.get("/api/configurations/123456789").status_code == 404
