@@ -17,7 +17,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LinearRing, Polygon
 
-from enumerator.tolerance import COLLINEAR, LENGTH_REL, Tolerance
+from enumerator.tolerance import COLLINEAR, COORD_MAX, FLOAT_REL, LENGTH_REL, Tolerance
 
 UNITS = ("mm", "in")
 MM_PER_UNIT = {"mm": 1.0, "in": 25.4}
@@ -412,6 +412,17 @@ def _check_simple(pts: np.ndarray, emap: list[tuple[int, ...]], where: str) -> N
     )
 
 
+def _check_magnitude(loops: Sequence[np.ndarray], where: str) -> None:
+    for k, lp in enumerate(loops):
+        big = np.flatnonzero((np.abs(lp) > COORD_MAX).any(axis=1))
+        if len(big):
+            x, y = lp[big[0]]
+            raise InputError(
+                f"{where}: {_loop_name(k)}: vertex {big[0]} ({x:.6g}, {y:.6g}): coordinates "
+                f"too large for the tolerance model (at most {COORD_MAX:g} in size)"
+            )
+
+
 def build_part(
     name: str,
     units: str,
@@ -438,7 +449,15 @@ def build_part(
         if len(bad):
             raise InputError(f"{where}: {_loop_name(k)}: vertex {bad[0]} is not finite")
     all_pts = np.concatenate(raw_loops)
+    _check_magnitude(raw_loops, where)
     eps = LENGTH_REL * _diameter(all_pts)
+    far = float(np.abs(all_pts).max())
+    if far * FLOAT_REL > eps > 0:
+        raise InputError(
+            f"{where}: coordinates too large for the tolerance model: the part is "
+            f"{eps / LENGTH_REL:.6g} across but lies {far:.6g} from the origin, where "
+            f"coordinates cannot resolve its tolerance of {eps:.3g}; move it nearer the origin"
+        )
     loops: list[np.ndarray] = []
     edge_map: list[tuple[int, ...]] = []
     offsets = []

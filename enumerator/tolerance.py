@@ -17,6 +17,10 @@ COLLINEAR = 1e-12  # cleaning: |d1 x d2| <= COLLINEAR |d1| |d2|
 PRELOAD_REL = 1e-9  # sum_right lambda m_x < -PRELOAD_REL * sum lambda
 POSE_THETA = 1e-7  # two poses are equal within this angle (rad) ...
 POSE_POS_REL = 1e-7  # ... and this fraction of D for the reference point
+# Coordinates the model can work with: squares and products of lengths stay finite,
+# and a vertex's floating-point spacing (its magnitude times FLOAT_REL) is below eps.
+COORD_MAX = 1e100
+FLOAT_REL = 2.0**-52
 
 
 @dataclass(frozen=True)

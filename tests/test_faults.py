@@ -116,3 +116,32 @@ def test_ids_beyond_bigint_are_bad_input_not_500(
     r = client.post("/api/plan/part", json={"part": "wedge", "kit": int(HUGE)}, headers=WRITE)
     assert r.status_code == 422, r.text
     assert client.get("/api/configurations/123456789").status_code == 404
+
+
+# ----------------------------------------------------------------- absurd coordinates
+
+
+def test_huge_coordinates_name_the_real_problem(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], sqlite_api_url: str, make_client: object
+) -> None:
+    import json
+
+    from conftest_api import WRITE
+
+    from enumerator.model import InputError, parse_part
+
+    huge = {"name": "huge", "outer": [[0, 0], [1e300, 0], [0, 1e300]]}
+    with pytest.raises(InputError, match=r"outer loop: vertex 1 \(1e\+300, 0\): coordinates too"):
+        parse_part(huge)
+    far = {"name": "far", "outer": [[1e12, 0], [1e12 + 10, 0], [1e12, 10]]}
+    with pytest.raises(InputError, match=r"too large for the tolerance model: the part is 14\.1"):
+        parse_part(far)
+    parse_part({"name": "near", "outer": [[5000, 0], [5010, 0], [5000, 10]]})  # fine
+    path = tmp_path / "huge.json"
+    path.write_text(json.dumps(huge))
+    assert main(["enumerate", str(path), "--kit", KIT]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "coordinates too large for the tolerance model" in err
+    client = make_client(sqlite_api_url)  # type: ignore[operator]
+    r = client.post("/api/parts", json=huge, headers=WRITE)
+    assert r.status_code == 422 and "tolerance model" in r.json()["detail"]
