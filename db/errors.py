@@ -56,3 +56,25 @@ def reaching(url: Any) -> Iterator[None]:
         raise DatabaseUnreachable(
             f"cannot reach the database at {where(url)}: {reason(exc)}"
         ) from None
+
+
+MESSAGE_MAX = 4000  # characters of a stored message
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+
+
+def clean_message(text: str) -> str:
+    """A message fit to store and show: control characters written as visible escapes
+    (PostgreSQL refuses NUL in text), at most MESSAGE_MAX characters."""
+    out = _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", text)
+    return out if len(out) <= MESSAGE_MAX else out[: MESSAGE_MAX - 3] + "..."
+
+
+def describe(exc: BaseException) -> str:
+    """``Type: message`` of an exception for a report; for a database error the driver's
+    reason only, never the SQL statement or its parameters."""
+    from sqlalchemy.exc import StatementError
+
+    if isinstance(exc, StatementError):
+        orig = exc.orig if exc.orig is not None else exc
+        return clean_message(f"{type(orig).__name__}: {reason(exc)}")
+    return clean_message(f"{type(exc).__name__}: {exc}")

@@ -17,6 +17,7 @@ from sqlalchemy import (
     BigInteger,
     CheckConstraint,
     DateTime,
+    Dialect,
     Double,
     ForeignKey,
     Index,
@@ -24,9 +25,12 @@ from sqlalchemy import (
     MetaData,
     String,
     Text,
+    TypeDecorator,
     UniqueConstraint,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+from db.errors import clean_message
 
 NAMING = {
     "ix": "ix_%(table_name)s_%(column_0_N_name)s",
@@ -40,6 +44,18 @@ NAMING = {
 BigId = BigInteger().with_variant(Integer(), "sqlite")
 #: Layout keys sort byte-wise, never by a locale collation.
 KeyText = Text().with_variant(Text(collation="C"), "postgresql")
+
+
+class Message(TypeDecorator[str]):
+    """Text of a message for people (reasons, errors): stored clean
+    (:func:`db.errors.clean_message`: no NUL, no control characters, bounded)."""
+
+    impl = Text
+    cache_ok = True
+
+    def process_bind_param(self, value: str | None, dialect: Dialect) -> str | None:
+        return None if value is None else clean_message(str(value))
+
 
 RUN_STATUSES = ("running", "completed", "failed")
 
@@ -146,7 +162,7 @@ class RunRow(Base):
     n_type_i: Mapped[int | None] = mapped_column(Integer)
     n_type_ii: Mapped[int | None] = mapped_column(Integer)
     n_configurations: Mapped[int | None] = mapped_column(Integer)
-    error: Mapped[str | None] = mapped_column(Text)
+    error: Mapped[str | None] = mapped_column(Message)
     enumerator_version: Mapped[str] = mapped_column(String(64))
 
 
@@ -270,7 +286,7 @@ class JobRow(Base):
     kit_id: Mapped[int] = mapped_column(ForeignKey("kits.id"))
     kit_source: Mapped[str | None] = mapped_column(Text)
     options: Mapped[dict[str, Any]] = mapped_column(JSON)  # what the tasks need of the settings
-    error: Mapped[str | None] = mapped_column(Text)
+    error: Mapped[str | None] = mapped_column(Message)
     report: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
@@ -298,7 +314,7 @@ class JobPartRow(Base):
     geometry: Mapped[str | None] = mapped_column(Text)  # path inside the drop
     source: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # part JSON or manifest row
     status: Mapped[str] = mapped_column(String(16))
-    reason: Mapped[str | None] = mapped_column(Text)
+    reason: Mapped[str | None] = mapped_column(Message)
     revision_id: Mapped[int | None] = mapped_column(ForeignKey("part_revisions.id"))
     run_id: Mapped[int | None] = mapped_column(ForeignKey("enumeration_runs.id"))
     n_chunks: Mapped[int | None] = mapped_column(Integer)
@@ -331,7 +347,7 @@ class JobFamilyRow(Base):
     family: Mapped[str] = mapped_column(Text, primary_key=True)
     status: Mapped[str] = mapped_column(String(16))  # pending, done, failed
     plan_id: Mapped[int | None] = mapped_column(ForeignKey("family_plans.id"))
-    error: Mapped[str | None] = mapped_column(Text)
+    error: Mapped[str | None] = mapped_column(Message)
 
 
 class FamilyPlanRow(Base):
@@ -362,5 +378,5 @@ class DropClaimRow(Base):
     content_key: Mapped[str] = mapped_column(String(64), unique=True)
     path: Mapped[str] = mapped_column(Text)
     job_id: Mapped[str | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"))
-    error: Mapped[str | None] = mapped_column(Text)
+    error: Mapped[str | None] = mapped_column(Message)
     claimed_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))

@@ -31,7 +31,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from db import migrate
 from db.engine import StoreURLError, make_engine, normalize_url, writer
-from db.errors import reaching
+from db.errors import describe, reaching
 from db.ingest import IngestError, ingest_chunks, prepare_chunk
 from db.keys import content_hash, kit_content, kit_hash, revision_hash
 from db.models import (
@@ -650,7 +650,7 @@ def store_result(
             inserted = ingest_chunks(store.engine, run_id, chunks).inserted
         except BaseException as exc:
             with store.unit_of_work() as s:
-                finish_run(s, run_id, error=f"{type(exc).__name__}: {exc}")
+                finish_run(s, run_id, error=describe(exc))
             raise
         with store.unit_of_work() as s:
             info = finish_run(s, run_id, expected=expected)

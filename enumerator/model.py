@@ -439,6 +439,8 @@ def build_part(
     ``None`` means every outer edge except those in ``arc_edges`` (chords of arcs).
     """
     where = f"part {name!r}"
+    if any(ord(c) < 32 or ord(c) == 127 for c in name):
+        raise InputError(f"{where}: the name must not contain control characters")
     if units not in UNITS:
         raise InputError(f"{where}: units must be 'mm' or 'in', got {units!r}")
     raw_loops = [np.asarray(outer, dtype=float), *(np.asarray(h, dtype=float) for h in holes)]

@@ -24,8 +24,9 @@ Every error is an :class:`~enumerator.model.InputError` that starts with the fil
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -260,6 +261,22 @@ def _outline(
     return max(loops, key=lambda lp: lp.area)
 
 
+def _bad_input_on_dxf_errors(read: Callable[..., Part]) -> Callable[..., Part]:
+    """ezdxf's own errors on a damaged file (after recovery) are bad input, not a crash."""
+
+    @functools.wraps(read)
+    def guarded(path: str | Path, *args: Any, where: str | None = None, **kw: Any) -> Part:
+        try:
+            return read(path, *args, where=where, **kw)
+        except ezdxf.DXFError as exc:
+            raise InputError(
+                f"{where or path}: not a readable DXF file ({type(exc).__name__}: {exc})"
+            ) from None
+
+    return guarded
+
+
+@_bad_input_on_dxf_errors
 def read_dxf(
     path: str | Path,
     name: str,

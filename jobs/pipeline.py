@@ -39,7 +39,6 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-import traceback
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -51,6 +50,7 @@ import numpy as np
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
+from db.errors import clean_message, describe
 from db.ingest import ingest_prepared, prepare_chunk
 from db.keys import content_hash
 from db.models import (
@@ -283,6 +283,8 @@ def _job(s: Session, job_id: str, lock: bool = False) -> JobRow:
 
 
 def _set_part(s: Session, jp: JobPartRow, **values: Any) -> None:
+    if values.get("reason") is not None:  # the report is built from these objects
+        values["reason"] = clean_message(values["reason"])
     for k, v in values.items():
         setattr(jp, k, v)
     jp.updated_at = now()
@@ -907,8 +909,7 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
 
 def fail_step(ctx: Context, step: Step, exc: BaseException) -> Steps:
     """Record a step that failed for good (not bad input: a bug or a lasting outage)."""
-    reason = f"{type(exc).__name__}: {exc}"
-    tb = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+    reason = describe(exc)  # a database error's reason without its SQL
     with ctx.write() as s:
         if step.name in ("ingest_part", "enumerate_chunk", "finalize_part", "rank_part"):
             jp = _job_part(s, int(step.args[0]), lock=True)
@@ -918,7 +919,7 @@ def fail_step(ctx: Context, step: Step, exc: BaseException) -> Steps:
                 run = s.get(RunRow, jp.run_id)
                 if run is not None and run.status == "running":
                     finish_run(s, jp.run_id, error=reason)
-            _set_part(s, jp, status="failed", reason=f"{step.name} failed: {tb}")
+            _set_part(s, jp, status="failed", reason=f"{step.name} failed: {reason}")
             return settle(s, jp.job_id)
         if step.name == "plan_family":
             job_id, family = step.args

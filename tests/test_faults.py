@@ -145,3 +145,86 @@ def test_huge_coordinates_name_the_real_problem(
     client = make_client(sqlite_api_url)  # type: ignore[operator]
     r = client.post("/api/parts", json=huge, headers=WRITE)
     assert r.status_code == 422 and "tolerance model" in r.json()["detail"]
+
+
+# ----------------------------------------------------------------- NUL bytes, stored messages
+
+
+def _with_nul(src: bytes, *, entity: bool) -> bytes:
+    """A DXF with a NUL byte: inside its first LWPOLYLINE's name (``entity``) or inside
+    a coordinate after the ENTITIES section starts."""
+    lines = src.split(b"\n")
+    start = next(k for k, ln in enumerate(lines) if ln.strip() == b"ENTITIES")
+    for k in range(start, len(lines)):
+        s = lines[k].strip()
+        if entity and s == b"LWPOLYLINE":
+            lines[k] = lines[k].replace(b"LWPOLYLINE", b"LW\x00POLYLINE")
+            break
+        if not entity and b"." in s and s.replace(b".", b"").lstrip(b"-").isdigit():
+            lines[k] = lines[k].replace(b".", b".\x00", 1)
+            break
+    return b"\n".join(lines)
+
+
+@pytest.mark.integration
+def test_dxf_with_nul_bytes_is_rejected_with_a_clean_message(
+    tmp_path: Path, fresh_pg_url: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+    import shutil
+
+    drop = tmp_path / "drop"
+    shutil.copytree(EXAMPLES / "drop-demo", drop)
+    a, b = drop / "DEMO-100_A.dxf", drop / "DEMO-110_A.dxf"
+    a.write_bytes(_with_nul(a.read_bytes(), entity=False))
+    b.write_bytes(_with_nul(b.read_bytes(), entity=True))
+    assert main(["plan", str(drop), "--db", fresh_pg_url, "--json", "--workers", "1"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    by = {p["part_number"]: p for p in report["parts"]}
+    for name in ("DEMO-100", "DEMO-110"):
+        reason = by[name]["reason"]
+        assert by[name]["status"] == "rejected", by[name]
+        assert "\x00" not in reason and "\\x00" in reason, reason
+    assert "not a readable DXF file" in by["DEMO-110"]["reason"]
+    assert by["DEMO-120"]["status"] == "planned"
+
+
+@pytest.mark.integration
+def test_a_failing_step_stores_the_reason_without_sql(fresh_pg_url: str) -> None:
+    from sqlalchemy import text
+    from sqlalchemy.exc import DBAPIError
+
+    from db.models import JobPartRow
+    from db.store import open_store
+    from enumerator.model import parse_part
+    from jobs.pipeline import Context, Step, create_part_job, fail_step, job_options
+
+    store = open_store(fresh_pg_url)
+    ctx = Context(store)
+    part = parse_part({"name": "tri", "outer": [[0, 0], [30, 0], [0, 20]]})
+    from enumerator.model import parse_kit
+
+    kit = parse_kit({"lx": 10, "ly": 10, "radii": [2.5]})
+    with ctx.write() as s:
+        job = create_part_job(s, part, kit, job_options("PROFILE", 0.05, 8, 5.0), "local")
+        jp_id = s.query(JobPartRow.id).filter(JobPartRow.job_id == job).scalar()
+    try:
+        with store.session() as s:
+            s.execute(text("SELECT CAST(:v AS integer) AS secret_column"), {"v": "12\x00x"})
+        raise AssertionError("PostgreSQL took a NUL")
+    except DBAPIError as exc:
+        assert "secret_column" in str(exc)  # SQLAlchemy's text carries the statement
+        fail_step(ctx, Step("ingest_part", (jp_id,)), exc)
+    with ctx.read() as s:
+        jp = s.get(JobPartRow, jp_id)
+        assert jp is not None and jp.status == "failed"
+        assert "secret_column" not in (jp.reason or "") and "SELECT" not in (jp.reason or "")
+        assert jp.reason and jp.reason.startswith("ingest_part failed: ")
+    store.close()
+
+
+def test_control_characters_in_a_part_name_are_bad_input() -> None:
+    from enumerator.model import InputError, parse_part
+
+    with pytest.raises(InputError, match=r"part 'a\\x00b': the name must not contain control"):
+        parse_part({"name": "a\x00b", "outer": [[0, 0], [30, 0], [0, 20]]})
