@@ -38,7 +38,6 @@ from sqlalchemy.orm import Session
 from api import data
 from api.limits import BodyLimit
 from api.settings import ApiSettings, hash_key
-from db.errors import DatabaseUnreachable
 from db.errors import reason as db_reason
 from db.models import KitRow, PartRevisionRow, PartRow
 from db.queries import parts_without_fixtures
@@ -729,8 +728,8 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
     async def bad_input(_: Request, exc: InputError) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, status_code=422)
 
-    @app.exception_handler(DatabaseUnreachable)
-    async def no_database(_: Request, exc: DatabaseUnreachable) -> JSONResponse:
+    @app.exception_handler(ConnectionError)  # the database or the broker is away
+    async def no_service(_: Request, exc: ConnectionError) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, status_code=503)
 
     @app.exception_handler(DBAPIError)

@@ -11,6 +11,7 @@ from db.errors import DatabaseUnreachable
 from enumerator.model import InputError
 from fixvise import __version__
 from fixvise.commands import COMMANDS
+from jobs.errors import BrokerUnreachable
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_DATABASE = 3
@@ -48,6 +49,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except DatabaseUnreachable as exc:
         print(f"fixvise: error: {exc}", file=sys.stderr)
         return EXIT_NO_DATABASE
+    except BrokerUnreachable as exc:
+        print(f"fixvise: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("fixvise: interrupted", file=sys.stderr)
         return 130

@@ -259,6 +259,27 @@ def create_part_job(
     return job_id
 
 
+def fail_job(s: Session, job_id: str, reason: str) -> None:
+    """A job that cannot run at all (its first task could not be sent): the job and
+    its unsettled parts and families fail with ``reason``, so nothing is left queued."""
+    t = now()
+    s.execute(
+        update(JobRow)
+        .where(JobRow.id == job_id, JobRow.status.in_(("queued", "running")))
+        .values(status="failed", error=reason, finished_at=t)
+    )
+    s.execute(
+        update(JobPartRow)
+        .where(JobPartRow.job_id == job_id, JobPartRow.status.not_in(TERMINAL))
+        .values(status="failed", reason=reason, updated_at=t)
+    )
+    s.execute(
+        update(JobFamilyRow)
+        .where(JobFamilyRow.job_id == job_id, JobFamilyRow.status.not_in(("done", "failed")))
+        .values(status="failed", error=reason)
+    )
+
+
 # ----------------------------------------------------------------- helpers
 
 

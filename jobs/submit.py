@@ -24,7 +24,8 @@ from db.store import Store, open_store
 from enumerator.budget import check_work, estimate_part, kit_floor
 from enumerator.model import InputError, Kit, Part, parse_kit
 from jobs.drop import load_drop
-from jobs.pipeline import Context, Step, create_drop_job, create_part_job, job_options
+from jobs.errors import BrokerUnreachable, broker_reason
+from jobs.pipeline import Context, Step, create_drop_job, create_part_job, fail_job, job_options
 from jobs.settings import Settings, load_settings
 
 BACKENDS = ("local", "celery")
@@ -64,11 +65,35 @@ def _kit_arg(kit: Kit | str | Path | dict[str, Any] | None) -> Kit | str | Path 
     return kit
 
 
+def _broker_error(exc: BaseException) -> bool:
+    from kombu.exceptions import OperationalError
+    from redis.exceptions import ConnectionError as RedisConnectionError
+    from redis.exceptions import TimeoutError as RedisTimeoutError
+
+    return isinstance(exc, OperationalError | RedisConnectionError | RedisTimeoutError | OSError)
+
+
+def _broker_where(url: str) -> str:
+    from kombu.utils.url import url_to_parts
+
+    parts = url_to_parts(url)
+    return f"{parts.hostname or 'localhost'}:{parts.port or 6379}"
+
+
 def _start(s: Settings, job_id: str, backend: str, wait: bool, workers: int | None) -> None:
     if backend == "celery":
         from jobs.celery_app import dispatch
 
-        dispatch([Step("start_job", (job_id,))])
+        try:
+            dispatch([Step("start_job", (job_id,))])
+        except Exception as exc:
+            if not _broker_error(exc):
+                raise
+            reason = f"cannot reach the broker at {_broker_where(s.broker_url)}: "
+            reason += broker_reason(exc)
+            with _store(s.database_url).unit_of_work() as sess:
+                fail_job(sess, job_id, reason)
+            raise BrokerUnreachable(f"{reason} (job {job_id} is marked failed)") from None
         return
     from jobs.local import run_job
 

@@ -228,3 +228,44 @@ def test_control_characters_in_a_part_name_are_bad_input() -> None:
 
     with pytest.raises(InputError, match=r"part 'a\\x00b': the name must not contain control"):
         parse_part({"name": "a\x00b", "outer": [[0, 0], [30, 0], [0, 20]]})
+
+
+# ----------------------------------------------------------------- the broker is down
+
+
+def _cli(args: list[str], **env: str) -> subprocess.CompletedProcess[str]:
+    import os
+
+    return subprocess.run(
+        [sys.executable, "-m", "fixvise.cli", *args],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **env},
+        timeout=300,
+    )
+
+
+@pytest.mark.integration
+def test_broker_down_at_submit_leaves_no_orphan_job(fresh_pg_url: str) -> None:
+    from sqlalchemy import select
+
+    from db.models import JobFamilyRow, JobPartRow, JobRow
+    from db.store import open_store
+
+    port = _closed_port()
+    r = _cli(
+        ["plan", str(EXAMPLES / "drop-demo"), "--db", fresh_pg_url, "--celery"],
+        FIXVISE_BROKER_URL=f"redis://127.0.0.1:{port}/0",
+    )
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    assert r.stderr.startswith(
+        f"fixvise: error: cannot reach the broker at 127.0.0.1:{port}: connection refused (job "
+    )
+    with open_store(fresh_pg_url) as store, store.session() as s:
+        (job,) = s.scalars(select(JobRow)).all()
+        assert job.status == "failed" and "cannot reach the broker" in (job.error or "")
+        assert job.id in r.stderr
+        parts = s.scalars(select(JobPartRow)).all()
+        assert parts and {p.status for p in parts} <= {"failed", "rejected"}
+        assert all(f.status == "failed" for f in s.scalars(select(JobFamilyRow)))
