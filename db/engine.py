@@ -53,6 +53,9 @@ def make_engine(url: str | URL, **kwargs: Any) -> Engine:
         engine = create_engine(u, connect_args=connect_args, **kwargs)
         _configure_sqlite(engine)
         return engine
+    # a pooled connection the server dropped (restart, failover, terminated backend) is
+    # replaced at checkout instead of failing the next statement
+    kwargs.setdefault("pool_pre_ping", True)
     return create_engine(u, **kwargs)
 
 

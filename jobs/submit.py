@@ -14,11 +14,14 @@
 from __future__ import annotations
 
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
 from sqlalchemy import func, select
+from sqlalchemy.exc import InterfaceError, OperationalError
 
+from db.errors import DatabaseUnreachable, reason, where
 from db.models import JobChunkRow, JobPartRow, JobRow
 from db.store import Store, open_store
 from enumerator.budget import check_work, estimate_part, kit_floor
@@ -171,6 +174,46 @@ def job_status(db_url: str | None, job_id: str) -> dict[str, Any]:
             "error": error,
             "report": job.report if job.status == "done" else None,
         }
+
+
+def wait_job(
+    db_url: str | None,
+    job_id: str,
+    timeout: float,
+    *,
+    poll: float = 0.5,
+    outage: float = 60.0,
+) -> dict[str, Any]:
+    """Wait for a job to be done or failed (at most ``timeout`` s); its last status.
+
+    The job runs elsewhere (Celery), so a database that goes away for a while only
+    pauses the wait: each failed poll is retried until the database has been away for
+    ``outage`` seconds in a row, then :class:`DatabaseUnreachable` says so.
+    """
+    deadline = time.monotonic() + timeout
+    away_since: float | None = None
+    last: dict[str, Any] | None = None
+    while True:
+        try:
+            last = job_status(db_url, job_id)
+            away_since = None
+        except (DatabaseUnreachable, OperationalError, InterfaceError) as exc:
+            now = time.monotonic()
+            away_since = away_since if away_since is not None else now
+            if now - away_since >= outage:
+                if isinstance(exc, DatabaseUnreachable):
+                    raise
+                url = db_url or load_settings().database_url
+                raise DatabaseUnreachable(
+                    f"cannot reach the database at {where(url)}: {reason(exc)}"
+                ) from None
+        if last is not None and (last["status"] in ("done", "failed")):
+            return last
+        if time.monotonic() > deadline:
+            if last is None:
+                raise DatabaseUnreachable(f"job {job_id}: the database did not answer")
+            return last
+        time.sleep(poll)
 
 
 def _progress(s: Any, job_id: str) -> float:

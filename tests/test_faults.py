@@ -269,3 +269,73 @@ def test_broker_down_at_submit_leaves_no_orphan_job(fresh_pg_url: str) -> None:
         parts = s.scalars(select(JobPartRow)).all()
         assert parts and {p.status for p in parts} <= {"failed", "rejected"}
         assert all(f.status == "failed" for f in s.scalars(select(JobFamilyRow)))
+
+
+# ----------------------------------------------------------------- the waiting submitter
+
+
+@pytest.mark.integration
+def test_waiting_submitter_survives_terminated_connections(fresh_pg_url: str) -> None:
+    """The job's connections are terminated three times while the submitter waits; it
+    reconnects (pool pre-ping, bounded retry) and reports the job once it is done."""
+    import threading
+    import time
+
+    from sqlalchemy import create_engine, text, update
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.pool import NullPool
+
+    from db.models import JobRow
+    from db.store import open_store
+    from enumerator.model import parse_kit, parse_part
+    from jobs.pipeline import create_part_job, job_options
+    from jobs.submit import wait_job
+
+    part = parse_part({"name": "tri", "outer": [[0, 0], [30, 0], [0, 20]]})
+    kit = parse_kit({"lx": 10, "ly": 10, "radii": [2.5]})
+    with open_store(fresh_pg_url) as store, store.unit_of_work() as s:
+        job_id = create_part_job(s, part, kit, job_options("PROFILE", 0.05, 8, 5.0), "celery")
+    out: dict[str, object] = {}
+
+    def waiter() -> None:
+        try:
+            out["status"] = wait_job(fresh_pg_url, job_id, timeout=120, poll=0.02, outage=60)
+        except BaseException as exc:  # reported below
+            out["error"] = exc
+
+    t = threading.Thread(target=waiter)
+    t.start()
+    name = make_url(fresh_pg_url).database
+    admin = create_engine(fresh_pg_url, poolclass=NullPool)
+    kill = text(
+        "SELECT count(pg_terminate_backend(pid)) FROM pg_stat_activity "
+        "WHERE datname = :d AND pid <> pg_backend_pid()"
+    )
+    killed = 0
+    try:
+        for _ in range(3):
+            n = 0
+            while n == 0 and t.is_alive():  # until the waiter holds a connection
+                with admin.connect() as c:
+                    n = int(c.execute(kill, {"d": name}).scalar() or 0)
+                time.sleep(0.05)
+            killed += n
+            time.sleep(0.2)  # the waiter polls on a dead pooled connection meanwhile
+        with admin.begin() as c:
+            c.execute(update(JobRow).where(JobRow.id == job_id).values(status="failed"))
+    finally:
+        t.join(60)
+        admin.dispose()
+    assert "error" not in out, repr(out.get("error"))
+    assert killed >= 3
+    assert isinstance(out["status"], dict) and out["status"]["status"] == "failed"
+
+
+def test_waiting_submitter_gives_up_on_a_lasting_outage() -> None:
+    from db.errors import DatabaseUnreachable
+    from jobs.submit import wait_job
+
+    port = _closed_port()
+    url = f"postgresql+psycopg://postgres@127.0.0.1:{port}/test"
+    with pytest.raises(DatabaseUnreachable, match=f"at 127.0.0.1:{port}: connection refused"):
+        wait_job(url, "no-such-job", timeout=30, poll=0.01, outage=0.2)

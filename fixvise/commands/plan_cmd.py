@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 
 from db.store import STORE_ERRORS
 from enumerator.model import InputError
@@ -83,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     from enumerator.budget import parse_max_work
     from jobs.report import format_report
     from jobs.settings import load_settings
-    from jobs.submit import job_status, submit_drop
+    from jobs.submit import job_status, submit_drop, wait_job
 
     limit = None if args.max_work is None else parse_max_work(args.max_work, "--max-work")
     settings = load_settings(database_url=args.db or None, max_work=limit)
@@ -100,19 +99,17 @@ def run(args: argparse.Namespace) -> int:
             wait=not args.celery,
             workers=args.workers,
         )
-        status = job_status(settings.database_url, job_id)
         if args.celery:
-            deadline = time.monotonic() + args.timeout
-            while status["status"] not in ("done", "failed"):
-                if time.monotonic() > deadline:
-                    print(
-                        f"fixvise: job {job_id} not done after {args.timeout:g} s "
-                        f"({status['progress']:.0%}); it goes on in the workers",
-                        file=sys.stderr,
-                    )
-                    return 1
-                time.sleep(0.5)
-                status = job_status(settings.database_url, job_id)
+            status = wait_job(settings.database_url, job_id, args.timeout)
+            if status["status"] not in ("done", "failed"):
+                print(
+                    f"fixvise: job {job_id} not done after {args.timeout:g} s "
+                    f"({status['progress']:.0%}); it goes on in the workers",
+                    file=sys.stderr,
+                )
+                return 1
+        else:
+            status = job_status(settings.database_url, job_id)
     except STORE_ERRORS as exc:
         raise InputError(f"--db: {exc}") from exc
     if status["status"] == "failed":
