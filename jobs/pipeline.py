@@ -312,6 +312,21 @@ def _set_part(s: Session, jp: JobPartRow, **values: Any) -> None:
     s.flush()
 
 
+def _planning_elsewhere(s: Session, jp: JobPartRow, revision_id: int, kit_id: int) -> str | None:
+    """The id of another job that is enumerating or ranking this revision with this kit."""
+    return s.scalar(
+        select(JobPartRow.job_id)
+        .join(JobRow, JobRow.id == JobPartRow.job_id)
+        .where(
+            JobPartRow.revision_id == revision_id,
+            JobRow.kit_id == kit_id,
+            JobPartRow.status.in_(("enumerating", "ranking")),
+            JobPartRow.job_id != jp.job_id,
+        )
+        .limit(1)
+    )
+
+
 def _chunks_done(s: Session, jp_id: int) -> set[int]:
     return set(
         s.scalars(select(JobChunkRow.chunk_index).where(JobChunkRow.job_part_id == jp_id)).all()
@@ -485,6 +500,16 @@ def ingest_part(ctx: Context, jp_id: int) -> Steps:
         if jp.family:
             fam_id = create_family(s, jp.family, kit_id)
             add_family_members(s, fam_id, [part.name])
+        busy = _planning_elsewhere(s, jp, rev.id, kit_id)
+        if busy is not None:  # a concurrent job plans the same revision: not twice
+            _set_part(
+                s,
+                jp,
+                status="skipped",
+                revision_id=rev.id,
+                reason=f"in progress in job {busy}: this revision is being planned there",
+            )
+            return settle(s, jp.job_id)
         done = find_completed_run(s, rev.id, kit_id)
         if done is not None:
             counts = done.counts

@@ -128,7 +128,9 @@ def format_report(r: dict[str, Any]) -> str:
     )
     for p in r["parts"]:
         name = f"{p['part_number']} rev {p['revision']}" if p["revision"] else p["part_number"]
-        if p["status"] in ("planned", "skipped"):
+        if p["status"] == "skipped" and p["run_id"] is None:  # e.g. in progress elsewhere
+            out.append(f"  {p['status']:8} {name}: {p['reason']}")
+        elif p["status"] in ("planned", "skipped"):
             extra = "  (unchanged, not enumerated again)" if p["status"] == "skipped" else ""
             out.append(
                 f"  {p['status']:8} {name}: {_fmt(p['fixtures'])} fixtures (Type I "

@@ -339,3 +339,69 @@ def test_waiting_submitter_gives_up_on_a_lasting_outage() -> None:
     url = f"postgresql+psycopg://postgres@127.0.0.1:{port}/test"
     with pytest.raises(DatabaseUnreachable, match=f"at 127.0.0.1:{port}: connection refused"):
         wait_job(url, "no-such-job", timeout=30, poll=0.01, outage=0.2)
+
+
+# ----------------------------------------------------------------- duplicate submissions
+
+
+def test_a_duplicate_submission_reports_in_progress_in_the_other_job(fresh_url: str) -> None:
+    from db.models import JobPartRow, JobRow
+    from db.store import open_store
+    from enumerator.model import parse_kit, parse_part
+    from jobs.pipeline import Context, Step, create_part_job, job_options, run_step
+    from jobs.report import format_report
+
+    part = parse_part({"name": "tri", "outer": [[0, 0], [30, 0], [0, 20]]})
+    kit = parse_kit({"lx": 10, "ly": 10, "radii": [2.5]})
+    options = job_options("PROFILE", 0.05, 8, 5.0)
+    store = open_store(fresh_url)
+    ctx = Context(store)
+
+    def submit() -> str:
+        with ctx.write() as s:
+            return create_part_job(s, part, kit, options, "local")
+
+    def run(steps: list[Step], until: str | None = None) -> list[Step]:
+        """Run steps depth-first; stop before the first step named ``until``."""
+        todo, held = list(steps), []
+        while todo:
+            st = todo.pop(0)
+            if st.name == until:
+                held.append(st)
+                continue
+            todo.extend(run_step(ctx, st))
+        return held
+
+    def outcome(job_id: str) -> tuple[JobRow, JobPartRow]:
+        with ctx.read() as s:
+            job = s.get(JobRow, job_id)
+            jp = s.query(JobPartRow).filter(JobPartRow.job_id == job_id).one()
+            assert job is not None
+            return job, jp
+
+    try:
+        first = submit()
+        chunks = run([Step("start_job", (first,))], until="enumerate_chunk")
+        assert chunks and outcome(first)[1].status == "enumerating"
+        for stage_steps, stage in ((chunks, "rank_part"), (None, None)):
+            dup = submit()
+            run([Step("start_job", (dup,))])
+            job, jp = outcome(dup)
+            assert job.status == "done" and jp.status == "skipped"
+            assert jp.reason == f"in progress in job {first}: this revision is being planned there"
+            text = format_report(job.report or {})
+            assert f"tri: in progress in job {first}" in text and "best F_com -" not in text
+            if stage_steps is None:
+                break
+            held = run(stage_steps, until=stage)  # the first job now ranks
+            assert held and outcome(first)[1].status == "ranking"
+            chunks = held
+        run(chunks)
+        assert outcome(first)[1].status == "done"
+        later = submit()  # once the first job is done, the part is unchanged: skipped
+        run([Step("start_job", (later,))])
+        job, jp = outcome(later)
+        assert jp.status == "skipped" and (jp.reason or "").startswith("unchanged")
+        assert "best F_com -" not in format_report(job.report or {})
+    finally:
+        store.close()
