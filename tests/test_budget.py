@@ -236,3 +236,9 @@ def test_diameter_of_a_fine_part_needs_bounded_memory() -> None:
         tracemalloc.stop()
     assert d == pytest.approx(100.0, rel=1e-12)
     assert peak < 64e6
+
+
+def test_max_work_help_states_the_default() -> None:
+    from fixvise.commands.enumerate_cmd import MAX_WORK_HELP
+
+    assert f"$FIXVISE_MAX_WORK or {DEFAULT_MAX_WORK:g})" in MAX_WORK_HELP

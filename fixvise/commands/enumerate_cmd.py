@@ -11,14 +11,6 @@ from pathlib import Path
 
 from db.settings import database_url
 from db.store import STORE_ERRORS, find_completed_run, open_store, store_result
-from enumerator.budget import (
-    DEFAULT_MAX_WORK,
-    ENV_MAX_WORK,
-    check_work,
-    estimate_part,
-    max_work_from_env,
-    parse_max_work,
-)
 from enumerator.fast import run_items, work_items
 from enumerator.model import InputError, Kit, Part
 from enumerator.reference import make_slots, reference_work, run_reference_item
@@ -65,18 +57,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+#: the help of --max-work; the number is enumerator.budget.DEFAULT_MAX_WORK (a test
+#: keeps them equal: the budget module is not imported before a command runs)
+MAX_WORK_HELP = (
+    "refuse a part whose estimated enumeration work (an upper count of candidate peg "
+    "quartets) is above N (default: $FIXVISE_MAX_WORK or 1e+14)"
+)
+
+
 def add_max_work(p: argparse.ArgumentParser) -> None:
     """The ``--max-work`` option of every command that enumerates."""
-    p.add_argument(
-        "--max-work",
-        metavar="N",
-        help="refuse a part whose estimated enumeration work (an upper count of candidate "
-        f"peg quartets) is above N (default: ${ENV_MAX_WORK} or {DEFAULT_MAX_WORK:g})",
-    )
+    p.add_argument("--max-work", metavar="N", help=MAX_WORK_HELP)
 
 
 def max_work(args: argparse.Namespace) -> float:
     """The work limit of this command: ``--max-work``, else the environment's."""
+    from enumerator.budget import max_work_from_env, parse_max_work
+
     raw = getattr(args, "max_work", None)
     if raw is not None:
         return parse_max_work(raw, "--max-work")
@@ -88,12 +85,16 @@ def enumerate_part(
     kit: Kit,
     method: str = "fast",
     show: bool = False,
-    limit: float = DEFAULT_MAX_WORK,
+    limit: float | None = None,
 ) -> dict:
     """Plan ``part`` (in any units) with ``kit``; returns the result dictionary.
 
-    A part whose estimated work is above ``limit`` is refused before any work.
+    A part whose estimated work is above ``limit`` (default: the budget's default) is
+    refused before any work.
     """
+    from enumerator.budget import DEFAULT_MAX_WORK, check_work, estimate_part
+
+    limit = DEFAULT_MAX_WORK if limit is None else limit
     part = part.in_units(kit.units)
     check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
     if method == "fast":
@@ -119,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
     part = load_part(args.part)
     kit = load_kit(args.kit)
     limit = max_work(args)
+    from enumerator.budget import check_work, estimate_part
+
     check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
     if args.out:
         check_out_path(args.out)

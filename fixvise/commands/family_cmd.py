@@ -30,7 +30,6 @@ from sqlalchemy.exc import OperationalError
 from db.models import FamilyRow
 from db.settings import database_url
 from db.store import STORE_ERRORS, StoreError, kit_of, load_result, open_store
-from enumerator.budget import check_work, estimate_part
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 from fixvise.commands.db_cmd import _resolve_kit
 from fixvise.commands.enumerate_cmd import enumerate_part, max_work
@@ -244,6 +243,8 @@ def build_family(args: argparse.Namespace) -> Family:
     kit = load_kit(args.kit)
     task = _options(args)
     inputs = load_inputs(args.parts, kit)
+    from enumerator.budget import check_work, estimate_part
+
     results = []
     limit = max_work(args)
     for item in inputs:  # every part's work is checked before any is enumerated

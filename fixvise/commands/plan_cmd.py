@@ -52,12 +52,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--timeout", type=float, default=3600.0, help="with --celery: seconds to wait (3600)"
     )
-    p.add_argument(
-        "--max-work",
-        metavar="N",
-        help="reject a part whose estimated enumeration work (an upper count of candidate "
-        "peg quartets) is above N (default: $FIXVISE_MAX_WORK, else as in fixvise enumerate)",
-    )
+    from fixvise.commands.enumerate_cmd import add_max_work
+
+    add_max_work(p)
     p.set_defaults(func=run)
 
     w = sub.add_parser(
