@@ -265,7 +265,7 @@ class MetricRow(Base):
 
 # ----------------------------------------------------------------- jobs (issue 7)
 
-JOB_STATUSES = ("queued", "running", "done", "failed")
+JOB_STATUSES = ("queued", "running", "interrupted", "done", "failed")
 JOB_PART_STATUSES = ("pending", "enumerating", "ranking", "done", "skipped", "rejected", "failed")
 
 
@@ -274,7 +274,9 @@ class JobRow(Base):
 
     __tablename__ = "jobs"
     __table_args__ = (
-        CheckConstraint("status IN ('queued', 'running', 'done', 'failed')", name="status"),
+        CheckConstraint(
+            "status IN ('queued', 'running', 'interrupted', 'done', 'failed')", name="status"
+        ),
     )
 
     id: Mapped[str] = mapped_column(String(36), primary_key=True)

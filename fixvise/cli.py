@@ -53,8 +53,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokerUnreachable as exc:
         print(f"fixvise: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("fixvise: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        detail = f": {exc}" if str(exc) else ""  # e.g. which job to resume
+        print(f"fixvise: interrupted{detail}", file=sys.stderr)
         return 130
 
 

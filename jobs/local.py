@@ -16,14 +16,24 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
 import threading
 import time
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, as_completed, wait
+from contextlib import contextmanager
 
 from db.store import open_store
-from jobs.pipeline import Context, Step, Steps, fail_step, resume_steps, run_step
+from jobs.pipeline import (
+    Context,
+    Step,
+    Steps,
+    fail_step,
+    interrupt_job,
+    resume_steps,
+    run_step,
+)
 
 _CTX: Context | None = None
 PRELOAD = ["jobs.warmup"]  # imports the pipeline and warms up the enumerator (numba)
@@ -36,6 +46,8 @@ INLINE_AFTER = 0.1  # seconds to wait for the pool before running steps here
 
 def _init_worker(url: str) -> None:
     global _CTX
+    # Ctrl-C reaches the whole process group: the runner stops the workers itself
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _CTX = Context(open_store(url, migrate_schema=False))
 
 
@@ -117,9 +129,12 @@ def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> in
     count = 0
     todo = deque(steps)
     try:
-        with ProcessPoolExecutor(
-            n, mp_context=_context(), initializer=_init_worker, initargs=(url,)
-        ) as pool:
+        with (
+            ProcessPoolExecutor(
+                n, mp_context=_context(), initializer=_init_worker, initargs=(url,)
+            ) as pool,
+            _stopped_on_interrupt(pool),
+        ):
             up = _start_pool(pool, n)
             # the job's start (a few SQL statements) runs here while the workers fork
             while todo and todo[0].name in FIRST:
@@ -157,9 +172,43 @@ def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> in
 
 
 def run_job(url: str, job_id: str, workers: int | None = None) -> int:
-    """Run (or resume) a job to its end; the number of steps run."""
+    """Run (or resume) a job to its end; the number of steps run.
+
+    Stopped by Ctrl-C (or SIGTERM, which the CLI turns into the same), the workers are
+    stopped, the job is marked ``interrupted`` and :class:`JobInterrupted` says so; the
+    next :func:`run_job` of the job (``fixvise plan`` of the same drop) resumes it.
+    """
     with open_store(url, migrate_schema=False) as store:
         ctx = Context(store)
         with ctx.write() as s:
             first = resume_steps(s, job_id)
-    return run_steps(url, first, workers)
+    try:
+        return run_steps(url, first, workers)
+    except KeyboardInterrupt as exc:
+        why = str(exc) or "Ctrl-C"
+        with open_store(url, migrate_schema=False) as store, store.unit_of_work() as s:
+            interrupt_job(s, job_id, why)
+        raise JobInterrupted(
+            f"job {job_id} is interrupted ({why}); the same fixvise plan resumes it"
+        ) from None
+
+
+class JobInterrupted(KeyboardInterrupt):
+    """A local job was stopped and marked interrupted; the message says how to resume."""
+
+
+@contextmanager
+def _stopped_on_interrupt(pool: ProcessPoolExecutor) -> Iterator[None]:
+    """On any exit by an exception (Ctrl-C above all) the pool's workers are stopped at
+    once, their queued steps dropped, and the pool is then shut down cleanly (no
+    leaked semaphores, no workers left computing for nobody)."""
+    try:
+        yield
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.join(10)
+        raise

@@ -76,6 +76,7 @@ from db.store import (
     add_family_members,
     create_family,
     find_completed_run,
+    find_kit,
     finish_run,
     kit_of,
     prepare_metric_arrays,
@@ -280,6 +281,35 @@ def fail_job(s: Session, job_id: str, reason: str) -> None:
     )
 
 
+def interrupt_job(s: Session, job_id: str, why: str) -> bool:
+    """A local job whose runner was stopped: ``interrupted`` (resumable), not left
+    ``running``. Its parts keep their state and stored chunks; True if it was marked."""
+    done = s.execute(
+        update(JobRow)
+        .where(JobRow.id == job_id, JobRow.status.in_(("queued", "running")))
+        .values(status="interrupted", error=f"interrupted ({why}) at {now():%Y-%m-%d %H:%M:%S} UTC")
+    )
+    return bool(getattr(done, "rowcount", 0))
+
+
+def resumable_job(s: Session, drop: Drop) -> tuple[JobRow | None, list[JobRow]]:
+    """The interrupted local job of this very drop (same files, same kit) to resume, and
+    the interrupted jobs of earlier versions of its folder (superseded by a new job)."""
+    kit_id = find_kit(s, drop.kit)
+    rows = s.scalars(
+        select(JobRow)
+        .where(
+            JobRow.status == "interrupted",
+            JobRow.backend == "local",
+            JobRow.drop_dir == str(drop.folder),
+        )
+        .order_by(JobRow.created_at.desc())
+    ).all()
+    same = [j for j in rows if j.drop_key == drop.content_key and j.kit_id == kit_id]
+    resume = same[0] if same else None
+    return resume, [j for j in rows if j is not resume]
+
+
 # ----------------------------------------------------------------- helpers
 
 
@@ -352,6 +382,10 @@ def part_resume_steps(s: Session, jp: JobPartRow) -> Steps:
 def resume_steps(s: Session, job_id: str) -> Steps:
     """Every step still due for a job (to restart a job whose runner stopped)."""
     job = _job(s, job_id)
+    if job.status == "interrupted":  # its runner was stopped: this one takes it over
+        job.status = "running"
+        job.error = None
+        s.flush()
     if job.status == "queued":
         return [Step("start_job", (job_id,))]
     if job.status in ("done", "failed"):

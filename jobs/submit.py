@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,16 @@ from enumerator.budget import check_work, estimate_part, kit_floor
 from enumerator.model import InputError, Kit, Part, parse_kit
 from jobs.drop import load_drop
 from jobs.errors import BrokerUnreachable, broker_reason
-from jobs.pipeline import Context, Step, create_drop_job, create_part_job, fail_job, job_options
+from jobs.pipeline import (
+    Context,
+    Step,
+    create_drop_job,
+    create_part_job,
+    fail_job,
+    job_options,
+    now,
+    resumable_job,
+)
 from jobs.settings import Settings, load_settings
 
 BACKENDS = ("local", "celery")
@@ -120,15 +130,34 @@ def submit_drop(
     settings: Settings | None = None,
     wait: bool = False,
     workers: int | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> str:
-    """Validate and submit a PLM drop; the job id. ``kit`` overrides the drop's kit.json."""
+    """Validate and submit a PLM drop; the job id. ``kit`` overrides the drop's kit.json.
+
+    Locally, an interrupted job of the same drop (same files and kit) is resumed rather
+    than planned again; ``notice`` is told which (and of interrupted jobs of earlier
+    versions of the folder, now superseded).
+    """
     _check_backend(backend)
     s = _settings(db_url, settings)
     drop = load_drop(drop_dir, _kit_arg(kit), s.kit)
     # a kit that no part could be planned with refuses the whole drop
     check_work(kit_floor(drop.kit), drop.kit, s.max_work, f"kit ({drop.kit_source})")
+    tell = notice or (lambda _: None)
     with _store(s.database_url).unit_of_work() as sess:
-        job_id = create_drop_job(sess, drop, _options(s), backend)
+        resume, stale = resumable_job(sess, drop) if backend == "local" else (None, [])
+        if resume is not None:
+            job_id = resume.id
+            tell(f"resuming job {job_id} of this drop ({resume.error})")
+        else:
+            job_id = create_drop_job(sess, drop, _options(s), backend)
+        for old in stale:
+            old.status, old.finished_at = "failed", now()
+            old.error = f"{old.error}; superseded by job {job_id}"
+            tell(
+                f"planning afresh in job {job_id}: job {old.id} ({old.error}) was of "
+                "other files or another kit"
+            )
     _start(s, job_id, backend, wait, workers)
     return job_id
 

@@ -405,3 +405,185 @@ def test_a_duplicate_submission_reports_in_progress_in_the_other_job(fresh_url: 
         assert "best F_com -" not in format_report(job.report or {})
     finally:
         store.close()
+
+
+# ----------------------------------------------------------------- interrupted local jobs
+
+
+@pytest.mark.parametrize("backend", ["sqlite", "pg"])
+def test_migration_0003_keeps_every_job_row(
+    backend: str, tmp_path: Path, request: pytest.FixtureRequest
+) -> None:
+    """Changing the jobs' status check rebuilds the table on SQLite; the rows that point
+    at jobs (parts, chunks, families, drop claims) survive it."""
+    from sqlalchemy import text
+    from sqlalchemy.orm import Session
+
+    from db.engine import make_engine, writer
+    from db.migrate import upgrade
+    from enumerator.model import parse_kit, parse_part
+    from jobs.pipeline import create_part_job, job_options
+
+    if backend == "sqlite":
+        url = f"sqlite:///{tmp_path / 'm.sqlite3'}"
+    else:
+        url = request.getfixturevalue("empty_pg_url")
+    upgrade(url, "0002")
+    engine = make_engine(url)
+    part = parse_part({"name": "t", "outer": [[0, 0], [30, 0], [0, 20]]})
+    kit = parse_kit({"lx": 10, "ly": 10, "radii": [2.5]})
+    try:
+        with Session(writer(engine)) as s, s.begin():
+            job = create_part_job(s, part, kit, job_options("P", 0.05, 8, 5.0), "local", "F")
+            jp = s.execute(text("SELECT id FROM job_parts")).scalar()
+            s.execute(
+                text(
+                    "INSERT INTO job_chunks (job_part_id, chunk_index, configurations, "
+                    "finished_at) VALUES (:p, 0, 3, CURRENT_TIMESTAMP)"
+                ),
+                {"p": jp},
+            )
+            s.execute(
+                text(
+                    "INSERT INTO drop_claims (content_key, path, job_id, claimed_at) "
+                    "VALUES ('k', '/x', :j, CURRENT_TIMESTAMP)"
+                ),
+                {"j": job},
+            )
+        q = text(
+            "SELECT (SELECT count(*) FROM job_parts), (SELECT count(*) FROM job_chunks), "
+            "(SELECT count(*) FROM job_families), (SELECT job_id FROM drop_claims)"
+        )
+        with engine.connect() as c:
+            before = tuple(c.execute(q).one())
+        upgrade(url)
+        with engine.begin() as c:
+            assert tuple(c.execute(q).one()) == before == (1, 1, 1, job)
+            c.execute(text("UPDATE jobs SET status = 'interrupted'"))
+    finally:
+        engine.dispose()
+
+
+def _descendants(pid: int) -> set[int]:
+    """Processes below ``pid`` (from /proc), e.g. the fork server and the pool workers."""
+    children: dict[int, list[int]] = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        children.setdefault(ppid, []).append(int(d.name))
+    out, todo = set(), [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            if c not in out:
+                out.add(c)
+                todo.append(c)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc")
+def test_sigterm_marks_a_local_job_interrupted_and_the_next_plan_resumes_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+    import os
+    import signal
+    import time
+
+    from sqlalchemy import func, select
+
+    from db.migrate import upgrade
+    from db.models import JobChunkRow, JobPartRow, JobRow
+    from db.store import open_store
+    from jobs.demo import write_family_drop
+
+    drop = write_family_drop(tmp_path / "drop", 12)
+    (drop / "kit.json").write_text((EXAMPLES / "kits" / "metric-8-bounded.json").read_text())
+    url = f"sqlite:///{tmp_path / 'plan.sqlite3'}"
+    upgrade(url)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fixvise.cli", "plan", str(drop), "--db", url, "--workers", "2"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONWARNINGS": "default"},
+    )
+    store = open_store(url)
+    try:
+        chunks = 0
+        deadline = time.monotonic() + 300
+        while chunks == 0 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)  # until the job is under way: some chunk stored
+            with store.session() as s:
+                chunks = int(s.scalar(select(func.count()).select_from(JobChunkRow)) or 0)
+        below = _descendants(proc.pid)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 130, err
+        with store.session() as s:
+            (job,) = s.scalars(select(JobRow)).all()
+            parts = {p.status for p in s.scalars(select(JobPartRow))}
+        assert job.status == "interrupted" and "SIGTERM" in (job.error or "")
+        assert parts - {"done"}, "the job ended before it was stopped: nothing was tested"
+        assert err.strip().splitlines()[-1] == (
+            f"fixvise: interrupted: job {job.id} is interrupted (SIGTERM); "
+            "the same fixvise plan resumes it"
+        )
+        assert "leaked semaphore" not in err and "Traceback" not in err
+        deadline = time.monotonic() + 60  # the fork server leaves once its parent is gone
+        while any(_alive(p) for p in below) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not [p for p in below if _alive(p)], "pool processes outlived the job"
+        # the same drop again: the interrupted job is resumed, not planned afresh
+        assert main(["plan", str(drop), "--db", url, "--json", "--workers", "1"]) == 0
+        out = capsys.readouterr()
+        assert f"fixvise: resuming job {job.id} of this drop (interrupted (SIGTERM)" in out.err
+        report = json.loads(out.out)
+        assert report["job"] == job.id and report["summary"]["planned"] == 12
+        with store.session() as s:
+            assert s.scalar(select(func.count()).select_from(JobRow)) == 1
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        store.close()
+
+
+def test_an_interrupted_job_of_other_files_is_superseded_not_resumed(tmp_path: Path) -> None:
+    import shutil
+
+    from sqlalchemy import select
+
+    from db.migrate import upgrade
+    from db.models import JobRow
+    from db.store import open_store
+    from jobs.drop import load_drop
+    from jobs.pipeline import create_drop_job, interrupt_job, job_options
+    from jobs.submit import submit_drop
+
+    drop = tmp_path / "drop"
+    shutil.copytree(EXAMPLES / "drop-demo", drop)
+    url = f"sqlite:///{tmp_path / 'plan.sqlite3'}"
+    upgrade(url)
+    with open_store(url) as store, store.unit_of_work() as s:
+        old = create_drop_job(s, load_drop(drop), job_options("PROFILE", 0.05, 8, 5.0), "local")
+        assert interrupt_job(s, old, "SIGTERM")
+    (drop / "DEMO-130_A.json").write_text((drop / "DEMO-130_A.json").read_text() + "\n")
+    notes: list[str] = []
+    new = submit_drop(url, drop, wait=True, workers=1, notice=notes.append)
+    assert new != old
+    assert len(notes) == 1 and notes[0].startswith(f"planning afresh in job {new}: job {old}")
+    with open_store(url) as store, store.session() as s:
+        jobs = {j.id: j for j in s.scalars(select(JobRow))}
+    assert jobs[old].status == "failed" and f"superseded by job {new}" in (jobs[old].error or "")
+    assert jobs[new].status == "done"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 
 from db.store import STORE_ERRORS
@@ -86,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     backend = "celery" if args.celery else "local"
+    if not args.celery:  # SIGTERM stops a local job like Ctrl-C: marked interrupted
+        signal.signal(signal.SIGTERM, _terminated)
     try:
         job_id = submit_drop(
             settings.database_url,
@@ -95,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
             settings=settings,
             wait=not args.celery,
             workers=args.workers,
+            notice=lambda m: print(f"fixvise: {m}", file=sys.stderr),
         )
         if args.celery:
             status = wait_job(settings.database_url, job_id, args.timeout)
@@ -119,6 +123,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(format_report(report))
     return 0
+
+
+def _terminated(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt("SIGTERM")
 
 
 def _celery_args(extra: list[str]) -> list[str]:
