@@ -18,6 +18,9 @@ from enumerator.budget import DEFAULT_MAX_WORK, ENV_MAX_WORK, parse_max_work
 from enumerator.model import InputError
 
 DEFAULT_BROKER = "redis://127.0.0.1:6379/0"
+#: seconds between a task's hard time limit and its redelivery: no live task is handed
+#: out twice, and a dead worker's task is taken up soon after it would have been killed
+VISIBILITY_MARGIN = 120.0
 
 
 @dataclass(frozen=True)
@@ -30,7 +33,9 @@ class Settings:
     chord_tol_mm: float = 0.05
     chunk_items: int = 8  # work items of the fast enumerator per chunk task
     workers: int = 0  # local runner processes (0: the number of CPUs)
-    visibility_timeout: float = 3600.0  # broker: seconds before an unacked task is redelivered
+    # broker: seconds before an unacked task (its worker died) is redelivered; by default
+    # the hard time limit plus VISIBILITY_MARGIN (load_settings derives it)
+    visibility_timeout: float = 1800.0 + 120.0
     task_soft_time_limit: float = 1500.0
     task_time_limit: float = 1800.0
     max_retries: int = 5
@@ -107,6 +112,9 @@ def load_settings(environ: Mapping[str, str] | None = None, **overrides: Any) ->
         if raw is not None:
             values[field] = _parse(name, field, raw)
     values.update({k: v for k, v in overrides.items() if v is not None})
+    if "visibility_timeout" not in values:
+        limit = values.get("task_time_limit", Settings("x").task_time_limit)
+        values["visibility_timeout"] = limit + VISIBILITY_MARGIN
     s = Settings(**values)
     if s.task_soft_time_limit >= s.task_time_limit:
         raise InputError(
