@@ -30,6 +30,7 @@ from fastapi import (
 )
 from fastapi import Path as PathParam
 from fastapi.responses import FileResponse, JSONResponse, RedirectResponse, Response
+from fastapi_offline import FastAPIOffline
 from pydantic import BaseModel, Field
 from sqlalchemy import select
 from sqlalchemy.exc import DBAPIError
@@ -706,7 +707,9 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
                 app.state.store.close()
                 app.state.store = None
 
-    app = FastAPI(
+    # the docs pages' Swagger UI and ReDoc assets are served by the app itself (a
+    # factory network has no CDN): /docs, /redoc, /static-offline-docs/...
+    app = FastAPIOffline(
         title="fixvise",
         version="1",
         summary="Modular fixture-vise planning: parts, kits, fixtures, family plans",

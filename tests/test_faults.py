@@ -605,3 +605,24 @@ def test_visibility_timeout_follows_the_task_time_limit() -> None:
     assert load_settings({"FIXVISE_VISIBILITY_TIMEOUT": "5000"}).visibility_timeout == 5000
     with pytest.raises(InputError, match="FIXVISE_VISIBILITY_TIMEOUT"):
         load_settings({"FIXVISE_VISIBILITY_TIMEOUT": "-1"})
+
+
+# ----------------------------------------------------------------- /docs offline
+
+
+def test_docs_pages_need_no_cdn(sqlite_api_url: str, make_client: object) -> None:
+    import re
+
+    client = make_client(sqlite_api_url)  # type: ignore[operator]
+    for page in ("/docs", "/redoc"):
+        r = client.get(page)
+        assert r.status_code == 200, page
+        assert "cdn." not in r.text and "unpkg" not in r.text and "googleapis" not in r.text
+        refs = re.findall(r"""(?:src|href)=['"]([^'"]+)['"]""", r.text)
+        refs += re.findall(r"""url: ?['"]([^'"]+)['"]""", r.text)
+        assert refs, page
+        for ref in refs:
+            assert ref.startswith("/"), (page, ref)  # served here, not from the internet
+            assert client.get(ref).status_code == 200, (page, ref)
+    js = client.get("/static-offline-docs/swagger-ui-bundle.js")
+    assert js.status_code == 200 and len(js.content) > 100_000
