@@ -453,7 +453,7 @@ def build_part(
     all_pts = np.concatenate(raw_loops)
     _check_magnitude(raw_loops, where)
     eps = LENGTH_REL * _diameter(all_pts)
-    far = float(np.abs(all_pts).max())
+    far = float(np.abs(all_pts).max()) if all_pts.size else 0.0
     if far * FLOAT_REL > eps > 0:
         raise InputError(
             f"{where}: coordinates too large for the tolerance model: the part is "
