@@ -183,11 +183,13 @@ def _ranked(request: Request, s: Session, rev: int, kit_id: int, metric: str) ->
         raise data.NotFound(f"part revision {rev} has no completed run with kit {kit_id}")
     metrics = (metric, *(m for m in READ_METRICS if m != metric))
 
-    def make() -> dict[str, Any]:
-        return rank_result(data.stored_result(s, rev, kit_id), metrics=metrics)
-
     cache: data.Cache = request.app.state.cache
-    return cache.get(("ranked", rev, kit_id, run, metric), make)
+    return cache.compute(
+        ("ranked", rev, kit_id, run, metric),
+        lambda: data.stored_result(s, rev, kit_id),
+        lambda result: rank_result(result, metrics=metrics),
+        release=s.close,  # no connection is held while ranking runs
+    )
 
 
 def _family(
@@ -197,12 +199,14 @@ def _family(
     if not fr.planned:
         return fr, None, []
 
-    def make() -> tuple[Family, list[dict[str, Any]]]:
-        results = [data.stored_result(s, rev, fr.kit_id) for _, rev, _ in fr.planned]
+    def load() -> list[dict[str, Any]]:
+        return [data.stored_result(s, rev, fr.kit_id) for _, rev, _ in fr.planned]
+
+    def work(results: list[dict[str, Any]]) -> tuple[Family, list[dict[str, Any]]]:
         return family_from_results(results, metric, kit=fr.kit), results
 
     cache: data.Cache = request.app.state.cache
-    fam, results = cache.get(("family", *fr.cache_key, metric), make)
+    fam, results = cache.compute(("family", *fr.cache_key, metric), load, work, release=s.close)
     return fr, fam, results
 
 
@@ -478,7 +482,9 @@ def _read_routes(r: APIRouter) -> None:
         if fam is None:
             body.update(fixtures=[], moves=[], unfixturable=[], status="nothing planned yet")
             return body
-        plan = request.app.state.cache.get(("plan", *fr.cache_key, metric), lambda: fam.plan())
+        plan = request.app.state.cache.compute(
+            ("plan", *fr.cache_key, metric), lambda: fam, lambda f: f.plan()
+        )
         d = plan.to_dict()
         d["fixtures"] = [
             {**_fixture_json(f, fam, results, plan.parts_of(k)), "step": k + 1}
@@ -703,6 +709,7 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
         try:
             yield
         finally:
+            app.state.cache.close()
             if owned:
                 app.state.store.close()
                 app.state.store = None
@@ -717,7 +724,12 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.store = store
-    app.state.cache = data.Cache()
+    app.state.cache = data.Cache(
+        workers=settings.read_workers,
+        timeout=settings.read_timeout,
+        max_pending=settings.read_pending,
+        max_waiting=settings.read_waiting,
+    )
 
     reads = APIRouter(prefix="/api", dependencies=[Depends(require_read)], tags=["read"])
     _read_routes(reads)
@@ -739,6 +751,11 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
     async def database_fault(_: Request, exc: DBAPIError) -> JSONResponse:
         # the driver's reason only: SQL statements and parameters never reach a client
         return JSONResponse({"detail": f"database error: {db_reason(exc)}"}, status_code=503)
+
+    @app.exception_handler(data.Busy)
+    async def busy(_: Request, exc: data.Busy) -> JSONResponse:
+        retry = str(max(1, math.ceil(exc.retry_after)))
+        return JSONResponse({"detail": str(exc)}, status_code=503, headers={"Retry-After": retry})
 
     @app.exception_handler(data.NotFound)
     async def not_found(_: Request, exc: data.NotFound) -> JSONResponse:

@@ -11,6 +11,8 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
+from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -43,26 +45,116 @@ class Unprocessable(ValueError):
     """The request names things that cannot be combined (HTTP 422)."""
 
 
-class Cache:
-    """A small thread-safe LRU for rankings and family plans."""
+class Busy(RuntimeError):
+    """An expensive read cannot be answered now (HTTP 503 with Retry-After)."""
 
-    def __init__(self, size: int = 64) -> None:
+    def __init__(self, message: str, retry_after: float) -> None:
+        super().__init__(message)
+        self.retry_after = retry_after
+
+
+class Cache:
+    """A small thread-safe LRU for rankings and family plans, which computes them on a
+    bounded pool of its own.
+
+    :meth:`compute` runs ``load`` (store reads, in the request's session) in the
+    request's thread, then ``release`` (the session gives its connection back, so no
+    connection waits idle in a transaction while ranking runs), then the computation on
+    the pool. Requests for the same key share one computation. A request waits at most
+    ``timeout`` seconds: then :class:`Busy` (the computation goes on and fills the
+    cache for the next request); when ``max_pending`` computations are queued or
+    running, or ``max_waiting`` requests wait, a new one is :class:`Busy` at once. So
+    expensive reads never take all of the server's threads or connections.
+    """
+
+    def __init__(
+        self,
+        size: int = 64,
+        *,
+        workers: int = 2,
+        timeout: float = 30.0,
+        max_pending: int = 8,
+        max_waiting: int = 16,
+    ) -> None:
         self._size = size
         self._data: OrderedDict[Hashable, Any] = OrderedDict()
         self._lock = threading.Lock()
+        self._pending: dict[Hashable, Future[Any]] = {}
+        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="fixvise-read")
+        self.timeout = timeout
+        self._max_pending = max_pending
+        self._waiting = threading.BoundedSemaphore(max_waiting)
 
     def get(self, key: Hashable, make: Callable[[], T]) -> T:
+        """The cached value, or ``make()`` computed here (cheap values only)."""
         with self._lock:
             if key in self._data:
                 self._data.move_to_end(key)
                 hit: T = self._data[key]
                 return hit
         value = make()
+        self._put(key, value)
+        return value
+
+    def _put(self, key: Hashable, value: Any) -> None:
         with self._lock:
             self._data[key] = value
             while len(self._data) > self._size:
                 self._data.popitem(last=False)
-        return value
+
+    def compute(
+        self,
+        key: Hashable,
+        load: Callable[[], Any],
+        work: Callable[[Any], T],
+        release: Callable[[], None] = lambda: None,
+    ) -> T:
+        """The cached value of ``key``, else ``work(load())`` on the pool (see above)."""
+        with self._lock:
+            if key in self._data:
+                self._data.move_to_end(key)
+                hit: T = self._data[key]
+                return hit
+            fut = self._pending.get(key)
+            if fut is None and len(self._pending) >= self._max_pending:
+                raise Busy(
+                    f"{len(self._pending)} expensive reads are being computed; ask again shortly",
+                    self.timeout,
+                )
+        if not self._waiting.acquire(blocking=False):
+            raise Busy("too many requests wait for expensive reads; ask again shortly", 5.0)
+        try:
+            if fut is None:
+                loaded = load()
+                release()
+                with self._lock:
+                    fut = self._pending.get(key)
+                    if fut is None:
+                        fut = self._pending[key] = self._pool.submit(self._fill, key, work, loaded)
+            else:
+                release()
+            try:
+                value: T = fut.result(self.timeout)
+            except FutureTimeout:
+                raise Busy(
+                    f"still computing after {self.timeout:g} s (it goes on): ask again shortly",
+                    self.timeout,
+                ) from None
+            return value
+        finally:
+            self._waiting.release()
+
+    def _fill(self, key: Hashable, work: Callable[[Any], T], loaded: Any) -> T:
+        try:
+            value = work(loaded)
+            self._put(key, value)
+            return value
+        finally:
+            with self._lock:
+                self._pending.pop(key, None)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
 
 
 # ----------------------------------------------------------------- parts and kits

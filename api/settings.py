@@ -12,6 +12,11 @@
 - ``FIXVISE_JOBS_BACKEND``: ``local`` (default) or ``celery``, for triggered planning.
 - ``FIXVISE_DROP_ROOT``: the directory under which drop folders may be planned
   (unset: drop planning over HTTP is refused).
+- ``FIXVISE_API_READ_WORKERS`` (default 2): threads that compute rankings and family
+  plans for reads; ``FIXVISE_API_READ_TIMEOUT`` (default 30 s): a read waits that long
+  for one, then gets 503 with Retry-After (the computation goes on and is cached);
+  ``FIXVISE_API_READ_PENDING`` (8) computations queued at most and
+  ``FIXVISE_API_READ_WAITING`` (16) requests waiting at most, beyond which 503 at once.
 - ``FIXVISE_MAX_WORK``: kits and parts whose estimated enumeration work is above
   this are refused with 422 (:mod:`enumerator.budget`).
 """
@@ -71,9 +76,21 @@ def _int(raw: str | None, name: str, default: int) -> int:
     try:
         v = int(raw)
     except ValueError:
-        raise SettingsError(f"{name}: expected a whole number of bytes, got {raw!r}") from None
+        raise SettingsError(f"{name}: expected a whole number, got {raw!r}") from None
     if v < 1:
         raise SettingsError(f"{name}: must be at least 1, got {v}")
+    return v
+
+
+def _seconds(raw: str | None, name: str, default: float) -> float:
+    if raw is None or not raw.strip():
+        return default
+    try:
+        v = float(raw)
+    except ValueError:
+        raise SettingsError(f"{name}: expected a number of seconds, got {raw!r}") from None
+    if not v > 0 or v == float("inf"):
+        raise SettingsError(f"{name}: must be a positive number of seconds, got {raw!r}")
     return v
 
 
@@ -90,6 +107,10 @@ class ApiSettings:
     max_page: int = 200
     migrate_schema: bool | None = None  # None: the store's default (only the embedded one)
     max_work: float = DEFAULT_MAX_WORK
+    read_workers: int = 2
+    read_timeout: float = 30.0
+    read_pending: int = 8
+    read_waiting: int = 16
 
     @classmethod
     def from_env(
@@ -118,4 +139,10 @@ class ApiSettings:
             jobs_backend=backend,
             drop_root=Path(drop).resolve() if drop else None,
             max_work=max_work_from_env(env),
+            read_workers=_int(env.get("FIXVISE_API_READ_WORKERS"), "FIXVISE_API_READ_WORKERS", 2),
+            read_timeout=_seconds(
+                env.get("FIXVISE_API_READ_TIMEOUT"), "FIXVISE_API_READ_TIMEOUT", 30.0
+            ),
+            read_pending=_int(env.get("FIXVISE_API_READ_PENDING"), "FIXVISE_API_READ_PENDING", 8),
+            read_waiting=_int(env.get("FIXVISE_API_READ_WAITING"), "FIXVISE_API_READ_WAITING", 16),
         )

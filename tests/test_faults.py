@@ -7,6 +7,7 @@ import socket
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -626,3 +627,85 @@ def test_docs_pages_need_no_cdn(sqlite_api_url: str, make_client: object) -> Non
             assert client.get(ref).status_code == 200, (page, ref)
     js = client.get("/static-offline-docs/swagger-ui-bundle.js")
     assert js.status_code == 200 and len(js.content) > 100_000
+
+
+# ----------------------------------------------------------------- expensive reads
+
+
+@pytest.mark.integration
+def test_expensive_reads_hold_no_connection_are_bounded_and_health_answers(
+    pg_api_url: str, make_client: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A ranking computed for a read runs on the read pool with no pooled connection
+    checked out; while it runs /api/health answers, a second expensive read beyond the
+    bound is refused at once (503, Retry-After), and identical requests share the one
+    computation."""
+    import threading
+
+    import api.app as app_module
+
+    started, release = threading.Event(), threading.Event()
+    seen: list[int] = []
+    calls: list[int] = []
+    real_rank = app_module.rank_result
+
+    def instrumented(result: Any, **kw: Any) -> Any:
+        calls.append(1)
+        seen.append(client.app.state.store.engine.pool.checkedout())
+        started.set()
+        assert release.wait(120)
+        return real_rank(result, **kw)
+
+    monkeypatch.setattr(app_module, "rank_result", instrumented)
+    client = make_client(  # type: ignore[operator]
+        pg_api_url, read_workers=1, read_timeout=60.0, read_pending=1
+    )
+    answers: dict[str, Any] = {}
+
+    def ask(name: str, path: str) -> None:
+        answers[name] = client.get(path)
+
+    slow = [
+        threading.Thread(target=ask, args=(f"w{k}", "/api/parts/wedge/fixtures?limit=5"))
+        for k in range(3)
+    ]
+    try:
+        slow[0].start()
+        assert started.wait(60)
+        for t in slow[1:]:
+            t.start()
+        health = client.get("/api/health")
+        assert health.status_code == 200 and health.json() == {"status": "ok"}
+        other = client.get("/api/parts/lbracket/fixtures?limit=5")  # beyond the bound
+        assert other.status_code == 503 and int(other.headers["retry-after"]) >= 1
+        assert "ask again" in other.json()["detail"]
+    finally:
+        release.set()
+        for t in slow:
+            t.join(120)
+    assert seen and seen[0] == 0  # no connection checked out while ranking ran
+    assert [answers[f"w{k}"].status_code for k in range(3)] == [200, 200, 200]
+    assert len(calls) == 1  # the three identical requests shared one computation
+    r = client.get("/api/parts/wedge/fixtures?limit=5")
+    assert r.status_code == 200 and r.json()["fixtures"]
+
+
+def test_a_read_waits_at_most_the_timeout_and_the_computation_goes_on() -> None:
+    import threading
+
+    from api.data import Busy, Cache
+
+    go = threading.Event()
+    cache = Cache(workers=1, timeout=0.05)
+    released: list[bool] = []
+    try:
+        with pytest.raises(Busy, match=r"still computing after 0\.05 s") as err:
+            cache.compute(
+                "k", lambda: 20, lambda x: x + int(go.wait(60)), lambda: released.append(True)
+            )
+        assert err.value.retry_after == 0.05 and released == [True]
+        go.set()
+        cache.timeout = 60
+        assert cache.compute("k", lambda: 0, lambda x: -1) == 21  # the first computation's
+    finally:
+        cache.close()
