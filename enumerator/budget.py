@@ -35,7 +35,7 @@ import numpy as np
 from enumerator.model import MM_PER_UNIT, InputError, Kit, Part
 
 ENV_MAX_WORK = "FIXVISE_MAX_WORK"
-#: candidate quartets; the largest part in the examples and benchmarks needs ~1e11
+#: candidate quartets; the largest part in the examples and benchmarks needs ~1.1e10
 DEFAULT_MAX_WORK = 1e14
 MIN_EDGES = 3  # the fewest accessible edges a part can have: the floor of any kit
 _EXACT_COLUMNS = 100_000  # count disk holes exactly up to this many columns
