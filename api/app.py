@@ -183,12 +183,18 @@ def _ranked(request: Request, s: Session, rev: int, kit_id: int, metric: str) ->
         raise data.NotFound(f"part revision {rev} has no completed run with kit {kit_id}")
     metrics = (metric, *(m for m in READ_METRICS if m != metric))
 
+    store = get_store(request)
+
+    def load() -> dict[str, Any]:
+        with store.session() as own:  # on the read pool: a short session of its own
+            return data.stored_result(own, rev, kit_id)
+
     cache: data.Cache = request.app.state.cache
     return cache.compute(
         ("ranked", rev, kit_id, run, metric),
-        lambda: data.stored_result(s, rev, kit_id),
+        load,
         lambda result: rank_result(result, metrics=metrics),
-        release=s.close,  # no connection is held while ranking runs
+        release=s.close,  # the request holds no connection while it waits
     )
 
 
@@ -199,8 +205,11 @@ def _family(
     if not fr.planned:
         return fr, None, []
 
+    store = get_store(request)
+
     def load() -> list[dict[str, Any]]:
-        return [data.stored_result(s, rev, fr.kit_id) for _, rev, _ in fr.planned]
+        with store.session() as own:  # on the read pool: a short session of its own
+            return [data.stored_result(own, rev, fr.kit_id) for _, rev, _ in fr.planned]
 
     def work(results: list[dict[str, Any]]) -> tuple[Family, list[dict[str, Any]]]:
         return family_from_results(results, metric, kit=fr.kit), results

@@ -57,10 +57,10 @@ class Cache:
     """A small thread-safe LRU for rankings and family plans, which computes them on a
     bounded pool of its own.
 
-    :meth:`compute` runs ``load`` (store reads, in the request's session) in the
-    request's thread, then ``release`` (the session gives its connection back, so no
-    connection waits idle in a transaction while ranking runs), then the computation on
-    the pool. Requests for the same key share one computation. A request waits at most
+    :meth:`compute` calls ``release`` (the request's session gives its connection back,
+    so no connection waits idle in a transaction while ranking runs) and runs ``load``
+    (store reads, in a short session of its own) and the computation on the pool.
+    Requests for the same key share one load and one computation. A request waits at most
     ``timeout`` seconds: then :class:`Busy` (the computation goes on and fills the
     cache for the next request); when ``max_pending`` computations are queued or
     running, or ``max_waiting`` requests wait, a new one is :class:`Busy` at once. So
@@ -109,30 +109,30 @@ class Cache:
         work: Callable[[Any], T],
         release: Callable[[], None] = lambda: None,
     ) -> T:
-        """The cached value of ``key``, else ``work(load())`` on the pool (see above)."""
+        """The cached value of ``key``, else ``work(load())`` on the pool (see above).
+
+        ``load`` runs on the pool too, in a session of its own; ``release`` is called
+        before the request waits (its session gives back its connection).
+        """
         with self._lock:
             if key in self._data:
                 self._data.move_to_end(key)
                 hit: T = self._data[key]
                 return hit
-            fut = self._pending.get(key)
-            if fut is None and len(self._pending) >= self._max_pending:
-                raise Busy(
-                    f"{len(self._pending)} expensive reads are being computed; ask again shortly",
-                    self.timeout,
-                )
         if not self._waiting.acquire(blocking=False):
             raise Busy("too many requests wait for expensive reads; ask again shortly", 5.0)
         try:
-            if fut is None:
-                loaded = load()
-                release()
-                with self._lock:
-                    fut = self._pending.get(key)
-                    if fut is None:
-                        fut = self._pending[key] = self._pool.submit(self._fill, key, work, loaded)
-            else:
-                release()
+            with self._lock:
+                fut = self._pending.get(key)
+                if fut is None:
+                    if len(self._pending) >= self._max_pending:
+                        raise Busy(
+                            f"{len(self._pending)} expensive reads are being computed; ask "
+                            "again shortly",
+                            self.timeout,
+                        )
+                    fut = self._pending[key] = self._pool.submit(self._fill, key, load, work)
+            release()
             try:
                 value: T = fut.result(self.timeout)
             except FutureTimeout:
@@ -144,9 +144,9 @@ class Cache:
         finally:
             self._waiting.release()
 
-    def _fill(self, key: Hashable, work: Callable[[Any], T], loaded: Any) -> T:
+    def _fill(self, key: Hashable, load: Callable[[], Any], work: Callable[[Any], T]) -> T:
         try:
-            value = work(loaded)
+            value = work(load())
             self._put(key, value)
             return value
         finally:

@@ -232,10 +232,11 @@ def storm(tmp: Path, drop: Path, pg_url: str, seconds: float, clients: int) -> d
     family = report["families"][0]["family"]
     port = _closed_port()
     env = {**os.environ, "FIXVISE_API_OPEN_READS": "true"}
+    log = (tmp / "serve.log").open("w")
     server = subprocess.Popen(
         [PY, "-m", "fixvise.cli", "serve", "--db", pg_url, "--port", str(port)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stdout=log,
+        stderr=subprocess.STDOUT,
         env=env,
         cwd=REPO,
     )
@@ -315,6 +316,10 @@ def storm(tmp: Path, drop: Path, pg_url: str, seconds: float, clients: int) -> d
             server.wait(30)
         except subprocess.TimeoutExpired:
             server.kill()
+        log.close()
+    lines = (tmp / "serve.log").read_text(errors="replace").splitlines()
+    raised = [ln for ln in lines if ln and not ln.startswith((" ", "INFO", "Traceback"))]
+    raised = [ln for ln in raised if "Error" in ln or "Exception" in ln]
     per = {
         name: {
             "requests": len(xs),
@@ -334,6 +339,7 @@ def storm(tmp: Path, drop: Path, pg_url: str, seconds: float, clients: int) -> d
         "seconds": wall,
         "endpoints": per,
         "transport errors": errors[:10],
+        "server exceptions": sorted(set(raised))[:5],
         "longest idle in transaction (s)": idle_max[0],
     }
 
