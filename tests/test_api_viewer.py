@@ -5,8 +5,8 @@ family with its first shared fixture clicked (the page's own click handler), dum
 DOM after the page's scripts ran, and checks that the picture loaded and the numbers on
 the page equal the API's. A screenshot is kept in ``tests/artifacts/`` (ignored by git).
 
-Chromium missing: installed with apt-get when running as root; otherwise with
-``CI=true`` the test fails, else it is skipped loudly.
+Chromium missing (``bash scripts/services chromium`` installs it): with ``CI=true`` the
+test fails, else it is skipped loudly.
 """
 
 from __future__ import annotations
@@ -46,16 +46,9 @@ FLAGS = [
 
 def chromium_or_skip() -> str:
     found = shutil.which("chromium") or shutil.which("chromium-browser")
-    if found is None and hasattr(os, "geteuid") and os.geteuid() == 0 and shutil.which("apt-get"):
-        env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-        subprocess.run(["apt-get", "update"], env=env, capture_output=True, timeout=600)
-        subprocess.run(
-            ["apt-get", "install", "-y", "chromium"], env=env, capture_output=True, timeout=900
-        )
-        found = shutil.which("chromium")
     if found is not None:
         return found
-    reason = "chromium is not installed (apt-get install chromium, as root)"
+    reason = "chromium is not installed (bash scripts/services chromium)"
     if os.environ.get("CI", "").lower() == "true":
         pytest.fail(f"CI=true and {reason}", pytrace=False)
     msg = f"!!! SKIPPING THE VIEWER TEST IN CHROMIUM: {reason} !!!"
