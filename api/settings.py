@@ -85,7 +85,7 @@ class ApiSettings:
     jobs_backend: str = "local"
     drop_root: Path | None = None
     max_page: int = 200
-    migrate_schema: bool | None = None  # None: the store's default (only the embedded one)
+    migrate_schema: bool | None = None  # None: the store's default (embedded or empty)
 
     @classmethod
     def from_env(

@@ -14,7 +14,7 @@ from alembic import command
 from alembic.config import Config
 from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
-from sqlalchemy import Connection, Engine, text
+from sqlalchemy import Connection, Engine, inspect, text
 from sqlalchemy.engine import URL
 from sqlalchemy.pool import NullPool
 
@@ -50,6 +50,15 @@ def current_revision(bind: Engine | Connection) -> str | None:
     return MigrationContext.configure(bind).get_current_revision()
 
 
+def is_empty(bind: Engine | Connection) -> bool:
+    """No migration applied and no table but Alembic's own: nobody has used it yet."""
+    if isinstance(bind, Engine):
+        with bind.connect() as conn:
+            return is_empty(conn)
+    tables = set(inspect(bind).get_table_names())
+    return current_revision(bind) is None and tables <= {"alembic_version"}
+
+
 def upgrade_connection(conn: Connection, revision: str = "head") -> None:
     """Upgrade through an open connection, in its transaction (which the caller ends)."""
     if conn.dialect.name == "postgresql":
@@ -75,8 +84,15 @@ def upgrade(url: str | URL | Engine, revision: str = "head") -> None:
 def check_current(bind: Engine | Connection) -> None:
     """Raise :class:`NotMigratedError` unless the database is at head."""
     current, head = current_revision(bind), head_revision()
-    if current != head:
+    if current == head:
+        return
+    if current is None:
         raise NotMigratedError(
-            f"the database is at migration {current or 'none (empty)'}, this fixvise "
-            f"needs {head}: run 'fixvise db upgrade --db URL'"
+            f"the database has tables but no fixvise migration, this fixvise needs {head}: "
+            "give an empty database or one made by fixvise, or run "
+            "'fixvise db upgrade --db URL' to add fixvise's tables to it"
         )
+    raise NotMigratedError(
+        f"the database is at migration {current}, this fixvise needs {head}: "
+        "run 'fixvise db upgrade --db URL'"
+    )

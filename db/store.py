@@ -127,9 +127,11 @@ def open_store(
 ) -> Store:
     """Open the store at ``url`` (``None``: the embedded default).
 
-    ``migrate_schema`` (default: only for the embedded default) runs the migrations
-    first; otherwise the database must already be at head, or :class:`StoreError`
-    says to run ``fixvise db upgrade``.
+    ``migrate_schema`` runs the migrations first. By default that happens for the
+    embedded default and for an empty database (a new SQLite file, a new PostgreSQL
+    database), as users expect of an embedded store; a database at an older migration
+    is never upgraded behind its owner's back: :class:`StoreError` says to run
+    ``fixvise db upgrade``. ``False`` only checks that the database is at head.
     """
     if url is None:
         url = default_database_url()
@@ -138,7 +140,9 @@ def open_store(
     ensure_default_directory(url)
     engine = make_engine(norm, **engine_kwargs)
     try:
-        if migrate_schema if migrate_schema is not None else is_default:
+        if migrate_schema is None:
+            migrate_schema = is_default or migrate.is_empty(engine)
+        if migrate_schema:
             migrate.upgrade(engine)
         else:
             migrate.check_current(engine)

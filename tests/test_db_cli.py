@@ -41,7 +41,7 @@ def test_listed_in_commands() -> None:
 def test_db_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     url = f"sqlite:///{tmp_path / 'cli.sqlite3'}"
     code, _, err = run(capsys, "fixtures", "plate", "--db", url)
-    assert code == 2 and "fixvise db upgrade" in err
+    assert code == 2 and "part 'plate' is not in the store" in err  # a new file is initialised
 
     code, out, _ = run(capsys, "upgrade", "--db", url)
     assert code == 0 and f"at migration {head_revision()}" in out

@@ -13,7 +13,9 @@ import pytest
 
 pytest.register_assert_rewrite("conftest_db")  # before it is imported here
 
+from alembic.script import ScriptDirectory
 from conftest_db import (
+    BACKENDS,
     K1,
     K2,
     K3,
@@ -23,10 +25,10 @@ from conftest_db import (
     rectangle,
     result_of,
 )
-from sqlalchemy import Engine, func, select
+from sqlalchemy import Engine, func, select, text
 from sqlalchemy.orm import Session
 
-from db import ingest
+from db import ingest, migrate
 from db.engine import StoreURLError, make_engine
 from db.ingest import IngestError, ingest_chunk, ingest_chunks
 from db.keys import LayoutKeyError, kit_hash, parse_key, revision_hash, theta_code
@@ -387,12 +389,48 @@ def test_failed_chunk_on_engine_keeps_earlier_chunks(
         engine.dispose()
 
 
-def test_open_store_needs_migrations(tmp_path: Any) -> None:
-    url = f"sqlite:///{tmp_path / 'empty.sqlite3'}"
+@pytest.fixture(params=BACKENDS)
+def empty_url(request: pytest.FixtureRequest, tmp_path: Any) -> str:
+    """A database nobody has used: a new SQLite file, or a new PostgreSQL database."""
+    if request.param == "sqlite":
+        return f"sqlite:///{tmp_path / 'empty.sqlite3'}"
+    return request.getfixturevalue("empty_pg_url")  # type: ignore[no-any-return]
+
+
+def test_open_store_initialises_an_empty_database(empty_url: str) -> None:
     with pytest.raises(StoreError, match="fixvise db upgrade"):
-        open_store(url)
-    open_store(url, migrate_schema=True).close()
-    open_store(url).close()
+        open_store(empty_url, migrate_schema=False)  # only checks: still empty
+    with open_store(empty_url) as store:
+        assert migrate.current_revision(store.engine) == migrate.head_revision()
+        out = store_result(store, rectangle("e"), kit(), hand_result(rectangle("e")))
+        assert out.run.status == "completed"
+    open_store(empty_url, migrate_schema=False).close()
+
+
+def test_open_store_leaves_an_older_migration_alone(empty_url: str) -> None:
+    revisions = [
+        s.revision for s in ScriptDirectory.from_config(migrate.alembic_config()).walk_revisions()
+    ]
+    older = revisions[1]  # walk_revisions goes from head down
+    migrate.upgrade(empty_url, older)
+    with pytest.raises(StoreError, match=f"at migration {older}.*fixvise db upgrade"):
+        open_store(empty_url)
+    engine = make_engine(empty_url)
+    try:
+        assert migrate.current_revision(engine) == older
+    finally:
+        engine.dispose()
+
+
+def test_open_store_refuses_a_database_with_other_tables(empty_url: str) -> None:
+    engine = make_engine(empty_url)
+    try:
+        with engine.begin() as conn:
+            conn.execute(text("CREATE TABLE someone_elses (x INTEGER)"))
+    finally:
+        engine.dispose()
+    with pytest.raises(StoreError, match="tables but no fixvise migration"):
+        open_store(empty_url)
 
 
 def test_open_store_default_migrates(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
