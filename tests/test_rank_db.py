@@ -109,6 +109,8 @@ def test_rank_db_bad_input(
     stored: tuple[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     url, result_file = stored
+    older = f"sqlite:///{tmp_path / 'older.sqlite3'}"
+    upgrade(older, "0001")
     cases: list[tuple[list[str], str]] = [
         (["--db", url, "--part", "nope"], "part 'nope' is not in the store"),
         ([str(result_file), "--db", url, "--part", "wedge"], "not both or neither"),
@@ -116,7 +118,11 @@ def test_rank_db_bad_input(
         (["--db", url], "--db needs --part"),
         ([str(result_file), "--part", "wedge"], "--part and --kit need --db"),
         (["--db", url, "--part", "wedge", "--kit", "99"], "kit 99 is not in the store"),
-        (["--db", f"sqlite:///{tmp_path / 'empty.sqlite3'}", "--part", "wedge"], "upgrade"),
+        (
+            ["--db", f"sqlite:///{tmp_path / 'empty.sqlite3'}", "--part", "wedge"],
+            "part 'wedge' is not in the store",  # a new file is initialised, then read
+        ),
+        (["--db", older, "--part", "wedge"], "run 'fixvise db upgrade --db URL'"),
     ]
     for argv, message in cases:
         code, out, err = run(capsys, *argv)
