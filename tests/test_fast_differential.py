@@ -19,6 +19,10 @@ from enumerator.model import Kit, Part, build_part, parse_kit, parse_part
 from enumerator.reference import enumerate_reference
 from enumerator.result import collect, configuration_dicts, revalidate
 
+# The quick tier (pytest -m "not slow") keeps the convex, hole, two-radii and two random
+# cases; the full suite (CI) runs every case.
+SLOW = pytest.mark.slow
+
 
 def _kit(**kw: object) -> Kit:
     base: dict[str, object] = {"units": "mm", "lx": 11.0, "ly": 11.0, "radii": [2.5]}
@@ -74,16 +78,22 @@ HOLED = {
     ("data", "kit"),
     [
         pytest.param(CONVEX, _kit(), id="convex"),
-        pytest.param(NONCONVEX, _kit(), id="non-convex"),
+        pytest.param(NONCONVEX, _kit(), id="non-convex", marks=SLOW),
         pytest.param(HOLED, _kit(), id="hole"),
-        pytest.param(dict(NONCONVEX, accessible=[0, 1, 3, 4, 5]), _kit(), id="accessible-subset"),
         pytest.param(
-            dict(CONVEX, keepout=[[[9, 7], [18, 7], [18, 14], [9, 14]]]), _kit(), id="keep-out"
+            dict(NONCONVEX, accessible=[0, 1, 3, 4, 5]), _kit(), id="accessible-subset", marks=SLOW
+        ),
+        pytest.param(
+            dict(CONVEX, keepout=[[[9, 7], [18, 7], [18, 14], [9, 14]]]),
+            _kit(),
+            id="keep-out",
+            marks=SLOW,
         ),
         pytest.param(
             CONVEX,
             _kit(lx=11.0, ly=11.0, nx=4, ny=4, sigma_min=11.0, sigma_max=40.0),
             id="bounded-plates",
+            marks=SLOW,
         ),
         pytest.param(
             {"name": "quad", "outer": [[0, 0], [18, 1.5], [16, 14], [1, 11]]},
@@ -98,11 +108,13 @@ HOLED = {
             },
             _kit(),
             id="inch-part-mm-kit",
+            marks=SLOW,
         ),
         pytest.param(
             {"name": "clip", "units": "in", "outer": [[0, 0], [1.2, 0.1], [1.3, 0.9], [0.1, 1.0]]},
             _kit(units="in", lx=0.5, ly=0.5, radii=[0.1]),
             id="inch-kit",
+            marks=SLOW,
         ),
     ],
 )
@@ -111,6 +123,7 @@ def test_fast_equals_reference(data: dict, kit: Kit) -> None:
     assert len(fast) > 0  # a case that finds nothing would test nothing
 
 
+@SLOW
 def test_near_regular_hexagon() -> None:
     rng = np.random.default_rng(7)
     ang = np.arange(6) * math.pi / 3 + 0.1 + rng.normal(0, 1e-3, 6)
@@ -134,7 +147,7 @@ def _random_polygon(seed: int) -> Part:
     )
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", [0, 1, *(pytest.param(k, marks=SLOW) for k in range(2, 6))])
 def test_random_polygons(seed: int) -> None:
     part = _random_polygon(seed)
     assert_same(part, _kit(lx=12.0, ly=12.0, radii=[2.0]))

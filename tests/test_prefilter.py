@@ -38,6 +38,7 @@ def raw() -> Candidates:
     return _raw_candidates()
 
 
+@pytest.mark.slow
 def test_keeps_every_valid_candidate(raw: Candidates) -> None:
     part, kit = parse_part(PART), parse_kit(KIT)
     ok = check(part, kit, raw)

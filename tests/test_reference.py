@@ -187,6 +187,7 @@ def test_revalidation_can_fail(example_results) -> None:
         assert not revalidate(part, kit, bad).any()
 
 
+@pytest.mark.slow
 def test_example_clip_with_its_inch_kit(examples_dir: Path) -> None:
     part = load_part(examples_dir / "parts" / "clip-inch.json")
     kit = load_kit(examples_dir / "kits" / "inch-0.5.json")
@@ -198,6 +199,7 @@ def test_example_clip_with_its_inch_kit(examples_dir: Path) -> None:
 # ------------------------------------------------------------------ completeness
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kit_data", TRI_KITS, ids=["12x12-r3", "13x11-r2.5"])
 def test_enlarged_search_bounds_find_nothing_new(monkeypatch, kit_data) -> None:
     part, kit = parse_part(TRI), parse_kit(kit_data)
