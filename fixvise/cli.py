@@ -7,7 +7,6 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from enumerator.model import InputError
 from fixvise import __version__
 from fixvise.commands import COMMANDS
 
@@ -29,6 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # imported after parsing: help and argument errors need none of numpy and the rest
+    from enumerator.model import InputError
+
     try:
         return int(args.func(args) or 0)
     except InputError as exc:

@@ -62,13 +62,13 @@ from scipy.sparse import coo_matrix, csr_matrix
 
 from enumerator.model import InputError, Kit, parse_kit
 from ranking.contacts import contacts_from_result
-from ranking.metrics import METRICS, compute_metrics
+from ranking.metrics import compute_metrics
+from ranking.options import DEFAULT_TIME_LIMIT, METRICS
 from ranking.task import parse_task
 
 RADIUS_SCALE = 1_000_000  # key radii are in millionths of the length unit (SPEC 3)
 LENGTH_REL = 1e-9  # SPEC 5: eps = 1e-9 * D
 EXACT_ORDER_LIMIT = 12  # fixtures up to which the peg-move order is exact
-DEFAULT_TIME_LIMIT = 30.0  # seconds for the set-cover MILPs together
 
 # --------------------------------------------------------------------------- layouts
 

@@ -17,12 +17,9 @@ import numpy as np
 from enumerator.model import InputError
 from ranking import conic, fast
 from ranking.contacts import ContactSet, contacts_from_result, null_vector
+from ranking.options import DEFAULT_METRICS, METHODS, METRICS
 from ranking.task import parse_task
 from ranking.worst import WorstCase
-
-METRICS = ("com", "ball", "task")
-METHODS = ("fast", "conic")
-DEFAULT_METRICS = ("com", "ball")
 
 MetricResult = WorstCase
 

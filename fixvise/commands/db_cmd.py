@@ -11,34 +11,13 @@ import json
 import sys
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from sqlalchemy import select
-from sqlalchemy.exc import OperationalError
-from sqlalchemy.orm import Session
+# SQLAlchemy and the store are imported where they are used (fast ``--help``).
+if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
 
-from db import migrate
-from db.engine import normalize_url
-from db.models import FamilyRow, KitRow, RunRow
-from db.queries import (
-    current_revision_id,
-    list_fixtures,
-    parts_without_fixtures,
-    shared_layouts,
-)
-from db.settings import database_url, ensure_default_directory
-from db.store import (
-    STORE_ERRORS,
-    Store,
-    StoreError,
-    add_family_members,
-    create_family,
-    find_kit,
-    open_store,
-    register_kit,
-    store_result,
-)
-from enumerator.model import parse_kit, parse_part
+    from db.store import Store
 
 EXIT_ERROR = 2
 
@@ -126,6 +105,10 @@ def _fail(message: str) -> int:
 
 def _guarded(fn: Any) -> Any:
     def run(args: argparse.Namespace) -> int:
+        from sqlalchemy.exc import OperationalError
+
+        from db.store import STORE_ERRORS
+
         try:
             return int(fn(args) or 0)
         except STORE_ERRORS as exc:
@@ -138,6 +121,8 @@ def _guarded(fn: Any) -> Any:
 
 
 def _read_json(path: Path) -> Any:
+    from db.store import StoreError
+
     try:
         return json.loads(path.read_text())
     except OSError as exc:
@@ -147,6 +132,12 @@ def _read_json(path: Path) -> Any:
 
 
 def _resolve_kit(s: Session, spec: str | None, revision_ids: list[int]) -> int:
+    from sqlalchemy import select
+
+    from db.models import KitRow, RunRow
+    from db.store import StoreError, find_kit
+    from enumerator.model import parse_kit
+
     if spec is not None:
         if spec.isdigit():
             if s.get(KitRow, int(spec)) is None:
@@ -170,6 +161,9 @@ def _resolve_kit(s: Session, spec: str | None, revision_ids: list[int]) -> int:
 
 
 def _revision(s: Session, part: str) -> int:
+    from db.queries import current_revision_id
+    from db.store import StoreError
+
     rev = current_revision_id(s, part)
     if rev is None:
         raise StoreError(f"part {part!r} is not in the store")
@@ -177,6 +171,9 @@ def _revision(s: Session, part: str) -> int:
 
 
 def _open(args: argparse.Namespace) -> Store:
+    from db.settings import database_url
+    from db.store import open_store
+
     return open_store(database_url(args.db))
 
 
@@ -190,6 +187,10 @@ def _print_json(value: Any) -> None:
 
 @_guarded
 def cmd_upgrade(args: argparse.Namespace) -> int:
+    from db import migrate
+    from db.engine import normalize_url
+    from db.settings import database_url, ensure_default_directory
+
     url = database_url(args.db)
     ensure_default_directory(url)
     migrate.upgrade(url)
@@ -200,6 +201,9 @@ def cmd_upgrade(args: argparse.Namespace) -> int:
 
 @_guarded
 def cmd_store(args: argparse.Namespace) -> int:
+    from db.store import store_result
+    from enumerator.model import parse_kit, parse_part
+
     part = parse_part(_read_json(args.part), where=str(args.part))
     kit = parse_kit(_read_json(args.kit), where=str(args.kit))
     result = _read_json(args.result)
@@ -220,6 +224,9 @@ def cmd_store(args: argparse.Namespace) -> int:
 
 @_guarded
 def cmd_fixtures(args: argparse.Namespace) -> int:
+    from db.queries import list_fixtures
+    from db.store import StoreError
+
     if args.limit < 1:
         raise StoreError("--limit must be at least 1")
     with _open(args) as store, store.session() as s:
@@ -245,6 +252,8 @@ def cmd_fixtures(args: argparse.Namespace) -> int:
 
 @_guarded
 def cmd_shared(args: argparse.Namespace) -> int:
+    from db.queries import shared_layouts
+
     with _open(args) as store, store.session() as s:
         revs = [_revision(s, p) for p in args.parts]
         kit_id = _resolve_kit(s, args.kit, revs)
@@ -261,6 +270,9 @@ def cmd_shared(args: argparse.Namespace) -> int:
 
 @_guarded
 def cmd_family(args: argparse.Namespace) -> int:
+    from db.store import add_family_members, create_family, register_kit
+    from enumerator.model import parse_kit
+
     with _open(args) as store, store.unit_of_work() as s:
         kit_id = None
         if args.kit is not None:
@@ -276,6 +288,12 @@ def cmd_family(args: argparse.Namespace) -> int:
 
 @_guarded
 def cmd_unfixtured(args: argparse.Namespace) -> int:
+    from sqlalchemy import select
+
+    from db.models import FamilyRow
+    from db.queries import parts_without_fixtures
+    from db.store import StoreError
+
     with _open(args) as store, store.session() as s:
         fam = s.scalar(select(FamilyRow).where(FamilyRow.name == args.family))
         if fam is None:

@@ -7,15 +7,12 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from db.settings import database_url
-from db.store import STORE_ERRORS, find_completed_run, open_store, store_result
-from enumerator.fast import run_items, work_items
-from enumerator.model import InputError, Kit, Part
-from enumerator.reference import make_slots, reference_work, run_reference_item
-from enumerator.result import build_result, collect
-from fixvise.io import load_kit, load_part, write_json_atomic
-from fixvise.progress import progress
+# Heavy modules (numba, the store) are imported where they are used, so that
+# ``fixvise --help`` and argument errors answer at once.
+if TYPE_CHECKING:
+    from enumerator.model import Kit, Part
 
 EXAMPLES = """examples:
   fixvise enumerate examples/parts/wedge.json --kit examples/kits/metric-10.json
@@ -57,6 +54,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def enumerate_part(part: Part, kit: Kit, method: str = "fast", show: bool = False) -> dict:
     """Plan ``part`` (in any units) with ``kit``; returns the result dictionary."""
+    from enumerator.fast import run_items, work_items
+    from enumerator.reference import make_slots, reference_work, run_reference_item
+    from enumerator.result import build_result, collect
+    from fixvise.progress import progress
+
     part = part.in_units(kit.units)
     if method == "fast":
         slots = make_slots(part, kit)
@@ -70,6 +72,8 @@ def enumerate_part(part: Part, kit: Kit, method: str = "fast", show: bool = Fals
 
 def check_out_path(path: str) -> None:
     """Refuse an ``--out`` that cannot be written, before any work is done."""
+    from enumerator.model import InputError
+
     p = Path(path)
     if p.is_dir():
         raise InputError(f"--out {path!r} is a directory, not a file")
@@ -78,6 +82,11 @@ def check_out_path(path: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from db.settings import database_url
+    from db.store import STORE_ERRORS, find_completed_run, open_store, store_result
+    from enumerator.model import InputError
+    from fixvise.io import load_kit, load_part, write_json_atomic
+
     part = load_part(args.part)
     kit = load_kit(args.kit)
     if args.out:

@@ -22,20 +22,15 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from sqlalchemy import select
-from sqlalchemy.exc import OperationalError
+from ranking.options import DEFAULT_TIME_LIMIT, METRICS
 
-from db.models import FamilyRow
-from db.settings import database_url
-from db.store import STORE_ERRORS, StoreError, kit_of, load_result, open_store
-from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
-from fixvise.commands.db_cmd import _resolve_kit
-from fixvise.commands.enumerate_cmd import enumerate_part
-from fixvise.io import load_json, load_kit
-from ranking.family import DEFAULT_TIME_LIMIT, Family, Fixture, Plan, family_from_results
-from ranking.metrics import METRICS
+# The store, the enumerator and the solvers are imported where they are used, so
+# that ``--help`` answers at once.
+if TYPE_CHECKING:
+    from enumerator.model import Kit, Part
+    from ranking.family import Family, Fixture, Plan
 
 EXAMPLES = """examples:
   fixvise family shared --kit kit.json bracket-41.json bracket-47.json
@@ -121,6 +116,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def load_inputs(paths: Sequence[str], kit: Kit) -> list[Part | dict[str, Any]]:
     """Parse every input before computing anything (SPEC 7): parts or results."""
+    from enumerator.model import InputError, Part, parse_kit, parse_part
+    from fixvise.io import load_json
+
     out: list[Part | dict[str, Any]] = []
     for path in paths:
         data = load_json(path, "part")
@@ -175,6 +173,8 @@ class Planned:
 
 def check_mode(args: argparse.Namespace) -> None:
     """Exactly one source: PART.json files with --kit, or --db with --family."""
+    from enumerator.model import InputError
+
     if args.parts and args.db is not None:
         raise InputError("give PART.json files or --db (with --family), not both")
     if not args.parts and args.db is None:
@@ -190,7 +190,16 @@ def check_mode(args: argparse.Namespace) -> None:
 
 def stored_family(args: argparse.Namespace, task: Any) -> Planned:
     """``--family`` from the store: each member's current revision's result with the kit."""
+    from sqlalchemy import select
+    from sqlalchemy.exc import OperationalError
+
+    from db.models import FamilyRow
+    from db.settings import database_url
+    from db.store import STORE_ERRORS, StoreError, kit_of, load_result, open_store
+    from enumerator.model import InputError
+    from fixvise.commands.db_cmd import _resolve_kit
     from jobs.pipeline import _members  # the pipeline's own member lookup, not a copy
+    from ranking.family import family_from_results
 
     try:
         with open_store(database_url(args.db or None)) as store, store.session() as s:
@@ -229,6 +238,9 @@ def stored_family(args: argparse.Namespace, task: Any) -> Planned:
 
 def _options(args: argparse.Namespace) -> Any:
     """Validate the metric options; the task JSON or ``None``."""
+    from enumerator.model import InputError
+    from fixvise.io import load_json
+
     if args.task and args.metric != "task":
         raise InputError("--task is given but --metric is not task")
     task = load_json(args.task, "task") if args.task else None
@@ -240,6 +252,11 @@ def _options(args: argparse.Namespace) -> Any:
 
 
 def build_family(args: argparse.Namespace) -> Family:
+    from enumerator.model import InputError, Part
+    from fixvise.commands.enumerate_cmd import enumerate_part
+    from fixvise.io import load_kit
+    from ranking.family import family_from_results
+
     kit = load_kit(args.kit)
     task = _options(args)
     inputs = load_inputs(args.parts, kit)

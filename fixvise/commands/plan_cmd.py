@@ -7,9 +7,6 @@ import json
 import sys
 import time
 
-from db.store import STORE_ERRORS
-from enumerator.model import InputError
-
 EXAMPLES = """examples:
   fixvise plan examples/drop-demo                  # local runner, embedded SQLite
   fixvise plan DROP --kit kit.json --workers 2 --json
@@ -74,6 +71,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from db.store import STORE_ERRORS
+    from enumerator.model import InputError
     from jobs.report import format_report
     from jobs.settings import load_settings
     from jobs.submit import job_status, submit_drop

@@ -17,20 +17,15 @@ import argparse
 import json
 import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from sqlalchemy.exc import OperationalError
-from sqlalchemy.orm import Session
+from ranking.options import DEFAULT_METRICS, METHODS, METRICS
 
-from db.queries import current_revision_id, list_fixtures
-from db.settings import database_url
-from db.store import STORE_ERRORS, Metric, StoreError, find_completed_run, load_result, open_store
-from db.store import store_metrics as store_metric_rows
-from enumerator.model import InputError
-from fixvise.commands.db_cmd import _resolve_kit
-from fixvise.io import load_json, write_json_atomic
-from ranking import METRICS, rank_result
-from ranking.metrics import DEFAULT_METRICS, METHODS
+# The store and the solvers are imported where they are used (fast ``--help``).
+if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
+
+    from db.store import Metric
 
 EXAMPLES = """examples:
   fixvise rank part.result.json
@@ -137,6 +132,8 @@ def table(ranked: dict[str, Any], top: int) -> str:
 
 def check_mode(args: argparse.Namespace) -> None:
     """Exactly one source: RESULT.json, or ``--db`` with ``--part``."""
+    from enumerator.model import InputError
+
     if (args.result is None) == (args.db is None):
         raise InputError("give either RESULT.json or --db (with --part), not both or neither")
     if args.db is None and (args.part is not None or args.kit is not None):
@@ -149,6 +146,8 @@ def _configuration_ids(
     s: Session, revision_id: int, kit_id: int, configs: list[dict[str, Any]]
 ) -> list[int]:
     """The store ids of ``load_result``'s configurations, in their order."""
+    from db.queries import list_fixtures
+
     ids: dict[tuple[str, float], int] = {}
     after: str | None = None
     while True:
@@ -167,6 +166,8 @@ def stored_metrics(ranked: dict[str, Any], ids: list[int], task: Any, mu: float)
     is stored as the pipeline stores it, ``(fx, fy, torque / rho)``; ``F_task`` has
     ``{"task", "mu"}`` as its parameters, ``F_com`` and ``F_ball`` none.
     """
+    from db.store import Metric
+
     rho = float(ranked["ranking"]["rho"])
     out = []
     for cfg in ranked["configurations"]:
@@ -190,6 +191,16 @@ def stored_metrics(ranked: dict[str, Any], ids: list[int], task: Any, mu: float)
 
 def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict[str, Any]:
     """Rank ``--part``'s current revision with ``--kit`` from the store; store the metrics."""
+    from sqlalchemy.exc import OperationalError
+
+    from db.queries import current_revision_id
+    from db.settings import database_url
+    from db.store import STORE_ERRORS, StoreError, find_completed_run, load_result, open_store
+    from db.store import store_metrics as store_metric_rows
+    from enumerator.model import InputError
+    from fixvise.commands.db_cmd import _resolve_kit
+    from ranking import rank_result
+
     try:
         with open_store(database_url(args.db or None)) as store:
             with store.session() as s:
@@ -222,6 +233,10 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
 
 
 def run(args: argparse.Namespace) -> int:
+    from enumerator.model import InputError
+    from fixvise.io import load_json, write_json_atomic
+    from ranking import rank_result
+
     check_mode(args)
     if not math.isfinite(args.mu) or args.mu < 0:
         raise InputError(f"--mu must be a finite number >= 0, got {args.mu}")

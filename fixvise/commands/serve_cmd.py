@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from enumerator.model import InputError
-
 EXAMPLES = """examples:
   fixvise serve                                   # 127.0.0.1:8000, $FIXVISE_DATABASE_URL
   fixvise serve --host 0.0.0.0 --port 8080 --db postgresql+psycopg://fixvise@db/fixvise
@@ -45,6 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from api.settings import ApiSettings, SettingsError, hash_key
+    from enumerator.model import InputError
 
     if args.hash_key is not None:
         print(hash_key(args.hash_key))

@@ -8,8 +8,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from enumerator.model import InputError
-
 EXAMPLES = """examples:
   fixvise show examples/parts/wedge.json --kit examples/kits/metric-10.json --out wedge.svg
   fixvise show part.json --kit kit.json --key 'L:0,0,2500000;1,0,2500000|R:0,1,2500000;0,2,2500000'
@@ -48,6 +46,7 @@ def _stored(args: argparse.Namespace) -> dict[str, Any]:
     from db.queries import current_revision_id
     from db.settings import database_url
     from db.store import STORE_ERRORS, find_kit, load_result, open_store
+    from enumerator.model import InputError
     from fixvise.io import load_kit
 
     try:
@@ -69,6 +68,7 @@ def _stored(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from enumerator.model import InputError
     from fixvise.commands.enumerate_cmd import check_out_path, enumerate_part
     from fixvise.io import load_kit, load_part
     from ranking.metrics import rank_result

@@ -1,0 +1,10 @@
+"""Names and defaults of the ranking options.
+
+Kept free of numpy and the solvers so that the command line can build its parser
+(``fixvise --help``) without importing them.
+"""
+
+METRICS = ("com", "ball", "task")
+METHODS = ("fast", "conic")
+DEFAULT_METRICS = ("com", "ball")
+DEFAULT_TIME_LIMIT = 30.0  # seconds for the set-cover MILPs of a family together
