@@ -7,6 +7,7 @@ edge at fault; nothing is returned half-built.
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -26,6 +27,21 @@ RADIUS_QUANTUM = 1e-6  # radii carry at most 6 decimals (SPEC 3)
 
 class InputError(ValueError):
     """Bad input; the message says what is wrong and where."""
+
+
+def check_fields(data: dict, known: Iterable[str], where: str) -> None:
+    """Refuse fields outside ``known``, suggesting the nearest known name for each."""
+    known = sorted(known)
+    unknown = sorted(set(data) - set(known))
+    if not unknown:
+        return
+    named = []
+    for name in unknown:
+        close = difflib.get_close_matches(str(name), known, n=1, cutoff=0.7)
+        named.append(f"{name} (did you mean {close[0]!r}?)" if close else str(name))
+    raise InputError(
+        f"{where}: unknown field(s) {', '.join(named)}; known fields: {', '.join(known)}"
+    )
 
 
 # --------------------------------------------------------------------------- kits
@@ -83,10 +99,9 @@ def parse_kit(data: Any, where: str = "kit") -> Kit:
     """Validate a kit in the JSON form of SPEC 8 and fill its defaults."""
     if not isinstance(data, dict):
         raise InputError(f"{where}: expected a JSON object, got {type(data).__name__}")
-    known = {"units", "lx", "ly", "radii", "nx", "ny", "sigma_min", "sigma_max", "name"}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}")
+    check_fields(
+        data, ("units", "lx", "ly", "radii", "nx", "ny", "sigma_min", "sigma_max", "name"), where
+    )
     units = data.get("units", "mm")
     if units not in UNITS:
         raise InputError(f"{where}: units must be 'mm' or 'in', got {units!r}")
@@ -498,10 +513,7 @@ def parse_part(data: Any, where: str = "part") -> Part:
     """Validate a part in the JSON form of SPEC 8 and clean it."""
     if not isinstance(data, dict):
         raise InputError(f"{where}: expected a JSON object, got {type(data).__name__}")
-    known = {"name", "units", "outer", "holes", "accessible", "keepout"}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}")
+    check_fields(data, ("name", "units", "outer", "holes", "accessible", "keepout"), where)
     name = data.get("name")
     if not isinstance(name, str) or not name.strip():
         raise InputError(f"{where}: 'name' must be a non-empty string")

@@ -4,14 +4,22 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import IO, TYPE_CHECKING, Any
 
-from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+if TYPE_CHECKING:
+    from enumerator.model import Kit, Part
+
+#: ``json.dump`` separators of the compact form (the default for results).
+COMPACT = (",", ":")
 
 
 def load_json(path: str | Path, what: str) -> Any:
+    from enumerator.model import InputError
+
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -29,22 +37,68 @@ def load_json(path: str | Path, what: str) -> Any:
 
 
 def load_part(path: str | Path) -> Part:
+    from enumerator.model import parse_part
+
     return parse_part(load_json(path, "part"), where=f"part file {str(path)!r}")
 
 
 def load_kit(path: str | Path) -> Kit:
+    from enumerator.model import parse_kit
+
     return parse_kit(load_json(path, "kit"), where=f"kit file {str(path)!r}")
 
 
-def write_json_atomic(path: str | Path, data: Any) -> None:
-    """Write JSON to ``path`` all at once: a failure leaves no partial file behind."""
+def dump_json(data: Any, fh: IO[str], indent: int | None = None) -> None:
+    """JSON and a newline: compact unless ``indent`` is given; NaN is refused."""
+    json.dump(
+        data, fh, indent=indent, separators=COMPACT if indent is None else None, allow_nan=False
+    )
+    fh.write("\n")
+
+
+def to_stdout(write: Callable[[IO[str]], object]) -> None:
+    """Run ``write(sys.stdout)``; a reader that has gone (``| head``) ends it quietly."""
+    try:
+        write(sys.stdout)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # Python flushes stdout again at exit; point it at /dev/null so that the
+        # closed pipe is not reported a second time.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def write_json_atomic(path: str | Path, data: Any, indent: int | None = None) -> None:
+    """Write JSON to ``path`` all at once: a failure leaves no partial file behind.
+
+    The file gets the permissions of a plain ``open()`` (0644 under umask 022), not
+    the 0600 of the temporary file it is written to.
+    """
     p = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent or Path("."))
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=1, allow_nan=False)
-            fh.write("\n")
+            dump_json(data, fh, indent)
         os.replace(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def add_indent_argument(parser: Any) -> None:
+    """``--indent N``: pretty-print the JSON written (compact by default)."""
+    parser.add_argument(
+        "--indent",
+        type=int,
+        default=None,
+        metavar="N",
+        help="indent the result JSON by N spaces (default: compact, one line)",
+    )

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from enumerator.kernels import cross2
-from enumerator.model import InputError
+from enumerator.model import InputError, check_fields
 
 TASK_FIELDS = ("point", "force", "torque")
 
@@ -50,9 +50,7 @@ def parse_task(data: Any, o: np.ndarray, rho: float, where: str = "task") -> np.
         w = f"{where}: entry {k}"
         if not isinstance(item, Mapping):
             raise InputError(f"{w}: expected an object with 'point' and 'force'")
-        unknown = sorted(set(item) - set(TASK_FIELDS))
-        if unknown:
-            raise InputError(f"{w}: unknown field(s) {', '.join(map(str, unknown))}")
+        check_fields(dict(item), TASK_FIELDS, w)
         for name in ("point", "force"):
             if name not in item:
                 raise InputError(f"{w}: missing {name!r}")

@@ -347,7 +347,11 @@ BAD_PARTS = [
     ),
     # units and fields
     ({"outer": SQUARE, "units": "cm"}, r"units must be 'mm' or 'in', got 'cm'"),
-    ({"outer": SQUARE, "colour": "red"}, r"unknown field\(s\) colour"),
+    ({"outer": SQUARE, "colour": "red"}, r"unknown field\(s\) colour; known fields: accessible"),
+    (
+        {"outer": SQUARE, "acessible": [0]},
+        r"unknown field\(s\) acessible \(did you mean 'accessible'\?\)",
+    ),
 ]
 
 
@@ -407,7 +411,8 @@ BAD_KITS = [
     ({**KIT, "sigma_max": 15}, r"sigma_max \(15\) must be at least sigma_min \+ lx \(10 \+ 10\)"),
     ({**KIT, "sigma_min": -1}, r"sigma_min must not be negative"),
     ({**KIT, "units": "cm"}, r"units must be 'mm' or 'in', got 'cm'"),
-    ({**KIT, "pitch": 3}, r"unknown field\(s\) pitch"),
+    ({**KIT, "pitch": 3}, r"unknown field\(s\) pitch; known"),
+    ({**KIT, "sigma_mx": 30}, r"unknown field\(s\) sigma_mx \(did you mean 'sigma_max'\?\)"),
 ]
 
 

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from fixvise.io import add_indent_argument
 
 # Heavy modules (numba, the store) are imported where they are used, so that
 # ``fixvise --help`` and argument errors answer at once.
@@ -48,7 +49,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="store the result in the SQL store (bare --db: $FIXVISE_DATABASE_URL or the "
         "embedded SQLite default); a part already planned with this kit is not enumerated again",
     )
-    p.add_argument("--out", metavar="RESULT.json", help="write the result here, not to stdout")
+    p.add_argument(
+        "--out",
+        metavar="RESULT.json",
+        help="write the result here, not to stdout (also when --db has it already)",
+    )
+    add_indent_argument(p)
     p.set_defaults(func=run)
 
 
@@ -83,27 +89,42 @@ def check_out_path(path: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from db.settings import database_url
-    from db.store import STORE_ERRORS, find_completed_run, open_store, store_result
+    from db.store import STORE_ERRORS, find_completed_run, load_result, open_store, store_result
     from enumerator.model import InputError
-    from fixvise.io import load_kit, load_part, write_json_atomic
+    from fixvise.io import dump_json, load_kit, load_part, to_stdout, write_json_atomic
 
     part = load_part(args.part)
     kit = load_kit(args.kit)
     if args.out:
         check_out_path(args.out)
+    if args.indent is not None and args.indent < 0:
+        raise InputError(f"--indent must be >= 0, got {args.indent}")
+
+    def emit(result: dict) -> None:
+        if args.out:
+            write_json_atomic(args.out, result, args.indent)
+        else:
+            to_stdout(lambda fh: dump_json(result, fh, args.indent))
+
     store = None
     if args.db is not None:
+        url = database_url(args.db or None)
         try:
-            store = open_store(database_url(args.db or None))
+            store = open_store(url)
             done = find_completed_run(store, part, kit)
+            if done is not None:
+                # the stored result is the answer: --out (or stdout) gets it all the same
+                with store.session() as s:
+                    stored = load_result(s, done.revision_id, done.kit_id)
         except STORE_ERRORS as exc:
             raise InputError(f"--db: {exc}") from exc
         if done is not None:
             store.close()
             print(
-                f"{part.name}: already planned with this kit (run {done.id}); nothing to do",
+                f"{part.name}: already planned with this kit (run {done.id}); not enumerated again",
                 file=sys.stderr,
             )
+            emit(stored)
             return 0
     t0 = time.perf_counter()
     result = enumerate_part(part, kit, args.method, show=True)
@@ -114,11 +135,7 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"stored: run {outcome.run.id}, {outcome.inserted} new configurations", file=sys.stderr
         )
-    if args.out:
-        write_json_atomic(args.out, result)
-    else:
-        json.dump(result, sys.stdout, indent=1)
-        sys.stdout.write("\n")
+    emit(result)
     c = result["counts"]
     print(
         f"{part.name}: {c['fixtures']} fixtures (Type I {c['type_i']}, Type II {c['type_ii']}), "

@@ -16,7 +16,6 @@ listed as unfixturable ("not planned with this kit"), and so no fixture holds al
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -347,8 +346,9 @@ def plan_text(fam: Planned, plan: Plan) -> str:
 
 def _emit_json(fam: Planned, plan: Plan) -> None:
     doc = {"shared": [f.to_dict() for f in fam.shared()], "plan": plan.to_dict()}
-    json.dump(doc, sys.stdout, indent=1, allow_nan=False)
-    sys.stdout.write("\n")
+    from fixvise.io import dump_json, to_stdout
+
+    to_stdout(lambda fh: dump_json(doc, fh, indent=1))
 
 
 def load_family(args: argparse.Namespace) -> Planned:

@@ -14,11 +14,11 @@ stored too (:func:`db.store.store_metrics`, one row per configuration and metric
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from typing import TYPE_CHECKING, Any
 
+from fixvise.io import add_indent_argument
 from ranking.options import DEFAULT_METRICS, METHODS, METRICS
 
 # The store and the solvers are imported where they are used (fast ``--help``).
@@ -98,8 +98,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="FILE", help="write the ranked result JSON here")
     p.add_argument("--json", action="store_true", help="print the ranked result JSON to stdout")
     p.add_argument(
-        "--top", type=int, default=10, metavar="N", help="rows in the table (default 10)"
+        "--top",
+        type=int,
+        default=None,
+        metavar="N",
+        help="the best N configurations: rows of the table (default 10), or of --json "
+        "(default all); --out always gets all",
     )
+    add_indent_argument(p)
     p.set_defaults(func=run)
 
 
@@ -234,10 +240,14 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
 
 def run(args: argparse.Namespace) -> int:
     from enumerator.model import InputError
-    from fixvise.io import load_json, write_json_atomic
+    from fixvise.io import dump_json, load_json, to_stdout, write_json_atomic
     from ranking import rank_result
 
     check_mode(args)
+    if args.top is not None and args.top < 0:
+        raise InputError(f"--top must be >= 0, got {args.top}")
+    if args.indent is not None and args.indent < 0:
+        raise InputError(f"--indent must be >= 0, got {args.indent}")
     if not math.isfinite(args.mu) or args.mu < 0:
         raise InputError(f"--mu must be a finite number >= 0, got {args.mu}")
     metrics = chosen_metrics(args)
@@ -250,10 +260,13 @@ def run(args: argparse.Namespace) -> int:
         result = load_json(args.result, "result")
         ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
     if args.out:
-        write_json_atomic(args.out, ranked)
+        write_json_atomic(args.out, ranked, args.indent)
     if args.json:
-        json.dump(ranked, sys.stdout, indent=1, allow_nan=False)
-        sys.stdout.write("\n")
+        shown = ranked
+        if args.top is not None:
+            shown = {**ranked, "configurations": ranked["configurations"][: args.top]}
+        to_stdout(lambda fh: dump_json(shown, fh, args.indent))
     else:
-        print(table(ranked, args.top))
+        text = table(ranked, 10 if args.top is None else args.top)
+        to_stdout(lambda fh: fh.write(text + "\n"))
     return 0

@@ -1,0 +1,94 @@
+"""What the commands hand a script: compact result JSON with normal permissions,
+``--indent``, ``--out`` also for stored parts, ``rank --top`` with ``--json``, and a
+quiet end when the reader of stdout goes away (issue 17)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fixvise.cli import main
+
+REPO = Path(__file__).resolve().parent.parent
+WEDGE = REPO / "examples" / "parts" / "wedge.json"
+KIT = REPO / "examples" / "kits" / "metric-10.json"
+
+
+@pytest.fixture(scope="module")
+def wedge_result(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("wedge") / "wedge.result.json"
+    assert main(["enumerate", str(WEDGE), "--kit", str(KIT), "--out", str(out)]) == 0
+    return out
+
+
+def test_result_json_is_compact_unless_indent_is_asked(wedge_result: Path, tmp_path: Path) -> None:
+    compact = wedge_result.read_text()
+    assert compact.count("\n") == 1 and ", " not in compact and '": ' not in compact
+    pretty = tmp_path / "pretty.json"
+    args = ["enumerate", str(WEDGE), "--kit", str(KIT), "--out", str(pretty), "--indent", "2"]
+    assert main(args) == 0
+    text = pretty.read_text()
+    assert text.count("\n") > 100 and '\n  "counts": {' in text
+    assert json.loads(text) == json.loads(compact)
+    assert len(compact) < 0.8 * len(text)
+
+
+@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o027, 0o640)])
+def test_out_file_has_the_permissions_of_the_umask(
+    wedge_result: Path, tmp_path: Path, umask: int, mode: int
+) -> None:
+    out = tmp_path / "ranked.json"
+    old = os.umask(umask)
+    try:
+        assert main(["rank", str(wedge_result), "--out", str(out)]) == 0
+    finally:
+        os.umask(old)
+    assert out.stat().st_mode & 0o777 == mode
+
+
+def test_out_is_written_also_when_the_part_is_already_stored(tmp_path: Path, capsys) -> None:
+    db = f"sqlite:///{tmp_path / 'store.sqlite3'}"
+    first, second = tmp_path / "first.json", tmp_path / "second.json"
+    assert main(["db", "upgrade", "--db", db]) == 0
+    base = ["enumerate", str(WEDGE), "--kit", str(KIT), "--db", db]
+    assert main([*base, "--out", str(first)]) == 0
+    capsys.readouterr()
+    assert main([*base, "--out", str(second)]) == 0
+    assert "already planned" in capsys.readouterr().err
+    a, b = json.loads(first.read_text()), json.loads(second.read_text())
+    assert b["counts"] == a["counts"]
+    keys = sorted((c["key"], round(c["theta"], 6)) for c in a["configurations"])
+    assert sorted((c["key"], round(c["theta"], 6)) for c in b["configurations"]) == keys
+    # and without --out the stored result goes to stdout, as a new one would
+    assert main(base) == 0
+    assert json.loads(capsys.readouterr().out)["counts"] == a["counts"]
+
+
+def test_rank_top_applies_to_json(wedge_result: Path, capsys) -> None:
+    assert main(["rank", str(wedge_result), "--json", "--top", "3"]) == 0
+    top3 = json.loads(capsys.readouterr().out)
+    assert [c["rank"] for c in top3["configurations"]] == [1, 2, 3]
+    assert main(["rank", str(wedge_result), "--json"]) == 0
+    everything = json.loads(capsys.readouterr().out)
+    assert len(everything["configurations"]) == everything["counts"]["configurations"] > 3
+    assert everything["configurations"][:3] == top3["configurations"]
+
+
+def test_rank_json_into_a_closed_pipe_ends_quietly(wedge_result: Path) -> None:
+    # ``fixvise rank R --json | head -c 100``: the reader leaves long before the end
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fixvise.cli", "rank", str(wedge_result), "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    assert proc.stdout.read(100).startswith(b'{"part":')
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait()
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
