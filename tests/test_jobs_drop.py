@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
 import pytest
 from sqlalchemy import func, select
 
+import fixvise.progress
 from db.migrate import upgrade
 from db.models import JobChunkRow, JobPartRow, RunRow
 from db.store import open_store
@@ -130,16 +132,22 @@ def test_demo_drop_local_runner_end_to_end(
     bad one, skips unchanged revisions the second time, re-plans a changed family."""
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
     monkeypatch.delenv("FIXVISE_DATABASE_URL", raising=False)
+    monkeypatch.setattr(fixvise.progress, "HEARTBEAT_SECONDS", 0.0)  # a line per poll
     drop = tmp_path / "drop-demo"
     shutil.copytree(DEMO, drop)
     assert main(["plan", str(drop), "--json", "--workers", "2"]) == 0
-    r1 = json.loads(capsys.readouterr().out)
+    cap = capsys.readouterr()
+    r1 = json.loads(cap.out)
     assert r1["summary"] == {"planned": 4, "skipped": 0, "rejected": 1, "failed": 0, "pending": 0}
     by = {p["part_number"]: p for p in r1["parts"]}
     assert by["DEMO-900"]["status"] == "rejected"
     assert "DEMO-900_A.dxf: profile on layer PROFILE is not closed" in by["DEMO-900"]["reason"]
     settings = load_settings()
     assert settings.database_url.startswith("sqlite:///" + str(tmp_path / "data"))
+    # heartbeat lines in the log, and the first run says which database it wrote to
+    assert re.search(r"^plan: \d+/100 % \(\d+%\), ", cap.err, re.M), cap.err
+    assert re.search(r"^plan: 100/100 % \(100%\)", cap.err, re.M), cap.err
+    assert f"job {r1['job']} stored in {settings.database_url}" in cap.err
     # the stored counts are the enumerator's
     d = load_drop(drop)
     for e in d.entries[:2]:

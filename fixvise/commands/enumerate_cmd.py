@@ -66,13 +66,14 @@ def enumerate_part(part: Part, kit: Kit, method: str = "fast", show: bool = Fals
     from fixvise.progress import progress
 
     part = part.in_units(kit.units)
+    label = f"enumerate {part.name}"
     if method == "fast":
         slots = make_slots(part, kit)
         fitems = work_items(part, kit, slots)
-        batches = run_items(part, kit, progress(fitems, "enumerate", show), slots)
+        batches = run_items(part, kit, progress(fitems, label, show), slots)
     else:
         items = reference_work(part, kit)
-        batches = (run_reference_item(part, kit, it) for it in progress(items, "enumerate", show))
+        batches = (run_reference_item(part, kit, it) for it in progress(items, label, show))
     return build_result(part, kit, collect(part, kit, batches))
 
 

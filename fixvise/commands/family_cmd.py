@@ -254,13 +254,16 @@ def build_family(args: argparse.Namespace) -> Family:
     from enumerator.model import InputError, Part
     from fixvise.commands.enumerate_cmd import enumerate_part
     from fixvise.io import load_kit
+    from fixvise.progress import Heartbeat
     from ranking.family import family_from_results
 
     kit = load_kit(args.kit)
     task = _options(args)
     inputs = load_inputs(args.parts, kit)
-    results = []
+    beat = Heartbeat("family", len(inputs), "parts")
+    results: list[dict[str, Any]] = []
     for item in inputs:
+        beat.update(len(results))
         if isinstance(item, Part):
             t0 = time.perf_counter()
             try:

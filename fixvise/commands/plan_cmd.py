@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 
@@ -71,45 +72,63 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sqlalchemy.engine import make_url
+
     from db.store import STORE_ERRORS
     from enumerator.model import InputError
+    from fixvise.progress import Heartbeat
     from jobs.report import format_report
     from jobs.settings import load_settings
-    from jobs.submit import job_status, submit_drop
+    from jobs.submit import job_status, submit_drop, wait_local
 
     settings = load_settings(database_url=args.db or None)
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     backend = "celery" if args.celery else "local"
     try:
+        # the job runs in the background (local thread or the workers) while this
+        # process reports its progress
         job_id = submit_drop(
             settings.database_url,
             args.drop,
             kit=args.kit,
             backend=backend,
             settings=settings,
-            wait=not args.celery,
+            wait=False,
             workers=args.workers,
         )
+        beat = Heartbeat("plan", 100, "%")
+        deadline = time.monotonic() + args.timeout if args.celery else math.inf
         status = job_status(settings.database_url, job_id)
-        if args.celery:
-            deadline = time.monotonic() + args.timeout
-            while status["status"] not in ("done", "failed"):
-                if time.monotonic() > deadline:
-                    print(
-                        f"fixvise: job {job_id} not done after {args.timeout:g} s "
-                        f"({status['progress']:.0%}); it goes on in the workers",
-                        file=sys.stderr,
-                    )
-                    return 1
+        while True:
+            beat.update(round(100 * status["progress"]))
+            if status["status"] in ("done", "failed"):
+                break
+            if time.monotonic() > deadline:
+                print(
+                    f"fixvise: job {job_id} not done after {args.timeout:g} s "
+                    f"({status['progress']:.0%}); it goes on in the workers",
+                    file=sys.stderr,
+                )
+                return 1
+            if args.celery:
                 time.sleep(0.5)
                 status = job_status(settings.database_url, job_id)
+            else:
+                ended = wait_local(job_id, 0.5)
+                status = job_status(settings.database_url, job_id)
+                if ended and status["status"] not in ("done", "failed"):
+                    print(f"fixvise: job {job_id} stopped unfinished", file=sys.stderr)
+                    return 1
     except STORE_ERRORS as exc:
         raise InputError(f"--db: {exc}") from exc
     if status["status"] == "failed":
         print(f"fixvise: job {job_id} failed: {status['error']}", file=sys.stderr)
         return 1
     report = status["report"]
+    # a first run on the embedded default must say where its results went
+    shown = make_url(settings.database_url).render_as_string(hide_password=True)
+    print(f"fixvise plan: job {job_id} stored in {shown}", file=sys.stderr)
     if args.json:
         json.dump(report, sys.stdout, indent=1)
         sys.stdout.write("\n")
