@@ -8,8 +8,10 @@ the stage, done / total, the rate and the time left.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import IO, TypeVar
@@ -75,6 +77,32 @@ class Heartbeat:
             return
         self._last = now
         print(self.line(done, now), file=self.stream, flush=True)
+
+
+@contextlib.contextmanager
+def ticking(stage: str, show: bool = True, interval: float | None = None) -> Iterator[None]:
+    """Heartbeat lines for one step whose progress cannot be counted (a vectorised
+    computation): ``stage: running, t elapsed`` every ``interval`` seconds while the
+    block runs, in logs only (a terminal shows nothing either)."""
+    every = HEARTBEAT_SECONDS if interval is None else interval
+    if not show or sys.stderr.isatty() or every <= 0:
+        yield
+        return
+    stop = threading.Event()
+    start = time.monotonic()
+
+    def tick() -> None:
+        while not stop.wait(every):
+            elapsed = _duration(time.monotonic() - start)
+            print(f"{stage}: running, {elapsed} elapsed", file=sys.stderr, flush=True)
+
+    t = threading.Thread(target=tick, name="fixvise-heartbeat", daemon=True)
+    t.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        t.join()
 
 
 def progress(

@@ -10,7 +10,7 @@ import pytest
 
 import fixvise.progress
 from fixvise.cli import main
-from fixvise.progress import Heartbeat, progress
+from fixvise.progress import Heartbeat, progress, ticking
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -93,3 +93,17 @@ def test_family_command_writes_heartbeats_per_part(
     err = capsys.readouterr().err
     assert "family: 0/2 parts (0%)" in err and "family: 1/2 parts (50%)" in err
     assert "enumerate lbracket: " in err
+
+
+def test_ticking_writes_heartbeats_while_a_block_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    import time
+
+    seen = ""
+    with ticking("rank p: 5 configurations", interval=0.01):
+        deadline = time.monotonic() + 60
+        while "running" not in seen and time.monotonic() < deadline:
+            time.sleep(0.01)
+            seen += capsys.readouterr().err
+    assert re.match(r"rank p: 5 configurations: running, \d+ s elapsed\n", seen), seen
+    time.sleep(0.05)
+    assert capsys.readouterr().err == ""  # the ticker stopped with the block

@@ -205,6 +205,7 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     from db.store import store_metrics as store_metric_rows
     from enumerator.model import InputError
     from fixvise.commands.db_cmd import _resolve_kit
+    from fixvise.progress import ticking
     from ranking import rank_result
 
     try:
@@ -223,7 +224,9 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
                 ids = _configuration_ids(s, rev, kit_id, result["configurations"])
             for q, cfg in enumerate(result["configurations"]):
                 cfg["_index"] = q
-            ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
+            n = len(result["configurations"])
+            with ticking(f"rank {args.part}: {n} configurations"):
+                ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
             rows = stored_metrics(ranked, ids, task, args.mu)
             with store.unit_of_work() as s:
                 new = store_metric_rows(s, rows)
@@ -241,6 +244,7 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
 def run(args: argparse.Namespace) -> int:
     from enumerator.model import InputError
     from fixvise.io import dump_json, load_json, to_stdout, write_json_atomic
+    from fixvise.progress import ticking
     from ranking import rank_result
 
     check_mode(args)
@@ -258,7 +262,11 @@ def run(args: argparse.Namespace) -> int:
         ranked = rank_stored(args, metrics, task)
     else:
         result = load_json(args.result, "result")
-        ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
+        name, n = "?", 0
+        if isinstance(result, dict) and isinstance(result.get("configurations"), list):
+            name, n = result.get("part", "?"), len(result["configurations"])
+        with ticking(f"rank {name}: {n} configurations"):
+            ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
     if args.out:
         write_json_atomic(args.out, ranked, args.indent)
     if args.json:
