@@ -21,8 +21,10 @@ from db.models import (
     ConfigurationRow,
     FamilyMemberRow,
     FamilyRow,
+    JobPartRow,
     KitRow,
     LayoutRow,
+    MetricRow,
     PartRevisionRow,
     PartRow,
     RunRow,
@@ -400,6 +402,35 @@ def current_revision_id(session: Session, part_name: str) -> int | None:
         .order_by(PartRevisionRow.registered_at.desc(), PartRevisionRow.id.desc())
         .limit(1)
     )
+
+
+def manifest_revision(session: Session, revision_id: int) -> str | None:
+    """The revision a PLM manifest gave a stored part revision ("A", "B"...), from its
+    latest job; ``None`` for a part stored without a manifest."""
+    label = session.scalar(
+        select(JobPartRow.revision)
+        .where(JobPartRow.revision_id == revision_id, JobPartRow.revision != "")
+        .order_by(JobPartRow.updated_at.desc(), JobPartRow.id.desc())
+        .limit(1)
+    )
+    return None if label is None else str(label)
+
+
+def metric_values(
+    session: Session, configuration_ids: Sequence[int], names: Sequence[str]
+) -> dict[int, dict[str, float]]:
+    """Stored values of the metrics ``names`` (``F_com``, ``F_ball``: metrics without
+    parameters) by configuration id; configurations without them are left out."""
+    out: dict[int, dict[str, float]] = {}
+    for batch in _batches(sorted(configuration_ids)):
+        rows = session.execute(
+            select(MetricRow.configuration_id, MetricRow.name, MetricRow.value).where(
+                MetricRow.configuration_id.in_(batch), MetricRow.name.in_(list(names))
+            )
+        )
+        for cid, name, value in rows:
+            out.setdefault(int(cid), {})[str(name)] = float(value)
+    return out
 
 
 def parts_without_fixtures(

@@ -92,6 +92,19 @@ class Peg:
     def __str__(self) -> str:
         return f"{self.jaw}({self.i},{self.j}) r={self.radius:g}"
 
+    def position(self, kit: Kit) -> tuple[float, float]:
+        """The hole's centre from its plate's datum (key-frame hole ``(0, 0)`` of the jaw)."""
+        return self.i * kit.lx, self.j * kit.ly
+
+    def describe(self, kit: Kit) -> str:
+        """The peg as an operator reads it: plate, hole, position from the datum, radius."""
+        x, y = self.position(kit)
+        side = "left" if self.jaw == "L" else "right"
+        return (
+            f"{side} plate hole ({self.i},{self.j}) at x={x:g} y={y:g} {kit.units} from "
+            f"datum {self.jaw}0, peg r={self.radius:g} {kit.units}"
+        )
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -968,17 +981,25 @@ class Move:
             "parts": list(self.parts),
         }
 
-    def text(self) -> str:
-        head = (
-            "set up" if self.source is None else f"change from {self.source.key} m={self.source.m}"
-        )
-        acts = [f"remove {p}" for p in self.remove] + [f"insert {p}" for p in self.insert]
+    def text(self, kit: Kit | None = None) -> str:
+        """The step as text; with ``kit``, fixtures by short id and pegs by hole position."""
+        from ranking.ids import fixture_id
+
+        def name(f: Fixture) -> str:
+            return f"{f.key} m={f.m}" if kit is None else f"{fixture_id(kit, f.key)} (m={f.m})"
+
+        def peg(p: Peg) -> str:
+            return str(p) if kit is None else p.describe(kit)
+
+        head = "set up" if self.source is None else f"change from {name(self.source)}"
+        acts = [f"remove {peg(p)}" for p in self.remove]
+        acts += [f"insert {peg(p)}" for p in self.insert]
         if self.source is not None and not acts:
             acts = ["no peg moves"]
             if self.source.m != self.target.m:
                 acts.append(f"re-place the patterns: m {self.source.m} -> {self.target.m}")
         return (
-            f"{self.step}. {head} to {self.target.key} m={self.target.m}: "
+            f"{self.step}. {head} to {name(self.target)}: "
             + "; ".join(acts)
             + f"; then run {', '.join(self.parts)}"
         )

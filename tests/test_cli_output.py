@@ -92,3 +92,40 @@ def test_rank_json_into_a_closed_pipe_ends_quietly(wedge_result: Path) -> None:
     err = proc.stderr.read().decode()
     proc.wait()
     assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+def test_db_fixtures_shows_ids_degrees_units_and_metrics_sorted_by_quality(
+    tmp_path: Path, capsys
+) -> None:
+    from ranking.ids import fixture_id
+
+    db = f"sqlite:///{tmp_path / 'store.sqlite3'}"
+    assert main(["db", "upgrade", "--db", db]) == 0
+    assert main(["enumerate", str(WEDGE), "--kit", str(KIT), "--db", db]) == 0
+    ranked_file = tmp_path / "ranked.json"
+    args = ["rank", "--db", db, "--part", "wedge", "--kit", str(KIT), "--out", str(ranked_file)]
+    assert main(args) == 0
+    ranked = json.loads(ranked_file.read_text())
+    best = ranked["configurations"][0]
+    capsys.readouterr()
+    assert main(["db", "fixtures", "wedge", "--db", db, "--sort", "com", "--limit", "2"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert "(revision #" in lines[0]  # stored without a manifest: the store's id
+    assert "theta [deg]" in lines[1] and "x [mm]" in lines[1] and "F_com" in lines[1]
+    kit = json.loads(KIT.read_text())
+    assert lines[2].split() == [
+        "I" if best["type"] == "I" else "II",
+        fixture_id(kit, best["key"]),
+        best["key"],
+    ]
+    assert f"{best['metrics']['com']['value']:.6g}" in lines[3]
+    assert sum(1 for line in lines if line.startswith((" I", "II"))) == 2
+    assert main(["db", "fixtures", "wedge", "--db", db, "--sort", "com", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    first = doc["fixtures"][0]
+    assert first["key"] == best["key"] and first["id"] == fixture_id(kit, best["key"])
+    values = [v["F_com"] for v in first["metrics"].values()]
+    assert min(values) == pytest.approx(best["metrics"]["com"]["value"])
+    # --sort key keeps paging; --after does not go with a quality order
+    assert main(["db", "fixtures", "wedge", "--db", db, "--sort", "ball", "--after", "L"]) == 2

@@ -64,7 +64,7 @@ def test_db_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert page["counts"]["fixtures"] == 3 and len(page["fixtures"]) == 1
     assert page["fixtures"][0]["key"] == K1 and page["next_after"] == K1
     code, out, _ = run(capsys, "fixtures", "plate", "--db", url, "--kit", str(kit_file))
-    assert code == 0 and "3 fixtures" in out and "theta=0.250000" in out
+    assert code == 0 and "3 fixtures" in out and "+14.324" in out and "theta [deg]" in out
 
     other = rectangle("other", w=90)
     other_file = _write(

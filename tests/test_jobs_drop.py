@@ -161,6 +161,9 @@ def test_demo_drop_local_runner_end_to_end(
     assert fam["family"] == "DEMO" and fam["plan"]["fixtures"] and fam["shared_count"] >= 1
     runs = _runs(settings.database_url)
     assert runs == 4
+    # the store's tables name the manifest's revision, not a database id
+    assert main(["db", "fixtures", "DEMO-100", "--limit", "1"]) == 0
+    assert "(revision A)" in capsys.readouterr().out.splitlines()[0]
 
     # the same drop again: nothing is enumerated, the family plan is reused
     job2 = submit_drop(None, drop, wait=True, workers=1)

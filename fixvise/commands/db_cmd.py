@@ -55,6 +55,13 @@ def register(subparsers: Any) -> None:
     fx.add_argument("--type", choices=["I", "II"], dest="type_", help="only this type")
     fx.add_argument("--limit", type=int, default=50, help="fixtures per page (default 50)")
     fx.add_argument("--after", metavar="KEY", help="start after this key (the previous page's)")
+    fx.add_argument(
+        "--sort",
+        choices=["key", "com", "ball"],
+        default="key",
+        help="order: by key (default, pages with --after), or best first by the stored "
+        "F_com or F_ball of each fixture's best pose (fixvise rank --db stores them)",
+    )
     _json_argument(fx)
     add_db_argument(fx)
     fx.set_defaults(func=cmd_fixtures)
@@ -224,29 +231,87 @@ def cmd_store(args: argparse.Namespace) -> int:
 
 @_guarded
 def cmd_fixtures(args: argparse.Namespace) -> int:
-    from db.queries import list_fixtures
-    from db.store import StoreError
+    from db.queries import list_fixtures, manifest_revision, metric_values
+    from db.store import StoreError, kit_of
+    from fixvise.commands.rank_cmd import STORED_NAMES
+    from fixvise.human import degrees, number, revision_text
+    from ranking.ids import fixture_id
 
     if args.limit < 1:
         raise StoreError("--limit must be at least 1")
+    if args.sort != "key" and args.after is not None:
+        raise StoreError("--after pages the key order; it does not go with --sort")
+    names = [STORED_NAMES["com"], STORED_NAMES["ball"]]
     with _open(args) as store, store.session() as s:
         rev = _revision(s, args.part)
         kit_id = _resolve_kit(s, args.kit, [rev])
-        page = list_fixtures(s, rev, kit_id, limit=args.limit, after=args.after, type_=args.type_)
+        kit = kit_of(s, kit_id)
+        label = manifest_revision(s, rev)
+        if args.sort == "key":
+            page = list_fixtures(
+                s, rev, kit_id, limit=args.limit, after=args.after, type_=args.type_
+            )
+            fixtures, counts, more = list(page.fixtures), page.counts, page.next_after
+        else:
+            fixtures, after = [], None
+            while True:  # every fixture: the order is by quality, not by key
+                page = list_fixtures(s, rev, kit_id, limit=1000, after=after, type_=args.type_)
+                fixtures += page.fixtures
+                if page.next_after is None:
+                    break
+                after = page.next_after
+            counts, more = page.counts, None
+        ids = [p.configuration_id for f in fixtures for p in f.poses]
+        values = metric_values(s, ids, names)
+    if args.sort != "key":
+        by = STORED_NAMES[args.sort]
+
+        def best(f: Any) -> float:
+            got = [values.get(p.configuration_id, {}).get(by) for p in f.poses]
+            return min((v for v in got if v is not None), default=float("inf"))
+
+        fixtures.sort(key=lambda f: (best(f), f.key))  # unranked (no metric) last
+        fixtures = fixtures[: args.limit]
     if args.json:
-        _print_json({"part": args.part, **asdict(page)})
+        doc = {
+            "part": args.part,
+            "revision": label,
+            "revision_id": rev,
+            "kit_id": kit_id,
+            "counts": asdict(counts),
+            "fixtures": [
+                {
+                    **asdict(f),
+                    "id": fixture_id(kit, f.key),
+                    "metrics": {
+                        str(p.configuration_id): values.get(p.configuration_id, {}) for p in f.poses
+                    },
+                }
+                for f in fixtures
+            ],
+            "next_after": more,
+        }
+        _print_json(doc)
         return 0
-    c = page.counts
+    c, u = counts, kit.units
     print(
-        f"part {args.part!r} (revision {rev}), kit {kit_id}: {c.fixtures} fixtures "
+        f"part {args.part!r} ({revision_text(label, rev)}), kit {kit_id}: {c.fixtures} fixtures "
         f"({c.type_i} Type I, {c.type_ii} Type II), {c.configurations} configurations"
     )
-    for f in page.fixtures:
-        print(f"{f.type:>2}  {f.key}")
+    print(
+        f"      {'theta [deg]':>11} {'x [' + u + ']':>10} {'y [' + u + ']':>10} "
+        f"{'gap_x [' + u + ']':>11} {names[0]:>10} {names[1]:>10}"
+    )
+    for f in fixtures:
+        print(f"{f.type:>2}  {fixture_id(kit, f.key)}  {f.key}")
         for p in f.poses:
-            print(f"      theta={p.theta:.6f}  x={p.x:.6g}  y={p.y:.6g}  gap_x={p.gap_x:.6g}")
-    if page.next_after is not None:
-        print(f"more: --after '{page.next_after}'")
+            m = values.get(p.configuration_id, {})
+            print(
+                f"      {degrees(p.theta):>11} {p.x:>10.4f} {p.y:>10.4f} {p.gap_x:>11.4f} "
+                f"{number(m.get(names[0])):>10} {number(m.get(names[1])):>10}"
+            )
+    if more is not None:
+        print(f"more: --after '{more}'")
     return 0
 
 

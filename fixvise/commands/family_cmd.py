@@ -286,26 +286,33 @@ def build_family(args: argparse.Namespace) -> Family:
 
 
 def _v(x: float | None) -> str:
-    return f"{x:.6g}" if x is not None and math.isfinite(x) else "-"
+    from fixvise.human import number
+
+    return number(x)
 
 
-def fixture_table(f: Fixture, names: Sequence[str] | None, metric: str) -> list[str]:
+def fixture_table(f: Fixture, names: Sequence[str] | None, metric: str, units: str) -> list[str]:
+    from fixvise.human import degrees
+
     keep = None if names is None else set(names)
+    u = f"[{units}]"
     lines = [
-        f"    {'part':<20} {'theta':>10} {'x':>10} {'y':>10} {'gap_x':>10} "
-        f"{'sigma':>10} {'F_' + metric:>10}"
+        f"    {'part':<20} {'theta [deg]':>11} {'x ' + u:>10} {'y ' + u:>10} "
+        f"{'gap_x ' + u:>11} {'sigma ' + u:>11} {'F_' + metric:>10}"
     ]
     for h in f.parts:
         if keep is not None and h.part not in keep:
             continue
         lines.append(
-            f"    {h.part:<20} {h.theta:>+10.6f} {h.x:>10.4f} {h.y:>10.4f} {h.gap_x:>10.4f} "
-            f"{h.sigma:>10.4f} {_v(h.metric):>10}"
+            f"    {h.part:<20} {degrees(h.theta):>11} {h.x:>10.4f} {h.y:>10.4f} {h.gap_x:>11.4f} "
+            f"{h.sigma:>11.4f} {_v(h.metric):>10}"
         )
     return lines
 
 
 def shared_text(fam: Planned, top: int) -> str:
+    from ranking.ids import fixture_id
+
     shared = fam.shared()
     n = fam.n_parts
     lines = [
@@ -314,8 +321,9 @@ def shared_text(fam: Planned, top: int) -> str:
     ]
     for k, f in enumerate(shared[: max(top, 0)], 1):
         span = f"m={f.m}" if f.m == f.m_max else f"m={f.m} (same up to m={f.m_max})"
-        lines.append(f"{k:>3}. worst {_v(f.worst)}  {span}  {f.key}")
-        lines += fixture_table(f, None, fam.metric)
+        fid = fixture_id(fam.family.kit, f.key)
+        lines.append(f"{k:>3}. {fid}  worst {_v(f.worst)}  {span}  {f.key}")
+        lines += fixture_table(f, None, fam.metric, fam.family.kit.units)
     if len(shared) > top:
         lines.append(f"... {len(shared) - top} more (--top N)")
     if not shared:
@@ -327,6 +335,8 @@ def shared_text(fam: Planned, top: int) -> str:
 
 
 def plan_text(fam: Planned, plan: Plan) -> str:
+    from ranking.ids import fixture_id
+
     lines = [
         f"plan for {fam.n_parts} part(s), metric F_{fam.metric}: {plan.cover.status}; "
         f"worst part {_v(plan.worst())}",
@@ -334,11 +344,13 @@ def plan_text(fam: Planned, plan: Plan) -> str:
     ]
     for k, f in enumerate(plan.fixtures):
         names = plan.parts_of(k)
-        lines.append(f"fixture {k + 1}: worst {_v(f.to_dict(names)['worst'])}  m={f.m}  {f.key}")
-        lines += fixture_table(f, names, fam.metric)
+        fid = fixture_id(fam.family.kit, f.key)
+        worst = _v(f.to_dict(names)["worst"])
+        lines.append(f"fixture {k + 1}: {fid}  worst {worst}  m={f.m}  {f.key}")
+        lines += fixture_table(f, names, fam.metric, fam.family.kit.units)
     if plan.moves:
         lines.append("operator moves:")
-        lines += [f"  {mv.text()}" for mv in plan.moves]
+        lines += [f"  {mv.text(fam.family.kit)}" for mv in plan.moves]
     for name, reason in plan.unfixturable:
         lines.append(f"cannot be fixtured: {name}: {reason}")
     return "\n".join(lines)

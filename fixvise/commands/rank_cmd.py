@@ -117,12 +117,19 @@ def chosen_metrics(args: argparse.Namespace) -> list[str]:
 
 def table(ranked: dict[str, Any], top: int) -> str:
     """The best ``top`` configurations as text, then the counts."""
+    from fixvise.human import METRIC_UNIT, degrees
+    from ranking.ids import fixture_id
+
     info = ranked["ranking"]
     names = info["metrics"]
+    kit = ranked.get("kit")
     lines = [
         f"{ranked.get('part', '?')}: {info['ranked']} ranked, {info['unranked']} unranked; "
         f"{info['order']}",
-        "rank  " + "".join(f"{'F_' + n:>12}" for n in names) + "  theta      key",
+        f"F_*: {METRIC_UNIT} (dimensionless); theta in degrees",
+        "rank  "
+        + "".join(f"{'F_' + n:>12}" for n in names)
+        + f"  {'theta [deg]':>11}  {'fixture':<8}  key",
     ]
     for cfg in ranked["configurations"][: max(top, 0)]:
         cells = []
@@ -130,7 +137,12 @@ def table(ranked: dict[str, Any], top: int) -> str:
             v = cfg["metrics"][n].get("value")
             cells.append(f"{v:12.6g}" if v is not None else f"{'-':>12}")
         rank = cfg["rank"] if cfg["rank"] is not None else "-"
-        lines.append(f"{rank!s:>4}  " + "".join(cells) + f"  {cfg['theta']:+.6f}  {cfg['key']}")
+        fid = fixture_id(kit, cfg["key"]) if kit else "-"
+        lines.append(
+            f"{rank!s:>4}  "
+            + "".join(cells)
+            + f"  {degrees(cfg['theta']):>11}  {fid:<8}  {cfg['key']}"
+        )
         if cfg["rank"] is None:
             lines.append(f"      unranked: {cfg['unranked']}")
     return "\n".join(lines)
@@ -199,12 +211,13 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     """Rank ``--part``'s current revision with ``--kit`` from the store; store the metrics."""
     from sqlalchemy.exc import OperationalError
 
-    from db.queries import current_revision_id
+    from db.queries import current_revision_id, manifest_revision
     from db.settings import database_url
     from db.store import STORE_ERRORS, StoreError, find_completed_run, load_result, open_store
     from db.store import store_metrics as store_metric_rows
     from enumerator.model import InputError
     from fixvise.commands.db_cmd import _resolve_kit
+    from fixvise.human import revision_text
     from fixvise.progress import ticking
     from ranking import rank_result
 
@@ -221,6 +234,7 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
                         f"{kit_id}"
                     )
                 result = load_result(s, rev, kit_id)
+                shown_rev = revision_text(manifest_revision(s, rev), rev)
                 ids = _configuration_ids(s, rev, kit_id, result["configurations"])
             for q, cfg in enumerate(result["configurations"]):
                 cfg["_index"] = q
@@ -235,7 +249,7 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     except OperationalError as exc:
         raise InputError(f"--db: cannot use the database: {exc.orig}") from exc
     print(
-        f"{args.part}: stored {new} new metric(s) of {len(rows)} (revision {rev}, kit {kit_id})",
+        f"{args.part}: stored {new} new metric(s) of {len(rows)} ({shown_rev}, kit {kit_id})",
         file=sys.stderr,
     )
     return ranked
