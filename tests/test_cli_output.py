@@ -129,3 +129,29 @@ def test_db_fixtures_shows_ids_degrees_units_and_metrics_sorted_by_quality(
     assert min(values) == pytest.approx(best["metrics"]["com"]["value"])
     # --sort key keeps paging; --after does not go with a quality order
     assert main(["db", "fixtures", "wedge", "--db", db, "--sort", "ball", "--after", "L"]) == 2
+
+
+def test_show_draws_a_result_json_as_it_is(wedge_result: Path, tmp_path: Path, capsys) -> None:
+    result = json.loads(wedge_result.read_text())
+    keys = sorted({c["key"] for c in result["configurations"]})
+    kept, dropped = keys[0], keys[1]
+    result["configurations"] = [c for c in result["configurations"] if c["key"] == kept]
+    small = tmp_path / "one-key.result.json"
+    small.write_text(json.dumps(result))
+    svg = tmp_path / "p.svg"
+    assert main(["show", str(small), "--out", str(svg)]) == 0
+    assert svg.read_text().startswith("<svg") or "<svg" in svg.read_text()[:200]
+    assert kept in capsys.readouterr().err
+    # a key of the part that the result file does not hold: the file was used, not the part
+    assert main(["show", str(small), "--key", dropped, "--out", str(svg)]) == 2
+    assert "no configuration with this key" in capsys.readouterr().err
+
+
+def test_show_a_stored_part_without_naming_its_only_kit(tmp_path: Path, capsys) -> None:
+    db = f"sqlite:///{tmp_path / 'store.sqlite3'}"
+    assert main(["db", "upgrade", "--db", db]) == 0
+    assert main(["enumerate", str(WEDGE), "--kit", str(KIT), "--db", db]) == 0
+    png = tmp_path / "w.png"
+    assert main(["show", "--db", db, "--part", "wedge", "--out", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "wedge: F-" in capsys.readouterr().err

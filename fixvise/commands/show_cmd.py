@@ -12,6 +12,7 @@ EXAMPLES = """examples:
   fixvise show examples/parts/wedge.json --kit examples/kits/metric-10.json --out wedge.svg
   fixvise show part.json --kit kit.json --key 'L:0,0,2500000;1,0,2500000|R:0,1,2500000;0,2,2500000'
   fixvise show part.json --kit kit.json --metric ball --out best.png --json
+  fixvise show part.result.json --out best.svg          # a result JSON: not enumerated again
   fixvise show --db sqlite:///fixvise.sqlite3 --part bracket-41 --kit 1 --out b41.png
 
 Draws the best configuration by --metric (lower is better), or the best one of --key:
@@ -28,7 +29,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("part", nargs="?", metavar="PART.json", help="part file (or --db/--part)")
+    p.add_argument(
+        "part",
+        nargs="?",
+        metavar="PART.json|RESULT.json",
+        help="a part (enumerated here with --kit) or its enumeration result (SPEC 8, drawn "
+        "as it is); or --db/--part",
+    )
     p.add_argument(
         "--kit", metavar="KIT.json|ID", help="kit file; with --db also a stored kit's id"
     )
@@ -47,6 +54,7 @@ def _stored(args: argparse.Namespace) -> dict[str, Any]:
     from db.settings import database_url
     from db.store import STORE_ERRORS, find_kit, load_result, open_store
     from enumerator.model import InputError
+    from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.io import load_kit
 
     try:
@@ -54,23 +62,22 @@ def _stored(args: argparse.Namespace) -> dict[str, Any]:
             rev = current_revision_id(s, args.stored_part)
             if rev is None:
                 raise InputError(f"--part {args.stored_part!r} is not in the store")
-            if args.kit is None:
-                raise InputError("--kit KIT.json or a kit id is required")
-            if args.kit.isdigit():
-                kit_id: int | None = int(args.kit)
-            else:
+            if args.kit is not None and not args.kit.isdigit():
                 kit_id = find_kit(s, load_kit(args.kit))
                 if kit_id is None:
                     raise InputError(f"--kit {args.kit!r}: nothing was planned with this kit")
-            return load_result(s, rev, kit_id)  # type: ignore[arg-type]
+            else:  # a kit id, or the only kit the part was planned with
+                kit_id = _resolve_kit(s, args.kit, [rev])
+            return load_result(s, rev, kit_id)
     except STORE_ERRORS as exc:
         raise InputError(f"--db: {exc}") from exc
 
 
 def run(args: argparse.Namespace) -> int:
-    from enumerator.model import InputError
+    from enumerator.model import InputError, parse_kit, parse_part
     from fixvise.commands.enumerate_cmd import check_out_path, enumerate_part
-    from fixvise.io import load_kit, load_part
+    from fixvise.io import load_json, load_kit
+    from ranking.ids import fixture_id
     from ranking.metrics import rank_result
 
     if args.out:
@@ -80,15 +87,29 @@ def run(args: argparse.Namespace) -> int:
     if args.m < 0:
         raise InputError(f"--m must be >= 0, got {args.m}")
     if args.db is not None or args.stored_part is not None:
+        # a stored part is drawn from the store, not enumerated again
         if args.part is not None:
             raise InputError("give PART.json or --db URL --part NAME, not both")
         if args.stored_part is None:
             raise InputError("--db needs --part NAME")
         result = _stored(args)
     else:
-        if args.part is None or args.kit is None:
-            raise InputError("give PART.json --kit KIT.json (or --db URL --part NAME --kit ID)")
-        result = enumerate_part(load_part(args.part), load_kit(args.kit), method="fast", show=True)
+        if args.part is None:
+            raise InputError(
+                "give PART.json --kit KIT.json, RESULT.json, or --db URL --part NAME [--kit ID]"
+            )
+        data = load_json(args.part, "part")
+        if isinstance(data, dict) and "configurations" in data:
+            result = data  # SPEC 8: a result is self-contained, pictures need nothing else
+            if args.kit is not None and parse_kit(data.get("kit"), where=args.part) != load_kit(
+                args.kit
+            ):
+                raise InputError(f"{args.part!r} was planned with another kit than --kit")
+        else:
+            if args.kit is None:
+                raise InputError("--kit KIT.json is required to enumerate PART.json")
+            part = parse_part(data, where=f"part file {args.part!r}")
+            result = enumerate_part(part, load_kit(args.kit), method="fast", show=True)
     configs = result["configurations"]
     if args.key is not None:
         configs = [c for c in configs if c["key"] == args.key]
@@ -112,5 +133,9 @@ def run(args: argparse.Namespace) -> int:
         print(file=sys.stdout if args.out else sys.stderr)
     elif args.out:
         v = scene.info["metrics"][args.metric].get("value")
-        print(f"{result['part']}: {best['key']} F_{args.metric}={v} -> {args.out}", file=sys.stderr)
+        fid = fixture_id(result["kit"], best["key"])
+        print(
+            f"{result['part']}: {fid} {best['key']} F_{args.metric}={v} -> {args.out}",
+            file=sys.stderr,
+        )
     return 0
