@@ -107,6 +107,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         )
         q.add_argument("--top", type=int, default=10, metavar="N", help="table rows (default 10)")
         q.add_argument("--json", action="store_true", help="print the JSON document")
+        q.add_argument(
+            "--table",
+            metavar="FILE.csv|.xlsx",
+            help="also write the tables: shared fixtures (shared), or the plan, peg moves and "
+            "unfixturable parts (plan; CSV: FILE plus FILE's stem.moves.csv, .unfixturable.csv)",
+        )
         q.set_defaults(func=func)
 
 
@@ -374,8 +380,37 @@ def load_family(args: argparse.Namespace) -> Planned:
     return stored_family(args, _options(args))
 
 
+def _tables(args: argparse.Namespace, fam: Planned, plan: Plan | None) -> None:
+    from fixvise.tables import for_people, write_tables
+    from ranking.family import fixtures_frame, moves_frame, plan_frame
+
+    kit = fam.family.kit
+    if plan is None:
+        tables = {"shared": for_people(fixtures_frame(fam.shared()), kit)}
+    else:
+        tables = {
+            "plan": for_people(plan_frame(plan), kit),
+            "moves": for_people(moves_frame(plan), kit),
+        }
+    import pandas as pd
+
+    tables["unfixturable"] = pd.DataFrame(fam.unfixturable(), columns=["part", "reason"])
+    for path in write_tables(args.table, tables):
+        print(f"table: {path}", file=sys.stderr)
+
+
+def _check_table(args: argparse.Namespace) -> None:
+    if args.table:
+        from fixvise.tables import check_table_path
+
+        check_table_path(args.table)
+
+
 def run_shared(args: argparse.Namespace) -> int:
+    _check_table(args)
     fam = load_family(args)
+    if args.table:
+        _tables(args, fam, None)
     if args.json:
         plan = fam.plan(args.time_limit)
         print(plan.cover.status, file=sys.stderr)
@@ -386,8 +421,11 @@ def run_shared(args: argparse.Namespace) -> int:
 
 
 def run_plan(args: argparse.Namespace) -> int:
+    _check_table(args)
     fam = load_family(args)
     plan = fam.plan(args.time_limit)
+    if args.table:
+        _tables(args, fam, plan)
     if args.json:
         print(plan.cover.status, file=sys.stderr)
         _emit_json(fam, plan)

@@ -106,6 +106,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(default all); --out always gets all",
     )
     add_indent_argument(p)
+    p.add_argument(
+        "--table",
+        metavar="FILE.csv|.xlsx",
+        help="also write the configurations as a table (fixture id, degrees, units, metrics)",
+    )
     p.set_defaults(func=run)
 
 
@@ -259,9 +264,12 @@ def run(args: argparse.Namespace) -> int:
     from enumerator.model import InputError
     from fixvise.io import dump_json, load_json, to_stdout, write_json_atomic
     from fixvise.progress import ticking
+    from fixvise.tables import check_table_path, configurations_frame, for_people, write_tables
     from ranking import rank_result
 
     check_mode(args)
+    if args.table:
+        check_table_path(args.table)
     if args.top is not None and args.top < 0:
         raise InputError(f"--top must be >= 0, got {args.top}")
     if args.indent is not None and args.indent < 0:
@@ -283,6 +291,9 @@ def run(args: argparse.Namespace) -> int:
             ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
     if args.out:
         write_json_atomic(args.out, ranked, args.indent)
+    if args.table:
+        frame = for_people(configurations_frame(ranked), ranked["kit"])
+        write_tables(args.table, {"configurations": frame})
     if args.json:
         shown = ranked
         if args.top is not None:
