@@ -981,26 +981,35 @@ class Move:
             "parts": list(self.parts),
         }
 
-    def text(self, kit: Kit | None = None) -> str:
-        """The step as text; with ``kit``, fixtures by short id and pegs by hole position."""
+    def heading(self, kit: Kit | None = None) -> str:
+        """``2. change from A to B``; with ``kit``, fixtures by their short ids."""
         from ranking.ids import fixture_id
 
         def name(f: Fixture) -> str:
             return f"{f.key} m={f.m}" if kit is None else f"{fixture_id(kit, f.key)} (m={f.m})"
 
+        head = "set up" if self.source is None else f"change from {name(self.source)}"
+        return f"{self.step}. {head} to {name(self.target)}"
+
+    def actions(self, kit: Kit | None = None) -> list[str]:
+        """What the operator does, one action each; with ``kit``, pegs by hole position."""
+
         def peg(p: Peg) -> str:
             return str(p) if kit is None else p.describe(kit)
 
-        head = "set up" if self.source is None else f"change from {name(self.source)}"
         acts = [f"remove {peg(p)}" for p in self.remove]
         acts += [f"insert {peg(p)}" for p in self.insert]
         if self.source is not None and not acts:
             acts = ["no peg moves"]
             if self.source.m != self.target.m:
                 acts.append(f"re-place the patterns: m {self.source.m} -> {self.target.m}")
+        return acts
+
+    def text(self, kit: Kit | None = None) -> str:
+        """The step as one line; with ``kit``, fixtures by short id and pegs by position."""
         return (
-            f"{self.step}. {head} to {name(self.target)}: "
-            + "; ".join(acts)
+            f"{self.heading(kit)}: "
+            + "; ".join(self.actions(kit))
             + f"; then run {', '.join(self.parts)}"
         )
 

@@ -48,6 +48,7 @@ def loaded_heavy(argv: list[str]) -> list[str]:
         ["plan", "--help"],
         ["serve", "--help"],
         ["show", "--help"],
+        ["sheet", "plan", "--help"],
         ["enumerate"],  # an argument error: PART.json and --kit are missing
         ["rank", "--metric", "nonsense"],
     ],

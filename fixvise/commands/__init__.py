@@ -12,4 +12,5 @@ COMMANDS: list[str] = [
     "plan_cmd",
     "serve_cmd",
     "show_cmd",
+    "sheet_cmd",
 ]

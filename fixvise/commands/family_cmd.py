@@ -65,46 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             epilog=EXAMPLES,
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
-        q.add_argument("parts", nargs="*", metavar="PART.json", help="parts or results")
-        q.add_argument(
-            "--kit",
-            metavar="KIT.json",
-            help="fixture kit (SPEC 8); with --db also a stored kit id (default: the "
-            "family's kit, else the only kit its members were planned with)",
-        )
-        q.add_argument(
-            "--db",
-            nargs="?",
-            const="",
-            default=None,
-            metavar="URL",
-            help="plan the stored parts of --family (bare --db: $FIXVISE_DATABASE_URL or "
-            "the embedded SQLite default)",
-        )
-        q.add_argument("--family", metavar="NAME", help="with --db: the stored family")
-        q.add_argument(
-            "--metric",
-            choices=list(METRICS),
-            default="com",
-            help="quality metric, lower is better (default com)",
-        )
-        q.add_argument(
-            "--task", metavar="T.json", help="task wrenches for --metric task (part frame)"
-        )
-        q.add_argument(
-            "--method",
-            choices=["reference", "fast"],
-            default="fast",
-            help="enumerator for parts: fast (default) or the slow reference",
-        )
-        q.add_argument(
-            "--time-limit",
-            type=float,
-            default=DEFAULT_TIME_LIMIT,
-            metavar="S",
-            help=f"seconds for the exact set cover (default {DEFAULT_TIME_LIMIT:g}); "
-            "then a greedy plan with its bound",
-        )
+        add_family_arguments(q)
         q.add_argument("--top", type=int, default=10, metavar="N", help="table rows (default 10)")
         q.add_argument("--json", action="store_true", help="print the JSON document")
         q.add_argument(
@@ -114,6 +75,48 @@ def register(sub: argparse._SubParsersAction) -> None:
             "unfixturable parts (plan; CSV: FILE plus FILE's stem.moves.csv, .unfixturable.csv)",
         )
         q.set_defaults(func=func)
+
+
+def add_family_arguments(q: argparse.ArgumentParser) -> None:
+    """The family's source and metric options (``fixvise family``, ``fixvise sheet``)."""
+    q.add_argument("parts", nargs="*", metavar="PART.json", help="parts or results")
+    q.add_argument(
+        "--kit",
+        metavar="KIT.json",
+        help="fixture kit (SPEC 8); with --db also a stored kit id (default: the "
+        "family's kit, else the only kit its members were planned with)",
+    )
+    q.add_argument(
+        "--db",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="URL",
+        help="plan the stored parts of --family (bare --db: $FIXVISE_DATABASE_URL or "
+        "the embedded SQLite default)",
+    )
+    q.add_argument("--family", metavar="NAME", help="with --db: the stored family")
+    q.add_argument(
+        "--metric",
+        choices=list(METRICS),
+        default="com",
+        help="quality metric, lower is better (default com)",
+    )
+    q.add_argument("--task", metavar="T.json", help="task wrenches for --metric task (part frame)")
+    q.add_argument(
+        "--method",
+        choices=["reference", "fast"],
+        default="fast",
+        help="enumerator for parts: fast (default) or the slow reference",
+    )
+    q.add_argument(
+        "--time-limit",
+        type=float,
+        default=DEFAULT_TIME_LIMIT,
+        metavar="S",
+        help=f"seconds for the exact set cover (default {DEFAULT_TIME_LIMIT:g}); "
+        "then a greedy plan with its bound",
+    )
 
 
 # --------------------------------------------------------------------------- inputs
@@ -150,6 +153,7 @@ class Planned:
 
     family: Family
     unplanned: tuple[str, ...] = ()
+    results: tuple[dict[str, Any], ...] = ()  # the members' results, in family order
 
     @property
     def n_parts(self) -> int:
@@ -238,7 +242,8 @@ def stored_family(args: argparse.Namespace, task: Any) -> Planned:
         f"{len(unplanned)} not planned",
         file=sys.stderr,
     )
-    return Planned(family_from_results(results, args.metric, task, kit=kit), unplanned)
+    family = family_from_results(results, args.metric, task, kit=kit)
+    return Planned(family, unplanned, tuple(results))
 
 
 def _options(args: argparse.Namespace) -> Any:
@@ -256,7 +261,7 @@ def _options(args: argparse.Namespace) -> Any:
     return task
 
 
-def build_family(args: argparse.Namespace) -> Family:
+def build_family(args: argparse.Namespace) -> Planned:
     from enumerator.model import InputError, Part
     from fixvise.commands.enumerate_cmd import enumerate_part
     from fixvise.io import load_kit
@@ -285,7 +290,7 @@ def build_family(args: argparse.Namespace) -> Family:
             results.append(res)
         else:
             results.append(item)
-    return family_from_results(results, args.metric, task, kit=kit)
+    return Planned(family_from_results(results, args.metric, task, kit=kit), (), tuple(results))
 
 
 # --------------------------------------------------------------------------- text
@@ -376,7 +381,7 @@ def load_family(args: argparse.Namespace) -> Planned:
     """The family to query: from PART.json files, or from the store (``--db``)."""
     check_mode(args)
     if args.db is None:
-        return Planned(build_family(args))
+        return build_family(args)
     return stored_family(args, _options(args))
 
 
