@@ -48,6 +48,7 @@ from db.store import (
     register_part_revision,
 )
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from fixvise import sheets
 from ranking.family import Family, family_from_results
 from ranking.metrics import rank_result
 from viz import configuration_scene, family_scene, to_png, to_svg
@@ -240,6 +241,12 @@ def _jobs() -> Any:
 def _job_response(job_id: str, request: Request, **extra: Any) -> JSONResponse:
     body = {"job_id": job_id, "status_url": str(request.url_for("job", job_id=job_id)), **extra}
     return JSONResponse(body, status_code=202)
+
+
+def _sheet(sheet: Any, fmt: str) -> Response:
+    if fmt == "html":
+        return Response(sheets.to_html(sheet), media_type="text/html; charset=utf-8")
+    return Response(sheets.to_pdf(sheet), media_type="application/pdf")
 
 
 def _picture(scene: Any, fmt: str) -> Response:
@@ -524,6 +531,57 @@ def _read_routes(r: APIRouter) -> None:
         ]
         scene = family_scene(members, m=m, title=f"{name}: {key} (m={m})")
         return _picture(scene, fmt)
+
+    @r.get(
+        "/families/{name}/sheet.{fmt}",
+        summary="setup sheet (html or pdf) of a family's changeover plan, or of one fixture",
+        response_class=Response,
+    )
+    def family_sheet(
+        name: str,
+        fmt: Literal["html", "pdf"],
+        request: Request,
+        s: ReadSession,
+        key: Annotated[str | None, Query(min_length=5, max_length=2000)] = None,
+        m: Annotated[int, Query(ge=0, le=10_000)] = 0,
+        metric: Metric = "com",
+        kit: int | None = None,
+    ) -> Response:
+        fr, fam, results = _family(request, s, name, metric, kit)
+        if fam is None:
+            raise data.NotFound(f"family {name!r}: nothing planned yet")
+        if key is None:
+            plan = request.app.state.cache.get(("plan", *fr.cache_key, metric), lambda: fam.plan())
+            return _sheet(sheets.plan_sheet(fam, results, plan), fmt)
+        f = next((f for f in fam.fixtures if f.key == key and f.m <= m <= f.m_max), None)
+        if f is None:
+            raise data.NotFound(f"family {name!r}: no fixture with key {key!r} at m={m}")
+        return _sheet(sheets.fixture_sheet(fam, results, f), fmt)
+
+    @r.get(
+        "/parts/{name}/sheet.{fmt}",
+        summary="setup sheet (html or pdf) of a part's best fixture, or of one key",
+        response_class=Response,
+    )
+    def part_sheet(
+        name: str,
+        fmt: Literal["html", "pdf"],
+        request: Request,
+        s: ReadSession,
+        key: Annotated[str | None, Query(min_length=5, max_length=2000)] = None,
+        metric: Metric = "com",
+        kit: int | None = None,
+    ) -> Response:
+        rev = data.revision_of(s, name)
+        kit_id = data.resolve_kit(s, rev, kit, name)
+        ranked = _ranked(request, s, rev, kit_id, metric)
+        fam = family_from_results([ranked], metric)
+        fixtures = fam.shared() if key is None else [f for f in fam.fixtures if f.key == key]
+        if not fixtures:
+            raise data.NotFound(
+                f"part {name!r}: no fixture" + (f" with key {key!r}" if key else "")
+            )
+        return _sheet(sheets.fixture_sheet(fam, [ranked], fixtures[0]), fmt)
 
     @r.get("/jobs/{job_id}", name="job", summary="a planning job's status and progress")
     def job(job_id: str, settings: Settings) -> dict[str, Any]:

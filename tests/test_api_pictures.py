@@ -120,3 +120,26 @@ def test_dxf_upload(sqlite_api_url: str, make_client: MakeClient, tmp_path: Path
     big = {"file": ("big.dxf", b"0" * (300 * 1024), "application/dxf")}
     assert client.post("/api/parts/dxf", files=big, headers=WRITE).status_code == 413
     assert client.post("/api/parts/dxf", files=files).status_code == 401
+
+
+def test_setup_sheets_from_the_api(sqlite_api_url: str, make_client: MakeClient) -> None:
+    c = make_client(sqlite_api_url)
+    plan = c.get("/api/families/trio/plan").json()
+    r = c.get("/api/families/trio/sheet.html")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
+    html = r.text
+    assert "Changeover plan" in html and "Order of fixtures and peg moves" in html
+    for part in ("wedge", "lbracket", "plate-with-hole"):
+        assert f'<td class="t">{part}</td>' in html
+    assert html.count("<svg") == len(plan["fixtures"])
+    pdf = c.get("/api/families/trio/sheet.pdf")
+    assert pdf.status_code == 200 and pdf.headers["content-type"] == "application/pdf"
+    assert pdf.content.startswith(b"%PDF")
+    key = plan["fixtures"][0]["key"]
+    one = c.get("/api/families/trio/sheet.html", params={"key": key, "m": plan["fixtures"][0]["m"]})
+    assert one.status_code == 200 and "Setup sheet: fixture F-" in one.text
+    part = c.get("/api/parts/wedge/sheet.html")
+    assert part.status_code == 200 and "(wedge)" in part.text
+    assert c.get("/api/families/unplanned/sheet.html").status_code == 404
+    missing = c.get("/api/parts/wedge/sheet.html", params={"key": "L:9,9,1|R:0,0,1"})
+    assert missing.status_code == 404
