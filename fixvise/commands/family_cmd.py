@@ -197,53 +197,68 @@ def check_mode(args: argparse.Namespace) -> None:
         raise InputError("--db needs --family NAME")
 
 
-def stored_family(args: argparse.Namespace, task: Any) -> Planned:
-    """``--family`` from the store: each member's current revision's result with the kit."""
+def family_of_store(
+    store: Any, name: str, kit: str | None = None, metric: str = "com", task: Any = None
+) -> tuple[Planned, int]:
+    """A stored family: each member's current revision's result with the kit (a kit
+    JSON path or stored id; default the family's, else the only one its members were
+    planned with), and the kit id. Store errors propagate; the caller names the store."""
     from sqlalchemy import select
-    from sqlalchemy.exc import OperationalError
 
     from db.models import FamilyRow
-    from db.settings import database_url
-    from db.store import STORE_ERRORS, StoreError, kit_of, load_result, open_store
+    from db.store import StoreError, kit_of, load_result
     from enumerator.model import InputError
     from fixvise.commands.db_cmd import _resolve_kit
     from jobs.pipeline import _members  # the pipeline's own member lookup, not a copy
     from ranking.family import family_from_results
 
+    with store.session() as s:
+        fam = s.scalar(select(FamilyRow).where(FamilyRow.name == name))
+        if fam is None:
+            raise StoreError(f"family {name!r} is not in the store")
+        if kit is None and fam.kit_id is not None:
+            kit_id = fam.kit_id
+        else:
+            # no kit yet: only the members' current revisions are used here
+            revs = [r for _, r, _ in _members(s, fam.id, -1) if r is not None]
+            kit_id = _resolve_kit(s, kit, revs)
+        the_kit = kit_of(s, kit_id)
+        members = _members(s, fam.id, kit_id)
+        if not members:
+            raise StoreError(f"family {name!r} has no members")
+        results = [
+            load_result(s, rev, kit_id)
+            for _, rev, run in members
+            if rev is not None and run is not None
+        ]
+    unplanned = tuple(n for n, rev, run in members if rev is None or run is None)
+    if not results:
+        raise InputError(f"no member of family {name!r} is planned with kit {kit_id}")
+    family = family_from_results(results, metric, task, kit=the_kit)
+    return Planned(family, unplanned, tuple(results)), kit_id
+
+
+def stored_family(args: argparse.Namespace, task: Any) -> Planned:
+    """``--family`` from the store (:func:`family_of_store`), reporting what it found."""
+    from sqlalchemy.exc import OperationalError
+
+    from db.settings import database_url
+    from db.store import STORE_ERRORS, open_store
+    from enumerator.model import InputError
+
     try:
-        with open_store(database_url(args.db or None)) as store, store.session() as s:
-            fam = s.scalar(select(FamilyRow).where(FamilyRow.name == args.family))
-            if fam is None:
-                raise StoreError(f"family {args.family!r} is not in the store")
-            if args.kit is None and fam.kit_id is not None:
-                kit_id = fam.kit_id
-            else:
-                # no kit yet: only the members' current revisions are used here
-                revs = [r for _, r, _ in _members(s, fam.id, -1) if r is not None]
-                kit_id = _resolve_kit(s, args.kit, revs)
-            kit = kit_of(s, kit_id)
-            members = _members(s, fam.id, kit_id)
-            if not members:
-                raise StoreError(f"family {args.family!r} has no members")
-            results = [
-                load_result(s, rev, kit_id)
-                for _, rev, run in members
-                if rev is not None and run is not None
-            ]
+        with open_store(database_url(args.db or None)) as store:
+            planned, kit_id = family_of_store(store, args.family, args.kit, args.metric, task)
     except STORE_ERRORS as exc:
         raise InputError(f"--db: {exc}") from exc
     except OperationalError as exc:
         raise InputError(f"--db: cannot use the database: {exc.orig}") from exc
-    unplanned = tuple(n for n, rev, run in members if rev is None or run is None)
-    if not results:
-        raise InputError(f"no member of family {args.family!r} is planned with kit {kit_id}")
     print(
-        f"family {args.family!r}, kit {kit_id}: {len(results)} planned member(s), "
-        f"{len(unplanned)} not planned",
+        f"family {args.family!r}, kit {kit_id}: {len(planned.family.parts)} planned member(s), "
+        f"{len(planned.unplanned)} not planned",
         file=sys.stderr,
     )
-    family = family_from_results(results, args.metric, task, kit=kit)
-    return Planned(family, unplanned, tuple(results))
+    return planned
 
 
 def _options(args: argparse.Namespace) -> Any:
