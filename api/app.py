@@ -770,6 +770,13 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
     async def unprocessable(_: Request, exc: data.Unprocessable) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, status_code=422)
 
+    @app.get("/healthz", include_in_schema=False)
+    def healthz(request: Request) -> dict[str, Any]:
+        # liveness for container healthchecks: no key needed, says nothing but "up"
+        with request.app.state.store.session() as s:
+            s.execute(select(1))
+        return {"status": "ok"}
+
     @app.get("/", include_in_schema=False)
     def root() -> RedirectResponse:
         return RedirectResponse("/viewer")

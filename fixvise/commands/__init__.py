@@ -13,4 +13,5 @@ COMMANDS: list[str] = [
     "serve_cmd",
     "show_cmd",
     "sheet_cmd",
+    "keys_cmd",
 ]
