@@ -143,3 +143,19 @@ def test_setup_sheets_from_the_api(sqlite_api_url: str, make_client: MakeClient)
     assert c.get("/api/families/unplanned/sheet.html").status_code == 404
     missing = c.get("/api/parts/wedge/sheet.html", params={"key": "L:9,9,1|R:0,0,1"})
     assert missing.status_code == 404
+
+
+def test_configuration_picture_has_a_legend_and_a_closing_arrow(
+    planned: list[tuple[Any, dict[str, Any]]],
+) -> None:
+    ranked = rank_result(planned[0][1])
+    best = ranked["configurations"][0]
+    root = ET.fromstring(to_svg(configuration_scene(ranked, best)))
+    legend = [e.text or "" for e in root.iter() if e.get("class") == "legend"]
+    value = best["metrics"]["com"]["value"]
+    assert legend[0].startswith(f"F_com = {value:.4g} ")
+    assert any("contact forces" in t for t in legend) and any("worst load" in t for t in legend)
+    assert any(t.startswith("lengths in mm") for t in legend)
+    holes = {f"({p['i']},{p['j']}) r {p['radius']:g}" for p in best["pegs"]}
+    assert all(any(h in t for t in legend) for h in holes)
+    assert sum(e.get("class") == "closing" for e in root.iter()) == 1

@@ -23,6 +23,7 @@ from ranking.metrics import compute_metrics, metric_json
 PALETTE = ("#1f5fa8", "#c8501e", "#2a8a3e", "#8a3ea8", "#a8861e", "#1e8aa8", "#a81e5a")
 FORCE_COLOUR = "#d62728"
 NORMAL_COLOUR = "#444444"
+WRENCH_COLOUR = "#7a1fa2"
 
 
 @dataclass(frozen=True)
@@ -293,6 +294,41 @@ def _separation(scene: Scene, xl: float, xr: float, y: float, sigma: float, ly: 
     )
 
 
+def _closing(scene: Scene, xr: float, ytop: float, kit: Kit) -> None:
+    """An arrow right of the jaw-separation bracket: the way the right jaw closes."""
+    y = ytop + 0.6 * kit.ly
+    scene.add(
+        Shape("arrow", ((xr + 2.4 * kit.lx, y), (xr + 0.5 * kit.lx, y)), width=1.4, css="closing")
+    )
+    scene.add(
+        Shape(
+            "text",
+            ((xr + 1.45 * kit.lx, y + 0.25 * kit.ly),),
+            text="closing",
+            size=11,
+            css="closing-label",
+        )
+    )
+
+
+def _legend(scene: Scene, lines: Sequence[tuple[str, str]]) -> None:
+    """Legend lines below the drawing, one under the other (they cannot overlap it)."""
+    bx0, by0, _bx1, by1 = scene.bounds()
+    step = 0.055 * (by1 - by0)
+    for n, (text, colour) in enumerate(lines):
+        scene.add(
+            Shape(
+                "text",
+                ((bx0, by0 - (n + 1) * step),),
+                text=text,
+                stroke=colour,
+                anchor="start",
+                size=11,
+                css="legend",
+            )
+        )
+
+
 def configuration_scene(
     result: Mapping[str, Any],
     cfg: Mapping[str, Any],
@@ -367,8 +403,30 @@ def configuration_scene(
         if np.linalg.norm(f) > 0:
             w = f / np.linalg.norm(f) * ln
             scene.add(
-                Shape("arrow", (_pt(o), _pt(o + w)), stroke="#7a1fa2", width=1.6, css="wrench")
+                Shape("arrow", (_pt(o), _pt(o + w)), stroke=WRENCH_COLOUR, width=1.6, css="wrench")
             )
+    _closing(scene, xr, ytop, kit)
+    value = chosen.get("value")
+    shown = f"{value:.4g}" if isinstance(value, int | float) else "unranked"
+    pegs = {
+        jaw: ", ".join(
+            f"{k + 1} at ({placed.holes[k][0]},{placed.holes[k][1]}) r {placed.radii[k]:g}"
+            for k in range(4)
+            if placed.jaws[k] == jaw
+        )
+        for jaw in ("L", "R")
+    }
+    _legend(
+        scene,
+        [
+            (f"F_{metric} = {shown} (contact force per unit load, lower is better)", "#222222"),
+            ("red arrows f1-f4: contact forces of the worst case", FORCE_COLOUR),
+            ("purple arrow: direction of the worst load, from the reference point", WRENCH_COLOUR),
+            (f"left pegs (hole col,row): {pegs['L']}", "#222222"),
+            (f"right pegs (hole col,row): {pegs['R']}", "#222222"),
+            (f"lengths in {kit.units}; the vise closes by moving the right jaw left", "#222222"),
+        ],
+    )
     scene.info = {
         "part": result.get("part", part.name),
         "key": cfg.get("key"),
