@@ -10,6 +10,7 @@ from __future__ import annotations
 import hmac
 import importlib
 import math
+import re
 import tempfile
 from collections.abc import AsyncIterator, Iterator
 from contextlib import asynccontextmanager
@@ -37,7 +38,7 @@ from api import data
 from api.limits import BodyLimit
 from api.settings import ApiSettings, hash_key
 from db.models import KitRow, PartRevisionRow, PartRow
-from db.queries import parts_without_fixtures
+from db.queries import manifest_revision, parts_without_fixtures
 from db.store import (
     STORE_ERRORS,
     Store,
@@ -49,7 +50,8 @@ from db.store import (
 )
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 from fixvise import sheets
-from ranking.family import Family, family_from_results
+from ranking.family import Family, family_from_results, plan_frame
+from ranking.ids import fixture_id
 from ranking.metrics import rank_result
 from viz import configuration_scene, family_scene, to_png, to_svg
 
@@ -209,6 +211,7 @@ def _fixture_json(
 ) -> dict[str, Any]:
     d: dict[str, Any] = f.to_dict(only)
     d["m_max"] = f.m_max
+    d["fixture_id"] = fixture_id(fam.kit, f.key)
     for h in f.parts:
         if h.part in d["parts"]:
             d["parts"][h.part]["configuration_id"] = _config_id(results, fam, h.part, h.config)
@@ -241,6 +244,15 @@ def _jobs() -> Any:
 def _job_response(job_id: str, request: Request, **extra: Any) -> JSONResponse:
     body = {"job_id": job_id, "status_url": str(request.url_for("job", job_id=job_id)), **extra}
     return JSONResponse(body, status_code=202)
+
+
+def _csv(frame: Any, filename: str) -> Response:
+    filename = re.sub(r"[^A-Za-z0-9._-]", "_", filename)
+    return Response(
+        frame.to_csv(index=False),
+        media_type="text/csv; charset=utf-8",
+        headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+    )
 
 
 def _sheet(sheet: Any, fmt: str) -> Response:
@@ -284,7 +296,14 @@ def _read_routes(r: APIRouter) -> None:
         out = []
         for n in page:
             rev = data.revision_of(s, n)
-            out.append({"name": n, "revision_id": rev, "kits": data.planned_kits(s, rev)})
+            out.append(
+                {
+                    "name": n,
+                    "revision_id": rev,
+                    "revision": manifest_revision(s, rev),
+                    "kits": data.planned_kits(s, rev),
+                }
+            )
         return {"total": len(names), "offset": offset, "limit": limit, "parts": out}
 
     @r.get("/parts/{name}", summary="a stored part: current geometry and planned kits")
@@ -327,6 +346,7 @@ def _read_routes(r: APIRouter) -> None:
             if f is None:
                 by_key[cfg["key"]] = {
                     "key": cfg["key"],
+                    "fixture_id": fixture_id(ranked["kit"], cfg["key"]),
                     "type": cfg["type"],
                     "rank": cfg.get("rank"),
                     "metric": metric,
@@ -412,14 +432,21 @@ def _read_routes(r: APIRouter) -> None:
     def list_families(s: ReadSession) -> dict[str, Any]:
         return {
             "families": [
-                {"name": f.name, "kit_id": f.kit_id, "parts": f.members} for f in data.families(s)
+                {
+                    "name": f.name,
+                    "kit_id": f.kit_id,
+                    "parts": f.members,
+                    "state": data.family_state(s, f.name),
+                }
+                for f in data.families(s)
             ]
         }
 
     @r.get("/families/{name}", summary="one family")
     def family(name: str, s: ReadSession) -> dict[str, Any]:
         f = data.family_info(s, name)
-        return {"name": f.name, "kit_id": f.kit_id, "parts": f.members}
+        state = data.family_state(s, name)
+        return {"name": f.name, "kit_id": f.kit_id, "parts": f.members, "state": state}
 
     @r.get(
         "/families/{name}/shared",
@@ -582,6 +609,38 @@ def _read_routes(r: APIRouter) -> None:
                 f"part {name!r}: no fixture" + (f" with key {key!r}" if key else "")
             )
         return _sheet(sheets.fixture_sheet(fam, [ranked], fixtures[0]), fmt)
+
+    @r.get(
+        "/parts/{name}/configurations.csv",
+        summary="a part's configurations as CSV, best first (fixture id, degrees, units)",
+        response_class=Response,
+    )
+    def part_csv(
+        name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: int | None = None
+    ) -> Response:
+        from fixvise.tables import configurations_frame, for_people
+
+        rev = data.revision_of(s, name)
+        kit_id = data.resolve_kit(s, rev, kit, name)
+        ranked = _ranked(request, s, rev, kit_id, metric)
+        frame = for_people(configurations_frame(ranked), ranked["kit"])
+        return _csv(frame, f"{name}-configurations.csv")
+
+    @r.get(
+        "/families/{name}/plan.csv",
+        summary="a family's changeover plan as CSV (row per part)",
+        response_class=Response,
+    )
+    def family_plan_csv(
+        name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: int | None = None
+    ) -> Response:
+        from fixvise.tables import for_people
+
+        fr, fam, _ = _family(request, s, name, metric, kit)
+        if fam is None:
+            raise data.NotFound(f"family {name!r}: nothing planned yet")
+        plan = request.app.state.cache.get(("plan", *fr.cache_key, metric), lambda: fam.plan())
+        return _csv(for_people(plan_frame(plan), fam.kit), f"{name}-plan.csv")
 
     @r.get("/jobs/{job_id}", name="job", summary="a planning job's status and progress")
     def job(job_id: str, settings: Settings) -> dict[str, Any]:

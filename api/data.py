@@ -22,6 +22,8 @@ from db.models import (
     ConfigurationRow,
     FamilyMemberRow,
     FamilyRow,
+    JobFamilyRow,
+    JobRow,
     KitRow,
     LayoutRow,
     PartRow,
@@ -221,6 +223,30 @@ def family_info(s: Session, name: str) -> FamilyInfo:
         )
     )
     return FamilyInfo(fam.name, fam.kit_id, members)
+
+
+def family_state(s: Session, name: str) -> str:
+    """``planning`` (a job is planning it now), ``not planned``, ``partly planned``
+    (some members have no completed run with the family's kit) or ``planned``."""
+    pending = s.scalar(
+        select(func.count())
+        .select_from(JobFamilyRow)
+        .join(JobRow, JobRow.id == JobFamilyRow.job_id)
+        .where(
+            JobFamilyRow.family == name,
+            JobFamilyRow.status == "pending",
+            JobRow.status.in_(("queued", "running")),
+        )
+    )
+    if pending:
+        return "planning"
+    try:
+        fr = family_results(s, name)
+    except Unprocessable:
+        return "not planned"
+    if not fr.planned:
+        return "not planned"
+    return "partly planned" if fr.unplanned else "planned"
 
 
 def families(s: Session) -> list[FamilyInfo]:

@@ -12,7 +12,9 @@ Chromium missing: installed with apt-get when running as root; otherwise with
 from __future__ import annotations
 
 import json
+import math
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -24,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 import uvicorn
 from conftest_api import settings_for
@@ -174,3 +177,86 @@ def test_viewer_in_chromium(served: str, tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr[-2000:]
     assert shot.stat().st_size > 10_000
     shutil.copy(shot, tmp_path / "viewer.png")
+
+
+def _visible(html: str) -> str:
+    return re.sub(r"<script.*?</script>", "", html, flags=re.S)
+
+
+def test_viewer_part_browser_in_chromium(served: str, tmp_path: Path) -> None:
+    """A part's fixtures best first by the chosen metric, its plots, downloads and the
+    picture of the first fixture's best configuration; the screenshot shows the picture."""
+    from matplotlib.image import imread
+
+    binary = chromium_or_skip()
+    api = httpx.Client(base_url=served)
+    page = api.get("/api/parts/wedge/fixtures?limit=200&metric=ball").json()
+    for off in range(200, page["total"], 200):
+        more = api.get(f"/api/parts/wedge/fixtures?limit=200&offset={off}&metric=ball").json()
+        page["fixtures"] += more["fixtures"]
+    parts = api.get("/api/parts").json()["parts"]
+    url = f"{served}/viewer#part=wedge&metric=ball&fixture=0"
+    size = "--window-size=1400,1000"
+    out = chromium(binary, tmp_path / "p1", "--virtual-time-budget=20000", size, "--dump-dom", url)
+    assert out.returncode == 0, out.stderr[-2000:]
+    dom = Dom()
+    dom.feed(out.stdout)
+    err = re.search(r'<div id="error" class="error">(.*?)</div>', out.stdout, re.S)
+    assert dom.body.get("data-error") is None, err and err.group(1)
+    assert dom.body.get("data-ready") == "1" and dom.body.get("data-part-shown") == "wedge"
+    assert dom.body.get("data-parts") == str(len(parts))
+    assert "undefined" not in _visible(out.stdout) and "NaN" not in _visible(out.stdout)
+    fields = dom.fields
+
+    def values(name: str) -> list[Any]:
+        return [json.loads(v) for k, v in fields if k == name]
+
+    assert values("part-fixtures:fixture_id") == [f["fixture_id"] for f in page["fixtures"]]
+    ball = values("part-fixtures:F_ball")
+    assert ball == [f["metrics"]["ball"] for f in page["fixtures"]] and ball == sorted(ball)
+    assert sum(values("part-hist:count")) == sum(v is not None for v in ball)
+    c = page["counts"]
+    assert values("part-types:count") == [c["type_i"], c["type_ii"]]
+    hrefs = values("part-downloads:download")
+    assert len(hrefs) == 3
+    for href in hrefs:
+        r = api.get(href)
+        assert r.status_code == 200, href
+    assert api.get(hrefs[0]).content.startswith(b"%PDF")
+    assert "fixture_id" in api.get(hrefs[2]).text.splitlines()[0]
+    img = dom.by_id["picture"]
+    best = page["fixtures"][0]["best_configuration_id"]
+    assert img.get("data-loaded") == "1"
+    assert img.get("data-src", "").startswith(f"/api/configurations/{best}/picture.svg")
+    got = {k: json.loads(v) for k, v in fields if k.startswith("config-numbers:")}
+    assert got["config-numbers:F_ball"] == page["fixtures"][0]["metrics"]["ball"]
+    assert got["config-numbers:theta_deg"] == pytest.approx(
+        math.degrees(got["config-numbers:theta"])
+    )
+    # the screenshot of the same page: the picture is drawn where the page put it
+    ARTIFACTS.mkdir(exist_ok=True)
+    shot = ARTIFACTS / "viewer-part.png"
+    out = chromium(
+        binary, tmp_path / "p2", "--virtual-time-budget=20000", size, f"--screenshot={shot}", url
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    pixels = imread(str(shot))[..., :3]
+    x, y, w, h = json.loads(str(img.get("data-rect")))
+    crop = (pixels[y : y + h, x : x + w] * 255).round()
+    plate = np.all(np.abs(crop - [228, 231, 235]) <= 3, axis=2).mean()  # the plates' grey
+    peg = np.all(np.abs(crop - [90, 90, 90]) <= 6, axis=2).sum()  # the pegs' dark grey
+    assert plate > 0.1 and peg > 50, (plate, peg)
+
+
+def test_viewer_shows_a_family_that_is_not_planned(served: str, tmp_path: Path) -> None:
+    binary = chromium_or_skip()
+    url = f"{served}/viewer#family=unplanned"
+    out = chromium(binary, tmp_path / "p3", "--virtual-time-budget=15000", "--dump-dom", url)
+    assert out.returncode == 0, out.stderr[-2000:]
+    dom = Dom()
+    dom.feed(out.stdout)
+    assert dom.body.get("data-error") is None, dom.by_id.get("error")
+    state = {k: json.loads(v) for k, v in dom.fields if k.endswith("state")}
+    assert state["family:state"] == "not planned"
+    assert "no member is planned with the kit yet" in _visible(out.stdout)
+    assert "undefined" not in _visible(out.stdout)
