@@ -105,5 +105,6 @@ def test_ticking_writes_heartbeats_while_a_block_runs(capsys: pytest.CaptureFixt
             time.sleep(0.01)
             seen += capsys.readouterr().err
     assert re.match(r"rank p: 5 configurations: running, \d+ s elapsed\n", seen), seen
+    capsys.readouterr()  # lines written before the block ended
     time.sleep(0.05)
     assert capsys.readouterr().err == ""  # the ticker stopped with the block
