@@ -110,6 +110,13 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _fixture_id(r: dict[str, Any], key: str) -> str:
+    """The short fixture id and two spaces, shown before the key (none without a kit)."""
+    from ranking.ids import fixture_id
+
+    return f"{fixture_id(r['kit'], key)}  " if r.get("kit") else ""
+
+
 def format_report(r: dict[str, Any]) -> str:
     """The readable summary of a report."""
     out = []
@@ -148,13 +155,18 @@ def format_report(r: dict[str, Any]) -> str:
         out.append(f"{head} ({members}){note}")
         out.append(f"  shared fixtures (hold every member): {f['shared_count']}")
         for sf in f.get("shared", [])[:3]:
-            out.append(f"    {sf['key']}  m={sf['m']}  worst {f['metric']} {_fmt(sf['worst'])}")
+            fid = _fixture_id(r, sf["key"])
+            out.append(
+                f"    {fid}{sf['key']}  m={sf['m']}  worst {f['metric']} {_fmt(sf['worst'])}"
+            )
         plan = f["plan"]
         fx = plan.get("fixtures", [])
         out.append(f"  changeover plan: {len(fx)} fixture(s)")
         for k, pf in enumerate(fx):
             parts = ", ".join(pf.get("parts", {}))
-            out.append(f"    {k + 1}. {pf['key']}  m={pf['m']}  runs {parts}")
+            out.append(
+                f"    {k + 1}. {_fixture_id(r, pf['key'])}{pf['key']}  m={pf['m']}  runs {parts}"
+            )
         for u in plan.get("unfixturable", []):
             out.append(f"    cannot be fixtured: {u['part']}: {u['reason']}")
     if r.get("seconds") is not None:

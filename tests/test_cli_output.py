@@ -155,3 +155,39 @@ def test_show_a_stored_part_without_naming_its_only_kit(tmp_path: Path, capsys) 
     assert main(["show", "--db", db, "--part", "wedge", "--out", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "wedge: F-" in capsys.readouterr().err
+
+
+def test_plan_report_names_fixtures_by_their_short_id() -> None:
+    from jobs.report import format_report
+
+    kit = json.loads(KIT.read_text())
+    key = "L:0,0,2500000;0,1,2500000|R:0,0,2500000;0,1,2500000"
+    report = {
+        "drop": "d",
+        "job": "j",
+        "status": "done",
+        "kit": kit,
+        "kit_source": "kit.json",
+        "summary": {"planned": 1, "skipped": 0, "rejected": 0},
+        "parts": [],
+        "families": [
+            {
+                "family": "F",
+                "members": [{"part": "a"}],
+                "shared_count": 1,
+                "metric": "com",
+                "shared": [{"key": key, "m": 0, "worst": 1.5}],
+                "plan": {"fixtures": [{"key": key, "m": 0, "parts": {"a": {}}}]},
+            }
+        ],
+    }
+    fid = fixture_id_of(kit, key)
+    text = format_report(report)
+    assert f"    {fid}  {key}  m=0  worst com 1.5" in text
+    assert f"    1. {fid}  {key}  m=0  runs a" in text
+
+
+def fixture_id_of(kit: dict, key: str) -> str:
+    from ranking.ids import fixture_id
+
+    return fixture_id(kit, key)
