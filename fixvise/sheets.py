@@ -359,9 +359,12 @@ def _fig_table(fig: Figure, y: float, head: Sequence[str], rows: Sequence[Sequen
     t = ax.table(cellText=cells, colLabels=list(head), cellLoc="right", bbox=box)
     t.auto_set_font_size(False)
     t.set_fontsize(8)
-    for (r, _c), cell in t.get_celld().items():
+    for (r, c), cell in t.get_celld().items():
         if r == 0:
             cell.set_facecolor("#eeeeee")
+        elif c == 0:  # names read from the left, numbers line up on the right
+            cell.get_text().set_horizontalalignment("left")
+            cell.PAD = 0.03
     return y - h - 0.012
 
 

@@ -318,18 +318,21 @@ def cmd_fixtures(args: argparse.Namespace) -> int:
 @_guarded
 def cmd_shared(args: argparse.Namespace) -> int:
     from db.queries import shared_layouts
+    from db.store import kit_of
+    from ranking.ids import fixture_id
 
     with _open(args) as store, store.session() as s:
         revs = [_revision(s, p) for p in args.parts]
         kit_id = _resolve_kit(s, args.kit, revs)
         shared = shared_layouts(s, kit_id, revs, min_parts=args.min_parts, limit=args.limit)
+        kit = kit_of(s, kit_id)
     if args.json:
         _print_json({"kit_id": kit_id, "layouts": [asdict(x) for x in shared]})
         return 0
-    print(f"{len(shared)} layouts shared by the parts (kit {kit_id})")
+    print(f"{len(shared)} layouts shared by the parts (kit {kit_id}); parts (their poses)")
     for x in shared:
         parts = ", ".join(f"{p.part} ({len(p.poses)})" for p in x.parts)
-        print(f"{x.n_parts:>3} parts  {x.type:>2}  {x.key}  {parts}")
+        print(f"{x.n_parts:>3} parts  {x.type:>2}  {fixture_id(kit, x.key)}  {x.key}  {parts}")
     return 0
 
 
