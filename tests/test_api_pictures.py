@@ -159,3 +159,21 @@ def test_configuration_picture_has_a_legend_and_a_closing_arrow(
     holes = {f"({p['i']},{p['j']}) r {p['radius']:g}" for p in best["pegs"]}
     assert all(any(h in t for t in legend) for h in holes)
     assert sum(e.get("class") == "closing" for e in root.iter()) == 1
+
+
+def test_peg_numbers_stay_clear_of_the_force_labels(
+    planned: list[tuple[Any, dict[str, Any]]],
+) -> None:
+    import math
+
+    for _, result in planned[:3]:
+        ranked = rank_result(result)
+        for cfg in ranked["configurations"][:20]:
+            scene = configuration_scene(ranked, cfg)
+            pegs = [sh.points[0] for sh in scene.shapes if sh.css == "peg-label"]
+            forces = [sh.points[0] for sh in scene.shapes if sh.css == "force-label"]
+            x0, y0, x1, y1 = scene.bounds()
+            room = 0.02 * max(x1 - x0, y1 - y0)
+            assert len(pegs) == 4 and len(forces) == 4
+            for p in pegs:
+                assert min(math.dist(p, f) for f in forces) > room, cfg["key"]

@@ -366,7 +366,8 @@ def configuration_scene(
         scene.add(
             Shape(
                 "text",
-                (_pt(placed.centres[k] + (placed.radii[k] + 0.03 * d) * -n),),
+                # beside the peg, across the force's line: the force label sits on it
+                (_pt(placed.centres[k] + (placed.radii[k] + 0.03 * d) * np.array([-n[1], n[0]])),),
                 text=f"{k + 1}",
                 size=10,
                 css="peg-label",
