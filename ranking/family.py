@@ -62,13 +62,13 @@ from scipy.sparse import coo_matrix, csr_matrix
 
 from enumerator.model import InputError, Kit, parse_kit
 from ranking.contacts import contacts_from_result
-from ranking.metrics import METRICS, compute_metrics
+from ranking.metrics import compute_metrics
+from ranking.options import DEFAULT_TIME_LIMIT, METRICS
 from ranking.task import parse_task
 
 RADIUS_SCALE = 1_000_000  # key radii are in millionths of the length unit (SPEC 3)
 LENGTH_REL = 1e-9  # SPEC 5: eps = 1e-9 * D
 EXACT_ORDER_LIMIT = 12  # fixtures up to which the peg-move order is exact
-DEFAULT_TIME_LIMIT = 30.0  # seconds for the set-cover MILPs together
 
 # --------------------------------------------------------------------------- layouts
 
@@ -91,6 +91,19 @@ class Peg:
 
     def __str__(self) -> str:
         return f"{self.jaw}({self.i},{self.j}) r={self.radius:g}"
+
+    def position(self, kit: Kit) -> tuple[float, float]:
+        """The hole's centre from its plate's datum (key-frame hole ``(0, 0)`` of the jaw)."""
+        return self.i * kit.lx, self.j * kit.ly
+
+    def describe(self, kit: Kit) -> str:
+        """The peg as an operator reads it: plate, hole, position from the datum, radius."""
+        x, y = self.position(kit)
+        side = "left" if self.jaw == "L" else "right"
+        return (
+            f"{side} plate hole ({self.i},{self.j}) at x={x:g} y={y:g} {kit.units} from "
+            f"datum {self.jaw}0, peg r={self.radius:g} {kit.units}"
+        )
 
 
 @dataclass(frozen=True)
@@ -968,18 +981,35 @@ class Move:
             "parts": list(self.parts),
         }
 
-    def text(self) -> str:
-        head = (
-            "set up" if self.source is None else f"change from {self.source.key} m={self.source.m}"
-        )
-        acts = [f"remove {p}" for p in self.remove] + [f"insert {p}" for p in self.insert]
+    def heading(self, kit: Kit | None = None) -> str:
+        """``2. change from A to B``; with ``kit``, fixtures by their short ids."""
+        from ranking.ids import fixture_id
+
+        def name(f: Fixture) -> str:
+            return f"{f.key} m={f.m}" if kit is None else f"{fixture_id(kit, f.key)} (m={f.m})"
+
+        head = "set up" if self.source is None else f"change from {name(self.source)}"
+        return f"{self.step}. {head} to {name(self.target)}"
+
+    def actions(self, kit: Kit | None = None) -> list[str]:
+        """What the operator does, one action each; with ``kit``, pegs by hole position."""
+
+        def peg(p: Peg) -> str:
+            return str(p) if kit is None else p.describe(kit)
+
+        acts = [f"remove {peg(p)}" for p in self.remove]
+        acts += [f"insert {peg(p)}" for p in self.insert]
         if self.source is not None and not acts:
             acts = ["no peg moves"]
             if self.source.m != self.target.m:
                 acts.append(f"re-place the patterns: m {self.source.m} -> {self.target.m}")
+        return acts
+
+    def text(self, kit: Kit | None = None) -> str:
+        """The step as one line; with ``kit``, fixtures by short id and pegs by position."""
         return (
-            f"{self.step}. {head} to {self.target.key} m={self.target.m}: "
-            + "; ".join(acts)
+            f"{self.heading(kit)}: "
+            + "; ".join(self.actions(kit))
             + f"; then run {', '.join(self.parts)}"
         )
 

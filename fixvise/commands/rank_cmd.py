@@ -14,23 +14,18 @@ stored too (:func:`db.store.store_metrics`, one row per configuration and metric
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from sqlalchemy.exc import OperationalError
-from sqlalchemy.orm import Session
+from fixvise.io import add_indent_argument
+from ranking.options import DEFAULT_METRICS, METHODS, METRICS
 
-from db.queries import current_revision_id, list_fixtures
-from db.settings import database_url
-from db.store import STORE_ERRORS, Metric, StoreError, find_completed_run, load_result, open_store
-from db.store import store_metrics as store_metric_rows
-from enumerator.model import InputError
-from fixvise.commands.db_cmd import _resolve_kit
-from fixvise.io import load_json, write_json_atomic
-from ranking import METRICS, rank_result
-from ranking.metrics import DEFAULT_METRICS, METHODS
+# The store and the solvers are imported where they are used (fast ``--help``).
+if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
+
+    from db.store import Metric
 
 EXAMPLES = """examples:
   fixvise rank part.result.json
@@ -103,7 +98,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="FILE", help="write the ranked result JSON here")
     p.add_argument("--json", action="store_true", help="print the ranked result JSON to stdout")
     p.add_argument(
-        "--top", type=int, default=10, metavar="N", help="rows in the table (default 10)"
+        "--top",
+        type=int,
+        default=None,
+        metavar="N",
+        help="the best N configurations: rows of the table (default 10), or of --json "
+        "(default all); --out always gets all",
+    )
+    add_indent_argument(p)
+    p.add_argument(
+        "--table",
+        metavar="FILE.csv|.xlsx",
+        help="also write the configurations as a table (fixture id, degrees, units, metrics)",
     )
     p.set_defaults(func=run)
 
@@ -116,12 +122,19 @@ def chosen_metrics(args: argparse.Namespace) -> list[str]:
 
 def table(ranked: dict[str, Any], top: int) -> str:
     """The best ``top`` configurations as text, then the counts."""
+    from fixvise.human import METRIC_UNIT, degrees
+    from ranking.ids import fixture_id
+
     info = ranked["ranking"]
     names = info["metrics"]
+    kit = ranked.get("kit")
     lines = [
         f"{ranked.get('part', '?')}: {info['ranked']} ranked, {info['unranked']} unranked; "
         f"{info['order']}",
-        "rank  " + "".join(f"{'F_' + n:>12}" for n in names) + "  theta      key",
+        f"F_*: {METRIC_UNIT} (dimensionless); theta in degrees",
+        "rank  "
+        + "".join(f"{'F_' + n:>12}" for n in names)
+        + f"  {'theta [deg]':>11}  {'fixture':<8}  key",
     ]
     for cfg in ranked["configurations"][: max(top, 0)]:
         cells = []
@@ -129,7 +142,12 @@ def table(ranked: dict[str, Any], top: int) -> str:
             v = cfg["metrics"][n].get("value")
             cells.append(f"{v:12.6g}" if v is not None else f"{'-':>12}")
         rank = cfg["rank"] if cfg["rank"] is not None else "-"
-        lines.append(f"{rank!s:>4}  " + "".join(cells) + f"  {cfg['theta']:+.6f}  {cfg['key']}")
+        fid = fixture_id(kit, cfg["key"]) if kit else "-"
+        lines.append(
+            f"{rank!s:>4}  "
+            + "".join(cells)
+            + f"  {degrees(cfg['theta']):>11}  {fid:<8}  {cfg['key']}"
+        )
         if cfg["rank"] is None:
             lines.append(f"      unranked: {cfg['unranked']}")
     return "\n".join(lines)
@@ -137,6 +155,8 @@ def table(ranked: dict[str, Any], top: int) -> str:
 
 def check_mode(args: argparse.Namespace) -> None:
     """Exactly one source: RESULT.json, or ``--db`` with ``--part``."""
+    from enumerator.model import InputError
+
     if (args.result is None) == (args.db is None):
         raise InputError("give either RESULT.json or --db (with --part), not both or neither")
     if args.db is None and (args.part is not None or args.kit is not None):
@@ -149,6 +169,8 @@ def _configuration_ids(
     s: Session, revision_id: int, kit_id: int, configs: list[dict[str, Any]]
 ) -> list[int]:
     """The store ids of ``load_result``'s configurations, in their order."""
+    from db.queries import list_fixtures
+
     ids: dict[tuple[str, float], int] = {}
     after: str | None = None
     while True:
@@ -167,6 +189,8 @@ def stored_metrics(ranked: dict[str, Any], ids: list[int], task: Any, mu: float)
     is stored as the pipeline stores it, ``(fx, fy, torque / rho)``; ``F_task`` has
     ``{"task", "mu"}`` as its parameters, ``F_com`` and ``F_ball`` none.
     """
+    from db.store import Metric
+
     rho = float(ranked["ranking"]["rho"])
     out = []
     for cfg in ranked["configurations"]:
@@ -190,6 +214,18 @@ def stored_metrics(ranked: dict[str, Any], ids: list[int], task: Any, mu: float)
 
 def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict[str, Any]:
     """Rank ``--part``'s current revision with ``--kit`` from the store; store the metrics."""
+    from sqlalchemy.exc import OperationalError
+
+    from db.queries import current_revision_id, manifest_revision
+    from db.settings import database_url
+    from db.store import STORE_ERRORS, StoreError, find_completed_run, load_result, open_store
+    from db.store import store_metrics as store_metric_rows
+    from enumerator.model import InputError
+    from fixvise.commands.db_cmd import _resolve_kit
+    from fixvise.human import revision_text
+    from fixvise.progress import ticking
+    from ranking import rank_result
+
     try:
         with open_store(database_url(args.db or None)) as store:
             with store.session() as s:
@@ -203,10 +239,13 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
                         f"{kit_id}"
                     )
                 result = load_result(s, rev, kit_id)
+                shown_rev = revision_text(manifest_revision(s, rev), rev)
                 ids = _configuration_ids(s, rev, kit_id, result["configurations"])
             for q, cfg in enumerate(result["configurations"]):
                 cfg["_index"] = q
-            ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
+            n = len(result["configurations"])
+            with ticking(f"rank {args.part}: {n} configurations"):
+                ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
             rows = stored_metrics(ranked, ids, task, args.mu)
             with store.unit_of_work() as s:
                 new = store_metric_rows(s, rows)
@@ -215,14 +254,26 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     except OperationalError as exc:
         raise InputError(f"--db: cannot use the database: {exc.orig}") from exc
     print(
-        f"{args.part}: stored {new} new metric(s) of {len(rows)} (revision {rev}, kit {kit_id})",
+        f"{args.part}: stored {new} new metric(s) of {len(rows)} ({shown_rev}, kit {kit_id})",
         file=sys.stderr,
     )
     return ranked
 
 
 def run(args: argparse.Namespace) -> int:
+    from enumerator.model import InputError
+    from fixvise.io import dump_json, load_json, to_stdout, write_json_atomic
+    from fixvise.progress import ticking
+    from fixvise.tables import check_table_path, configurations_frame, for_people, write_tables
+    from ranking import rank_result
+
     check_mode(args)
+    if args.table:
+        check_table_path(args.table)
+    if args.top is not None and args.top < 0:
+        raise InputError(f"--top must be >= 0, got {args.top}")
+    if args.indent is not None and args.indent < 0:
+        raise InputError(f"--indent must be >= 0, got {args.indent}")
     if not math.isfinite(args.mu) or args.mu < 0:
         raise InputError(f"--mu must be a finite number >= 0, got {args.mu}")
     metrics = chosen_metrics(args)
@@ -233,12 +284,22 @@ def run(args: argparse.Namespace) -> int:
         ranked = rank_stored(args, metrics, task)
     else:
         result = load_json(args.result, "result")
-        ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
+        name, n = "?", 0
+        if isinstance(result, dict) and isinstance(result.get("configurations"), list):
+            name, n = result.get("part", "?"), len(result["configurations"])
+        with ticking(f"rank {name}: {n} configurations"):
+            ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
     if args.out:
-        write_json_atomic(args.out, ranked)
+        write_json_atomic(args.out, ranked, args.indent)
+    if args.table:
+        frame = for_people(configurations_frame(ranked), ranked["kit"])
+        write_tables(args.table, {"configurations": frame})
     if args.json:
-        json.dump(ranked, sys.stdout, indent=1, allow_nan=False)
-        sys.stdout.write("\n")
+        shown = ranked
+        if args.top is not None:
+            shown = {**ranked, "configurations": ranked["configurations"][: args.top]}
+        to_stdout(lambda fh: dump_json(shown, fh, args.indent))
     else:
-        print(table(ranked, args.top))
+        text = table(ranked, 10 if args.top is None else args.top)
+        to_stdout(lambda fh: fh.write(text + "\n"))
     return 0
