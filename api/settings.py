@@ -105,7 +105,7 @@ class ApiSettings:
     jobs_backend: str = "local"
     drop_root: Path | None = None
     max_page: int = 200
-    migrate_schema: bool | None = None  # None: the store's default (only the embedded one)
+    migrate_schema: bool | None = None  # None: the store's default (embedded or empty)
     max_work: float = DEFAULT_MAX_WORK
     read_workers: int = 2
     read_timeout: float = 30.0

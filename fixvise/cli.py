@@ -7,11 +7,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from db.errors import DatabaseUnreachable
-from enumerator.model import InputError
 from fixvise import __version__
 from fixvise.commands import COMMANDS
-from jobs.errors import BrokerUnreachable
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_DATABASE = 3
@@ -20,7 +17,7 @@ EXIT_STATUS = """exit status:
   1    a job failed, or did not finish in --timeout
   2    bad input, or the broker cannot be reached (one line on stderr; nothing stored)
   3    the database cannot be reached (one line on stderr)
-  130  interrupted (Ctrl-C)
+  130  interrupted (Ctrl-C, or SIGTERM of a local fixvise plan)
 """
 
 
@@ -41,6 +38,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # imported after parsing: help and argument errors need none of numpy and the rest
+    from db.errors import DatabaseUnreachable  # light: no SQLAlchemy until used
+    from enumerator.model import InputError
+    from jobs.errors import BrokerUnreachable
 
     try:
         return int(args.func(args) or 0)

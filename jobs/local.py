@@ -118,7 +118,24 @@ def _context() -> mp.context.BaseContext:
     return mp.get_context("spawn")  # pragma: no cover - not on Linux
 
 
-def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> int:
+class Stop:
+    """Asks a runner in another thread to stop (Ctrl-C reaches the main thread only)."""
+
+    def __init__(self) -> None:
+        self.why = ""
+        self._event = threading.Event()
+
+    def set(self, why: str) -> None:
+        self.why = why
+        self._event.set()
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
+
+
+def run_steps(
+    url: str, steps: Iterable[Step], workers: int | None = None, stop: Stop | None = None
+) -> int:
     """Run ``steps`` and everything they lead to; the number of steps run.
 
     A step that raises is recorded by :func:`jobs.pipeline.fail_step` (its part or
@@ -157,7 +174,9 @@ def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> in
 
             submit(todo)
             while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                done, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                if stop is not None and stop.is_set():
+                    raise KeyboardInterrupt(stop.why)
                 for f in done:
                     st = pending.pop(f)
                     count += 1
@@ -171,10 +190,11 @@ def run_steps(url: str, steps: Iterable[Step], workers: int | None = None) -> in
     return count
 
 
-def run_job(url: str, job_id: str, workers: int | None = None) -> int:
+def run_job(url: str, job_id: str, workers: int | None = None, stop: Stop | None = None) -> int:
     """Run (or resume) a job to its end; the number of steps run.
 
-    Stopped by Ctrl-C (or SIGTERM, which the CLI turns into the same), the workers are
+    Stopped by Ctrl-C (or SIGTERM, which the CLI turns into the same) or by ``stop``
+    (set from another thread: a runner in a background thread), the workers are
     stopped, the job is marked ``interrupted`` and :class:`JobInterrupted` says so; the
     next :func:`run_job` of the job (``fixvise plan`` of the same drop) resumes it.
     """
@@ -183,7 +203,7 @@ def run_job(url: str, job_id: str, workers: int | None = None) -> int:
         with ctx.write() as s:
             first = resume_steps(s, job_id)
     try:
-        return run_steps(url, first, workers)
+        return run_steps(url, first, workers, stop)
     except KeyboardInterrupt as exc:
         why = str(exc) or "Ctrl-C"
         with open_store(url, migrate_schema=False) as store, store.unit_of_work() as s:

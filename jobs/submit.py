@@ -29,6 +29,7 @@ from enumerator.budget import check_work, estimate_part, kit_floor
 from enumerator.model import InputError, Kit, Part, parse_kit
 from jobs.drop import load_drop
 from jobs.errors import BrokerUnreachable, broker_reason
+from jobs.local import Stop
 from jobs.pipeline import (
     Context,
     Step,
@@ -43,6 +44,7 @@ from jobs.settings import Settings, load_settings
 
 BACKENDS = ("local", "celery")
 _THREADS: dict[str, threading.Thread] = {}
+_STOPS: dict[str, Stop] = {}
 _STORES: dict[str, Store] = {}
 _LOCK = threading.Lock()
 
@@ -114,11 +116,27 @@ def _start(s: Settings, job_id: str, backend: str, wait: bool, workers: int | No
     if wait:
         run_job(s.database_url, job_id, n)
         return
-    t = threading.Thread(
-        target=run_job, args=(s.database_url, job_id, n), name=f"fixvise-job-{job_id}", daemon=True
-    )
+    stop = _STOPS[job_id] = Stop()
+
+    def run() -> None:
+        try:
+            run_job(s.database_url, job_id, n, stop=stop)
+        except KeyboardInterrupt:  # stopped by stop_local: the job is marked interrupted
+            pass
+
+    t = threading.Thread(target=run, name=f"fixvise-job-{job_id}", daemon=True)
     _THREADS[job_id] = t
     t.start()
+
+
+def stop_local(job_id: str, why: str, timeout: float = 120.0) -> bool:
+    """Stop a local background job of this process (its pool's workers are stopped and
+    the job is marked interrupted, resumable); True once its runner has ended."""
+    stop = _STOPS.get(job_id)
+    if stop is None:
+        return True
+    stop.set(why)
+    return wait_local(job_id, timeout)
 
 
 def submit_drop(
@@ -212,6 +230,7 @@ def wait_job(
     *,
     poll: float = 0.5,
     outage: float = 60.0,
+    on_status: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Wait for a job to be done or failed (at most ``timeout`` s); its last status.
 
@@ -226,6 +245,8 @@ def wait_job(
         try:
             last = job_status(db_url, job_id)
             away_since = None
+            if on_status is not None:
+                on_status(last)
         except (DatabaseUnreachable, OperationalError, InterfaceError) as exc:
             now = time.monotonic()
             away_since = away_since if away_since is not None else now

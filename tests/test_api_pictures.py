@@ -120,3 +120,60 @@ def test_dxf_upload(sqlite_api_url: str, make_client: MakeClient, tmp_path: Path
     big = {"file": ("big.dxf", b"0" * (300 * 1024), "application/dxf")}
     assert client.post("/api/parts/dxf", files=big, headers=WRITE).status_code == 413
     assert client.post("/api/parts/dxf", files=files).status_code == 401
+
+
+def test_setup_sheets_from_the_api(sqlite_api_url: str, make_client: MakeClient) -> None:
+    c = make_client(sqlite_api_url)
+    plan = c.get("/api/families/trio/plan").json()
+    r = c.get("/api/families/trio/sheet.html")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
+    html = r.text
+    assert "Changeover plan" in html and "Order of fixtures and peg moves" in html
+    for part in ("wedge", "lbracket", "plate-with-hole"):
+        assert f'<td class="t">{part}</td>' in html
+    assert html.count("<svg") == len(plan["fixtures"])
+    pdf = c.get("/api/families/trio/sheet.pdf")
+    assert pdf.status_code == 200 and pdf.headers["content-type"] == "application/pdf"
+    assert pdf.content.startswith(b"%PDF")
+    key = plan["fixtures"][0]["key"]
+    one = c.get("/api/families/trio/sheet.html", params={"key": key, "m": plan["fixtures"][0]["m"]})
+    assert one.status_code == 200 and "Setup sheet: fixture F-" in one.text
+    part = c.get("/api/parts/wedge/sheet.html")
+    assert part.status_code == 200 and "(wedge)" in part.text
+    assert c.get("/api/families/unplanned/sheet.html").status_code == 404
+    missing = c.get("/api/parts/wedge/sheet.html", params={"key": "L:9,9,1|R:0,0,1"})
+    assert missing.status_code == 404
+
+
+def test_configuration_picture_has_a_legend_and_a_closing_arrow(
+    planned: list[tuple[Any, dict[str, Any]]],
+) -> None:
+    ranked = rank_result(planned[0][1])
+    best = ranked["configurations"][0]
+    root = ET.fromstring(to_svg(configuration_scene(ranked, best)))
+    legend = [e.text or "" for e in root.iter() if e.get("class") == "legend"]
+    value = best["metrics"]["com"]["value"]
+    assert legend[0].startswith(f"F_com = {value:.4g} ")
+    assert any("contact forces" in t for t in legend) and any("worst load" in t for t in legend)
+    assert any(t.startswith("lengths in mm") for t in legend)
+    holes = {f"({p['i']},{p['j']}) r {p['radius']:g}" for p in best["pegs"]}
+    assert all(any(h in t for t in legend) for h in holes)
+    assert sum(e.get("class") == "closing" for e in root.iter()) == 1
+
+
+def test_peg_numbers_stay_clear_of_the_force_labels(
+    planned: list[tuple[Any, dict[str, Any]]],
+) -> None:
+    import math
+
+    for _, result in planned[:3]:
+        ranked = rank_result(result)
+        for cfg in ranked["configurations"][:20]:
+            scene = configuration_scene(ranked, cfg)
+            pegs = [sh.points[0] for sh in scene.shapes if sh.css == "peg-label"]
+            forces = [sh.points[0] for sh in scene.shapes if sh.css == "force-label"]
+            x0, y0, x1, y1 = scene.bounds()
+            room = 0.02 * max(x1 - x0, y1 - y0)
+            assert len(pegs) == 4 and len(forces) == 4
+            for p in pegs:
+                assert min(math.dist(p, f) for f in forces) > room, cfg["key"]

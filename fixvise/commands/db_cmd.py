@@ -11,34 +11,13 @@ import json
 import sys
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from sqlalchemy import select
-from sqlalchemy.exc import OperationalError
-from sqlalchemy.orm import Session
+# SQLAlchemy and the store are imported where they are used (fast ``--help``).
+if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
 
-from db import migrate
-from db.engine import normalize_url
-from db.models import FamilyRow, KitRow, RunRow
-from db.queries import (
-    current_revision_id,
-    list_fixtures,
-    parts_without_fixtures,
-    shared_layouts,
-)
-from db.settings import database_url, ensure_default_directory
-from db.store import (
-    STORE_ERRORS,
-    Store,
-    StoreError,
-    add_family_members,
-    create_family,
-    find_kit,
-    open_store,
-    register_kit,
-    store_result,
-)
-from enumerator.model import parse_kit, parse_part
+    from db.store import Store
 
 EXIT_ERROR = 2
 
@@ -76,6 +55,13 @@ def register(subparsers: Any) -> None:
     fx.add_argument("--type", choices=["I", "II"], dest="type_", help="only this type")
     fx.add_argument("--limit", type=int, default=50, help="fixtures per page (default 50)")
     fx.add_argument("--after", metavar="KEY", help="start after this key (the previous page's)")
+    fx.add_argument(
+        "--sort",
+        choices=["key", "com", "ball"],
+        default="key",
+        help="order: by key (default, pages with --after), or best first by the stored "
+        "F_com or F_ball of each fixture's best pose (fixvise rank --db stores them)",
+    )
     _json_argument(fx)
     add_db_argument(fx)
     fx.set_defaults(func=cmd_fixtures)
@@ -126,6 +112,10 @@ def _fail(message: str) -> int:
 
 def _guarded(fn: Any) -> Any:
     def run(args: argparse.Namespace) -> int:
+        from sqlalchemy.exc import OperationalError
+
+        from db.store import STORE_ERRORS
+
         try:
             return int(fn(args) or 0)
         except STORE_ERRORS as exc:
@@ -138,6 +128,8 @@ def _guarded(fn: Any) -> Any:
 
 
 def _read_json(path: Path) -> Any:
+    from db.store import StoreError
+
     try:
         return json.loads(path.read_text())
     except OSError as exc:
@@ -147,6 +139,12 @@ def _read_json(path: Path) -> Any:
 
 
 def _resolve_kit(s: Session, spec: str | None, revision_ids: list[int]) -> int:
+    from sqlalchemy import select
+
+    from db.models import KitRow, RunRow
+    from db.store import StoreError, find_kit
+    from enumerator.model import parse_kit
+
     if spec is not None:
         if spec.isdigit():
             if s.get(KitRow, int(spec)) is None:
@@ -170,6 +168,9 @@ def _resolve_kit(s: Session, spec: str | None, revision_ids: list[int]) -> int:
 
 
 def _revision(s: Session, part: str) -> int:
+    from db.queries import current_revision_id
+    from db.store import StoreError
+
     rev = current_revision_id(s, part)
     if rev is None:
         raise StoreError(f"part {part!r} is not in the store")
@@ -177,6 +178,9 @@ def _revision(s: Session, part: str) -> int:
 
 
 def _open(args: argparse.Namespace) -> Store:
+    from db.settings import database_url
+    from db.store import open_store
+
     return open_store(database_url(args.db))
 
 
@@ -190,6 +194,10 @@ def _print_json(value: Any) -> None:
 
 @_guarded
 def cmd_upgrade(args: argparse.Namespace) -> int:
+    from db import migrate
+    from db.engine import normalize_url
+    from db.settings import database_url, ensure_default_directory
+
     url = database_url(args.db)
     ensure_default_directory(url)
     migrate.upgrade(url)
@@ -200,6 +208,9 @@ def cmd_upgrade(args: argparse.Namespace) -> int:
 
 @_guarded
 def cmd_store(args: argparse.Namespace) -> int:
+    from db.store import store_result
+    from enumerator.model import parse_kit, parse_part
+
     part = parse_part(_read_json(args.part), where=str(args.part))
     kit = parse_kit(_read_json(args.kit), where=str(args.kit))
     result = _read_json(args.result)
@@ -220,47 +231,116 @@ def cmd_store(args: argparse.Namespace) -> int:
 
 @_guarded
 def cmd_fixtures(args: argparse.Namespace) -> int:
+    from db.queries import list_fixtures, manifest_revision, metric_values
+    from db.store import StoreError, kit_of
+    from fixvise.commands.rank_cmd import STORED_NAMES
+    from fixvise.human import degrees, number, revision_text
+    from ranking.ids import fixture_id
+
     if args.limit < 1:
         raise StoreError("--limit must be at least 1")
+    if args.sort != "key" and args.after is not None:
+        raise StoreError("--after pages the key order; it does not go with --sort")
+    names = [STORED_NAMES["com"], STORED_NAMES["ball"]]
     with _open(args) as store, store.session() as s:
         rev = _revision(s, args.part)
         kit_id = _resolve_kit(s, args.kit, [rev])
-        page = list_fixtures(s, rev, kit_id, limit=args.limit, after=args.after, type_=args.type_)
+        kit = kit_of(s, kit_id)
+        label = manifest_revision(s, rev)
+        if args.sort == "key":
+            page = list_fixtures(
+                s, rev, kit_id, limit=args.limit, after=args.after, type_=args.type_
+            )
+            fixtures, counts, more = list(page.fixtures), page.counts, page.next_after
+        else:
+            fixtures, after = [], None
+            while True:  # every fixture: the order is by quality, not by key
+                page = list_fixtures(s, rev, kit_id, limit=1000, after=after, type_=args.type_)
+                fixtures += page.fixtures
+                if page.next_after is None:
+                    break
+                after = page.next_after
+            counts, more = page.counts, None
+        ids = [p.configuration_id for f in fixtures for p in f.poses]
+        values = metric_values(s, ids, names)
+    if args.sort != "key":
+        by = STORED_NAMES[args.sort]
+
+        def best(f: Any) -> float:
+            got = [values.get(p.configuration_id, {}).get(by) for p in f.poses]
+            return min((v for v in got if v is not None), default=float("inf"))
+
+        fixtures.sort(key=lambda f: (best(f), f.key))  # unranked (no metric) last
+        fixtures = fixtures[: args.limit]
     if args.json:
-        _print_json({"part": args.part, **asdict(page)})
+        doc = {
+            "part": args.part,
+            "revision": label,
+            "revision_id": rev,
+            "kit_id": kit_id,
+            "counts": asdict(counts),
+            "fixtures": [
+                {
+                    **asdict(f),
+                    "id": fixture_id(kit, f.key),
+                    "metrics": {
+                        str(p.configuration_id): values.get(p.configuration_id, {}) for p in f.poses
+                    },
+                }
+                for f in fixtures
+            ],
+            "next_after": more,
+        }
+        _print_json(doc)
         return 0
-    c = page.counts
+    c, u = counts, kit.units
     print(
-        f"part {args.part!r} (revision {rev}), kit {kit_id}: {c.fixtures} fixtures "
+        f"part {args.part!r} ({revision_text(label, rev)}), kit {kit_id}: {c.fixtures} fixtures "
         f"({c.type_i} Type I, {c.type_ii} Type II), {c.configurations} configurations"
     )
-    for f in page.fixtures:
-        print(f"{f.type:>2}  {f.key}")
+    print(
+        f"      {'theta [deg]':>11} {'x [' + u + ']':>10} {'y [' + u + ']':>10} "
+        f"{'gap_x [' + u + ']':>11} {names[0]:>10} {names[1]:>10}"
+    )
+    for f in fixtures:
+        print(f"{f.type:>2}  {fixture_id(kit, f.key)}  {f.key}")
         for p in f.poses:
-            print(f"      theta={p.theta:.6f}  x={p.x:.6g}  y={p.y:.6g}  gap_x={p.gap_x:.6g}")
-    if page.next_after is not None:
-        print(f"more: --after '{page.next_after}'")
+            m = values.get(p.configuration_id, {})
+            print(
+                f"      {degrees(p.theta):>11} {p.x:>10.4f} {p.y:>10.4f} {p.gap_x:>11.4f} "
+                f"{number(m.get(names[0])):>10} {number(m.get(names[1])):>10}"
+            )
+    if more is not None:
+        print(f"more: --after '{more}'")
     return 0
 
 
 @_guarded
 def cmd_shared(args: argparse.Namespace) -> int:
+    from db.queries import shared_layouts
+    from db.store import kit_of
+    from ranking.ids import fixture_id
+
     with _open(args) as store, store.session() as s:
         revs = [_revision(s, p) for p in args.parts]
         kit_id = _resolve_kit(s, args.kit, revs)
         shared = shared_layouts(s, kit_id, revs, min_parts=args.min_parts, limit=args.limit)
+        kit = kit_of(s, kit_id)
     if args.json:
         _print_json({"kit_id": kit_id, "layouts": [asdict(x) for x in shared]})
         return 0
-    print(f"{len(shared)} layouts shared by the parts (kit {kit_id})")
+    print(f"{len(shared)} layouts shared by the parts (kit {kit_id}); parts (their poses)")
     for x in shared:
         parts = ", ".join(f"{p.part} ({len(p.poses)})" for p in x.parts)
-        print(f"{x.n_parts:>3} parts  {x.type:>2}  {x.key}  {parts}")
+        print(f"{x.n_parts:>3} parts  {x.type:>2}  {fixture_id(kit, x.key)}  {x.key}  {parts}")
     return 0
 
 
 @_guarded
 def cmd_family(args: argparse.Namespace) -> int:
+    from db.store import add_family_members, create_family, register_kit
+    from enumerator.model import parse_kit
+
     with _open(args) as store, store.unit_of_work() as s:
         kit_id = None
         if args.kit is not None:
@@ -276,6 +356,12 @@ def cmd_family(args: argparse.Namespace) -> int:
 
 @_guarded
 def cmd_unfixtured(args: argparse.Namespace) -> int:
+    from sqlalchemy import select
+
+    from db.models import FamilyRow
+    from db.queries import parts_without_fixtures
+    from db.store import StoreError
+
     with _open(args) as store, store.session() as s:
         fam = s.scalar(select(FamilyRow).where(FamilyRow.name == args.family))
         if fam is None:

@@ -16,26 +16,20 @@ listed as unfixturable ("not planned with this kit"), and so no fixture holds al
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from sqlalchemy import select
-from sqlalchemy.exc import OperationalError
+from ranking.options import DEFAULT_TIME_LIMIT, METRICS
 
-from db.models import FamilyRow
-from db.settings import database_url
-from db.store import STORE_ERRORS, StoreError, kit_of, load_result, open_store
-from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
-from fixvise.commands.db_cmd import _resolve_kit
-from fixvise.commands.enumerate_cmd import enumerate_part, max_work
-from fixvise.io import load_json, load_kit
-from ranking.family import DEFAULT_TIME_LIMIT, Family, Fixture, Plan, family_from_results
-from ranking.metrics import METRICS
+# The store, the enumerator and the solvers are imported where they are used, so
+# that ``--help`` answers at once.
+if TYPE_CHECKING:
+    from enumerator.model import Kit, Part
+    from ranking.family import Family, Fixture, Plan
 
 EXAMPLES = """examples:
   fixvise family shared --kit kit.json bracket-41.json bracket-47.json
@@ -71,49 +65,58 @@ def register(sub: argparse._SubParsersAction) -> None:
             epilog=EXAMPLES,
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
-        q.add_argument("parts", nargs="*", metavar="PART.json", help="parts or results")
-        q.add_argument(
-            "--kit",
-            metavar="KIT.json",
-            help="fixture kit (SPEC 8); with --db also a stored kit id (default: the "
-            "family's kit, else the only kit its members were planned with)",
-        )
-        q.add_argument(
-            "--db",
-            nargs="?",
-            const="",
-            default=None,
-            metavar="URL",
-            help="plan the stored parts of --family (bare --db: $FIXVISE_DATABASE_URL or "
-            "the embedded SQLite default)",
-        )
-        q.add_argument("--family", metavar="NAME", help="with --db: the stored family")
-        q.add_argument(
-            "--metric",
-            choices=list(METRICS),
-            default="com",
-            help="quality metric, lower is better (default com)",
-        )
-        q.add_argument(
-            "--task", metavar="T.json", help="task wrenches for --metric task (part frame)"
-        )
-        q.add_argument(
-            "--method",
-            choices=["reference", "fast"],
-            default="fast",
-            help="enumerator for parts: fast (default) or the slow reference",
-        )
-        q.add_argument(
-            "--time-limit",
-            type=float,
-            default=DEFAULT_TIME_LIMIT,
-            metavar="S",
-            help=f"seconds for the exact set cover (default {DEFAULT_TIME_LIMIT:g}); "
-            "then a greedy plan with its bound",
-        )
+        add_family_arguments(q)
         q.add_argument("--top", type=int, default=10, metavar="N", help="table rows (default 10)")
         q.add_argument("--json", action="store_true", help="print the JSON document")
+        q.add_argument(
+            "--table",
+            metavar="FILE.csv|.xlsx",
+            help="also write the tables: shared fixtures (shared), or the plan, peg moves and "
+            "unfixturable parts (plan; CSV: FILE plus FILE's stem.moves.csv, .unfixturable.csv)",
+        )
         q.set_defaults(func=func)
+
+
+def add_family_arguments(q: argparse.ArgumentParser) -> None:
+    """The family's source and metric options (``fixvise family``, ``fixvise sheet``)."""
+    q.add_argument("parts", nargs="*", metavar="PART.json", help="parts or results")
+    q.add_argument(
+        "--kit",
+        metavar="KIT.json",
+        help="fixture kit (SPEC 8); with --db also a stored kit id (default: the "
+        "family's kit, else the only kit its members were planned with)",
+    )
+    q.add_argument(
+        "--db",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="URL",
+        help="plan the stored parts of --family (bare --db: $FIXVISE_DATABASE_URL or "
+        "the embedded SQLite default)",
+    )
+    q.add_argument("--family", metavar="NAME", help="with --db: the stored family")
+    q.add_argument(
+        "--metric",
+        choices=list(METRICS),
+        default="com",
+        help="quality metric, lower is better (default com)",
+    )
+    q.add_argument("--task", metavar="T.json", help="task wrenches for --metric task (part frame)")
+    q.add_argument(
+        "--method",
+        choices=["reference", "fast"],
+        default="fast",
+        help="enumerator for parts: fast (default) or the slow reference",
+    )
+    q.add_argument(
+        "--time-limit",
+        type=float,
+        default=DEFAULT_TIME_LIMIT,
+        metavar="S",
+        help=f"seconds for the exact set cover (default {DEFAULT_TIME_LIMIT:g}); "
+        "then a greedy plan with its bound",
+    )
 
 
 # --------------------------------------------------------------------------- inputs
@@ -121,6 +124,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def load_inputs(paths: Sequence[str], kit: Kit) -> list[Part | dict[str, Any]]:
     """Parse every input before computing anything (SPEC 7): parts or results."""
+    from enumerator.model import InputError, Part, parse_kit, parse_part
+    from fixvise.io import load_json
+
     out: list[Part | dict[str, Any]] = []
     for path in paths:
         data = load_json(path, "part")
@@ -147,6 +153,7 @@ class Planned:
 
     family: Family
     unplanned: tuple[str, ...] = ()
+    results: tuple[dict[str, Any], ...] = ()  # the members' results, in family order
 
     @property
     def n_parts(self) -> int:
@@ -175,6 +182,8 @@ class Planned:
 
 def check_mode(args: argparse.Namespace) -> None:
     """Exactly one source: PART.json files with --kit, or --db with --family."""
+    from enumerator.model import InputError
+
     if args.parts and args.db is not None:
         raise InputError("give PART.json files or --db (with --family), not both")
     if not args.parts and args.db is None:
@@ -188,47 +197,75 @@ def check_mode(args: argparse.Namespace) -> None:
         raise InputError("--db needs --family NAME")
 
 
-def stored_family(args: argparse.Namespace, task: Any) -> Planned:
-    """``--family`` from the store: each member's current revision's result with the kit."""
+def family_of_store(
+    store: Any, name: str, kit: str | None = None, metric: str = "com", task: Any = None
+) -> tuple[Planned, int]:
+    """A stored family: each member's current revision's result with the kit (a kit
+    JSON path or stored id; default the family's, else the only one its members were
+    planned with), and the kit id. Store errors propagate; the caller names the store."""
+    from sqlalchemy import select
+
+    from db.models import FamilyRow
+    from db.store import StoreError, kit_of, load_result
+    from enumerator.model import InputError
+    from fixvise.commands.db_cmd import _resolve_kit
     from jobs.pipeline import _members  # the pipeline's own member lookup, not a copy
+    from ranking.family import family_from_results
+
+    with store.session() as s:
+        fam = s.scalar(select(FamilyRow).where(FamilyRow.name == name))
+        if fam is None:
+            raise StoreError(f"family {name!r} is not in the store")
+        if kit is None and fam.kit_id is not None:
+            kit_id = fam.kit_id
+        else:
+            # no kit yet: only the members' current revisions are used here
+            revs = [r for _, r, _ in _members(s, fam.id, -1) if r is not None]
+            kit_id = _resolve_kit(s, kit, revs)
+        the_kit = kit_of(s, kit_id)
+        members = _members(s, fam.id, kit_id)
+        if not members:
+            raise StoreError(f"family {name!r} has no members")
+        results = [
+            load_result(s, rev, kit_id)
+            for _, rev, run in members
+            if rev is not None and run is not None
+        ]
+    unplanned = tuple(n for n, rev, run in members if rev is None or run is None)
+    if not results:
+        raise InputError(f"no member of family {name!r} is planned with kit {kit_id}")
+    family = family_from_results(results, metric, task, kit=the_kit)
+    return Planned(family, unplanned, tuple(results)), kit_id
+
+
+def stored_family(args: argparse.Namespace, task: Any) -> Planned:
+    """``--family`` from the store (:func:`family_of_store`), reporting what it found."""
+    from sqlalchemy.exc import OperationalError
+
+    from db.settings import database_url
+    from db.store import STORE_ERRORS, open_store
+    from enumerator.model import InputError
 
     try:
-        with open_store(database_url(args.db or None)) as store, store.session() as s:
-            fam = s.scalar(select(FamilyRow).where(FamilyRow.name == args.family))
-            if fam is None:
-                raise StoreError(f"family {args.family!r} is not in the store")
-            if args.kit is None and fam.kit_id is not None:
-                kit_id = fam.kit_id
-            else:
-                # no kit yet: only the members' current revisions are used here
-                revs = [r for _, r, _ in _members(s, fam.id, -1) if r is not None]
-                kit_id = _resolve_kit(s, args.kit, revs)
-            kit = kit_of(s, kit_id)
-            members = _members(s, fam.id, kit_id)
-            if not members:
-                raise StoreError(f"family {args.family!r} has no members")
-            results = [
-                load_result(s, rev, kit_id)
-                for _, rev, run in members
-                if rev is not None and run is not None
-            ]
+        with open_store(database_url(args.db or None)) as store:
+            planned, kit_id = family_of_store(store, args.family, args.kit, args.metric, task)
     except STORE_ERRORS as exc:
         raise InputError(f"--db: {exc}") from exc
     except OperationalError as exc:
         raise InputError(f"--db: cannot use the database: {exc.orig}") from exc
-    unplanned = tuple(n for n, rev, run in members if rev is None or run is None)
-    if not results:
-        raise InputError(f"no member of family {args.family!r} is planned with kit {kit_id}")
     print(
-        f"family {args.family!r}, kit {kit_id}: {len(results)} planned member(s), "
-        f"{len(unplanned)} not planned",
+        f"family {args.family!r}, kit {kit_id}: {len(planned.family.parts)} planned member(s), "
+        f"{len(planned.unplanned)} not planned",
         file=sys.stderr,
     )
-    return Planned(family_from_results(results, args.metric, task, kit=kit), unplanned)
+    return planned
 
 
 def _options(args: argparse.Namespace) -> Any:
     """Validate the metric options; the task JSON or ``None``."""
+    from enumerator.model import InputError
+    from fixvise.io import load_json
+
     if args.task and args.metric != "task":
         raise InputError("--task is given but --metric is not task")
     task = load_json(args.task, "task") if args.task else None
@@ -239,18 +276,26 @@ def _options(args: argparse.Namespace) -> Any:
     return task
 
 
-def build_family(args: argparse.Namespace) -> Family:
+def build_family(args: argparse.Namespace) -> Planned:
+    from enumerator.model import InputError, Part
+    from fixvise.commands.enumerate_cmd import enumerate_part, max_work
+    from fixvise.io import load_kit
+    from fixvise.progress import Heartbeat
+    from ranking.family import family_from_results
+
     kit = load_kit(args.kit)
     task = _options(args)
     inputs = load_inputs(args.parts, kit)
     from enumerator.budget import check_work, estimate_part
 
-    results = []
     limit = max_work(args)
     for item in inputs:  # every part's work is checked before any is enumerated
         if isinstance(item, Part):
             check_work(estimate_part(item, kit), kit, limit, f"part {item.name!r}")
+    beat = Heartbeat("family", len(inputs), "parts")
+    results: list[dict[str, Any]] = []
     for item in inputs:
+        beat.update(len(results))
         if isinstance(item, Part):
             t0 = time.perf_counter()
             try:
@@ -266,33 +311,40 @@ def build_family(args: argparse.Namespace) -> Family:
             results.append(res)
         else:
             results.append(item)
-    return family_from_results(results, args.metric, task, kit=kit)
+    return Planned(family_from_results(results, args.metric, task, kit=kit), (), tuple(results))
 
 
 # --------------------------------------------------------------------------- text
 
 
 def _v(x: float | None) -> str:
-    return f"{x:.6g}" if x is not None and math.isfinite(x) else "-"
+    from fixvise.human import number
+
+    return number(x)
 
 
-def fixture_table(f: Fixture, names: Sequence[str] | None, metric: str) -> list[str]:
+def fixture_table(f: Fixture, names: Sequence[str] | None, metric: str, units: str) -> list[str]:
+    from fixvise.human import degrees
+
     keep = None if names is None else set(names)
+    u = f"[{units}]"
     lines = [
-        f"    {'part':<20} {'theta':>10} {'x':>10} {'y':>10} {'gap_x':>10} "
-        f"{'sigma':>10} {'F_' + metric:>10}"
+        f"    {'part':<20} {'theta [deg]':>11} {'x ' + u:>10} {'y ' + u:>10} "
+        f"{'gap_x ' + u:>11} {'sigma ' + u:>11} {'F_' + metric:>10}"
     ]
     for h in f.parts:
         if keep is not None and h.part not in keep:
             continue
         lines.append(
-            f"    {h.part:<20} {h.theta:>+10.6f} {h.x:>10.4f} {h.y:>10.4f} {h.gap_x:>10.4f} "
-            f"{h.sigma:>10.4f} {_v(h.metric):>10}"
+            f"    {h.part:<20} {degrees(h.theta):>11} {h.x:>10.4f} {h.y:>10.4f} {h.gap_x:>11.4f} "
+            f"{h.sigma:>11.4f} {_v(h.metric):>10}"
         )
     return lines
 
 
 def shared_text(fam: Planned, top: int) -> str:
+    from ranking.ids import fixture_id
+
     shared = fam.shared()
     n = fam.n_parts
     lines = [
@@ -301,8 +353,9 @@ def shared_text(fam: Planned, top: int) -> str:
     ]
     for k, f in enumerate(shared[: max(top, 0)], 1):
         span = f"m={f.m}" if f.m == f.m_max else f"m={f.m} (same up to m={f.m_max})"
-        lines.append(f"{k:>3}. worst {_v(f.worst)}  {span}  {f.key}")
-        lines += fixture_table(f, None, fam.metric)
+        fid = fixture_id(fam.family.kit, f.key)
+        lines.append(f"{k:>3}. {fid}  worst {_v(f.worst)}  {span}  {f.key}")
+        lines += fixture_table(f, None, fam.metric, fam.family.kit.units)
     if len(shared) > top:
         lines.append(f"... {len(shared) - top} more (--top N)")
     if not shared:
@@ -314,6 +367,8 @@ def shared_text(fam: Planned, top: int) -> str:
 
 
 def plan_text(fam: Planned, plan: Plan) -> str:
+    from ranking.ids import fixture_id
+
     lines = [
         f"plan for {fam.n_parts} part(s), metric F_{fam.metric}: {plan.cover.status}; "
         f"worst part {_v(plan.worst())}",
@@ -321,11 +376,13 @@ def plan_text(fam: Planned, plan: Plan) -> str:
     ]
     for k, f in enumerate(plan.fixtures):
         names = plan.parts_of(k)
-        lines.append(f"fixture {k + 1}: worst {_v(f.to_dict(names)['worst'])}  m={f.m}  {f.key}")
-        lines += fixture_table(f, names, fam.metric)
+        fid = fixture_id(fam.family.kit, f.key)
+        worst = _v(f.to_dict(names)["worst"])
+        lines.append(f"fixture {k + 1}: {fid}  worst {worst}  m={f.m}  {f.key}")
+        lines += fixture_table(f, names, fam.metric, fam.family.kit.units)
     if plan.moves:
         lines.append("operator moves:")
-        lines += [f"  {mv.text()}" for mv in plan.moves]
+        lines += [f"  {mv.text(fam.family.kit)}" for mv in plan.moves]
     for name, reason in plan.unfixturable:
         lines.append(f"cannot be fixtured: {name}: {reason}")
     return "\n".join(lines)
@@ -336,20 +393,50 @@ def plan_text(fam: Planned, plan: Plan) -> str:
 
 def _emit_json(fam: Planned, plan: Plan) -> None:
     doc = {"shared": [f.to_dict() for f in fam.shared()], "plan": plan.to_dict()}
-    json.dump(doc, sys.stdout, indent=1, allow_nan=False)
-    sys.stdout.write("\n")
+    from fixvise.io import dump_json, to_stdout
+
+    to_stdout(lambda fh: dump_json(doc, fh, indent=1))
 
 
 def load_family(args: argparse.Namespace) -> Planned:
     """The family to query: from PART.json files, or from the store (``--db``)."""
     check_mode(args)
     if args.db is None:
-        return Planned(build_family(args))
+        return build_family(args)
     return stored_family(args, _options(args))
 
 
+def _tables(args: argparse.Namespace, fam: Planned, plan: Plan | None) -> None:
+    from fixvise.tables import for_people, write_tables
+    from ranking.family import fixtures_frame, moves_frame, plan_frame
+
+    kit = fam.family.kit
+    if plan is None:
+        tables = {"shared": for_people(fixtures_frame(fam.shared()), kit)}
+    else:
+        tables = {
+            "plan": for_people(plan_frame(plan), kit),
+            "moves": for_people(moves_frame(plan), kit),
+        }
+    import pandas as pd
+
+    tables["unfixturable"] = pd.DataFrame(fam.unfixturable(), columns=["part", "reason"])
+    for path in write_tables(args.table, tables):
+        print(f"table: {path}", file=sys.stderr)
+
+
+def _check_table(args: argparse.Namespace) -> None:
+    if args.table:
+        from fixvise.tables import check_table_path
+
+        check_table_path(args.table)
+
+
 def run_shared(args: argparse.Namespace) -> int:
+    _check_table(args)
     fam = load_family(args)
+    if args.table:
+        _tables(args, fam, None)
     if args.json:
         plan = fam.plan(args.time_limit)
         print(plan.cover.status, file=sys.stderr)
@@ -360,8 +447,11 @@ def run_shared(args: argparse.Namespace) -> int:
 
 
 def run_plan(args: argparse.Namespace) -> int:
+    _check_table(args)
     fam = load_family(args)
     plan = fam.plan(args.time_limit)
+    if args.table:
+        _tables(args, fam, plan)
     if args.json:
         print(plan.cover.status, file=sys.stderr)
         _emit_json(fam, plan)

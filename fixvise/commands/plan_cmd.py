@@ -7,9 +7,6 @@ import json
 import signal
 import sys
 
-from db.store import STORE_ERRORS
-from enumerator.model import InputError
-
 EXAMPLES = """examples:
   fixvise plan examples/drop-demo                  # local runner, embedded SQLite
   fixvise plan DROP --kit kit.json --workers 2 --json
@@ -77,10 +74,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sqlalchemy.engine import make_url
+
+    from db.store import STORE_ERRORS
     from enumerator.budget import parse_max_work
+    from enumerator.model import InputError
+    from fixvise.progress import Heartbeat
     from jobs.report import format_report
     from jobs.settings import load_settings
-    from jobs.submit import job_status, submit_drop, wait_job
+    from jobs.submit import job_status, stop_local, submit_drop, wait_job, wait_local
 
     limit = None if args.max_work is None else parse_max_work(args.max_work, "--max-work")
     settings = load_settings(database_url=args.db or None, max_work=limit)
@@ -90,18 +92,27 @@ def run(args: argparse.Namespace) -> int:
     if not args.celery:  # SIGTERM stops a local job like Ctrl-C: marked interrupted
         signal.signal(signal.SIGTERM, _terminated)
     try:
+        # the job runs in the background (local thread or the workers) while this
+        # process reports its progress
         job_id = submit_drop(
             settings.database_url,
             args.drop,
             kit=args.kit,
             backend=backend,
             settings=settings,
-            wait=not args.celery,
+            wait=False,
             workers=args.workers,
             notice=lambda m: print(f"fixvise: {m}", file=sys.stderr),
         )
+        beat = Heartbeat("plan", 100, "%")
         if args.celery:
-            status = wait_job(settings.database_url, job_id, args.timeout)
+            # a database away for a while only pauses the wait (bounded retry)
+            status = wait_job(
+                settings.database_url,
+                job_id,
+                args.timeout,
+                on_status=lambda st: beat.update(round(100 * st["progress"])),
+            )
             if status["status"] not in ("done", "failed"):
                 print(
                     f"fixvise: job {job_id} not done after {args.timeout:g} s "
@@ -110,13 +121,32 @@ def run(args: argparse.Namespace) -> int:
                 )
                 return 1
         else:
-            status = job_status(settings.database_url, job_id)
+            try:
+                status = job_status(settings.database_url, job_id)
+                while True:
+                    beat.update(round(100 * status["progress"]))
+                    if status["status"] in ("done", "failed"):
+                        break
+                    ended = wait_local(job_id, 0.5)
+                    status = job_status(settings.database_url, job_id)
+                    if ended and status["status"] not in ("done", "failed"):
+                        print(f"fixvise: job {job_id} stopped unfinished", file=sys.stderr)
+                        return 1
+            except KeyboardInterrupt as exc:
+                why = str(exc) or "Ctrl-C"
+                stop_local(job_id, why)  # the runner stops its pool and marks the job
+                raise KeyboardInterrupt(
+                    f"job {job_id} is interrupted ({why}); the same fixvise plan resumes it"
+                ) from None
     except STORE_ERRORS as exc:
         raise InputError(f"--db: {exc}") from exc
     if status["status"] == "failed":
         print(f"fixvise: job {job_id} failed: {status['error']}", file=sys.stderr)
         return 1
     report = status["report"]
+    # a first run on the embedded default must say where its results went
+    shown = make_url(settings.database_url).render_as_string(hide_password=True)
+    print(f"fixvise plan: job {job_id} stored in {shown}", file=sys.stderr)
     if args.json:
         json.dump(report, sys.stdout, indent=1)
         sys.stdout.write("\n")
