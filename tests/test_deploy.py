@@ -73,6 +73,19 @@ def test_compose_mounts_the_kits_and_keeps_beats_schedule_on_a_volume(
     assert f"beat-data:{folder}" in beat["volumes"] and "beat-data" in compose["volumes"]
 
 
+def test_compose_leaves_the_visibility_timeout_to_follow_the_time_limit(
+    compose: dict[str, Any],
+) -> None:
+    """A fixed visibility timeout (it was 3600 s) would stall a dead worker's job for an hour."""
+    from jobs.settings import load_settings
+
+    env = compose["x-fixvise-env"]
+    assert "FIXVISE_VISIBILITY_TIMEOUT" not in env
+    limit = env["FIXVISE_TASK_TIME_LIMIT"].split(":-")[1].rstrip("}")
+    s = load_settings({"FIXVISE_TASK_TIME_LIMIT": limit})
+    assert s.visibility_timeout <= float(limit) + 300
+
+
 def test_dockerignore_keeps_the_venv_git_and_caches_out() -> None:
     lines = set((REPO / ".dockerignore").read_text().split())
     assert {".git", ".venv", "**/__pycache__", ".pytest_cache", ".mypy_cache"} <= lines
