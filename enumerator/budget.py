@@ -41,6 +41,13 @@ MIN_EDGES = 3  # the fewest accessible edges a part can have: the floor of any k
 _EXACT_COLUMNS = 100_000  # count disk holes exactly up to this many columns
 
 
+#: estimates above this get a notice before enumerating: on the example parts, about a
+#: minute of one core or more (the count is loose: 1e4 to 1e5 times the candidates solved)
+NOTICE_WORK = 1e11
+#: a unit conversion that multiplies the estimate by at least this much is worth a word
+CONVERSION_GROWTH = 1e3
+
+
 class WorkLimitError(InputError):
     """The estimated work is above the limit (bad input: the message says why)."""
 
@@ -170,3 +177,34 @@ def _round_up(x: float) -> str:
     e = math.floor(math.log10(x))
     m = math.ceil(x / 10.0**e)
     return f"{m}e{e}" if m < 10 else f"1e{e + 1}"
+
+
+def notices(part: Part, kit: Kit, est: WorkEstimate, limit: float) -> list[str]:
+    """What a person should read before a large enumeration of ``part`` (any units).
+
+    Nothing for an estimate up to :data:`NOTICE_WORK`. Above it: the estimate against the
+    limit and, when the part's units differ from the kit's and the conversion multiplies
+    the work by :data:`CONVERSION_GROWTH` or more, the sizes before and after it (an inch
+    part on a millimetre kit spans 25.4 times as many holes: (25.4)^5 times the work).
+    """
+    if est.total <= NOTICE_WORK:
+        return []
+    out = [
+        f"part {part.name!r}: a large enumeration: up to {est.total:.3g} candidate peg "
+        f"quartets (the limit is {limit:.3g}); this can take minutes to hours"
+    ]
+    if part.units != kit.units:
+        factor = MM_PER_UNIT[part.units] / MM_PER_UNIT[kit.units]
+        unconverted = estimate(kit, part.diameter, len(part.accessible_edges))
+        growth = est.total / max(unconverted.total, 1.0)
+        if growth >= CONVERSION_GROWTH:
+            d = part.diameter * factor
+            spacing = min(kit.lx, kit.ly)
+            out.append(
+                f"warning: part {part.name!r} is in {part.units} and the kit in {kit.units}: "
+                f"converted, the part spans {d:.4g} {kit.units} = {d / spacing:.3g} hole "
+                f"spacings (read as {kit.units} it would span "
+                f"{part.diameter / spacing:.3g}), which multiplies the work by {growth:.2g}; "
+                "check the part's 'units' and the kit"
+            )
+    return out

@@ -109,10 +109,17 @@ def enumerate(
     show: bool = False,
 ) -> Result:
     """Every valid configuration of ``part`` with ``kit`` (SPEC 2); ``show`` draws
-    progress on stderr."""
+    progress on stderr. A large enumeration is announced first (a warning, with one
+    more when a unit conversion multiplies the work)."""
+    import warnings
+
+    from enumerator.budget import DEFAULT_MAX_WORK, estimate_part, notices
     from fixvise.commands.enumerate_cmd import enumerate_part
 
-    return Result(enumerate_part(_part(part), _kit(kit), method, show=show))
+    p, k = _part(part), _kit(kit)
+    for line in notices(p, k, estimate_part(p, k), DEFAULT_MAX_WORK):
+        warnings.warn(line, stacklevel=2)
+    return Result(enumerate_part(p, k, method, show=show))
 
 
 @dataclass

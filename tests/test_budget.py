@@ -242,3 +242,49 @@ def test_max_work_help_states_the_default() -> None:
     from fixvise.commands.enumerate_cmd import MAX_WORK_HELP
 
     assert f"$FIXVISE_MAX_WORK or {DEFAULT_MAX_WORK:g})" in MAX_WORK_HELP
+
+
+def _inch_plate() -> Any:
+    from enumerator.model import parse_part
+
+    outer = [[0, 0], [1.6, 0], [1.6, 0.9], [0.7, 1.2], [0, 0.8]]
+    return parse_part({"name": "inch-plate", "units": "in", "outer": outer})
+
+
+def test_notices_announce_a_large_enumeration_and_a_unit_conversion() -> None:
+    from enumerator.budget import NOTICE_WORK, estimate_part, notices
+
+    part = _inch_plate()
+    fine_mm = parse_kit({"units": "mm", "lx": 0.5, "ly": 0.5, "radii": [0.2]})
+    est = estimate_part(part, fine_mm)
+    assert est.total > NOTICE_WORK
+    lines = notices(part, fine_mm, est, 1e14)
+    assert len(lines) == 2
+    assert "a large enumeration: up to" in lines[0] and "the limit is 1e+14" in lines[0]
+    assert (
+        "is in in and the kit in mm" in lines[1]
+        and "= 93.3 hole spacings (read as mm it would span 3.67)" in lines[1]
+    )
+    # the same part on an inch kit of the same lattice: large, but no conversion to flag
+    fine_in = parse_kit({"units": "in", "lx": 0.02, "ly": 0.02, "radii": [0.008]})
+    lines = notices(part, fine_in, estimate_part(part, fine_in), 1e14)
+    assert len(lines) == 1 and "a large enumeration" in lines[0]
+    # an ordinary enumeration says nothing
+    kit10 = parse_kit({"units": "mm", "lx": 10, "ly": 10, "radii": [2.5]})
+    assert notices(part, kit10, estimate_part(part, kit10), 1e14) == []
+
+
+def test_cli_enumerate_prints_the_notices_before_enumerating(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import enumerator.budget as budget
+
+    monkeypatch.setattr(budget, "NOTICE_WORK", 0.0)  # the example is small: announce anyway
+    part = _write(
+        tmp_path, "p.json", {"name": "clip", "units": "in", "outer": [[0, 0], [1, 0], [0.5, 0.8]]}
+    )
+    kit = _write(tmp_path, "k.json", {"units": "mm", "lx": 6, "ly": 6, "radii": [1.5]})
+    assert main(["enumerate", part, "--kit", kit, "--out", str(tmp_path / "r.json")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("part 'clip': a large enumeration: up to")
+    assert err[1].startswith("warning: part 'clip' is in in and the kit in mm")

@@ -135,9 +135,9 @@ def run(args: argparse.Namespace) -> int:
     part = load_part(args.part)
     kit = load_kit(args.kit)
     limit = max_work(args)
-    from enumerator.budget import check_work, estimate_part
+    from enumerator.budget import check_work, estimate_part, notices
 
-    check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
+    est = check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
     if args.out:
         check_out_path(args.out)
     if args.indent is not None and args.indent < 0:
@@ -169,6 +169,8 @@ def run(args: argparse.Namespace) -> int:
             )
             emit(stored)
             return 0
+    for line in notices(part, kit, est, limit):
+        print(line, file=sys.stderr)
     t0 = time.perf_counter()
     result = enumerate_part(part, kit, args.method, show=True, limit=limit)
     seconds = time.perf_counter() - t0
