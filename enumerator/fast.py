@@ -74,6 +74,12 @@ Rules, and why each is sound:
    share the sign of the fourth; a right contact must push towards the left
    jaw, V6 for a single right peg).
 
+6. Arcs (SPEC 9). Rules 0-5 rest on fixed edge normals and offset segments, which
+   an arc does not have, so quartets with an arc slot are not pruned at all: they
+   are searched and solved as the reference does (:func:`_arc_items`). Leaving
+   them unpruned only costs time. Line slots come first in the slots, so the line
+   path sees exactly the slots it had before.
+
 Every surviving candidate is pose-solved (all roots), passed through a compiled
 and deliberately loose V2/V5 test (:mod:`enumerator.prefilter`, which never
 drops a candidate the check accepts), and checked against V1-V8 by
@@ -82,6 +88,7 @@ drops a candidate the check accepts), and checked against V1-V8 by
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -96,9 +103,13 @@ from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
 from enumerator.prefilter import loose_mask
 from enumerator.quartets import build_items, edge_wrenches
-from enumerator.reference import Slots, make_slots
+from enumerator.reference import Slots, edges_ok, make_slots, run_reference_item
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
+# Root finder of quartets with an arc (rule 6). The norm polynomial of
+# enumerator.arcpose ("polynomial", about 5x faster) loses some poses next to a driver
+# tangency (tests/test_arcpose.py), so the fast enumerator uses the reference's.
+ARC_FINDER = "sampled"
 PIECE_FRACTION = 0.125  # enclosure error per piece, as a fraction of the hole spacing
 MAX_PIECE = 0.025  # rad
 REFINE_DEPTH = 2  # halvings of a piece before a candidate is pose-solved
@@ -108,12 +119,14 @@ HALF = PACK // 2
 
 @dataclass(frozen=True)
 class WorkItem:
-    """One driver pair with the right pairs (Type I) and third slots (Type II) it owns."""
+    """One driver pair with the right pairs (Type I) and third slots (Type II) it owns,
+    or (``arc`` non-empty, s1 = s2 = -1) reference work items of quartets with an arc."""
 
     s1: int
     s2: int
     right_pairs: np.ndarray  # (R, 2) slot pairs for Type I
     thirds: np.ndarray  # (T,) third left slots for Type II
+    arc: tuple[tuple, ...] = ()
 
 
 def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkItem]:
@@ -123,6 +136,8 @@ def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkIte
     of V2 are left out here, so the generator never sees them.
     """
     slots = slots or make_slots(part, kit)
+    arc_items = _arc_items(slots)
+    slots = slots.lines()
     m, tlo, thi = edge_wrenches(part)
     drivers, pairs, pair_off, thirds, third_off = build_items(
         np.ascontiguousarray(slots.edge, dtype=np.int64),
@@ -141,7 +156,44 @@ def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkIte
             thirds[third_off[i] : third_off[i + 1]],
         )
         for i, d in enumerate(drivers)
-    ]
+    ] + arc_items
+
+
+def _arc_items(slots: Slots) -> list[WorkItem]:
+    """Work items of every quartet with an arc slot, grouped by their first slot.
+
+    Rule 6 (arcs). These quartets are not pruned: rules 0-5 rest on fixed edge
+    normals and on offset segments, which an arc does not have. Each is searched
+    like the reference does (its distance-bound lattice search, complete by the
+    lattice argument of :mod:`enumerator.reference`) and pose-solved by the root
+    finder ``ARC_FINDER`` of :mod:`enumerator.arcpose`, so nothing the reference
+    finds is lost. Type II
+    left triples of lines take only arc slots as their fourth here; line fourths
+    are the line path's.
+    """
+    S, arc = len(slots), slots.arc
+    if not arc.any():
+        return []
+    groups: dict[int, list[tuple]] = {}
+    pairs = list(itertools.combinations_with_replacement(range(S), 2))
+    pair_arc = [bool(arc[a] or arc[b]) for a, b in pairs]
+    for li, left in enumerate(pairs):
+        for ri, rgt in enumerate(pairs):
+            if not (pair_arc[li] or pair_arc[ri]):
+                continue
+            combo = (*left, *rgt)
+            if edges_ok(slots, combo):
+                groups.setdefault(combo[0], []).append(("I", combo))
+    arc_slots = tuple(int(k) for k in np.flatnonzero(arc))
+    for left3 in itertools.combinations_with_replacement(range(S), 3):
+        if not edges_ok(slots, left3):
+            continue
+        if arc[list(left3)].any():
+            groups.setdefault(left3[0], []).append(("II", left3))
+        else:
+            groups.setdefault(left3[0], []).append(("II", left3, arc_slots))
+    empty2, empty1 = np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return [WorkItem(-1, -1, empty2, empty1, tuple(g)) for _, g in sorted(groups.items())]
 
 
 # ----------------------------------------------------------------------------- kernels
@@ -755,7 +807,8 @@ def run_items(
     that yield few candidates cost little more than their generation; at most
     about BATCH candidates are held at once.
     """
-    slots = slots or make_slots(part, kit)
+    full = slots or make_slots(part, kit)
+    slots = full.lines()
     A = np.ascontiguousarray(slots.a)
     B = np.ascontiguousarray(slots.b)
     N = np.ascontiguousarray(slots.n)
@@ -764,6 +817,12 @@ def run_items(
     pend2: list[tuple[np.ndarray, np.ndarray]] = []
     size = 0
     for item in items:
+        if item.arc:
+            for it in item.arc:
+                found = run_reference_item(part, kit, it, full, ARC_FINDER)
+                if len(found):
+                    yield found
+            continue
         holes = _second_holes(kit, slots, item.s1, item.s2)
         if not len(holes):
             continue

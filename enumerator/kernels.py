@@ -55,7 +55,15 @@ def points_inside(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @nb.njit(cache=True)
 def _disks_clear(
-    p: np.ndarray, r: np.ndarray, a: np.ndarray, b: np.ndarray, eps: float
+    p: np.ndarray,
+    r: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    eps: float,
+    phi: np.ndarray,
+    ac: np.ndarray,
+    ar: np.ndarray,
+    mid: np.ndarray,
 ) -> np.ndarray:
     N, K, E = p.shape[0], p.shape[1], a.shape[0]
     out = np.ones(N, dtype=np.bool_)
@@ -66,15 +74,41 @@ def _disks_clear(
             crossings = 0
             for e in range(E):
                 dx, dy = b[e, 0] - a[e, 0], b[e, 1] - a[e, 1]
-                dd = dx * dx + dy * dy
-                if dd <= 0.0:
-                    dd = 1.0
-                qx, qy = px - a[e, 0], py - a[e, 1]
-                u = min(max((qx * dx + qy * dy) / dd, 0.0), 1.0)
-                rx, ry = qx - u * dx, qy - u * dy
-                if math.sqrt(rx * rx + ry * ry) < need:
-                    out[i] = False
-                    break
+                if phi[e] != 0.0:
+                    # SPEC 9: |d - R| when the ray from the centre meets the arc,
+                    # else the nearer end point
+                    vx, vy = px - ac[e, 0], py - ac[e, 1]
+                    dc = math.sqrt(vx * vx + vy * vy)
+                    ang = math.atan2(vy, vx) - math.atan2(a[e, 1] - ac[e, 1], a[e, 0] - ac[e, 0])
+                    sgn = 1.0 if phi[e] > 0 else -1.0
+                    u = (ang * sgn) % (2 * math.pi) / abs(phi[e])
+                    if dc == 0.0:
+                        dist = ar[e]
+                    elif u <= 1.0:
+                        dist = abs(dc - ar[e])
+                    else:
+                        da = math.hypot(px - a[e, 0], py - a[e, 1])
+                        db = math.hypot(px - b[e, 0], py - b[e, 1])
+                        dist = min(da, db)
+                    if dist < need:
+                        out[i] = False
+                        break
+                    # parity: the circular segment between chord and arc is a closed
+                    # cycle of its own (disk side of the chord that holds the arc)
+                    side_m = dx * (mid[e, 1] - a[e, 1]) - dy * (mid[e, 0] - a[e, 0])
+                    side_p = dx * (py - a[e, 1]) - dy * (px - a[e, 0])
+                    if dc < ar[e] and side_m * side_p > 0.0:
+                        crossings += 1
+                else:
+                    dd = dx * dx + dy * dy
+                    if dd <= 0.0:
+                        dd = 1.0
+                    qx, qy = px - a[e, 0], py - a[e, 1]
+                    u = min(max((qx * dx + qy * dy) / dd, 0.0), 1.0)
+                    rx, ry = qx - u * dx, qy - u * dy
+                    if math.sqrt(rx * rx + ry * ry) < need:
+                        out[i] = False
+                        break
                 if (a[e, 1] > py) != (b[e, 1] > py):
                     x_at = a[e, 0] + (py - a[e, 1]) * dx / (b[e, 1] - a[e, 1])
                     if px < x_at:
@@ -86,20 +120,37 @@ def _disks_clear(
 
 
 def disks_clear(
-    p: np.ndarray, r: np.ndarray, a: np.ndarray, b: np.ndarray, eps: float
+    p: np.ndarray,
+    r: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    eps: float,
+    arcs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Compiled ``(point_segment_distance(p, a, b) >= r - eps).all`` and not
     ``points_inside(p, a, b)`` for every disk of a row, without the (N, K, E) array.
 
     p (N, K, 2) centres, r (N, K) radii, a, b (E, 2) edges of closed loops -> (N,) bool.
+    ``arcs`` = (phi (E,), centre (E, 2), radius (E,), mid (E, 2)) makes the edges with
+    ``phi != 0`` exact arcs (SPEC 9): distances to the arc, and inside-ness by the
+    chord polygon's parity plus that of each arc's circular segment.
     """
+    E = a.shape[0]
+    if arcs is None:
+        arcs = (np.zeros(E), np.zeros((E, 2)), np.zeros(E), np.zeros((E, 2)))
+    phi, ac, ar, mid = arcs
+    f64 = np.float64
     return np.asarray(
         _disks_clear(
-            np.ascontiguousarray(p, dtype=np.float64),
-            np.ascontiguousarray(r, dtype=np.float64),
-            np.ascontiguousarray(a, dtype=np.float64),
-            np.ascontiguousarray(b, dtype=np.float64),
+            np.ascontiguousarray(p, dtype=f64),
+            np.ascontiguousarray(r, dtype=f64),
+            np.ascontiguousarray(a, dtype=f64),
+            np.ascontiguousarray(b, dtype=f64),
             float(eps),
+            np.ascontiguousarray(phi, dtype=f64),
+            np.ascontiguousarray(np.nan_to_num(ac), dtype=f64),
+            np.ascontiguousarray(np.where(np.isfinite(ar), ar, 0.0), dtype=f64),
+            np.ascontiguousarray(mid, dtype=f64),
         )
     )
 

@@ -17,7 +17,14 @@ import numpy as np
 import shapely
 from shapely.geometry import LinearRing, Polygon
 
-from enumerator.tolerance import COLLINEAR, LENGTH_REL, Tolerance
+from enumerator.arcs import (
+    antipodal_on_both,
+    bulge_arcs,
+    densify,
+    farthest_on_arcs,
+    segment_area_moment,
+)
+from enumerator.tolerance import ARC_APPROX_REL, COLLINEAR, LENGTH_REL, Tolerance
 
 UNITS = ("mm", "in")
 MM_PER_UNIT = {"mm": 1.0, "in": 25.4}
@@ -150,6 +157,8 @@ class Part:
     ``loops[0]`` is the outer loop (counter-clockwise), the others are holes
     (clockwise); cleaned edge ``k`` of the part runs from vertex k to k+1 of its
     loop, outer edges first. ``edge_map[k]`` lists the input edges it covers.
+    ``bulges[k]`` (one array per loop, empty for a polygon) gives each edge's bulge
+    (SPEC 9): a non-zero bulge makes the edge an exact circular arc.
     """
 
     name: str
@@ -160,6 +169,7 @@ class Part:
     keepouts: tuple[np.ndarray, ...] = ()
     input_edge_count: int = 0
     meta: dict[str, Any] = field(default_factory=dict, compare=False)
+    bulges: tuple[np.ndarray, ...] = ()
 
     # ---- derived geometry, computed once --------------------------------------
 
@@ -174,8 +184,67 @@ class Part:
         return np.concatenate([np.roll(lp, -1, axis=0) for lp in self.loops])
 
     @cached_property
+    def edge_bulge(self) -> np.ndarray:
+        """(E,) bulge of each cleaned edge (0 for a straight edge)."""
+        if not self.bulges:
+            return np.zeros(self.n_edges)
+        return np.concatenate([np.asarray(b, dtype=float) for b in self.bulges])
+
+    @cached_property
+    def is_arc(self) -> np.ndarray:
+        """(E,) bool: the edge is an exact circular arc."""
+        return self.edge_bulge != 0
+
+    @property
+    def has_arcs(self) -> bool:
+        return bool(self.is_arc.any())
+
+    @cached_property
+    def _arc_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return bulge_arcs(self.edge_a, self.edge_b, self.edge_bulge)
+
+    @property
+    def arc_centre(self) -> np.ndarray:
+        """(E, 2) arc centres (NaN for straight edges)."""
+        return self._arc_geometry[0]
+
+    @property
+    def arc_radius(self) -> np.ndarray:
+        """(E,) arc radii (inf for straight edges)."""
+        return self._arc_geometry[1]
+
+    @property
+    def arc_phi(self) -> np.ndarray:
+        """(E,) signed included angles (0 for straight edges); ``sign`` is the sense s."""
+        return self._arc_geometry[2]
+
+    def arc_tuple(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(phi, centre, radius, mid point) per edge, for :func:`kernels.disks_clear`."""
+        from enumerator.arcs import arc_midpoints
+
+        mid = arc_midpoints(self.edge_a, self.edge_b, self.edge_bulge)
+        return self.arc_phi, self.arc_centre, self.arc_radius, mid
+
+    def dense_loops(self, sagitta: float | None = None) -> list[np.ndarray]:
+        """Each loop as a polygon whose chords lie within ``sagitta`` of the arcs
+        (default ``ARC_APPROX_REL * eps``); vertices kept exactly."""
+        sag = ARC_APPROX_REL * self.tol.eps if sagitta is None else sagitta
+        out, first = [], 0
+        for lp in self.loops:
+            m = len(lp)
+            bl = self.edge_bulge[first : first + m]
+            first += m
+            if not bl.any():
+                out.append(lp)
+                continue
+            pts, _ = densify(lp, np.roll(lp, -1, axis=0), bl, sag)
+            out.append(pts)
+        return out
+
+    @cached_property
     def edge_normal(self) -> np.ndarray:
-        """(E, 2) unit outward normals ``(d_y, -d_x) / |d|``."""
+        """(E, 2) unit outward normals ``(d_y, -d_x) / |d|`` (of the chord for an arc;
+        contacts on arcs take theirs from :func:`enumerator.arcs.contact_frames`)."""
         d = self.edge_b - self.edge_a
         n = np.stack([d[:, 1], -d[:, 0]], axis=1)
         return n / np.linalg.norm(n, axis=1)[:, None]
@@ -191,28 +260,58 @@ class Part:
 
     @cached_property
     def polygon(self) -> Polygon:
-        return Polygon(self.loops[0], [lp for lp in self.loops[1:]])
+        """The material as a polygon (arcs within ``ARC_APPROX_REL * eps``, SPEC 9)."""
+        loops = self.dense_loops() if self.has_arcs else list(self.loops)
+        return Polygon(loops[0], loops[1:])
 
     @cached_property
     def centroid(self) -> np.ndarray:
-        """(2,) area centroid of the material: the reference point ``o``."""
-        c = self.polygon.centroid
-        return np.array([c.x, c.y])
+        """(2,) area centroid of the material: the reference point ``o``.
+
+        Exact with arcs: the polygon's moments plus each arc's circular segment's.
+        """
+        if not self.has_arcs:
+            c = self.polygon.centroid
+            return np.array([c.x, c.y])
+        a, b = self.edge_a, self.edge_b
+        cr = a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
+        area = 0.5 * cr.sum()
+        moment = (cr[:, None] * (a + b)).sum(axis=0) / 6.0
+        seg_a, seg_m = segment_area_moment(a, b, self.edge_bulge)
+        return (moment + seg_m.sum(axis=0)) / (area + seg_a.sum())
 
     @cached_property
     def vertices(self) -> np.ndarray:
         return self.edge_a
 
+    def _arcs(self) -> tuple[np.ndarray, ...]:
+        k = np.flatnonzero(self.is_arc)
+        return self.arc_centre[k], self.arc_radius[k], self.edge_a[k], self.arc_phi[k]
+
     @cached_property
     def diameter(self) -> float:
-        """``D``: the largest distance between two vertices."""
+        """``D``: the largest distance between two boundary points (SPEC 9: arcs too).
+
+        The farthest pair of boundary points is two vertices, a vertex and an arc's
+        farthest point from it, or two arc points on the line through both centres.
+        """
         v = self.vertices
-        return float(np.sqrt(((v[:, None, :] - v[None, :, :]) ** 2).sum(-1)).max())
+        d = float(np.sqrt(((v[:, None, :] - v[None, :, :]) ** 2).sum(-1)).max())
+        if not self.has_arcs:
+            return d
+        c, r, s, phi = self._arcs()
+        d = max(d, float(farthest_on_arcs(v, c, r, s, phi).max()))
+        return max(d, float(antipodal_on_both(c, r, s, phi).max()))
 
     @cached_property
     def rho(self) -> float:
-        """Torque scale: the largest distance from ``o`` to a vertex (SPEC 4)."""
-        return float(np.linalg.norm(self.vertices - self.centroid, axis=1).max())
+        """Torque scale: the largest distance from ``o`` to a boundary point (SPEC 4, 9)."""
+        o = self.centroid
+        d = float(np.linalg.norm(self.vertices - o, axis=1).max())
+        if self.has_arcs:
+            c, r, s, phi = self._arcs()
+            d = max(d, float(farthest_on_arcs(o[None], c, r, s, phi).max()))
+        return d
 
     @cached_property
     def tol(self) -> Tolerance:
@@ -233,6 +332,7 @@ class Part:
             keepouts=tuple(k * factor for k in self.keepouts),
             input_edge_count=self.input_edge_count,
             meta=dict(self.meta),
+            bulges=self.bulges,
         )
 
     def in_units(self, units: str) -> Part:
@@ -243,11 +343,17 @@ class Part:
 
     def to_dict(self) -> dict[str, Any]:
         """The cleaned part in the part format of SPEC 8."""
+        loops = [lp.tolist() for lp in self.loops]
+        if self.has_arcs:  # SPEC 9: results carry bulges in geometry
+            for lp, bl in zip(loops, self.bulges, strict=True):
+                for v, b in zip(lp, bl, strict=True):
+                    if b != 0:
+                        v.append(float(b))
         return {
             "name": self.name,
             "units": self.units,
-            "outer": self.loops[0].tolist(),
-            "holes": [lp.tolist() for lp in self.loops[1:]],
+            "outer": loops[0],
+            "holes": loops[1:],
             "accessible": [int(k) for k in self.accessible_edges],
             "keepout": [k.tolist() for k in self.keepouts],
         }
@@ -257,56 +363,80 @@ def _loop_name(k: int) -> str:
     return "outer loop" if k == 0 else f"hole {k - 1}"
 
 
-def _coords(raw: Any, where: str) -> np.ndarray:
+def _coords(raw: Any, where: str, bulges: bool = True) -> np.ndarray:
+    """(n, 3) vertices ``x, y, bulge`` (bulge 0 when absent); ``bulges=False`` allows
+    only ``[x, y]`` (keep-out zones are polygons)."""
     if not isinstance(raw, list):
         raise InputError(f"{where}: expected a list of [x, y] vertices")
-    out = np.empty((len(raw), 2))
+    out = np.zeros((len(raw), 3))
+    sizes = (2, 3) if bulges else (2,)
     for k, v in enumerate(raw):
         if (
             not isinstance(v, list | tuple)
-            or len(v) != 2
+            or len(v) not in sizes
             or any(isinstance(c, bool) or not isinstance(c, int | float) for c in v)
         ):
-            raise InputError(f"{where}: vertex {k} must be [x, y] numbers, got {v!r}")
-        if not all(math.isfinite(float(c)) for c in v):
+            form = " (or [x, y, bulge])" if bulges else ""
+            raise InputError(f"{where}: vertex {k} must be [x, y] numbers{form}, got {v!r}")
+        if not all(math.isfinite(float(c)) for c in v[:2]):
             raise InputError(f"{where}: vertex {k} has a non-finite coordinate {list(v)!r}")
-        out[k] = (float(v[0]), float(v[1]))
+        if len(v) == 3 and not math.isfinite(float(v[2])):
+            raise InputError(f"{where}: input edge {k} has a non-finite bulge {v[2]!r}")
+        out[k, : len(v)] = [float(c) for c in v]
     return out
 
 
-def _signed_area(p: np.ndarray) -> float:
+def _signed_area(p: np.ndarray, bulge: np.ndarray | None = None) -> float:
+    """Exact signed area of a loop: the shoelace sum plus each arc's segment (SPEC 9)."""
     q = np.roll(p, -1, axis=0)
-    return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
+    area = 0.5 * float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
+    if bulge is not None and np.any(bulge != 0):
+        area += float(segment_area_moment(p, q, bulge)[0].sum())
+    return area
 
 
 def _clean_loop(
     pts: np.ndarray, first_edge: int, eps: float, where: str, want_ccw: bool
-) -> tuple[np.ndarray, list[tuple[int, ...]]]:
-    """Clean one loop in SPEC 1.1 order; return vertices and per-edge input edges."""
+) -> tuple[np.ndarray, list[tuple[int, ...]], np.ndarray]:
+    """Clean one loop in SPEC 1.1 / 9 order; return vertices, per-edge input edges and
+    per-edge bulges. ``pts`` is (n, 2) or (n, 3) with the bulge of the edge leaving
+    each vertex."""
     n = len(pts)
-    if n < 3:
-        raise InputError(f"{where}: needs at least 3 vertices, got {n}")
-    # (input vertex index, input edges covered by the edge leaving it)
-    verts: list[tuple[int, list[int]]] = [(0, [first_edge])]
+    bl_in = pts[:, 2] if pts.shape[1] > 2 else np.zeros(n)
+    pts = pts[:, :2]
+    if n < 3 and not (n == 2 and bl_in.any()):
+        raise InputError(f"{where}: needs at least 3 vertices, got {n} (2 if one edge is an arc)")
+    # [input vertex index, input edges covered by the edge leaving it, its bulge]
+    verts: list[list[Any]] = [[0, [first_edge], bl_in[0]]]
     for k in range(1, n):
         if np.linalg.norm(pts[k] - pts[verts[-1][0]]) <= eps:
+            # the zero-length edge and its bulge go; the edge leaving k carries on
             verts[-1][1].append(first_edge + k)
+            verts[-1][2] = bl_in[k]
         else:
-            verts.append((k, [first_edge + k]))
-    # the closing duplicate: a last vertex equal to the first
+            verts.append([k, [first_edge + k], bl_in[k]])
+    # the closing duplicate: a last vertex equal to the first (its edge has zero length)
     while len(verts) > 1 and np.linalg.norm(pts[verts[-1][0]] - pts[verts[0][0]]) <= eps:
-        _, edges = verts.pop()
+        _, edges, _ = verts.pop()
         verts[-1][1].extend(edges)
-    if len(verts) < 3:
-        raise InputError(f"{where}: fewer than 3 distinct vertices")
-    kept = pts[[v for v, _ in verts]]
-    if abs(_signed_area(kept)) <= (LENGTH_REL * _span(pts)) ** 2 and _collinear(kept, eps):
+    arcs = any(v[2] != 0 for v in verts)
+    if len(verts) < 3 and not (len(verts) == 2 and arcs):
+        raise InputError(f"{where}: fewer than 3 distinct vertices (2 with an arc)")
+    kept = pts[[v[0] for v in verts]]
+    kept_b = np.array([v[2] for v in verts])
+    if (
+        not arcs
+        and abs(_signed_area(kept)) <= (LENGTH_REL * _span(pts)) ** 2
+        and _collinear(kept, eps)
+    ):
         raise InputError(f"{where}: zero area (its vertices are collinear)")
     changed = True
     while changed and len(verts) >= 3:
         changed = False
         for pos in range(len(verts)):
             m = len(verts)
+            if verts[pos - 1][2] != 0 or verts[pos][2] != 0:
+                continue  # SPEC 9: collinear merging joins two straight edges only
             prev_v = pts[verts[pos - 1][0]]
             here = pts[verts[pos][0]]
             nxt = pts[verts[(pos + 1) % m][0]]
@@ -315,21 +445,28 @@ def _clean_loop(
             if abs(cross) <= COLLINEAR * np.linalg.norm(d1) * np.linalg.norm(d2) and (
                 float(np.dot(d1, d2)) > 0
             ):
-                _, edges = verts.pop(pos)
+                _, edges, _ = verts.pop(pos)
                 verts[pos - 1][1].extend(edges)
                 changed = True
                 break
-    if len(verts) < 3:
+    if len(verts) < 3 and not (len(verts) == 2 and arcs):
         raise InputError(f"{where}: fewer than 3 distinct vertices after merging collinear edges")
-    out = pts[[v for v, _ in verts]]
-    emap = [tuple(sorted(e)) for _, e in verts]
-    if (_signed_area(out) > 0) != want_ccw:
-        order = [0, *range(len(verts) - 1, 0, -1)]
-        out = out[order]
-        # new edge k runs from new vertex k to k+1: old edge (m - k - 1) reversed
+    out = pts[[v[0] for v in verts]]
+    emap = [tuple(sorted(e)) for _, e, _ in verts]
+    bul = np.array([v[2] for v in verts], dtype=float)
+    area = _signed_area(out, bul)
+    if arcs and abs(area) <= (LENGTH_REL * _span(pts)) ** 2:
+        raise InputError(f"{where}: zero area")
+    del kept, kept_b
+    if (area > 0) != want_ccw:
         m = len(verts)
+        order = [0, *range(m - 1, 0, -1)]
+        out = out[order]
+        # new edge k runs from new vertex k to k+1: old edge (m - k - 1) reversed,
+        # so it carries that edge's negated bulge
         emap = [emap[m - k - 1] for k in range(m)]
-    return out, emap
+        bul = np.array([-bul[m - k - 1] for k in range(m)], dtype=float)
+    return out, emap, bul
 
 
 def _collinear(pts: np.ndarray, eps: float) -> bool:
@@ -377,13 +514,33 @@ def _find_crossing(pts: np.ndarray) -> tuple[int, int, tuple[float, float]] | No
     return None
 
 
-def _check_simple(pts: np.ndarray, emap: list[tuple[int, ...]], where: str) -> None:
-    if LinearRing(pts).is_simple:
-        return
-    hit = _find_crossing(pts)
-    if hit is None:  # pragma: no cover - shapely and the pairwise check disagree
-        raise InputError(f"{where}: self-intersection")
-    a, b, (x, y) = hit
+def _check_simple(
+    pts: np.ndarray, emap: list[tuple[int, ...]], where: str, bulge: np.ndarray, sagitta: float
+) -> None:
+    """Loops must be simple; with arcs judged on chords within ``sagitta`` of them."""
+    if not bulge.any():
+        if LinearRing(pts).is_simple:
+            return
+        hit = _find_crossing(pts)
+        if hit is None:  # pragma: no cover - shapely and the pairwise check disagree
+            raise InputError(f"{where}: self-intersection")
+        a, b, (x, y) = hit
+    else:
+        dense, owner = densify(pts, np.roll(pts, -1, axis=0), bulge, sagitta)
+        if LinearRing(dense).is_simple:
+            return
+        m = len(dense)
+        segs = shapely.linestrings(np.stack([dense, np.roll(dense, -1, axis=0)], axis=1))
+        left, right = shapely.STRtree(segs).query(segs, predicate="intersects")
+        gap = np.abs(left - right)
+        keep = (left < right) & (gap != 1) & (gap != m - 1)
+        if not keep.any():  # pragma: no cover - shapely's two answers disagree
+            raise InputError(f"{where}: self-intersection")
+        i, j = int(left[keep][0]), int(right[keep][0])
+        p = shapely.intersection(segs[i], segs[j]).representative_point()
+        a, b, (x, y) = int(owner[i]), int(owner[j]), (p.x, p.y)
+        if a == b:
+            raise InputError(f"{where}: {_edge_label(emap, a)} is an arc that crosses itself")
     raise InputError(
         f"{where}: self-intersection: {_edge_label(emap, a)} meets "
         f"{_edge_label(emap, b)} at ({x:.6g}, {y:.6g})"
@@ -400,41 +557,61 @@ def build_part(
     arc_edges: Iterable[int] = (),
     meta: dict[str, Any] | None = None,
 ) -> Part:
-    """Validate and clean a part given as coordinate arrays (SPEC 1.1).
+    """Validate and clean a part given as coordinate arrays (SPEC 1.1, 9).
 
+    Loops are (n, 2) or (n, 3) arrays; a third column is the bulge of the edge leaving
+    each vertex (SPEC 9: exact arcs, accessible by default like straight outer edges).
     ``accessible`` refers to input edges (outer edges first, then each hole's);
-    ``None`` means every outer edge except those in ``arc_edges`` (chords of arcs).
+    ``None`` means every outer edge except those in ``arc_edges`` (chords standing in
+    for curves, e.g. polygonised splines: inaccessible unless named).
     """
     where = f"part {name!r}"
     if units not in UNITS:
         raise InputError(f"{where}: units must be 'mm' or 'in', got {units!r}")
     raw_loops = [np.asarray(outer, dtype=float), *(np.asarray(h, dtype=float) for h in holes)]
     for k, lp in enumerate(raw_loops):
-        if lp.ndim != 2 or lp.shape[1] != 2:
+        if lp.ndim != 2 or lp.shape[1] not in (2, 3):
             raise InputError(f"{where}: {_loop_name(k)} must be a list of [x, y] vertices")
-        bad = np.flatnonzero(~np.isfinite(lp).all(axis=1))
+        bad = np.flatnonzero(~np.isfinite(lp[:, :2]).all(axis=1))
         if len(bad):
             raise InputError(f"{where}: {_loop_name(k)}: vertex {bad[0]} is not finite")
-    all_pts = np.concatenate(raw_loops)
+        if lp.shape[1] == 3:
+            bad = np.flatnonzero(~np.isfinite(lp[:, 2]))
+            if len(bad):
+                raise InputError(
+                    f"{where}: {_loop_name(k)}: input edge {bad[0]} has a non-finite bulge"
+                )
+    all_pts = np.concatenate([lp[:, :2] for lp in raw_loops])
     eps = LENGTH_REL * _diameter(all_pts)
+    # SPEC 9: simplicity and containment on chords within this of the exact arcs
+    sagitta = ARC_APPROX_REL * eps
     loops: list[np.ndarray] = []
+    bulges: list[np.ndarray] = []
+    dense: list[np.ndarray] = []
     edge_map: list[tuple[int, ...]] = []
-    offsets = []
     first = 0
     for k, lp in enumerate(raw_loops):
         lw = f"{where}: {_loop_name(k)}"
-        cleaned, emap = _clean_loop(lp, first, eps, lw, want_ccw=(k == 0))
-        _check_simple(cleaned, emap, lw)
+        cleaned, emap, bul = _clean_loop(lp, first, eps, lw, want_ccw=(k == 0))
+        _check_simple(cleaned, emap, lw, bul, sagitta)
         loops.append(cleaned)
+        bulges.append(bul)
+        dense.append(
+            densify(cleaned, np.roll(cleaned, -1, axis=0), bul, sagitta)[0]
+            if bul.any()
+            else cleaned
+        )
         edge_map.extend(emap)
-        offsets.append(first)
         first += len(lp)
     n_input = first
-    outer_poly = Polygon(loops[0])
-    hole_polys = [Polygon(h) for h in loops[1:]]
+    outer_poly = Polygon(dense[0])
+    shapely.prepare(outer_poly.exterior)
+    hole_polys = [Polygon(h) for h in dense[1:]]
+    for hp in hole_polys:
+        shapely.prepare(hp)
     for k, hp in enumerate(hole_polys):
         lw = f"{where}: hole {k}"
-        if not outer_poly.contains(hp) or outer_poly.exterior.distance(hp.exterior) <= eps:
+        if not outer_poly.contains(hp) or shapely.dwithin(outer_poly.exterior, hp.exterior, eps):
             raw = raw_loops[k + 1]
             outside = [v for v in range(len(raw)) if not outer_poly.contains(shapely.Point(raw[v]))]
             if outside:
@@ -445,13 +622,13 @@ def build_part(
                 )
             raise InputError(f"{lw}: crosses or touches the outer loop")
         for q in range(k):
-            if hp.distance(hole_polys[q]) <= eps:
+            if shapely.dwithin(hp, hole_polys[q], eps):
                 # shared boundary points only: touching; a common area: overlapping
                 kind = "overlaps" if hp.intersection(hole_polys[q]).area > 0 else "touches"
                 if hp.contains(hole_polys[q]) or hole_polys[q].contains(hp):
                     kind = "is nested with"
                 raise InputError(f"{lw}: {kind} hole {q}")
-    poly = Polygon(loops[0], loops[1:])
+    poly = Polygon(dense[0], dense[1:])
     if not poly.is_valid:  # pragma: no cover - the checks above are meant to catch all
         raise InputError(f"{where}: invalid polygon: {shapely.is_valid_reason(poly)}")
     # accessibility, in input edges
@@ -479,8 +656,8 @@ def build_part(
         bad = np.flatnonzero(~np.isfinite(ko).all(axis=1))
         if len(bad):
             raise InputError(f"{kw}: vertex {bad[0]} is not finite")
-        cleaned, emap = _clean_loop(ko, 0, eps, kw, want_ccw=True)
-        _check_simple(cleaned, emap, kw)
+        cleaned, emap, bul = _clean_loop(ko, 0, eps, kw, want_ccw=True)
+        _check_simple(cleaned, emap, kw, bul, sagitta)
         kos.append(cleaned)
     return Part(
         name=name,
@@ -491,6 +668,7 @@ def build_part(
         keepouts=tuple(kos),
         input_edge_count=n_input,
         meta=dict(meta or {}),
+        bulges=tuple(bulges) if any(b.any() for b in bulges) else (),
     )
 
 
@@ -519,5 +697,5 @@ def parse_part(data: Any, where: str = "part") -> Part:
     ko_raw = data.get("keepout") or []
     if not isinstance(ko_raw, list):
         raise InputError(f"{where}: 'keepout' must be a list of polygons")
-    kos = [_coords(k, f"{where}: keepout {i}") for i, k in enumerate(ko_raw)]
+    kos = [_coords(k, f"{where}: keepout {i}", bulges=False)[:, :2] for i, k in enumerate(ko_raw)]
     return build_part(name, data.get("units", "mm"), outer, holes, accessible=acc, keepouts=kos)

@@ -19,16 +19,29 @@ Every candidate is pose-solved (all roots) and then checked against V1-V8 by
 :func:`enumerator.validity.check`. Results are canonicalised and de-duplicated,
 so enumerating the same configuration twice (from equal slots or from both
 180-degree images of a Type I configuration) is harmless.
+
+Arcs (SPEC 9). A peg on an arc has its centre on the slot's offset arc (radius
+``R + s r``, the same angular range), rigid with the part. The distance bounds
+between slots are then taken between chord polylines of the offset arcs, widened
+by the chords' sagitta (every arc point lies within it of a chord), so they still
+bound every pair of contacts. Quartets with an arc are solved by
+:mod:`enumerator.arcpose` with its sampled root finder: theta sampled at
+``arcpose.SAMPLES`` points per turn on both branches of the driver intersection,
+sign changes and branch ends bracketed and bisected, dips of ``|F|`` searched for
+tangent roots. On a generic part the roots of a quartet's residual are simple and
+much further apart than 2 pi / SAMPLES, so none is missed.
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from enumerator.arcpose import arc_offset, build_system, solve
+from enumerator.arcs import concave_too_narrow
 from enumerator.kernels import lattice_points_in_annulus, segment_distance_bounds
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type1, solve_type2_left, type2_offset
@@ -37,10 +50,13 @@ from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
 @dataclass(frozen=True)
 class Slots:
-    """Accessible edge x radius pairs with their offset segments (part frame).
+    """Accessible edge x radius pairs with their offset curves (part frame).
 
     edge (S,), radius (S,), a, b (S, 2) offset segment, n (S, 2), h (S,) with the
     offset line ``n . q = h``; dmin, dmax (S, S) distance bounds between slots.
+    Arc slots (``arc`` (S,) True, after every line slot) have their offset circle
+    ``centre`` (S, 2), ``rho`` (S,) (NaN for lines); their a, b are the offset
+    arc's end points and n, h those of its chord (unused).
     """
 
     edge: np.ndarray
@@ -51,22 +67,86 @@ class Slots:
     h: np.ndarray
     dmin: np.ndarray
     dmax: np.ndarray
+    arc: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    centre: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    rho: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __len__(self) -> int:
         return len(self.edge)
 
+    @property
+    def n_lines(self) -> int:
+        """Line slots come first: slots 0 .. n_lines - 1."""
+        return int((~self.arc).sum())
+
+    def lines(self) -> Slots:
+        """The line slots alone (same indices: they come first)."""
+        k = self.n_lines
+        if k == len(self):
+            return self
+        return Slots(
+            self.edge[:k], self.radius[:k], self.a[:k], self.b[:k], self.n[:k], self.h[:k],
+            self.dmin[:k, :k], self.dmax[:k, :k], self.arc[:k], self.centre[:k], self.rho[:k],
+        )  # fmt: skip
+
+
+ARC_CHORDS = 16  # chords per offset arc in the slot distance bounds (any number is sound)
+
+
+def _slot_polyline(
+    a: np.ndarray, centre: np.ndarray, rho: float, phi: float
+) -> tuple[np.ndarray, float]:
+    """Chord polyline of an offset arc from ``a`` through angle phi, and its sagitta."""
+    k = ARC_CHORDS
+    a0 = np.arctan2(a[1] - centre[1], a[0] - centre[0])
+    ang = a0 + phi * np.arange(k + 1) / k
+    pts = centre + rho * np.stack([np.cos(ang), np.sin(ang)], 1)
+    return pts, rho * (1.0 - np.cos(abs(phi) / k / 2.0))
+
 
 def make_slots(part: Part, kit: Kit) -> Slots:
     edges = part.accessible_edges
-    e = np.repeat(edges, len(kit.radii))
-    r = np.tile(np.asarray(kit.radii, dtype=float), len(edges))
+    radii = np.asarray(kit.radii, dtype=float)
+    arc_e = part.is_arc[edges]
+    lines, arcs = edges[~arc_e], edges[arc_e]
+    e = np.concatenate([np.repeat(lines, len(radii)), np.repeat(arcs, len(radii))])
+    r = np.concatenate([np.tile(radii, len(lines)), np.tile(radii, len(arcs))])
+    eps = part.tol.eps
+    keep = ~concave_too_narrow(part.arc_radius[e], part.arc_phi[e], r, eps)
+    e, r = e[keep], r[keep]
+    is_arc = part.is_arc[e]
     n = part.edge_normal[e]
     a = part.edge_a[e] + r[:, None] * n
     b = part.edge_b[e] + r[:, None] * n
     h = np.einsum("ij,ij->i", n, part.edge_a[e]) + r
+    centre = np.where(is_arc[:, None], part.arc_centre[e], np.nan)
+    sense = np.sign(part.arc_phi[e])
+    rho = np.where(is_arc, part.arc_radius[e] + sense * r, np.nan)
+    # offset arc end points: the arc's ends moved along their radii
+    for k in np.flatnonzero(is_arc):
+        for end, src in ((a, part.edge_a), (b, part.edge_b)):
+            w = src[e[k]] - centre[k]
+            end[k] = centre[k] + rho[k] * w / np.linalg.norm(w)
     dmin, dmax = segment_distance_bounds(a[:, None], b[:, None], a[None], b[None])
+    if is_arc.any():
+        polys = []
+        for q in range(len(e)):
+            if is_arc[q]:
+                polys.append(_slot_polyline(a[q], centre[q], rho[q], part.arc_phi[e[q]]))
+            else:
+                polys.append((np.stack([a[q], b[q]]), 0.0))
+        for i in range(len(e)):
+            for j in range(len(e)):
+                if not (is_arc[i] or is_arc[j]):
+                    continue
+                (pi, si), (pj, sj) = polys[i], polys[j]
+                lo, hi = segment_distance_bounds(
+                    pi[:-1, None], pi[1:, None], pj[None, :-1], pj[None, 1:]
+                )
+                dmin[i, j] = max(float(lo.min()) - si - sj, 0.0)
+                dmax[i, j] = float(hi.max()) + si + sj
     slack = part.tol.search_slack
-    return Slots(e, r, a, b, n, h, np.maximum(dmin - slack, 0.0), dmax + slack)
+    return Slots(e, r, a, b, n, h, np.maximum(dmin - slack, 0.0), dmax + slack, is_arc, centre, rho)
 
 
 def edges_ok(slots: Slots, combo: tuple[int, ...]) -> bool:
@@ -76,6 +156,9 @@ def edges_ok(slots: Slots, combo: tuple[int, ...]) -> bool:
 
 
 def _parallel(slots: Slots, s: int, t: int, tol: float) -> bool:
+    """Two line slots with parallel normals (an arc's normals vary: never)."""
+    if slots.arc[s] or slots.arc[t]:
+        return False
     na, nb = slots.n[s], slots.n[t]
     return abs(na[0] * nb[1] - na[1] * nb[0]) <= tol
 
@@ -90,7 +173,9 @@ def _rows(kit: Kit, bound: float) -> np.ndarray:
     return np.arange(-m, m + 1)
 
 
-def _type1_candidates(part: Part, kit: Kit, slots: Slots, combo: tuple[int, ...]) -> Candidates:
+def _type1_candidates(
+    part: Part, kit: Kit, slots: Slots, combo: tuple[int, ...], finder: str = "sampled"
+) -> Candidates:
     s1, s2, s3, s4 = combo
     d = slots.dmax
     p2 = _annulus(kit, slots, s1, s2)  # left peg 2, peg 1 at (0, 0)
@@ -111,7 +196,46 @@ def _type1_candidates(part: Part, kit: Kit, slots: Slots, combo: tuple[int, ...]
     keep &= np.abs(hole[:, 3, 1] * ly) <= d[s1, s4]
     keep &= np.abs((hole[:, 3, 1] - hole[:, 1, 1]) * ly) <= d[s2, s4]
     hole = hole[keep]
+    if slots.arc[list(combo)].any():
+        return _solve_arcs(kit, slots, 1, combo, hole, finder)
     return _solve1(part, kit, slots, combo, hole)
+
+
+def _curves(slots: Slots, sl: np.ndarray, m: int) -> tuple[np.ndarray, ...]:
+    """Per-peg curve data of slots ``sl`` for m candidates: arc, n, h, centre, rho."""
+    return tuple(
+        np.broadcast_to(x[sl], (m, *x[sl].shape)).copy()
+        for x in (slots.arc, slots.n, slots.h, slots.centre, slots.rho)
+    )
+
+
+def _solve_arcs(
+    kit: Kit, slots: Slots, kind: int, combo: tuple[int, ...], hole: np.ndarray, finder: str
+) -> Candidates:
+    """Poses of candidates of one quartet (Type I) or left triple (Type II, with
+    ``s`` left 0) that has an arc among the pegs that fix theta."""
+    m = len(hole)
+    sl = np.array(combo)
+    if not m:
+        return Candidates.empty()
+    arc, n, h, c, rho = _curves(slots, sl, m)
+    scale = np.array([kit.lx, kit.ly])
+    sy = build_system(kind, arc, n, h, c, rho, hole[:, : len(sl)] * scale)
+    rows, theta, t, s = solve(sy, finder)
+    k = len(rows)
+    edge = np.zeros((k, 4), dtype=np.int64)
+    radius = np.zeros((k, 4))
+    edge[:, : len(sl)] = slots.edge[sl]
+    radius[:, : len(sl)] = slots.radius[sl]
+    return Candidates(
+        kind=np.full(k, kind, dtype=np.int8),
+        edge=edge,
+        radius=radius,
+        hole=hole[rows],
+        theta=theta,
+        t=t,
+        s=s,
+    )
 
 
 def _solve1(
@@ -136,7 +260,12 @@ def _solve1(
 
 
 def _type2_candidates(
-    part: Part, kit: Kit, slots: Slots, left: tuple[int, int, int]
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    left: tuple[int, int, int],
+    finder: str = "sampled",
+    fourths: tuple[int, ...] | None = None,
 ) -> Iterator[Candidates]:
     s1, s2, s3 = left
     p2 = _annulus(kit, slots, s1, s2)
@@ -157,15 +286,19 @@ def _type2_candidates(
         return
     sl = np.array(left)
     m = len(hole)
-    c0 = hole[:, :3] * np.array([kit.lx, kit.ly])
-    theta, t, ok = solve_type2_left(
-        np.broadcast_to(slots.n[sl], (m, 3, 2)), np.broadcast_to(slots.h[sl], (m, 3)), c0
-    )
-    rows, cols = np.nonzero(ok)
-    if not len(rows):
+    if slots.arc[sl].any():
+        found = _solve_arcs(kit, slots, 2, left, hole, finder)
+        hole, theta, t = found.hole, found.theta, found.t
+    else:
+        c0 = hole[:, :3] * np.array([kit.lx, kit.ly])
+        theta, t, ok = solve_type2_left(
+            np.broadcast_to(slots.n[sl], (m, 3, 2)), np.broadcast_to(slots.h[sl], (m, 3)), c0
+        )
+        rows, cols = np.nonzero(ok)
+        hole, theta, t = hole[rows], theta[rows, cols], t[rows, cols]
+    if not len(hole):
         return
-    hole, theta, t = hole[rows], theta[rows, cols], t[rows, cols]
-    for s4 in range(len(slots)):
+    for s4 in range(len(slots)) if fourths is None else fourths:
         combo = (s1, s2, s3, s4)
         if not edges_ok(slots, combo):
             continue
@@ -181,13 +314,25 @@ def _type2_candidates(
             hh = hh[near]
             th, tt = theta[near], t[near]
             m4 = len(hh)
-            s, ok4 = type2_offset(
-                np.broadcast_to(slots.n[s4], (m4, 2)),
-                np.broadcast_to(slots.h[s4], (m4,)),
-                hh[:, 3] * np.array([kit.lx, kit.ly]),
-                th,
-                tt,
-            )
+            hole4 = hh[:, 3] * np.array([kit.lx, kit.ly])
+            if slots.arc[s4]:
+                s_two, ok_two = arc_offset(
+                    np.broadcast_to(slots.centre[s4], (m4, 2)),
+                    np.broadcast_to(slots.rho[s4], (m4,)),
+                    hole4,
+                    th,
+                    tt,
+                )
+                hh, th, tt = (np.concatenate([x, x]) for x in (hh, th, tt))
+                s, ok4 = s_two.T.ravel(), ok_two.T.ravel()
+            else:
+                s, ok4 = type2_offset(
+                    np.broadcast_to(slots.n[s4], (m4, 2)),
+                    np.broadcast_to(slots.h[s4], (m4,)),
+                    hole4,
+                    th,
+                    tt,
+                )
             sl4 = np.array(combo)
             yield Candidates(
                 kind=np.full(int(ok4.sum()), 2, dtype=np.int8),
@@ -221,14 +366,21 @@ def reference_work(part: Part, kit: Kit) -> list[tuple]:
     return items
 
 
-def run_reference_item(part: Part, kit: Kit, item: tuple, slots: Slots | None = None) -> Candidates:
-    """Valid (not yet canonical) configurations of one work item."""
+def run_reference_item(
+    part: Part, kit: Kit, item: tuple, slots: Slots | None = None, finder: str = "sampled"
+) -> Candidates:
+    """Valid (not yet canonical) configurations of one work item.
+
+    ``finder`` picks the root finder of quartets with arcs (:func:`arcpose.solve`);
+    the fast enumerator runs its arc quartets through here with ``"polynomial"``.
+    """
     slots = slots or make_slots(part, kit)
-    kind, combo = item
+    kind, combo = item[:2]
     if kind == "I":
-        batches = [_type1_candidates(part, kit, slots, combo)]
-    else:
-        batches = list(_type2_candidates(part, kit, slots, combo))
+        batches = [_type1_candidates(part, kit, slots, combo, finder)]
+    else:  # an optional third entry restricts the right peg's slots
+        fourths = item[2] if len(item) > 2 else None
+        batches = list(_type2_candidates(part, kit, slots, combo, finder, fourths))
     out = []
     for cand in batches:
         if len(cand):

@@ -17,6 +17,7 @@ COLLINEAR = 1e-12  # cleaning: |d1 x d2| <= COLLINEAR |d1| |d2|
 PRELOAD_REL = 1e-9  # sum_right lambda m_x < -PRELOAD_REL * sum lambda
 POSE_THETA = 1e-7  # two poses are equal within this angle (rad) ...
 POSE_POS_REL = 1e-7  # ... and this fraction of D for the reference point
+ARC_APPROX_REL = 0.25  # chords standing in for arcs deviate by at most this fraction of eps
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from enumerator.arcs import concave_too_narrow, contact_frames
 from enumerator.kernels import cross2, disks_clear, unrotate
 from enumerator.model import Kit, Part
 
@@ -88,6 +89,27 @@ def peg_centres(kit: Kit, c: Candidates) -> np.ndarray:
     return np.stack([x, y], axis=-1)
 
 
+def peg_contacts(
+    part: Part, edge: np.ndarray, centres_part: np.ndarray, radius: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Contacts of pegs with their edges, straight or arcs (SPEC 2 V2, SPEC 9).
+
+    edge (...) cleaned edges, centres_part (..., 2) peg centres in the part frame,
+    radius (...) -> offset (...), u (...), point (..., 2), outward normal (..., 2); see
+    :func:`enumerator.arcs.contact_frames`.
+    """
+    return contact_frames(
+        centres_part,
+        radius,
+        part.edge_a[edge],
+        part.edge_b[edge],
+        part.edge_normal[edge],
+        part.arc_centre[edge],
+        part.arc_radius[edge],
+        part.arc_phi[edge],
+    )
+
+
 def wrench_minors(part: Part, c: Candidates, centres_part: np.ndarray) -> np.ndarray:
     """Signed minors ``lambda_k = (-1)^k det(M without column k)`` (SPEC V5).
 
@@ -95,12 +117,17 @@ def wrench_minors(part: Part, c: Candidates, centres_part: np.ndarray) -> np.nda
     matrix, so the minors are the same as in the world). centres_part (N, 4, 2)
     -> (N, 4).
     """
-    n = part.edge_normal[c.edge]  # (N, 4, 2)
-    p = centres_part - c.radius[..., None] * n
-    m = -n
-    tau = cross2(p - part.centroid, m)
+    _, _, p, n = peg_contacts(part, c.edge, centres_part, c.radius)
+    return contact_minors(p, n, part.centroid)
+
+
+def contact_minors(points: np.ndarray, normals: np.ndarray, o: np.ndarray) -> np.ndarray:
+    """Signed minors of contacts at ``points`` with outward ``normals`` (N, 4, 2) about
+    ``o`` (2,) -> (N, 4)."""
+    m = -normals
+    tau = cross2(points - o, m)
     w = np.stack([m[..., 0], m[..., 1], tau], axis=1)  # (N, 3, 4)
-    lam = np.empty(c.edge.shape)
+    lam = np.empty(points.shape[:2])
     for k in range(4):
         cols = [q for q in range(4) if q != k]
         lam[:, k] = (-1.0) ** (k + 1) * np.linalg.det(w[:, :, cols])
@@ -129,11 +156,7 @@ def _contact_ok(part: Part, kit: Kit, c: Candidates) -> np.ndarray:
     cw = peg_centres(kit, c)
     cos, sin = np.cos(c.theta)[:, None], np.sin(c.theta)[:, None]
     cp = unrotate(cw - c.t[:, None, :], cos, sin)
-    a, b, n = part.edge_a[c.edge], part.edge_b[c.edge], part.edge_normal[c.edge]
-    d = b - a
-    q = cp - a
-    off = np.einsum("nkj,nkj->nk", n, q) - c.radius
-    u = np.einsum("nkj,nkj->nk", q, d) / np.einsum("nkj,nkj->nk", d, d)
+    off, u, _, _ = peg_contacts(part, c.edge, cp, c.radius)
     return (
         (np.abs(off) <= tol.eps).all(1)
         & (u >= tol.u_margin).all(1)
@@ -153,17 +176,15 @@ def _check_all(part: Part, kit: Kit, c: Candidates, detail: bool) -> np.ndarray:
     cos, sin = np.cos(c.theta)[:, None], np.sin(c.theta)[:, None]
     cp = unrotate(cw - c.t[:, None, :], cos, sin)  # (N, 4, 2) part frame
     r = c.radius
-    a, b, n = part.edge_a[c.edge], part.edge_b[c.edge], part.edge_normal[c.edge]
+    off, u, _, n = peg_contacts(part, c.edge, cp, r)  # n: normal at each contact
 
     # V1: the type and the jaw split are carried by `kind`
     rules[:, 0] = (c.kind == 1) | (c.kind == 2)
 
     # V2: contact with an accessible edge, strictly inside it; at most two pegs per edge
-    d = b - a
-    q = cp - a
-    off = np.einsum("nkj,nkj->nk", n, q) - r
-    u = np.einsum("nkj,nkj->nk", q, d) / np.einsum("nkj,nkj->nk", d, d)
+    # (an arc alike, SPEC 9; a concave arc needs R > r + eps)
     acc = np.asarray(part.accessible, dtype=bool)[c.edge]
+    acc &= ~concave_too_narrow(part.arc_radius[c.edge], part.arc_phi[c.edge], r, eps)
     same = (c.edge[:, :, None] == c.edge[:, None, :]).sum(axis=2)
     rules[:, 1] = (
         (np.abs(off) <= eps).all(1)
@@ -174,7 +195,9 @@ def _check_all(part: Part, kit: Kit, c: Candidates, detail: bool) -> np.ndarray:
     )
 
     # V3: clearance from every edge of every loop, centre outside the material, keep-outs
-    clear = disks_clear(cp, r, part.edge_a, part.edge_b, eps)
+    clear = disks_clear(
+        cp, r, part.edge_a, part.edge_b, eps, part.arc_tuple() if part.has_arcs else None
+    )
     for ko in part.keepouts:
         clear &= disks_clear(cp, r, ko, np.roll(ko, -1, axis=0), eps)
     rules[:, 2] = clear
@@ -222,7 +245,7 @@ def _check_all(part: Part, kit: Kit, c: Candidates, detail: bool) -> np.ndarray:
         ok7 &= gap_x - ((kit.nx - w_l) + (kit.nx - w_r)) * kit.lx <= kit.sigma_max + eps
     rules[:, 6] = ok7
 
-    # V8: Type I with both jaws' edge pairs parallel has no determined separation
+    # V8: Type I with both jaws' contact normals parallel has no determined separation
     par_l = np.abs(cross2(n[:, 0], n[:, 1])) <= tol.parallel
     par_r = np.abs(cross2(n[:, 2], n[:, 3])) <= tol.parallel
     rules[:, 7] = ~((c.kind == 1) & par_l & par_r)
@@ -237,6 +260,4 @@ def contact_parameters(part: Part, kit: Kit, c: Candidates) -> np.ndarray:
     cw = peg_centres(kit, c)
     cos, sin = np.cos(c.theta)[:, None], np.sin(c.theta)[:, None]
     cp = unrotate(cw - c.t[:, None, :], cos, sin)
-    a, b = part.edge_a[c.edge], part.edge_b[c.edge]
-    d = b - a
-    return np.einsum("nkj,nkj->nk", cp - a, d) / np.einsum("nkj,nkj->nk", d, d)
+    return peg_contacts(part, c.edge, cp, c.radius)[1]

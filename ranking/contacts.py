@@ -16,6 +16,7 @@ import numpy as np
 
 from enumerator.kernels import cross2, unrotate
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from enumerator.validity import peg_contacts
 from ranking.tolerance import CONTACT_REL, FC_REL, LAMBDA_MIN
 
 N_CONTACTS = 4
@@ -56,36 +57,6 @@ class ContactSet:
 
 
 # --------------------------------------------------------------------------- kernels
-
-
-def peg_contacts(
-    theta: np.ndarray,
-    pose_xy: np.ndarray,
-    centres: np.ndarray,
-    radii: np.ndarray,
-    edge_a: np.ndarray,
-    edge_b: np.ndarray,
-    edge_n: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Contact points and inward normals in the part frame.
-
-    ``theta`` (N,), ``pose_xy`` (N, 2): the pose maps a part point ``p`` to
-    ``R(theta) p + pose_xy``; ``centres`` (N, 4, 2) peg centres in the world (key
-    frame); ``radii`` (N, 4); ``edge_a``, ``edge_b``, ``edge_n`` (N, 4, 2) each peg's
-    edge endpoints and unit outward normal in the part frame.
-
-    Returns ``points`` (N, 4, 2) ``p_k = c_k - r_k n_k``, ``normals`` (N, 4, 2)
-    ``m_k = -n_k``, ``offset`` (N, 4) ``n . (c - a) - r`` (zero when the disk
-    touches the edge's line) and ``u`` (N, 4) the contact parameter along the edge.
-    """
-    cos, sin = np.cos(theta)[:, None], np.sin(theta)[:, None]
-    c = unrotate(centres - pose_xy[:, None, :], cos, sin)
-    d = edge_b - edge_a
-    offset = np.einsum("...j,...j->...", edge_n, c - edge_a) - radii
-    dd = np.einsum("...j,...j->...", d, d)
-    u = np.einsum("...j,...j->...", c - edge_a, d) / np.where(dd > 0, dd, 1.0)
-    points = c - radii[..., None] * edge_n
-    return points, -edge_n, offset, u
 
 
 def wrench_matrix(points: np.ndarray, normals: np.ndarray, o: np.ndarray, rho: float) -> np.ndarray:
@@ -166,7 +137,8 @@ def _check_geometry(part: Part, geometry: Mapping[str, Any]) -> None:
         raise InputError("result geometry: loops changed when parsed; it is not a cleaned part")
     for k, (given, loop) in enumerate(zip(raw, part.loops, strict=True)):
         name = "outer loop" if k == 0 else f"hole {k - 1}"
-        arr = np.asarray(given, dtype=float)
+        # vertices may carry a bulge (SPEC 9); the coordinates fix the numbering
+        arr = np.asarray([v[:2] for v in given], dtype=float).reshape(-1, 2)
         if arr.shape != loop.shape or not np.array_equal(arr, loop):
             raise InputError(
                 f"result geometry: {name} is not cleaned (parsing it renumbers its edges)"
@@ -279,10 +251,16 @@ def contacts_from_pegs(
     centres[..., 0] = np.where(right, np.asarray(gap_x, dtype=float)[:, None], 0.0) + col * kit.lx
     centres[..., 1] = row * kit.ly
     radii = np.asarray(radii, dtype=float)
-    a, b, nrm = part.edge_a[edges], part.edge_b[edges], part.edge_normal[edges]
-    points, normals, offset, u = peg_contacts(pose[:, 0], pose[:, 1:], centres, radii, a, b, nrm)
+    cos, sin = np.cos(pose[:, 0])[:, None], np.sin(pose[:, 0])[:, None]
+    local = unrotate(centres - pose[:, None, 1:], cos, sin)
+    offset, u, points, outward = peg_contacts(part, edges, local, radii)
+    normals = -outward
     slack = CONTACT_REL * part.diameter
-    length = np.linalg.norm(b - a, axis=-1)
+    a, b = part.edge_a[edges], part.edge_b[edges]
+    arc = part.is_arc[edges]
+    chord = np.linalg.norm(b - a, axis=-1)
+    arc_len = np.where(arc, part.arc_radius[edges], 0.0) * np.abs(part.arc_phi[edges])
+    length = np.where(arc, arc_len, chord)
     bad = (np.abs(offset) > slack) | (u * length < -slack) | ((u - 1) * length > slack)
     if bad.any():
         q, k = (int(v) for v in np.argwhere(bad)[0])

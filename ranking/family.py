@@ -60,7 +60,7 @@ import pandas as pd
 from scipy.optimize import Bounds, LinearConstraint, linprog, milp
 from scipy.sparse import coo_matrix, csr_matrix
 
-from enumerator.model import InputError, Kit, parse_kit
+from enumerator.model import InputError, Kit, parse_kit, parse_part
 from ranking.contacts import contacts_from_result
 from ranking.metrics import METRICS, compute_metrics
 from ranking.task import parse_task
@@ -218,6 +218,9 @@ def _diameter(geometry: Any, where: str) -> float:
     if not isinstance(geometry, Mapping) or not isinstance(geometry.get("outer"), list):
         raise InputError(f"{where}: 'geometry' must be a part object with an 'outer' loop")
     loops = [geometry["outer"], *(geometry.get("holes") or [])]
+    if any(isinstance(v, list) and len(v) == 3 for lp in loops for v in lp):
+        # SPEC 9: D takes the arcs' farthest points too; the part model knows how
+        return parse_part(dict(geometry), where=where).diameter
     try:
         pts = np.array([v for lp in loops for v in lp], dtype=float).reshape(-1, 2)
     except (TypeError, ValueError):

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -23,19 +22,14 @@ from scipy.optimize import linprog
 
 from enumerator import reference
 from enumerator.model import Kit, Part, parse_kit, parse_part
-from enumerator.validity import Candidates, check, peg_centres, wrench_minors
+from enumerator.validity import Candidates, check, contact_minors, peg_centres
 
 # ------------------------------------------------------------------ force closure
 
 
 def minors_of(points: np.ndarray, pushes: np.ndarray, origin: np.ndarray) -> np.ndarray:
     """``wrench_minors`` on raw contacts: points (N, 4, 2), push directions (N, 4, 2)."""
-    n = len(points)
-    fake = SimpleNamespace(edge_normal=(-pushes).reshape(-1, 2), centroid=origin)
-    cand = SimpleNamespace(
-        edge=np.arange(4 * n).reshape(n, 4), radius=np.zeros((n, 4)), kind=np.ones(n)
-    )
-    return wrench_minors(fake, cand, points)  # type: ignore[arg-type]
+    return contact_minors(points, -pushes, origin)
 
 
 def fc_rule(lam: np.ndarray) -> np.ndarray:

@@ -17,12 +17,14 @@ from typing import Any
 import numpy as np
 
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from enumerator.validity import peg_contacts
 from ranking.contacts import contacts_from_result
 from ranking.metrics import compute_metrics, metric_json
 
 PALETTE = ("#1f5fa8", "#c8501e", "#2a8a3e", "#8a3ea8", "#a8861e", "#1e8aa8", "#a81e5a")
 FORCE_COLOUR = "#d62728"
 NORMAL_COLOUR = "#444444"
+ARC_DRAW_REL = 1e-4  # arcs are drawn as chords within this fraction of D of the arc
 
 
 @dataclass(frozen=True)
@@ -128,7 +130,7 @@ def _place(part: Part, kit: Kit, cfg: Mapping[str, Any]) -> _Placed:
     if not isinstance(pegs, Sequence) or len(pegs) != 4:
         raise InputError("configuration: 'pegs' must list 4 pegs")
     rot, t = _rot(theta), np.array([x, y])
-    loops = [lp @ rot.T + t for lp in part.loops]
+    loops = [lp @ rot.T + t for lp in part.dense_loops(ARC_DRAW_REL * part.diameter)]
     keepouts = [k @ rot.T + t for k in part.keepouts]
     centres = np.zeros((4, 2))
     radii = np.zeros(4)
@@ -148,9 +150,10 @@ def _place(part: Part, kit: Kit, cfg: Mapping[str, Any]) -> _Placed:
         radii[k] = r
         jaws.append(jaw)
         holes.append((i, j))
-        n_w = rot @ part.edge_normal[e]
-        contacts[k] = centres[k] - r * n_w
-        inward[k] = -n_w
+        local = rot.T @ (centres[k] - t)  # SPEC 9: an arc's normal is at its contact
+        _, _, p_k, n_k = peg_contacts(part, np.array([e]), local[None], np.array([r]))
+        contacts[k] = rot @ p_k[0] + t
+        inward[k] = -(rot @ n_k[0])
     left = [centres[k, 0] for k in range(4) if jaws[k] == "L"]
     right = [centres[k, 0] for k in range(4) if jaws[k] == "R"]
     gap = min(right) - max(left) if left and right else float("nan")
