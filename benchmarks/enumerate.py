@@ -10,7 +10,11 @@ Prints three tables (figures, not assertions):
    reference runs in a subprocess and is given up after --ref-timeout seconds);
 2. one part as the hole spacing shrinks with the radius fixed (the paper
    predicts counts growing about as spacing^-5);
-3. random star-shaped parts with 6 to 48 edges (time per configuration).
+3. random star-shaped parts with 6 to 48 edges (time per configuration);
+4. (``--tables arcs``) the arc examples of ``examples/arcs`` with exact arcs and
+   with their arcs as inaccessible chords (the behaviour before SPEC 9), fast and
+   reference. Candidates count the line path only: quartets with an arc are
+   searched like the reference does and not counted.
 
 Each fast run is timed after a warm-up run of the same input, so numba's
 compilation is not counted, and the fastest of --repeat timed runs is reported (on a
@@ -195,6 +199,48 @@ def table_edges(quick: bool) -> None:
         )
 
 
+ARC_KIT = "examples/kits/metric-10.json"
+CHORD_TOL = 0.05  # mm: the DXF importer's default chord tolerance
+
+
+def _as_chords(part: Part) -> Part:
+    """The part with each arc as chords within CHORD_TOL, inaccessible (SPEC 1.1)."""
+    from enumerator.arcs import densify
+
+    loops, acc, first, offset = [], [], 0, 0
+    for lp in part.loops:
+        m = len(lp)
+        bl = part.edge_bulge[first : first + m]
+        pts, owner = densify(lp, np.roll(lp, -1, axis=0), bl, CHORD_TOL)
+        acc += [
+            offset + q for q, e in enumerate(owner) if bl[e] == 0 and part.accessible[first + e]
+        ]
+        loops.append(pts)
+        first += m
+        offset += len(pts)
+    return build_part(part.name + " (chords)", part.units, loops[0], loops[1:], accessible=acc)
+
+
+def table_arcs(ref_timeout: float, quick: bool) -> None:
+    print("\n## Arc parts: exact arcs against arcs as inaccessible chords\n")
+    print("| part | geometry | fixtures | configs | candidates (lines) | fast s | configs/s "
+          "| reference s | speed-up | same keys |")  # fmt: skip
+    print("|" + "---|" * 10)
+    kit_d = _load(ROOT / ARC_KIT, "kit")
+    kit = parse_kit(kit_d)
+    for pp in sorted((ROOT / "examples" / "arcs").glob("*.json")):
+        exact = parse_part(_load(pp, "part"))
+        for label, part in (("exact arcs", exact), ("chords", _as_chords(exact))):
+            c, cand, secs = run_fast(part, kit)
+            ref = None if quick else run_reference(part.to_dict(), kit_d, ref_timeout)
+            rs, ratio, same = ("-", "-", "-") if ref is None else (
+                f"{ref[1]:.1f}", f"{ref[1] / secs:.1f}x", "yes" if ref[0] == c else "NO"
+            )  # fmt: skip
+            n = c["configurations"]
+            print(f"| {exact.name} | {label} | {c['fixtures']} | {n} | {cand} | {secs:.2f} "
+                  f"| {n / secs:,.1f} | {rs} | {ratio} | {same} |", flush=True)  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--ref-timeout", type=float, default=600.0)
@@ -212,6 +258,8 @@ def main() -> None:
         table_spacing(args.quick)
     if "edges" in tables:
         table_edges(args.quick)
+    if "arcs" in tables:
+        table_arcs(args.ref_timeout, args.quick)
 
 
 if __name__ == "__main__":
