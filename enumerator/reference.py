@@ -71,6 +71,14 @@ class Slots:
     centre: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     rho: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
+    def __post_init__(self) -> None:
+        # slots built without the arc fields are all lines
+        S = len(self.edge)
+        if len(self.arc) != S:
+            object.__setattr__(self, "arc", np.zeros(S, dtype=bool))
+            object.__setattr__(self, "centre", np.full((S, 2), np.nan))
+            object.__setattr__(self, "rho", np.full(S, np.nan))
+
     def __len__(self) -> int:
         return len(self.edge)
 
