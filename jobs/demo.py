@@ -30,8 +30,8 @@ def write_demo_drop(folder: str | Path) -> Path:
         [(0, 0), (32, 0), (32, 18), (26, 24), (0, 24)],
         circles=[(9.0, 8.0, 2.0)],
     )
-    # a bracket with a rounded corner: the bulge makes an arc whose chords are not
-    # accessible (SPEC 1.1)
+    # a bracket with a rounded corner: the bulge makes an exact arc (SPEC 9); the
+    # manifest leaves it (segment 4) out of the accessible edges
     write_profile(
         d / "DEMO-110_A.dxf",
         [

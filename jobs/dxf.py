@@ -6,13 +6,19 @@
 - Closed entities strictly inside the outline, on any layer (CIRCLE, closed
   LWPOLYLINE/POLYLINE), are holes; closed entities outside it are ignored (title
   blocks, other views); one that crosses it rejects the part.
-- Arcs (polyline bulges) and circles become polygons whose chords deviate from the
-  arc by at most the chord tolerance (a length in mm, converted to the file's units).
-  Their chords are passed to :func:`enumerator.model.build_part` as ``arc_edges``:
-  not accessible unless named (SPEC 1.1).
+- Arcs are exact (SPEC 9): polyline bulges, ARC entities and CIRCLE entities (two
+  half circles) become edges with bulges, accessible by default like straight
+  outline edges. Outlines and holes drawn as separate LINE and ARC entities (open
+  polylines too) are chained into loops when their end points meet within
+  ``join_tol_mm`` (default 1e-3 mm, converted to the file's units), per layer.
+- Splines and ellipses stay polygons whose chords deviate from the curve by at most
+  the chord tolerance (a length in mm, converted to the file's units); their chords
+  are passed to :func:`enumerator.model.build_part` as ``arc_edges``: not accessible
+  unless named (SPEC 1.1). ``part.meta["polygonised"]`` names each such entity.
 - Accessible edges named by a manifest are the outline's DXF segments: segment ``k``
-  runs from polyline vertex ``k`` to ``k + 1``; a named arc segment makes all of its
-  chords accessible. ``part.meta["dxf_segments"]`` maps segments to input edges.
+  runs from polyline vertex ``k`` to ``k + 1`` (in a chain: its k-th entity); a named
+  polygonised segment makes all of its chords accessible.
+  ``part.meta["dxf_segments"]`` maps segments to input edges.
 - Damaged files are read again with ezdxf's recover mode; what it could not repair
   rejects the part.
 - Units: ``$INSUNITS`` (1 inches, 4 millimetres; 0 or absent: not given) and the
@@ -35,6 +41,7 @@ import numpy as np
 from ezdxf import recover
 from shapely.geometry import Polygon
 
+from enumerator.arcs import densify
 from enumerator.model import MM_PER_UNIT, InputError, Part, build_part
 
 INSUNITS = {1: "in", 4: "mm"}
@@ -56,22 +63,37 @@ INSUNITS_NAMES = {
     14: "decimeters",
 }
 CLOSE_REL = 1e-9  # an open polyline whose ends meet within this (times its size) is closed
-MIN_CIRCLE_SEGMENTS = 8
+JOIN_TOL_MM = 1e-3  # LINE / ARC end points this close (mm) are joined into one vertex
 
 
 @dataclass
 class Loop:
-    """A closed loop made polygon: vertices, which edges are chords, per-segment edges."""
+    """A closed loop: vertices with the bulge of the edge leaving each (exact arcs),
+    which edges are chords of a polygonised curve, per-segment edges."""
 
     entity: str  # e.g. "LWPOLYLINE #2F on layer PROFILE"
     layer: str
     points: np.ndarray  # (n, 2)
-    arc: list[bool]  # per polygon edge: a chord of an arc
-    segments: list[list[int]]  # per source segment: its polygon edges
+    arc: list[bool]  # per edge: a chord of a polygonised spline or ellipse
+    segments: list[list[int]]  # per source segment: its edges
+    bulges: np.ndarray | None = None  # (n,) per edge; None: all straight
+    sagitta: float = 0.0  # arcs within this of the chords of ``polygon``
+    polygonised: tuple[str, ...] = ()  # splines and ellipses made chords
+
+    def bulge(self) -> np.ndarray:
+        return np.zeros(len(self.points)) if self.bulges is None else self.bulges
+
+    def vertices(self) -> np.ndarray:
+        """(n, 3) x, y, bulge for :func:`enumerator.model.build_part`."""
+        return np.column_stack([self.points, self.bulge()])
 
     @property
     def polygon(self) -> Polygon:
-        return Polygon(self.points)
+        b = self.bulge()
+        if not b.any():
+            return Polygon(self.points)
+        pts, _ = densify(self.points, np.roll(self.points, -1, axis=0), b, self.sagitta)
+        return Polygon(pts)
 
     @property
     def area(self) -> float:
@@ -80,33 +102,6 @@ class Loop:
 
 def _label(e: Any) -> str:
     return f"{e.dxftype()} #{e.dxf.handle} on layer {e.dxf.layer}"
-
-
-def _arc_steps(radius: float, sweep: float, tol: float) -> int:
-    """Chords needed for an arc of ``sweep`` radians so the sagitta stays within ``tol``."""
-    if radius <= tol:
-        step = math.pi / 2
-    else:
-        step = min(2.0 * math.acos(1.0 - tol / radius), math.pi / 2)
-    return max(1, math.ceil(abs(sweep) / step - 1e-12))
-
-
-def _bulge_points(p0: np.ndarray, p1: np.ndarray, bulge: float, tol: float) -> list[np.ndarray]:
-    """Interior points of the arc from ``p0`` to ``p1`` with ``bulge`` (``p0``, ``p1`` excluded)."""
-    d = p1 - p0
-    c = float(np.hypot(*d))
-    if c == 0.0:
-        return []
-    theta = 4.0 * math.atan(bulge)  # signed included angle (positive: counter-clockwise)
-    left = np.array([-d[1], d[0]]) / c
-    centre = (p0 + p1) / 2 + left * (c / (2.0 * math.tan(theta / 2)))
-    r = float(np.hypot(*(p0 - centre)))
-    a0 = math.atan2(p0[1] - centre[1], p0[0] - centre[0])
-    n = _arc_steps(r, theta, tol)
-    return [
-        centre + r * np.array([math.cos(a0 + theta * k / n), math.sin(a0 + theta * k / n)])
-        for k in range(1, n)
-    ]
 
 
 def _polyline_vertices(e: Any) -> tuple[list[tuple[float, float, float]], bool]:
@@ -148,31 +143,122 @@ def _polyline_loop(e: Any, tol: float, where: str) -> Loop | str:
                 f"{_label(e)} is not closed (it starts at ({x0:.6g}, {y0:.6g}) and ends at "
                 f"({x1:.6g}, {y1:.6g}))"
             )
-    pts: list[np.ndarray] = []
-    arc: list[bool] = []
-    segments: list[list[int]] = []
+    pts = _to_wcs(e, np.array([(x, y) for x, y, _ in verts]))
+    bulges = np.array([b for _, _, b in verts]) * _ocs_sense(e)
     n = len(verts)
-    for k in range(n):
-        x, y, b = verts[k]
-        p0 = np.array([x, y])
-        nx, ny, _ = verts[(k + 1) % n]
-        p1 = np.array([nx, ny])
-        pts.append(p0)
-        inner = _bulge_points(p0, p1, b, tol) if b != 0.0 else []
-        first = len(arc)
-        pts.extend(inner)
-        arc.extend([b != 0.0] * (len(inner) + 1))
-        segments.append(list(range(first, len(arc))))
-    return Loop(_label(e), str(e.dxf.layer), _to_wcs(e, np.array(pts)), arc, segments)
+    return Loop(_label(e), str(e.dxf.layer), pts, [False] * n, [[k] for k in range(n)],
+                bulges, tol)  # fmt: skip
+
+
+def _ocs_sense(e: Any) -> float:
+    """-1 when the entity's OCS mirrors the drawing plane (its arcs turn the other way)."""
+    extrusion = e.dxf.get("extrusion", (0.0, 0.0, 1.0))
+    return -1.0 if float(extrusion[2]) < 0 else 1.0
 
 
 def _circle_loop(e: Any, tol: float) -> Loop:
+    """A circle as two exact half circles (SPEC 9)."""
     c = e.dxf.center
     r = float(e.dxf.radius)
-    n = max(_arc_steps(r, 2 * math.pi, tol), MIN_CIRCLE_SEGMENTS)
-    a = np.arange(n) * (2 * math.pi / n)
-    pts = np.stack([c[0] + r * np.cos(a), c[1] + r * np.sin(a)], axis=1)
-    return Loop(_label(e), str(e.dxf.layer), _to_wcs(e, pts), [True] * n, [list(range(n))])
+    pts = np.array([[c[0] + r, c[1]], [c[0] - r, c[1]]])
+    b = np.array([1.0, 1.0]) * _ocs_sense(e)
+    return Loop(_label(e), str(e.dxf.layer), _to_wcs(e, pts), [False, False], [[0, 1]], b, tol)
+
+
+@dataclass
+class _Piece:
+    """An open run of edges (a LINE, an ARC, an open polyline, spline or ellipse)."""
+
+    label: str
+    layer: str
+    points: np.ndarray  # (k + 1, 2)
+    bulges: np.ndarray  # (k,)
+    approx: bool  # chords of a spline or ellipse
+
+    def reversed(self) -> _Piece:
+        return _Piece(self.label, self.layer, self.points[::-1].copy(), -self.bulges[::-1],
+                      self.approx)  # fmt: skip
+
+
+def _piece(e: Any, tol: float) -> _Piece | None:
+    kind = e.dxftype()
+    layer = str(e.dxf.get("layer", "0"))
+    if kind == "LINE":
+        p = np.array([[e.dxf.start[0], e.dxf.start[1]], [e.dxf.end[0], e.dxf.end[1]]])
+        return _Piece(_label(e), layer, p, np.zeros(1), False)
+    if kind == "ARC":
+        c, r = e.dxf.center, float(e.dxf.radius)
+        a0, a1 = math.radians(e.dxf.start_angle), math.radians(e.dxf.end_angle)
+        sweep = (a1 - a0) % (2 * math.pi) or 2 * math.pi
+        k = 1 if sweep < 1.5 * math.pi else 2  # a full turn: two arcs (finite bulges)
+        ang = a0 + sweep * np.arange(k + 1) / k
+        pts = np.stack([c[0] + r * np.cos(ang), c[1] + r * np.sin(ang)], axis=1)
+        b = np.full(k, math.tan(sweep / k / 4)) * _ocs_sense(e)
+        return _Piece(_label(e), layer, _to_wcs(e, pts), b, False)
+    if kind in ("SPLINE", "ELLIPSE"):
+        pts = np.array([[v[0], v[1]] for v in e.flattening(tol)])
+        return _Piece(_label(e), layer, pts, np.zeros(len(pts) - 1), True)
+    return None
+
+
+def _chain(pieces: list[_Piece], join: float) -> tuple[list[Loop], list[str]]:
+    """Loops made of pieces whose ends meet within ``join`` (per layer), and the
+    labels of pieces left in open chains."""
+    loops: list[Loop] = []
+    open_chains: list[str] = []
+    for layer in sorted({p.layer for p in pieces}):
+        todo = [p for p in pieces if p.layer == layer]
+        while todo:
+            chain = [todo.pop(0)]
+            closed = False
+            while True:
+                end = chain[-1].points[-1]
+                if len(chain) > 1 or len(chain[0].points) > 2 or chain[0].bulges.any():
+                    if np.linalg.norm(end - chain[0].points[0]) <= join:
+                        closed = True
+                        break
+                hit = None
+                for k, p in enumerate(todo):
+                    if np.linalg.norm(p.points[0] - end) <= join:
+                        hit = (k, p)
+                        break
+                    if np.linalg.norm(p.points[-1] - end) <= join:
+                        hit = (k, p.reversed())
+                        break
+                if hit is None:
+                    break
+                todo.pop(hit[0])
+                chain.append(hit[1])
+            if not closed:
+                open_chains.append(chain[0].label)
+                continue
+            pts: list[np.ndarray] = []
+            bul: list[float] = []
+            arc: list[bool] = []
+            segments: list[list[int]] = []
+            for p in chain:
+                first = len(pts)
+                pts.extend(p.points[:-1])
+                bul.extend(p.bulges)
+                arc.extend([p.approx] * len(p.bulges))
+                segments.append(list(range(first, len(pts))))
+            name = f"chain of {len(chain)} entities from {chain[0].label}"
+            poly = tuple(p.label for p in chain if p.approx)
+            loops.append(Loop(name, layer, np.array(pts), arc, segments, np.array(bul), join,
+                              poly))  # fmt: skip
+    return loops, open_chains
+
+
+def _curve_loop(e: Any, tol: float) -> Loop | None:
+    """A closed spline or a full ellipse, polygonised (inaccessible chords)."""
+    p = _piece(e, tol)
+    if p is None or np.linalg.norm(p.points[0] - p.points[-1]) > CLOSE_REL * (
+        float(np.ptp(p.points, axis=0).max()) or 1.0
+    ):
+        return None
+    pts = p.points[:-1]
+    n = len(pts)
+    return Loop(_label(e), p.layer, pts, [True] * n, [list(range(n))], None, tol, (p.label,))
 
 
 def _read(path: Path, where: str) -> tuple[Any, bool]:
@@ -268,6 +354,7 @@ def read_dxf(
     accessible: Sequence[int] | None = None,
     profile_layer: str = "PROFILE",
     chord_tol_mm: float = 0.05,
+    join_tol_mm: float = JOIN_TOL_MM,
     where: str | None = None,
 ) -> Part:
     """The part drawn in the DXF file ``path`` (see the module's docstring).
@@ -283,9 +370,12 @@ def read_dxf(
     insunits = dxf_units(doc)
     part_units = decide_units(insunits, units, where)
     tol = chord_tol_mm / MM_PER_UNIT[part_units]
+    join = join_tol_mm / MM_PER_UNIT[part_units]
     loops: list[Loop] = []
     open_on_layer: list[str] = []
     others_on_layer: list[str] = []
+    pieces: list[_Piece] = []
+    open_polylines: dict[str, str] = {}
     for e in doc.modelspace():
         kind = e.dxftype()
         on_layer = str(e.dxf.get("layer", "0")).lower() == profile_layer.lower()
@@ -293,13 +383,35 @@ def read_dxf(
             got = _polyline_loop(e, tol, where)
             if isinstance(got, Loop):
                 loops.append(got)
-            elif on_layer:
-                open_on_layer.append(got)
+            else:
+                verts, _ = _polyline_vertices(e)
+                if len(verts) >= 2:  # an open polyline may be part of a chain
+                    xy = _to_wcs(e, np.array([(x, y) for x, y, _ in verts]))
+                    b = np.array([b for _, _, b in verts[:-1]]) * _ocs_sense(e)
+                    pieces.append(_Piece(_label(e), str(e.dxf.layer), xy, b, False))
+                    open_polylines[_label(e)] = got
+                elif on_layer:
+                    open_on_layer.append(got)
         elif kind == "CIRCLE":
             if float(e.dxf.radius) > 0:
                 loops.append(_circle_loop(e, tol))
+        elif kind in ("SPLINE", "ELLIPSE") and (closed := _curve_loop(e, tol)) is not None:
+            loops.append(closed)
+        elif kind in ("LINE", "ARC", "SPLINE", "ELLIPSE"):
+            got_piece = _piece(e, tol)
+            if got_piece is not None:
+                pieces.append(got_piece)
         elif on_layer:
             others_on_layer.append(kind)
+    chained, open_chains = _chain(pieces, join)
+    loops.extend(chained)
+    for label in open_chains:
+        if label.endswith(f"on layer {profile_layer}") or label.lower().endswith(
+            f"on layer {profile_layer.lower()}"
+        ):
+            open_on_layer.append(
+                open_polylines.get(label, f"{label} is not part of a closed chain")
+            )
     outline = _outline(loops, open_on_layer, others_on_layer, profile_layer, where)
     outer_poly = outline.polygon
     if not outer_poly.is_valid:
@@ -315,6 +427,7 @@ def read_dxf(
             raise InputError(f"{where}: {lp.entity} crosses the outline ({outline.entity})")
     n_outer = len(outline.points)
     arc_edges: list[int] = [k for k, a in enumerate(outline.arc) if a]
+    polygonised = [*outline.polygonised, *(x for h in holes for x in h.polygonised)]
     offset = n_outer
     for h in holes:
         arc_edges.extend(offset + k for k, a in enumerate(h.arc) if a)
@@ -338,14 +451,15 @@ def read_dxf(
         "outline": outline.entity,
         "holes": [h.entity for h in holes],
         "arc_edges": len(arc_edges),
+        "polygonised": polygonised,
         "dxf_segments": outline.segments,
     }
     try:
         return build_part(
             name,
             part_units,
-            outline.points,
-            [h.points for h in holes],
+            outline.vertices(),
+            [h.vertices() for h in holes],
             accessible=acc_input,
             arc_edges=arc_edges,
             meta=meta,
