@@ -199,7 +199,7 @@ def table_edges(quick: bool) -> None:
         )
 
 
-ARC_KIT = "examples/kits/metric-10.json"
+ARC_KIT = {"units": "mm", "lx": 20.0, "ly": 20.0, "radii": [3.0]}  # --arc-spacing changes lx, ly
 CHORD_TOL = 0.05  # mm: the DXF importer's default chord tolerance
 
 
@@ -223,10 +223,11 @@ def _as_chords(part: Part) -> Part:
 
 def table_arcs(ref_timeout: float, quick: bool) -> None:
     print("\n## Arc parts: exact arcs against arcs as inaccessible chords\n")
+    print(f"kit: {json.dumps(ARC_KIT)}\n")
     print("| part | geometry | fixtures | configs | candidates (lines) | fast s | configs/s "
           "| reference s | speed-up | same keys |")  # fmt: skip
     print("|" + "---|" * 10)
-    kit_d = _load(ROOT / ARC_KIT, "kit")
+    kit_d = dict(ARC_KIT)
     kit = parse_kit(kit_d)
     for pp in sorted((ROOT / "examples" / "arcs").glob("*.json")):
         exact = parse_part(_load(pp, "part"))
@@ -248,7 +249,9 @@ def main() -> None:
     ap.add_argument("--tables", default="examples,spacing,edges")
     ap.add_argument("--only", help="example rows whose 'part+kit' contains one of these")
     ap.add_argument("--repeat", type=int, default=3, help="timed fast runs per input")
+    ap.add_argument("--arc-spacing", type=float, default=20.0, help="hole spacing, arcs table")
     args = ap.parse_args()
+    ARC_KIT["lx"] = ARC_KIT["ly"] = args.arc_spacing
     global REPEAT
     REPEAT = max(1, args.repeat)
     tables = args.tables.split(",")

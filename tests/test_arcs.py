@@ -182,3 +182,35 @@ def test_example_arc_parts_parse() -> None:
     for name in ("filleted-bracket", "flanged-disc", "plate-round-hole"):
         p = parse_part(json.loads((EXAMPLES / f"{name}.json").read_text()))
         assert p.has_arcs and all(p.accessible)
+
+
+def test_arc_result_contacts_and_picture() -> None:
+    """An enumerated arc result: ranking's contacts lie on the arcs with radial normals
+    (SPEC 9), and the picture draws the arc as an arc (chords within 1e-4 D)."""
+    from enumerator.fast import enumerate_fast
+    from enumerator.model import parse_kit
+    from enumerator.result import build_result, collect
+    from ranking.contacts import contacts_from_result
+    from viz.scene import configuration_scene
+
+    small = 9 * math.sqrt(1 - (6 / 9) ** 2)
+    disc = {
+        "name": "d",
+        "outer": [[-small, -6], [small, -6, math.tan((2 * math.pi - 2 * math.acos(6 / 9)) / 4)]],
+    }
+    part = parse_part(disc)
+    kit = parse_kit({"lx": 8.0, "ly": 8.0, "radii": [2.0]})
+    result = build_result(part, kit, collect(part, kit, enumerate_fast(part, kit)))
+    cs, got = contacts_from_result(result)
+    e = np.array([[p["edge"] for p in c["pegs"]] for c in result["configurations"]])
+    on_arc = got.is_arc[e]
+    assert on_arc.any()
+    c = got.arc_centre[e]
+    radial = cs.points - c
+    r = np.linalg.norm(radial, axis=-1)
+    assert np.allclose(r[on_arc], 9.0)
+    # the push is -n = -(p - c)/R on a convex arc
+    assert np.allclose(cs.normals[on_arc], -(radial / r[..., None])[on_arc], atol=1e-9)
+    scene = configuration_scene(result, result["configurations"][0])
+    part_shape = next(s for s in scene.shapes if s.css == "part")
+    assert len(part_shape.points) > 50  # the arc, not its chord
