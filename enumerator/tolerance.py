@@ -21,6 +21,7 @@ POSE_POS_REL = 1e-7  # ... and this fraction of D for the reference point
 # and a vertex's floating-point spacing (its magnitude times FLOAT_REL) is below eps.
 COORD_MAX = 1e100
 FLOAT_REL = 2.0**-52
+ARC_APPROX_REL = 0.25  # chords standing in for arcs deviate by at most this fraction of eps
 
 
 @dataclass(frozen=True)
