@@ -14,9 +14,12 @@ import re
 import tempfile
 from collections.abc import AsyncIterator, Iterator
 from contextlib import asynccontextmanager
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from fastapi import (
     APIRouter,
     Body,
@@ -40,9 +43,11 @@ from sqlalchemy.orm import Session
 from api import data
 from api.limits import BodyLimit
 from api.settings import ApiSettings, hash_key
+from db import reads
 from db.errors import reason as db_reason
 from db.models import KitRow, PartRevisionRow, PartRow
 from db.queries import manifest_revision, parts_without_fixtures
+from db.reads import compute_part_metrics
 from db.store import (
     STORE_ERRORS,
     Store,
@@ -51,11 +56,19 @@ from db.store import (
     open_store,
     register_kit,
     register_part_revision,
+    store_metrics,
 )
 from enumerator.budget import WorkEstimate, check_work, estimate_part, kit_floor
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 from fixvise import sheets
-from ranking.family import Family, family_from_results, plan_frame
+from ranking.family import (
+    Family,
+    PartConfigs,
+    family_from_configs,
+    family_from_results,
+    part_configs,
+    plan_frame,
+)
 from ranking.ids import fixture_id
 from ranking.metrics import rank_result
 from viz import configuration_scene, family_scene, to_png, to_svg
@@ -168,18 +181,6 @@ class PlanDrop(BaseModel):
 # ----------------------------------------------------------------- helpers
 
 
-def _finite(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
-def _metric_value(cfg: dict[str, Any], metric: str) -> float | None:
-    m = cfg.get("metrics", {}).get(metric, {})
-    v = m.get("value")
-    return float(v) if isinstance(v, int | float) else None
-
-
 def _ranked(request: Request, s: Session, rev: int, kit_id: int, metric: str) -> dict[str, Any]:
     run = data.last_run(s, rev, kit_id)
     if run is None:
@@ -201,6 +202,146 @@ def _ranked(request: Request, s: Session, rev: int, kit_id: int, metric: str) ->
     )
 
 
+@dataclass
+class _PartView:
+    """A part's stored configurations and metrics with its fixture lists, made once per
+    (metric, type) and kept with it in the read cache."""
+
+    configs: reads.StoredConfigs
+    kit: Kit
+    memo: dict[tuple[str, str | None], list[dict[str, Any]]] = field(default_factory=dict)
+
+    def fixtures(self, metric: str, type_: str | None) -> list[dict[str, Any]]:
+        got = self.memo.get((metric, type_))
+        if got is None:  # two threads may both make it: the same list
+            got = self.memo[(metric, type_)] = _fixture_list(self.configs, self.kit, metric, type_)
+        return got
+
+    @cached_property
+    def counts(self) -> dict[str, int]:
+        """SPEC 3 counts: distinct keys (by type) and configurations."""
+        sc = self.configs
+        kinds = dict(zip(sc.key, sc.type, strict=True))
+        n1 = sum(1 for t in kinds.values() if t == "I")
+        return {
+            "fixtures": len(kinds),
+            "type_i": n1,
+            "type_ii": len(kinds) - n1,
+            "configurations": len(sc),
+        }
+
+
+def _stored_part(request: Request, s: Session, rev: int, kit_id: int) -> _PartView:
+    """A part's stored configurations with the stored metrics of :data:`READ_METRICS`.
+
+    What is not stored (a part stored by ``fixvise enumerate --db``) is computed on the
+    read pool and stored on the way out, in a unit of work of its own; no connection is
+    held while it is computed."""
+    run = data.last_run(s, rev, kit_id)
+    if run is None:
+        raise data.NotFound(f"part revision {rev} has no completed run with kit {kit_id}")
+    store = get_store(request)
+
+    def load() -> tuple[reads.StoredConfigs, Kit]:
+        with store.session() as own:  # on the read pool: a short session of its own
+            return reads.stored_configs(own, rev, kit_id, READ_METRICS), kit_of(own, kit_id)
+
+    def work(loaded: tuple[reads.StoredConfigs, Kit]) -> _PartView:
+        sc, kit = loaded
+        if all(sc.has(m) for m in READ_METRICS):
+            return _PartView(sc, kit)
+        with store.session() as own:
+            cs, ids = reads.stored_contacts(own, rev, kit_id)
+        computed = compute_part_metrics(cs, ids, READ_METRICS)
+        with store.unit_of_work() as w:
+            store_metrics(w, computed.prepared)
+        by_id = np.argsort(computed.ids)
+        at = by_id[np.searchsorted(computed.ids, sc.ids, sorter=by_id)]
+        return _PartView(
+            replace(sc, metrics={m: computed.values[m][at] for m in READ_METRICS}), kit
+        )
+
+    cache: data.Cache = request.app.state.cache
+    return cache.compute(("part", rev, kit_id, run), load, work, release=s.close)
+
+
+def _fixture_list(
+    sc: reads.StoredConfigs, kit: Kit, metric: str, type_: str | None
+) -> list[dict[str, Any]]:
+    """A part's fixtures best first by ``metric`` (each by its best configuration; the
+    order of :func:`ranking.metrics.rank_result`: configurations with every metric
+    first, stable, the rest after them)."""
+    values = {m: sc.metrics[m] for m in READ_METRICS}
+    ranked = np.logical_and.reduce([~np.isnan(v) for v in values.values()])
+    idx = np.argsort(np.where(ranked, values[metric], np.inf), kind="stable")
+    rank = np.zeros(len(sc), dtype=np.int64)
+    rank[idx[ranked[idx]]] = np.arange(1, int(ranked.sum()) + 1)
+    by_key: dict[str, dict[str, Any]] = {}
+    ids = sc.ids.tolist()
+    for q in idx.tolist():
+        typ = sc.type[q]
+        if type_ is not None and typ != type_:
+            continue
+        key = sc.key[q]
+        f = by_key.get(key)
+        if f is None:
+            vals = {m: None if math.isnan(v[q]) else float(v[q]) for m, v in values.items()}
+            by_key[key] = {
+                "key": key,
+                "fixture_id": fixture_id(kit, key),
+                "type": typ,
+                "rank": int(rank[q]) if ranked[q] else None,
+                "metric": metric,
+                "value": vals[metric],
+                "metrics": vals,
+                "best_configuration_id": ids[q],
+                "configuration_ids": [ids[q]],
+                "position": len(by_key) + 1,
+            }
+        else:
+            f["configuration_ids"].append(ids[q])
+    return list(by_key.values())
+
+
+def _family_doc(
+    request: Request, s: Session, name: str, metric: str, kit_id: int | None
+) -> tuple[data.FamilyResults, dict[str, Any] | None]:
+    """The family's stored plan document (:meth:`ranking.family.Family.document`) of
+    its current members, or ``None`` when no member is planned. A plan that is not
+    stored (another metric, a family planned outside a job) is computed on the read
+    pool from the stored metrics and stored on the way out."""
+    fr = data.family_results(s, name, kit_id)
+    if not fr.planned:
+        return fr, None
+    store = get_store(request)
+
+    def load() -> tuple[dict[str, Any] | None, list[Any]]:
+        with store.session() as own:  # on the read pool: a short session of its own
+            row = reads.stored_plan(own, fr.family_id, fr.kit_id, metric, fr.current)
+            if row is not None:
+                return row.plan, []
+            revs = [rev for _, rev, _ in fr.planned]
+            pcs = reads.members_configs(own, revs, fr.kit_id, metric)
+            return None, [
+                pc if pc is not None else data.stored_result(own, rev, fr.kit_id)
+                for rev, pc in zip(revs, pcs, strict=True)
+            ]
+
+    def work(loaded: tuple[dict[str, Any] | None, list[Any]]) -> dict[str, Any]:
+        doc, parts = loaded
+        if doc is not None:
+            return doc
+        pcs = [p if isinstance(p, PartConfigs) else part_configs(p, metric) for p in parts]
+        doc = family_from_configs(pcs, metric, kit=fr.kit).document()
+        with store.unit_of_work() as w:
+            reads.store_plan(w, fr.family_id, fr.kit_id, metric, fr.current, doc)
+        return doc
+
+    cache: data.Cache = request.app.state.cache
+    doc = cache.compute(("document", *fr.cache_key, metric), load, work, release=s.close)
+    return fr, doc
+
+
 def _family(
     request: Request, s: Session, name: str, metric: str, kit_id: int | None
 ) -> tuple[data.FamilyResults, Family | None, list[dict[str, Any]]]:
@@ -220,24 +361,6 @@ def _family(
     cache: data.Cache = request.app.state.cache
     fam, results = cache.compute(("family", *fr.cache_key, metric), load, work, release=s.close)
     return fr, fam, results
-
-
-def _config_id(results: list[dict[str, Any]], fam: Family, part: str, index: int) -> int | None:
-    names = list(fam.names)
-    cfgs = results[names.index(part)]["configurations"]
-    return int(cfgs[index]["id"]) if 0 <= index < len(cfgs) else None
-
-
-def _fixture_json(
-    f: Any, fam: Family, results: list[dict[str, Any]], only: list[str] | None = None
-) -> dict[str, Any]:
-    d: dict[str, Any] = f.to_dict(only)
-    d["m_max"] = f.m_max
-    d["fixture_id"] = fixture_id(fam.kit, f.key)
-    for h in f.parts:
-        if h.part in d["parts"]:
-            d["parts"][h.part]["configuration_id"] = _config_id(results, fam, h.part, h.config)
-    return d
 
 
 def _kit_from(s: Session, spec: int | dict[str, Any] | None, register: bool) -> Kit | None:
@@ -365,35 +488,15 @@ def _read_routes(r: APIRouter) -> None:
             raise HTTPException(422, f"limit must be at most {settings.max_page}, got {limit}")
         rev = data.revision_of(s, name)
         kit_id = data.resolve_kit(s, rev, kit, name)
-        ranked = _ranked(request, s, rev, kit_id, metric)
-        by_key: dict[str, dict[str, Any]] = {}
-        for cfg in ranked["configurations"]:  # best first
-            if type is not None and cfg["type"] != type:
-                continue
-            f = by_key.get(cfg["key"])
-            if f is None:
-                by_key[cfg["key"]] = {
-                    "key": cfg["key"],
-                    "fixture_id": fixture_id(ranked["kit"], cfg["key"]),
-                    "type": cfg["type"],
-                    "rank": cfg.get("rank"),
-                    "metric": metric,
-                    "value": _metric_value(cfg, metric),
-                    "metrics": {m: _metric_value(cfg, m) for m in READ_METRICS},
-                    "best_configuration_id": cfg["id"],
-                    "configuration_ids": [cfg["id"]],
-                }
-            else:
-                f["configuration_ids"].append(cfg["id"])
-        items = list(by_key.values())
-        for pos, f in enumerate(items, 1):
-            f["position"] = pos
+        view = _stored_part(request, s, rev, kit_id)
+        items = view.fixtures(metric, type)
+        counts = view.counts
         return {
             "part": name,
             "revision_id": rev,
             "kit_id": kit_id,
             "metric": metric,
-            "counts": ranked["counts"],
+            "counts": counts,
             "total": len(items),
             "offset": offset,
             "limit": limit,
@@ -494,8 +597,8 @@ def _read_routes(r: APIRouter) -> None:
     ) -> dict[str, Any]:
         if limit > settings.max_page:
             raise HTTPException(422, f"limit must be at most {settings.max_page}, got {limit}")
-        fr, fam, results = _family(request, s, name, metric, kit)
-        shared = fam.shared() if fam is not None else []
+        fr, doc = _family_doc(request, s, name, metric, kit)
+        shared = doc["shared"] if doc is not None else []
         return {
             "family": name,
             "kit_id": fr.kit_id,
@@ -505,38 +608,26 @@ def _read_routes(r: APIRouter) -> None:
             "total": len(shared),
             "offset": offset,
             "limit": limit,
-            "fixtures": [
-                _fixture_json(f, fam, results)  # type: ignore[arg-type]
-                for f in shared[offset : offset + limit]
-            ],
+            "fixtures": shared[offset : offset + limit],
         }
 
     @r.get("/families/{name}/plan", summary="minimum changeover plan of a family")
     def family_plan(
         name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: KitQuery = None
     ) -> dict[str, Any]:
-        fr, fam, results = _family(request, s, name, metric, kit)
+        fr, doc = _family_doc(request, s, name, metric, kit)
         body: dict[str, Any] = {
             "family": name,
             "kit_id": fr.kit_id,
             "metric": metric,
             "unplanned": fr.unplanned,
         }
-        if fam is None:
+        if doc is None:
             body.update(fixtures=[], moves=[], unfixturable=[], status="nothing planned yet")
             return body
-        plan = request.app.state.cache.compute(
-            ("plan", *fr.cache_key, metric), lambda: fam, lambda f: f.plan()
-        )
-        d = plan.to_dict()
-        d["fixtures"] = [
-            {**_fixture_json(f, fam, results, plan.parts_of(k)), "step": k + 1}
-            for k, f in enumerate(plan.fixtures)
-        ]
-        body.update(d)
-        body["status"] = plan.cover.status
-        body["worst"] = _finite(plan.worst())
-        body["peg_moves"] = plan.order.moves
+        plan = doc["plan"]
+        body.update(plan)
+        body["fixtures"] = [{**f, "step": k + 1} for k, f in enumerate(plan["fixtures"])]
         return body
 
     @r.get("/families/{name}/unfixturable", summary="parts that cannot be fixtured")
@@ -547,7 +638,7 @@ def _read_routes(r: APIRouter) -> None:
         kit: KitQuery = None,
         include_unplanned: bool = False,
     ) -> dict[str, Any]:
-        fr, fam, _ = _family(request, s, name, "com", kit)
+        fr, doc = _family_doc(request, s, name, "com", kit)
         out: dict[str, dict[str, Any]] = {}
         for p in parts_without_fixtures(s, name, fr.kit_id, include_unplanned=include_unplanned):
             out[p.part] = {
@@ -557,9 +648,8 @@ def _read_routes(r: APIRouter) -> None:
                 if p.run_id is not None
                 else "not planned with this kit yet",
             }
-        if fam is not None:
-            for part_name, reason in fam.unfixturable():
-                out.setdefault(part_name, {"part": part_name, "planned": True, "reason": reason})
+        for u in [] if doc is None else doc["plan"]["unfixturable"]:
+            out.setdefault(u["part"], {"part": u["part"], "planned": True, "reason": u["reason"]})
         return {"family": name, "kit_id": fr.kit_id, "parts": sorted(out.values(), key=str)}
 
     @r.get(
@@ -577,9 +667,21 @@ def _read_routes(r: APIRouter) -> None:
         metric: Metric = "com",
         kit: KitQuery = None,
     ) -> Response:
-        _, fam, results = _family(request, s, name, metric, kit)
-        if fam is None:
+        _, doc = _family_doc(request, s, name, metric, kit)
+        if doc is None:
             raise data.NotFound(f"family {name!r}: nothing planned yet")
+        title = f"{name}: {key} (m={m})"
+        held = next(
+            (f for f in doc["shared"] if f["key"] == key and f["m"] <= m <= f["m_max"]), None
+        )
+        ids = [] if held is None else [h["configuration_id"] for h in held["parts"].values()]
+        if ids and None not in ids:  # a shared fixture: its stored configurations
+            stored = [data.configuration(s, int(c)).result for c in ids]
+            scene = family_scene([(r, r["configurations"][0]) for r in stored], m=m, title=title)
+            return _picture(scene, fmt)
+        # another fixture (not stored with the plan): from the family's table
+        _, fam, results = _family(request, s, name, metric, kit)
+        assert fam is not None
         f = next((f for f in fam.fixtures if f.key == key and f.m <= m <= f.m_max), None)
         if f is None:
             raise data.NotFound(f"family {name!r}: no fixture with key {key!r} at m={m}")
@@ -588,7 +690,7 @@ def _read_routes(r: APIRouter) -> None:
             (results[names.index(h.part)], results[names.index(h.part)]["configurations"][h.config])
             for h in f.parts
         ]
-        scene = family_scene(members, m=m, title=f"{name}: {key} (m={m})")
+        scene = family_scene(members, m=m, title=title)
         return _picture(scene, fmt)
 
     @r.get(

@@ -19,6 +19,7 @@ from typing import Any, TypeVar
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from db import reads
 from db.keys import RADIUS_SCALE, parse_key
 from db.models import (
     ConfigurationRow,
@@ -29,9 +30,8 @@ from db.models import (
     KitRow,
     LayoutRow,
     PartRow,
-    RunRow,
 )
-from db.queries import current_revision_id, list_fixtures
+from db.queries import completed_run_id, current_revision_id, list_fixtures
 from db.store import StoreError, kit_of
 from db.store import result_header as store_result_header
 from enumerator.model import Kit
@@ -39,12 +39,8 @@ from enumerator.model import Kit
 T = TypeVar("T")
 
 
-class NotFound(LookupError):
-    """The thing asked for is not in the store (HTTP 404)."""
-
-
-class Unprocessable(ValueError):
-    """The request names things that cannot be combined (HTTP 422)."""
+NotFound = reads.NotStored  # HTTP 404
+Unprocessable = reads.Ambiguous  # the request names things that cannot be combined: 422
 
 
 class Busy(RuntimeError):
@@ -177,38 +173,11 @@ def kit_row(s: Session, kit_id: int) -> KitRow:
 
 
 def last_run(s: Session, revision_id: int, kit_id: int) -> int | None:
-    return s.scalar(
-        select(func.max(RunRow.id)).where(
-            RunRow.part_revision_id == revision_id,
-            RunRow.kit_id == kit_id,
-            RunRow.status == "completed",
-        )
-    )
+    return completed_run_id(s, revision_id, kit_id)
 
 
-def planned_kits(s: Session, revision_id: int) -> list[int]:
-    return sorted(
-        s.scalars(
-            select(RunRow.kit_id)
-            .where(RunRow.part_revision_id == revision_id, RunRow.status == "completed")
-            .distinct()
-        )
-    )
-
-
-def resolve_kit(s: Session, revision_id: int, kit_id: int | None, part: str) -> int:
-    """The kit to read: the one given (it must exist), else the only one planned."""
-    if kit_id is not None:
-        kit_row(s, kit_id)
-        return kit_id
-    kits = planned_kits(s, revision_id)
-    if len(kits) == 1:
-        return kits[0]
-    if not kits:
-        raise NotFound(f"part {part!r} has not been planned with any kit yet")
-    raise Unprocessable(
-        f"part {part!r} was planned with kits {', '.join(map(str, kits))}: give kit=ID"
-    )
+planned_kits = reads.planned_kits
+resolve_kit = reads.resolve_kit
 
 
 def result_header(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
@@ -234,7 +203,7 @@ def stored_result(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
         if page.next_after is None:
             break
         after = page.next_after
-    configurations.sort(key=lambda c: (c["key"], c["theta"]))
+    configurations.sort(key=lambda c: (c["key"], c["theta"], c["id"]))  # as db.reads
     out["counts"] = page.counts.to_dict()
     out["configurations"] = configurations
     return out
@@ -356,6 +325,8 @@ class FamilyResults:
     members: list[str]
     planned: list[tuple[str, int, int]]  # (part, revision id, run id)
     unplanned: list[str]
+    family_id: int = 0
+    current: tuple[reads.Member, ...] = ()  # every member, as db.reads.family_members
 
     @property
     def cache_key(self) -> tuple[Any, ...]:
@@ -364,10 +335,12 @@ class FamilyResults:
 
 def family_results(s: Session, name: str, kit_id: int | None = None) -> FamilyResults:
     info = family_info(s, name)
-    revs = {m: current_revision_id(s, m) for m in info.members}
+    fam_id = reads.family_id(s, name)
+    assert fam_id is not None
     kid = kit_id if kit_id is not None else info.kit_id
     if kid is None:
-        kits = sorted({k for r in revs.values() if r is not None for k in planned_kits(s, r)})
+        revs = [m.revision_id for m in reads.family_members(s, fam_id, -1)]
+        kits = sorted({k for r in revs if r is not None for k in planned_kits(s, r)})
         if len(kits) != 1:
             found = ", ".join(map(str, kits)) or "none"
             raise Unprocessable(
@@ -375,12 +348,12 @@ def family_results(s: Session, name: str, kit_id: int | None = None) -> FamilyRe
             )
         kid = kits[0]
     kit = kit_of(s, kid)
-    planned, unplanned = [], []
-    for m in info.members:
-        rev = revs[m]
-        run = None if rev is None else last_run(s, rev, kid)
-        if rev is None or run is None:
-            unplanned.append(m)
+    members = reads.family_members(s, fam_id, kid)
+    planned: list[tuple[str, int, int]] = []
+    unplanned: list[str] = []
+    for m in members:
+        if m.revision_id is None or m.run_id is None:
+            unplanned.append(m.part)
         else:
-            planned.append((m, rev, run))
-    return FamilyResults(name, kid, kit, info.members, planned, unplanned)
+            planned.append((m.part, m.revision_id, m.run_id))
+    return FamilyResults(name, kid, kit, info.members, planned, unplanned, fam_id, tuple(members))

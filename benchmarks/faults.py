@@ -1,7 +1,8 @@
 """Faults and bounds of issue 15, measured on this machine (loopback only, bounded).
 
     .venv/bin/python benchmarks/faults.py [--pg URL] [--parts 12] [--seconds 30]
-        [--clients 16] [--only refusals outages interrupt storm]
+        [--clients 16] [--sqlite-parts 3]
+        [--only refusals outages interrupt storm reads sqlite3]
 
 - ``refusals``: the exploding kits of the issue (hole spacing 1e-6 mm, 2,000 radii,
   100,000 x 100,000 holes) through the library check, ``fixvise enumerate`` (a fresh
@@ -18,6 +19,12 @@
   shared fixtures and plan); throughput, p50 and p99 per endpoint, answers by status,
   and the longest time a connection of the database stayed idle in a transaction
   (sampled from ``pg_stat_activity`` every 0.2 s).
+- ``reads``: clean read throughput on stored data: the family planned into PostgreSQL
+  (metrics stored by the job), then ``--clients`` threads for ``--seconds`` asking only
+  ``GET /api/parts/{name}/fixtures?limit=50``; throughput, p50 and p99.
+- ``sqlite3``: three ``fixvise plan`` processes at once on one SQLite file (a family of
+  ``--sqlite-parts`` parts each); "database is locked" in their output, and lost or
+  duplicated configuration rows (none).
 
 PostgreSQL: ``--pg`` or ``FIXVISE_TEST_PG_URL`` (default the test server); a database of
 the run's own is created and dropped.
@@ -26,6 +33,7 @@ the run's own is created and dropped.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import secrets
@@ -37,6 +45,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -217,36 +226,22 @@ def _percentile(xs: list[float], q: float) -> float:
     return xs[min(len(xs) - 1, int(q * len(xs)))]
 
 
-def storm(tmp: Path, drop: Path, pg_url: str, seconds: float, clients: int) -> dict[str, Any]:
+@contextlib.contextmanager
+def _server(tmp: Path, url: str) -> Iterator[str]:
+    """``fixvise serve`` on a loopback port (open reads); its base URL."""
     import httpx
-    from sqlalchemy import create_engine, text
-    from sqlalchemy.engine import make_url
-    from sqlalchemy.pool import NullPool
 
-    r, plan_s = _cli("plan", str(drop), "--db", pg_url, "--workers", "2", "--json")
-    if r.returncode != 0:
-        raise SystemExit(f"planning the family failed: {r.stderr}")
-    report = json.loads(r.stdout)
-    configs = sum(p["configurations"] or 0 for p in report["parts"])
-    names = [p["part_number"] for p in report["parts"]]
-    family = report["families"][0]["family"]
     port = _closed_port()
     env = {**os.environ, "FIXVISE_API_OPEN_READS": "true"}
     log = (tmp / "serve.log").open("w")
     server = subprocess.Popen(
-        [PY, "-m", "fixvise.cli", "serve", "--db", pg_url, "--port", str(port)],
+        [PY, "-m", "fixvise.cli", "serve", "--db", url, "--port", str(port)],
         stdout=log,
         stderr=subprocess.STDOUT,
         env=env,
         cwd=REPO,
     )
     base = f"http://127.0.0.1:{port}"
-    lat: dict[str, list[float]] = {}
-    codes: dict[str, dict[int, int]] = {}
-    errors: list[str] = []
-    lock = threading.Lock()
-    idle_max = [0.0]
-    stop = threading.Event()
     try:
         for _ in range(300):
             try:
@@ -256,60 +251,7 @@ def storm(tmp: Path, drop: Path, pg_url: str, seconds: float, clients: int) -> d
                 time.sleep(0.1)
         else:
             raise SystemExit("the server did not start")
-        mix = [
-            ("health", "/api/health"),
-            ("parts", "/api/parts"),
-            ("health", "/api/health"),
-            ("fixtures", None),
-            ("shared", f"/api/families/{family}/shared?limit=20"),
-            ("plan", f"/api/families/{family}/plan"),
-        ]
-
-        def client(k: int) -> None:
-            n = k
-            with httpx.Client(base_url=base, timeout=120) as c:
-                while not stop.is_set():
-                    name, path = mix[n % len(mix)]
-                    if path is None:
-                        path = f"/api/parts/{names[n % len(names)]}/fixtures?limit=50"
-                    n += 1
-                    t0 = time.perf_counter()
-                    try:
-                        code = c.get(path).status_code
-                    except httpx.HTTPError as exc:
-                        with lock:
-                            errors.append(f"{name}: {type(exc).__name__}")
-                        continue
-                    dt = time.perf_counter() - t0
-                    with lock:
-                        lat.setdefault(name, []).append(dt)
-                        codes.setdefault(name, {}).setdefault(code, 0)
-                        codes[name][code] += 1
-
-        db = make_url(pg_url).database
-        admin = create_engine(pg_url, poolclass=NullPool)
-
-        def watch() -> None:
-            q = text(
-                "SELECT coalesce(max(extract(epoch FROM now() - state_change)), 0) "
-                "FROM pg_stat_activity WHERE datname = :d AND state = 'idle in transaction'"
-            )
-            while not stop.is_set():
-                with admin.connect() as c:
-                    idle_max[0] = max(idle_max[0], float(c.execute(q, {"d": db}).scalar() or 0))
-                time.sleep(0.2)
-
-        threads = [threading.Thread(target=client, args=(k,)) for k in range(clients)]
-        threads.append(threading.Thread(target=watch))
-        t0 = time.perf_counter()
-        for t in threads:
-            t.start()
-        time.sleep(seconds)
-        stop.set()
-        for t in threads:
-            t.join(180)
-        wall = time.perf_counter() - t0
-        admin.dispose()
+        yield base
     finally:
         server.send_signal(signal.SIGTERM)
         try:
@@ -317,9 +259,62 @@ def storm(tmp: Path, drop: Path, pg_url: str, seconds: float, clients: int) -> d
         except subprocess.TimeoutExpired:
             server.kill()
         log.close()
+
+
+def _server_exceptions(tmp: Path) -> list[str]:
     lines = (tmp / "serve.log").read_text(errors="replace").splitlines()
     raised = [ln for ln in lines if ln and not ln.startswith((" ", "INFO", "Traceback"))]
-    raised = [ln for ln in raised if "Error" in ln or "Exception" in ln]
+    return sorted({ln for ln in raised if "Error" in ln or "Exception" in ln})[:5]
+
+
+def _hammer(
+    base: str,
+    clients: int,
+    seconds: float,
+    pick: Any,
+    during: Any = None,
+) -> tuple[float, dict[str, Any], list[str]]:
+    """``clients`` threads asking ``pick(n) -> (name, path)`` for ``seconds`` (``during``
+    runs beside them until they stop); wall seconds, per name (requests, per s, p50 and
+    p99 ms, answers by status) and transport errors."""
+    import httpx
+
+    lat: dict[str, list[float]] = {}
+    codes: dict[str, dict[int, int]] = {}
+    errors: list[str] = []
+    lock = threading.Lock()
+    stop = threading.Event()
+
+    def client(k: int) -> None:
+        n = k
+        with httpx.Client(base_url=base, timeout=120) as c:
+            while not stop.is_set():
+                name, path = pick(n)
+                n += 1
+                t0 = time.perf_counter()
+                try:
+                    code = c.get(path).status_code
+                except httpx.HTTPError as exc:
+                    with lock:
+                        errors.append(f"{name}: {type(exc).__name__}")
+                    continue
+                dt = time.perf_counter() - t0
+                with lock:
+                    lat.setdefault(name, []).append(dt)
+                    codes.setdefault(name, {}).setdefault(code, 0)
+                    codes[name][code] += 1
+
+    threads = [threading.Thread(target=client, args=(k,)) for k in range(clients)]
+    if during is not None:
+        threads.append(threading.Thread(target=during, args=(stop,)))
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    time.sleep(seconds)
+    stop.set()
+    for t in threads:
+        t.join(180)
+    wall = time.perf_counter() - t0
     per = {
         name: {
             "requests": len(xs),
@@ -330,17 +325,177 @@ def storm(tmp: Path, drop: Path, pg_url: str, seconds: float, clients: int) -> d
         }
         for name, xs in sorted(lat.items())
     }
+    return wall, per, errors[:10]
+
+
+def _plan_into(url: str, drop: Path) -> dict[str, Any]:
+    r, plan_s = _cli("plan", str(drop), "--db", url, "--workers", "2", "--json")
+    if r.returncode != 0:
+        raise SystemExit(f"planning the family failed: {r.stderr}")
+    report = json.loads(r.stdout)
+    report["planning_s"] = plan_s
+    return report
+
+
+def storm(
+    tmp: Path, report: dict[str, Any], pg_url: str, seconds: float, clients: int
+) -> dict[str, Any]:
+    from sqlalchemy import create_engine, text
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.pool import NullPool
+
+    configs = sum(p["configurations"] or 0 for p in report["parts"])
+    names = [p["part_number"] for p in report["parts"]]
+    family = report["families"][0]["family"]
+    idle_max = [0.0]
+    mix = [
+        ("health", "/api/health"),
+        ("parts", "/api/parts"),
+        ("health", "/api/health"),
+        ("fixtures", None),
+        ("shared", f"/api/families/{family}/shared?limit=20"),
+        ("plan", f"/api/families/{family}/plan"),
+    ]
+
+    def pick(n: int) -> tuple[str, str]:
+        name, path = mix[n % len(mix)]
+        return name, path or f"/api/parts/{names[n % len(names)]}/fixtures?limit=50"
+
+    db = make_url(pg_url).database
+    admin = create_engine(pg_url, poolclass=NullPool)
+
+    def watch(stop: threading.Event) -> None:
+        q = text(
+            "SELECT coalesce(max(extract(epoch FROM now() - state_change)), 0) "
+            "FROM pg_stat_activity WHERE datname = :d AND state = 'idle in transaction'"
+        )
+        while not stop.is_set():
+            with admin.connect() as c:
+                idle_max[0] = max(idle_max[0], float(c.execute(q, {"d": db}).scalar() or 0))
+            time.sleep(0.2)
+
+    with _server(tmp, pg_url) as base:
+        wall, per, errors = _hammer(base, clients, seconds, pick, watch)
+    admin.dispose()
     return {
         "family": family,
         "parts": len(names),
         "configurations": configs,
-        "planning_s": plan_s,
+        "planning_s": report["planning_s"],
         "clients": clients,
         "seconds": wall,
         "endpoints": per,
-        "transport errors": errors[:10],
-        "server exceptions": sorted(set(raised))[:5],
+        "transport errors": errors,
+        "server exceptions": _server_exceptions(tmp),
         "longest idle in transaction (s)": idle_max[0],
+    }
+
+
+def reads(
+    tmp: Path, report: dict[str, Any], pg_url: str, seconds: float, clients: int
+) -> dict[str, Any]:
+    """Clean read throughput on stored data: only ``GET /api/parts/{name}/fixtures?limit=50``
+    of the planned family's parts (metrics stored by the job), after one warm-up read of
+    each part (the server's first load of a part's arrays)."""
+    import httpx
+
+    names = [p["part_number"] for p in report["parts"]]
+    with _server(tmp, pg_url) as base:
+        t0 = time.perf_counter()
+        for n in names:
+            httpx.get(f"{base}/api/parts/{n}/fixtures?limit=50", timeout=120).raise_for_status()
+        warm = time.perf_counter() - t0
+        wall, per, errors = _hammer(
+            base,
+            clients,
+            seconds,
+            lambda n: ("fixtures", f"/api/parts/{names[n % len(names)]}/fixtures?limit=50"),
+        )
+    return {
+        "parts": len(names),
+        "configurations": sum(p["configurations"] or 0 for p in report["parts"]),
+        "clients": clients,
+        "warm-up s (first read of every part)": warm,
+        "seconds": wall,
+        "endpoints": per,
+        "transport errors": errors,
+        "server exceptions": _server_exceptions(tmp),
+        "cpus": os.cpu_count(),
+    }
+
+
+def sqlite3(tmp: Path, parts: int) -> dict[str, Any]:
+    """Three ``fixvise plan`` processes at once on one SQLite file, each a drop of its
+    own family (the same outlines under other names): every process's stderr checked for
+    "database is locked"; per part the stored configurations equal its run's count and
+    the other families' twin part's (same outline), with no duplicate rows."""
+    from sqlalchemy import func, select
+
+    from db.migrate import upgrade
+    from db.models import ConfigurationRow, PartRevisionRow, PartRow, RunRow
+    from db.store import open_store
+    from jobs.demo import write_family_drop
+
+    url = f"sqlite:///{tmp / 'three.sqlite3'}"
+    upgrade(url)
+    drops = []
+    for fam in ("GA", "GB", "GC"):
+        d = write_family_drop(tmp / f"three-{fam}", parts, family=fam)
+        (d / "kit.json").write_text(KIT8.read_text())
+        drops.append(d)
+    t0 = time.perf_counter()
+    procs = [
+        subprocess.Popen(
+            [PY, "-m", "fixvise.cli", "plan", str(d), "--db", url, "--workers", "1", "--json"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=REPO,
+        )
+        for d in drops
+    ]
+    outs = [p.communicate(timeout=1800) for p in procs]
+    wall = time.perf_counter() - t0
+    c = ConfigurationRow
+    with open_store(url) as store, store.session() as s:
+        rows = s.execute(
+            select(PartRow.name, func.count())
+            .join(PartRevisionRow, PartRevisionRow.id == c.part_revision_id)
+            .join(PartRow, PartRow.id == PartRevisionRow.part_id)
+            .group_by(PartRow.name)
+        ).all()
+        stored = {str(n): int(k) for n, k in rows}
+        dups = s.scalar(
+            select(func.count()).select_from(
+                select(c.part_revision_id, c.kit_id, c.layout_id, c.theta, c.x, c.y)
+                .group_by(c.part_revision_id, c.kit_id, c.layout_id, c.theta, c.x, c.y)
+                .having(func.count() > 1)
+                .subquery()
+            )
+        )
+        runs = {
+            str(n): int(k or 0)
+            for n, k in s.execute(
+                select(PartRow.name, RunRow.n_configurations)
+                .join(PartRevisionRow, PartRevisionRow.id == RunRow.part_revision_id)
+                .join(PartRow, PartRow.id == PartRevisionRow.part_id)
+                .where(RunRow.status == "completed")
+            )
+        }
+    twins = {k: {stored.get(f"{fam}-{k:03d}") for fam in ("GA", "GB", "GC")} for k in range(parts)}
+    return {
+        "processes": 3,
+        "parts per process": parts,
+        "seconds": wall,
+        "exit": [p.returncode for p in procs],
+        "'database is locked' in stderr": sum("database is locked" in e for _, e in outs),
+        "configurations stored": sum(stored.values()),
+        "parts whose stored rows differ from their run's count": sorted(
+            n for n in runs if runs[n] != stored.get(n, 0)
+        ),
+        "outlines whose three twins differ": sorted(k for k, v in twins.items() if len(v) != 1),
+        "duplicate configuration rows": int(dups or 0),
+        "stderr tails": [e.strip().splitlines()[-1:] for _, e in outs],
     }
 
 
@@ -372,7 +527,12 @@ def main() -> int:
     ap.add_argument("--parts", type=int, default=12)
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--clients", type=int, default=16)
-    ap.add_argument("--only", nargs="+", default=["refusals", "outages", "interrupt", "storm"])
+    ap.add_argument(
+        "--only",
+        nargs="+",
+        default=["refusals", "outages", "interrupt", "storm", "reads", "sqlite3"],
+    )
+    ap.add_argument("--sqlite-parts", type=int, default=3, help="parts per process (sqlite3)")
     args = ap.parse_args()
     args.seconds = min(args.seconds, 120.0)
     args.clients = min(args.clients, 32)
@@ -387,16 +547,24 @@ def main() -> int:
             out["refusals"] = refusals(tmp)
         if "interrupt" in args.only:
             out["interrupt"] = interrupt(tmp, drop)
-        for what in ("outages", "storm"):
-            if what not in args.only:
-                continue
+        if "sqlite3" in args.only:
+            out["sqlite3"] = sqlite3(tmp, min(args.sqlite_parts, 12))
+        if "outages" in args.only:
             url, drop_db = _pg_database(pg_base)
             try:
                 upgrade(url)
-                if what == "outages":
-                    out[what] = outages(url)
-                else:
-                    out[what] = storm(tmp, drop, url, args.seconds, args.clients)
+                out["outages"] = outages(url)
+            finally:
+                drop_db()
+        if "storm" in args.only or "reads" in args.only:
+            url, drop_db = _pg_database(pg_base)  # one planned family for both
+            try:
+                upgrade(url)
+                report = _plan_into(url, drop)
+                if "reads" in args.only:  # first: on a quiet server
+                    out["reads"] = reads(tmp, report, url, args.seconds, args.clients)
+                if "storm" in args.only:
+                    out["storm"] = storm(tmp, report, url, args.seconds, args.clients)
             finally:
                 drop_db()
     json.dump(out, sys.stdout, indent=1, default=str)

@@ -393,15 +393,46 @@ def stored_pegs(session: Session, revision_id: int, kit_id: int) -> StoredPegs:
     )
 
 
+# The one statement of "current revision, latest completed run" (SQL expressions, so
+# that one part, a family and a whole query all use the same rule).
+
+
+def current_revision(part_id: Any) -> Any:
+    """The scalar subquery of a part's current revision id: its most recently
+    registered one (``part_id`` a value or a correlated column)."""
+    r = PartRevisionRow.__table__.alias("current_rev")
+    return (
+        select(r.c.id)
+        .where(r.c.part_id == part_id)
+        .order_by(r.c.registered_at.desc(), r.c.id.desc())
+        .limit(1)
+        .scalar_subquery()
+    )
+
+
+def completed_run(revision_id: Any, kit_id: Any) -> Any:
+    """The scalar subquery of a revision's latest completed run id with a kit (NULL when
+    it was never planned with it)."""
+    return (
+        select(func.max(RunRow.id))
+        .where(
+            RunRow.part_revision_id == revision_id,
+            RunRow.kit_id == kit_id,
+            RunRow.status == "completed",
+        )
+        .scalar_subquery()
+    )
+
+
 def current_revision_id(session: Session, part_name: str) -> int | None:
     """A part's current revision: its most recently registered one."""
-    return session.scalar(
-        select(PartRevisionRow.id)
-        .join(PartRow, PartRow.id == PartRevisionRow.part_id)
-        .where(PartRow.name == part_name)
-        .order_by(PartRevisionRow.registered_at.desc(), PartRevisionRow.id.desc())
-        .limit(1)
-    )
+    return session.scalar(select(current_revision(PartRow.id)).where(PartRow.name == part_name))
+
+
+def completed_run_id(session: Session, revision_id: int, kit_id: int) -> int | None:
+    """A revision's latest completed run with a kit; ``None`` when never planned."""
+    run = session.scalar(select(completed_run(revision_id, kit_id)))
+    return None if run is None else int(run)
 
 
 def manifest_revision(session: Session, revision_id: int) -> str | None:
@@ -439,23 +470,8 @@ def parts_without_fixtures(
     """Members of ``family`` whose current revision has a completed run with ``kit_id``
     and no configuration (SPEC 6: cannot be fixtured with the kit); with
     ``include_unplanned`` also those with no completed run (``run_id`` None)."""
-    r2 = PartRevisionRow.__table__.alias("r2")
-    current = (
-        select(r2.c.id)
-        .where(r2.c.part_id == PartRow.id)
-        .order_by(r2.c.registered_at.desc(), r2.c.id.desc())
-        .limit(1)
-        .scalar_subquery()
-    )
-    last_run = (
-        select(func.max(RunRow.id))
-        .where(
-            RunRow.part_revision_id == PartRevisionRow.id,
-            RunRow.kit_id == kit_id,
-            RunRow.status == "completed",
-        )
-        .scalar_subquery()
-    )
+    current = current_revision(PartRow.id)
+    last_run = completed_run(PartRevisionRow.id, kit_id)
     has_config = exists().where(
         ConfigurationRow.part_revision_id == PartRevisionRow.id,
         ConfigurationRow.kit_id == kit_id,

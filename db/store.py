@@ -45,7 +45,7 @@ from db.models import (
     PartRow,
     RunRow,
 )
-from db.queries import FixtureCounts, fixture_counts, list_fixtures
+from db.queries import FixtureCounts, completed_run_id, fixture_counts, list_fixtures
 from db.settings import default_database_url, ensure_default_directory, is_default_url
 from db.writelock import write_gate
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
@@ -563,16 +563,8 @@ def find_completed_run(
         kit_id = find_kit(s, kit) if isinstance(kit, Kit) else kit
         if rev_id is None or kit_id is None:
             return None
-        row = s.scalar(
-            select(RunRow)
-            .where(
-                RunRow.part_revision_id == rev_id,
-                RunRow.kit_id == kit_id,
-                RunRow.status == "completed",
-            )
-            .order_by(RunRow.id.desc())
-            .limit(1)
-        )
+        run_id = completed_run_id(s, rev_id, kit_id)
+        row = None if run_id is None else s.get(RunRow, run_id)
         return None if row is None else _run_info(row)
 
 

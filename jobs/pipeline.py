@@ -52,25 +52,28 @@ from sqlalchemy.orm import Session
 
 from db.errors import clean_message, describe
 from db.ingest import ingest_prepared, prepare_chunk
-from db.keys import content_hash
 from db.models import (
     ConfigurationRow,
-    FamilyMemberRow,
-    FamilyPlanRow,
-    FamilyRow,
     JobChunkRow,
     JobFamilyRow,
     JobPartRow,
     JobRow,
-    LayoutRow,
     MetricRow,
     PartRevisionRow,
-    PartRow,
     RunRow,
 )
-from db.queries import list_fixtures, raw_rows, stored_pegs
+from db.queries import list_fixtures
+from db.reads import (
+    STORED_METRICS,
+    compute_part_metrics,
+    family_id,
+    family_members,
+    members_configs,
+    store_plan,
+    stored_contacts,
+    stored_plan,
+)
 from db.store import (
-    PreparedMetrics,
     Store,
     _insert_ignore,
     add_family_members,
@@ -79,7 +82,6 @@ from db.store import (
     find_kit,
     finish_run,
     kit_of,
-    prepare_metric_arrays,
     register_kit,
     register_part_revision,
     start_run,
@@ -94,10 +96,7 @@ from jobs.drop import Drop, Entry, load_part
 TERMINAL = ("done", "skipped", "rejected", "failed")
 METRIC = "com"
 if TYPE_CHECKING:  # ranking is imported where it is used (workers start light)
-    from ranking.contacts import ContactSet
     from ranking.family import PartConfigs
-
-STORED_METRICS = {"com": "F_com", "ball": "F_ball"}
 
 
 @dataclass(frozen=True)
@@ -669,11 +668,12 @@ def stored_result(s: Session, revision_id: int, kit_id: int) -> tuple[dict[str, 
         page = list_fixtures(s, revision_id, kit_id, limit=1000, after=after)
         for f in page.fixtures:
             for p in f.poses:
-                rows.append((f.key, p.theta, p.configuration_id, p.to_spec(f.key, f.type)))
+                cfg = {**p.to_spec(f.key, f.type), "id": p.configuration_id}
+                rows.append((f.key, p.theta, p.configuration_id, cfg))
         if page.next_after is None:
             break
         after = page.next_after
-    rows.sort(key=lambda r: (r[0], r[1]))
+    rows.sort(key=lambda r: (r[0], r[1], r[2]))  # the order of db.reads.stored_configs
     result = {
         "part": rev.part.name,
         "units": kit.units,
@@ -686,28 +686,7 @@ def stored_result(s: Session, revision_id: int, kit_id: int) -> tuple[dict[str, 
     return result, [r[2] for r in rows]
 
 
-def stored_contacts(s: Session, revision_id: int, kit_id: int) -> tuple[ContactSet, list[int]]:
-    """The contacts of a revision's stored configurations with a kit, and their ids
-    (straight from the configuration and layout columns, no result dictionaries)."""
-    from ranking.contacts import contacts_from_pegs
-
-    rev = s.get(PartRevisionRow, revision_id)
-    if rev is None:
-        raise LookupError(f"part revision {revision_id} does not exist")
-    kit = kit_of(s, kit_id)
-    where = f"stored revision {revision_id}"
-    part = parse_part(dict(rev.geometry), where=where).in_units(kit.units)
-    sp = stored_pegs(s, revision_id, kit_id)
-    ids = [int(v) for v in sp.ids]
-    cs = contacts_from_pegs(
-        part, kit, sp.pose, sp.gap_x, sp.right, sp.col, sp.row, sp.radius, sp.edge, where, ids
-    )
-    return cs, ids
-
-
 def rank_part(ctx: Context, jp_id: int) -> Steps:
-    from ranking.metrics import compute_metrics
-
     with ctx.read() as s:
         jp = _job_part(s, jp_id)
         if jp.status != "ranking":
@@ -716,72 +695,17 @@ def rank_part(ctx: Context, jp_id: int) -> Steps:
         run = s.get(RunRow, jp.run_id)
         assert run is not None
         cs, ids = stored_contacts(s, jp.revision_id, run.kit_id)
-    prepared = PreparedMetrics(())
-    best: float | None = None
-    if ids:
-        res = compute_metrics(cs, tuple(STORED_METRICS), method="fast")
-        cid = np.asarray(ids, dtype=np.int64)
-        rows: tuple[Any, ...] = ()
-        for name, wc in res.items():
-            ok = np.asarray(wc.ok, dtype=bool)
-            # encoded here, not under the write lock
-            rows += prepare_metric_arrays(
-                STORED_METRICS[name], cid[ok], wc.value[ok], wc.wrench[ok], wc.forces[ok]
-            ).rows
-        prepared = PreparedMetrics(rows)
-        com = res["com"]
-        vals = np.asarray(com.value, dtype=float)[np.asarray(com.ok, dtype=bool)]
-        best = float(vals.min()) if len(vals) else None
+    computed = compute_part_metrics(cs, ids)
+    vals = computed.values["com"]
+    vals = vals[~np.isnan(vals)]
+    best = float(vals.min()) if len(vals) else None
     with ctx.write() as s:
-        store_metrics(s, prepared)
+        store_metrics(s, computed.prepared)
         jp = _job_part(s, jp_id, lock=True)
         if jp.status != "ranking":
             return []
         _set_part(s, jp, status="done", best_metric=best)
         return settle(s, jp.job_id)
-
-
-def _members(s: Session, family_id: int, kit_id: int) -> list[tuple[str, int | None, int | None]]:
-    """(part, current revision, completed run with the kit or None) of a family's members.
-
-    The current revision is the most recently registered one (as
-    :func:`db.queries.current_revision_id`), the run the latest completed one (as
-    :func:`db.store.find_completed_run`); three queries for the whole family.
-    """
-    parts = s.execute(
-        select(PartRow.id, PartRow.name)
-        .join(FamilyMemberRow, FamilyMemberRow.part_id == PartRow.id)
-        .where(FamilyMemberRow.family_id == family_id)
-        .order_by(PartRow.name)
-    ).all()
-    current: dict[int, tuple[Any, int]] = {}
-    for pid, rid, at in s.execute(
-        select(PartRevisionRow.part_id, PartRevisionRow.id, PartRevisionRow.registered_at).where(
-            PartRevisionRow.part_id.in_(
-                select(FamilyMemberRow.part_id).where(FamilyMemberRow.family_id == family_id)
-            )
-        )
-    ):
-        if pid not in current or (at, rid) > current[pid]:
-            current[pid] = (at, rid)
-    revs = [current[pid][1] for pid, _ in parts if pid in current]
-    runs: dict[int, int] = {}
-    for k in range(0, len(revs), 500):
-        for rev, run in s.execute(
-            select(RunRow.part_revision_id, func.max(RunRow.id))
-            .where(
-                RunRow.part_revision_id.in_(revs[k : k + 500]),
-                RunRow.kit_id == kit_id,
-                RunRow.status == "completed",
-            )
-            .group_by(RunRow.part_revision_id)
-        ):
-            runs[int(rev)] = int(run)
-    out: list[tuple[str, int | None, int | None]] = []
-    for pid, name in parts:
-        rev = current[pid][1] if pid in current else None
-        out.append((name, rev, None if rev is None else runs.get(rev)))
-    return out
 
 
 def _attach_metric(
@@ -807,94 +731,6 @@ def _attach_metric(
     return result
 
 
-def member_configs(s: Session, revision_id: int, kit_id: int, metric: str) -> PartConfigs | None:
-    """A family member's arrays straight from the store (no result dicts); ``None``
-    when some configuration has no stored value of ``metric`` (the caller then goes
-    through :func:`stored_result`, and ranking.family computes the metric).
-
-    The same arrays as ``part_configs(stored_result(...))`` with the stored metric:
-    configurations by key, then theta; the V7 gap is ``gap_x`` less the left pattern's
-    width, since each jaw's pattern starts at column 0 in the key's frame.
-    """
-    return members_configs(s, [revision_id], kit_id, metric)[0]
-
-
-def members_configs(
-    s: Session, revision_ids: Sequence[int], kit_id: int, metric: str
-) -> list[PartConfigs | None]:
-    """:func:`member_configs` of several revisions, in a few queries for them all."""
-    from ranking.family import configs_from_arrays
-
-    name = STORED_METRICS.get(metric)
-    if name is None:
-        return [None] * len(revision_ids)
-    kit = kit_of(s, kit_id)
-    wanted = list(dict.fromkeys(revision_ids))
-    revs: dict[int, tuple[str, dict[str, Any]]] = {}
-    rows: list[tuple[Any, ...]] = []
-    for k in range(0, len(wanted), 500):
-        batch = wanted[k : k + 500]
-        for rid, pname, geometry in s.execute(
-            select(PartRevisionRow.id, PartRow.name, PartRevisionRow.geometry)
-            .join(PartRow, PartRow.id == PartRevisionRow.part_id)
-            .where(PartRevisionRow.id.in_(batch))
-        ):
-            revs[int(rid)] = (str(pname), dict(geometry))
-        rows += raw_rows(
-            s,
-            select(
-                ConfigurationRow.part_revision_id,
-                LayoutRow.key,
-                ConfigurationRow.theta,
-                ConfigurationRow.id,
-                ConfigurationRow.x,
-                ConfigurationRow.y,
-                ConfigurationRow.gap_x,
-                LayoutRow.width_left,
-                MetricRow.value,
-            )
-            .join(LayoutRow, LayoutRow.id == ConfigurationRow.layout_id)
-            .outerjoin(
-                MetricRow,
-                (MetricRow.configuration_id == ConfigurationRow.id) & (MetricRow.name == name),
-            )
-            .where(ConfigurationRow.part_revision_id.in_(batch), ConfigurationRow.kit_id == kit_id),
-        )
-    rows.sort(key=lambda r: (r[0], r[1], r[2], r[3]))  # by member, then key, theta, id
-    cols: list[tuple[Any, ...]] = list(zip(*rows, strict=True)) if rows else [()] * 9
-    rev = np.array(cols[0], dtype=np.int64)
-    keys = cols[1]
-    theta, ids, x, y, gap_x, width = (np.array(c, dtype=float) for c in cols[2:8])
-    value = np.array(cols[8], dtype=float)  # a missing value (NULL) becomes NaN
-    out: dict[int, PartConfigs | None] = {}
-    for rid in wanted:
-        a, b = np.searchsorted(rev, [rid, rid + 1])
-        if (
-            rid not in revs
-            or np.isnan(value[a:b]).any()
-            or (ids[a + 1 : b] == ids[a : b - 1]).any()
-        ):
-            out[rid] = None  # no such revision, unranked, or one name with several parameters
-            continue
-        pname, geometry = revs[rid]
-        if geometry.get("units") != kit.units:  # the tolerance is in the kit's units
-            geometry = parse_part(geometry, where="stored part").in_units(kit.units).to_dict()
-        # (a stored geometry is a cleaned part's: parsing it again gives its own vertices)
-        out[rid] = configs_from_arrays(
-            pname,
-            kit,
-            geometry,
-            keys[a:b],
-            theta[a:b],
-            x[a:b],
-            y[a:b],
-            gap_x[a:b],
-            gap_x[a:b] - (width[a:b] - 1) * kit.lx,
-            value[a:b],
-        )
-    return [out[r] for r in revision_ids]
-
-
 def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
     from ranking.family import family_from_configs, part_configs
 
@@ -907,22 +743,10 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
         metric = str(options.get("metric", METRIC))
         kit_id = job.kit_id
         kit = kit_of(s, kit_id)
-        fam_id = s.scalar(select(FamilyRow.id).where(FamilyRow.name == family))
-        members = [] if fam_id is None else _members(s, fam_id, kit_id)
-        members_hash = content_hash(
-            {"members": [[n, r] for n, r, run in members if run is not None], "metric": metric}
-        )
-        existing = (
-            None
-            if fam_id is None
-            else s.scalar(
-                select(FamilyPlanRow.id).where(
-                    FamilyPlanRow.family_id == fam_id,
-                    FamilyPlanRow.kit_id == kit_id,
-                    FamilyPlanRow.members_hash == members_hash,
-                )
-            )
-        )
+        fam_id = family_id(s, family)
+        members = [] if fam_id is None else family_members(s, fam_id, kit_id)
+        stored = None if fam_id is None else stored_plan(s, fam_id, kit_id, metric, members)
+        existing = None if stored is None else stored.id
         parts: list[PartConfigs] = []
         error = None
         if existing is None:
@@ -944,8 +768,7 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
         else:
             try:
                 fam = family_from_configs(parts, metric, kit=kit)
-                plan = fam.to_json(float(options.get("family_time_limit", 20.0)))
-                plan["metric"] = metric
+                plan = fam.document(float(options.get("family_time_limit", 20.0)))
                 plan["seconds"] = time.perf_counter() - t0
             except InputError as exc:
                 error = str(exc)
@@ -955,29 +778,7 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
             return []
         plan_id = existing
         if plan is not None and fam_id is not None:
-            _insert_ignore(
-                s,
-                FamilyPlanRow,
-                {
-                    "family_id": fam_id,
-                    "kit_id": kit_id,
-                    "members_hash": members_hash,
-                    "members": [
-                        {"part": n, "revision_id": r, "run_id": run} for n, r, run in members
-                    ],
-                    "metric": metric,
-                    "plan": plan,
-                    "created_at": now(),
-                },
-                ["family_id", "kit_id", "members_hash"],
-            )
-            plan_id = s.scalar(
-                select(FamilyPlanRow.id).where(
-                    FamilyPlanRow.family_id == fam_id,
-                    FamilyPlanRow.kit_id == kit_id,
-                    FamilyPlanRow.members_hash == members_hash,
-                )
-            )
+            plan_id = store_plan(s, fam_id, kit_id, metric, members, plan)
         jf.plan_id = plan_id
         jf.error = error
         jf.status = "done" if plan_id is not None or error is not None else "failed"

@@ -69,6 +69,7 @@ from ranking.task import parse_task
 RADIUS_SCALE = 1_000_000  # key radii are in millionths of the length unit (SPEC 3)
 LENGTH_REL = 1e-9  # SPEC 5: eps = 1e-9 * D
 EXACT_ORDER_LIMIT = 12  # fixtures up to which the peg-move order is exact
+DOCUMENT_FORMAT = 2  # of Family.document; a stored plan of another format is planned again
 
 # --------------------------------------------------------------------------- layouts
 
@@ -213,9 +214,13 @@ class PartConfigs:
     metric: np.ndarray
     eps: float
     kit: Kit
+    ids: np.ndarray | None = None  # (N,) store row ids, when the arrays come from a store
 
     def __len__(self) -> int:
         return len(self.key)
+
+    def id_of(self, q: int) -> int | None:
+        return None if self.ids is None else int(self.ids[q])
 
 
 def _num(value: Any, what: str) -> float:
@@ -313,6 +318,7 @@ def part_configs(
             value = cfg["metrics"][metric].get("value")
             m = math.inf if value is None else _num(value, f"{w}: metric {metric}")
         arr[:, q] = (theta, x, y, gap_x, gap, m)
+    ids = [cfg.get("id") for cfg in configs]
     return PartConfigs(
         name,
         tuple(keys),
@@ -324,6 +330,7 @@ def part_configs(
         metric=arr[5],
         eps=eps,
         kit=kit,
+        ids=np.array(ids, dtype=np.int64) if all(isinstance(i, int) for i in ids) else None,
     )
 
 
@@ -338,6 +345,7 @@ def configs_from_arrays(
     gap_x: np.ndarray,
     gap: np.ndarray,
     metric: np.ndarray,
+    ids: np.ndarray | None = None,
 ) -> PartConfigs:
     """:class:`PartConfigs` of arrays already in result order (key, then theta), as a
     store holds them: what :func:`part_configs` builds from a result's dicts."""
@@ -355,6 +363,7 @@ def configs_from_arrays(
         metric=np.asarray(metric, dtype=float),
         eps=eps,
         kit=kit,
+        ids=None if ids is None else np.asarray(ids, dtype=np.int64),
     )
 
 
@@ -1143,6 +1152,39 @@ class Family:
         return {
             "shared": [f.to_dict() for f in self.shared()],
             "plan": self.plan(time_limit).to_dict(),
+        }
+
+    def fixture_document(self, f: Fixture, only: Iterable[str] | None = None) -> dict[str, Any]:
+        """:meth:`Fixture.to_dict` with ``m_max``, the ``fixture_id`` and each part's
+        store ``configuration_id`` (None for arrays without row ids)."""
+        from ranking.ids import fixture_id
+
+        d = f.to_dict(only)
+        d["m_max"] = f.m_max
+        d["fixture_id"] = fixture_id(self.kit, f.key)
+        index = {pc.name: pc for pc in self.parts}
+        for h in f.parts:
+            if h.part in d["parts"]:
+                d["parts"][h.part]["configuration_id"] = index[h.part].id_of(h.config)
+        return d
+
+    def document(self, time_limit: float = DEFAULT_TIME_LIMIT) -> dict[str, Any]:
+        """What a store keeps of a planned family and the API serves as it is:
+        :meth:`to_json` with :meth:`fixture_document` fixtures, and the plan's cover
+        ``status``, ``worst`` metric and total ``peg_moves``."""
+        plan = self.plan(time_limit)
+        body = plan.to_dict()
+        body["fixtures"] = [
+            self.fixture_document(f, plan.parts_of(k)) for k, f in enumerate(plan.fixtures)
+        ]
+        body["status"] = plan.cover.status
+        body["worst"] = _finite(plan.worst())
+        body["peg_moves"] = plan.order.moves
+        return {
+            "format": DOCUMENT_FORMAT,
+            "metric": self.metric,
+            "shared": [self.fixture_document(f) for f in self.shared()],
+            "plan": body,
         }
 
     # ---- DataFrames: one row per part and fixture --------------------------------------

@@ -632,6 +632,20 @@ def test_docs_pages_need_no_cdn(sqlite_api_url: str, make_client: object) -> Non
 # ----------------------------------------------------------------- expensive reads
 
 
+def _forget_metrics(url: str, part: str) -> None:
+    """Delete a part's stored metrics (as a part stored by ``fixvise enumerate --db``)."""
+    from sqlalchemy import delete, select
+
+    from db.models import ConfigurationRow, MetricRow
+    from db.queries import current_revision_id
+    from db.store import open_store
+
+    with open_store(url) as store, store.unit_of_work() as s:
+        rev = current_revision_id(s, part)
+        ids = select(ConfigurationRow.id).where(ConfigurationRow.part_revision_id == rev)
+        s.execute(delete(MetricRow).where(MetricRow.configuration_id.in_(ids)))
+
+
 @pytest.mark.integration
 def test_expensive_reads_hold_no_connection_are_bounded_and_health_answers(
     pg_api_url: str, make_client: object, monkeypatch: pytest.MonkeyPatch
@@ -647,16 +661,17 @@ def test_expensive_reads_hold_no_connection_are_bounded_and_health_answers(
     started, release = threading.Event(), threading.Event()
     seen: list[int] = []
     calls: list[int] = []
-    real_rank = app_module.rank_result
+    real_rank = app_module.compute_part_metrics
 
-    def instrumented(result: Any, **kw: Any) -> Any:
+    def instrumented(*args: Any, **kw: Any) -> Any:
         calls.append(1)
         seen.append(client.app.state.store.engine.pool.checkedout())
         started.set()
         assert release.wait(120)
-        return real_rank(result, **kw)
+        return real_rank(*args, **kw)
 
-    monkeypatch.setattr(app_module, "rank_result", instrumented)
+    monkeypatch.setattr(app_module, "compute_part_metrics", instrumented)
+    _forget_metrics(pg_api_url, "wedge")  # so that this read computes them
     client = make_client(  # type: ignore[operator]
         pg_api_url, read_workers=1, read_timeout=60.0, read_pending=1
     )

@@ -220,15 +220,11 @@ def test_family_members_read_straight_from_the_store_match_their_results(
 
     from db.models import FamilyRow, PartRevisionRow
     from db.queries import current_revision_id
+    from db.reads import family_members as _members
+    from db.reads import members_configs
     from db.store import find_completed_run, register_part_revision
     from enumerator.model import parse_part
-    from jobs.pipeline import (
-        _attach_metric,
-        _members,
-        member_configs,
-        members_configs,
-        stored_result,
-    )
+    from jobs.pipeline import _attach_metric, stored_result
     from ranking.family import part_configs
 
     url = f"sqlite:///{tmp_path / 'f.sqlite3'}"
@@ -245,7 +241,7 @@ def test_family_members_read_straight_from_the_store_match_their_results(
         for metric in ("com", "ball"):
             for _name, rev in members:
                 assert rev is not None
-                fast = member_configs(s, rev, kit_id, metric)
+                fast = members_configs(s, [rev], kit_id, metric)[0]
                 res, ids = stored_result(s, rev, kit_id)
                 slow = part_configs(_attach_metric(s, res, ids, metric), metric)
                 assert fast is not None and len(fast) == len(slow) > 0
@@ -255,11 +251,11 @@ def test_family_members_read_straight_from_the_store_match_their_results(
                     slow.eps,
                     slow.kit,
                 )
-                for f in ("theta", "x", "y", "gap_x", "gap", "metric"):
+                for f in ("theta", "x", "y", "gap_x", "gap", "metric", "ids"):
                     np.testing.assert_array_equal(getattr(fast, f), getattr(slow, f), f)
         # an unknown metric is not stored: the caller falls back to the results
         first = members[0][1]
-        assert first is not None and member_configs(s, first, kit_id, "task") is None
+        assert first is not None and members_configs(s, [first], kit_id, "task") == [None]
         # the batch loader keeps the order asked for, repeats included
         revs = [r for _n, r in members]
         both = members_configs(s, [*revs, revs[0]], kit_id, "com")
@@ -267,7 +263,7 @@ def test_family_members_read_straight_from_the_store_match_their_results(
             members[0][0]
         ]
 
-    # _members (three queries for the family) agrees with the per-part lookups, also
+    # family_members (one query for the family) agrees with the per-part lookups, also
     # once a member has a newer revision that is not planned yet
     with open_store(url) as store, store.unit_of_work() as s:
         rev = s.get(PartRevisionRow, members[0][1])

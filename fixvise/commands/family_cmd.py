@@ -206,10 +206,10 @@ def family_of_store(
     from sqlalchemy import select
 
     from db.models import FamilyRow
+    from db.reads import family_members as _members
     from db.store import StoreError, kit_of, load_result
     from enumerator.model import InputError
     from fixvise.commands.db_cmd import _resolve_kit
-    from jobs.pipeline import _members  # the pipeline's own member lookup, not a copy
     from ranking.family import family_from_results
 
     with store.session() as s:

@@ -1,0 +1,358 @@
+"""The store's read model: what the API, the viewer, the CLI and the jobs read.
+
+- a stored part's configurations as arrays with their row ids and stored metrics
+  (:func:`stored_configs`, one query);
+- family members by the one rule "current revision, latest completed run"
+  (:func:`family_members`; the rule itself is :func:`db.queries.current_revision` and
+  :func:`db.queries.completed_run`);
+- the stored plan of a family's current members (:func:`stored_plan`);
+- kit resolution (:func:`resolve_kit`).
+
+Readers serve what is stored and compute only what is not (a part stored without
+metrics, a metric or family plan that was never stored), then store it on the way out
+with :func:`store_part_metrics` / :func:`store_plan`, in a short unit of work of its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+from sqlalchemy import select
+from sqlalchemy.orm import Session, aliased
+
+from db.keys import content_hash
+from db.models import (
+    ConfigurationRow,
+    FamilyMemberRow,
+    FamilyPlanRow,
+    FamilyRow,
+    KitRow,
+    LayoutRow,
+    MetricRow,
+    PartRevisionRow,
+    PartRow,
+    RunRow,
+)
+from db.queries import completed_run, current_revision, raw_rows, stored_pegs
+from db.store import PreparedMetrics, _insert_ignore, kit_of, prepare_metric_arrays
+from enumerator.model import parse_part
+
+if TYPE_CHECKING:
+    from ranking.contacts import ContactSet
+    from ranking.family import PartConfigs
+
+# the metrics a store keeps per configuration (without parameters), by API/CLI name
+STORED_METRICS = {"com": "F_com", "ball": "F_ball"}
+NO_PARAMS = content_hash({})
+
+
+class NotStored(LookupError):
+    """The thing asked for is not in the store."""
+
+
+class Ambiguous(ValueError):
+    """The request does not say which of several stored things it means."""
+
+
+# ----------------------------------------------------------------- kits
+
+
+def planned_kits(s: Session, revision_id: int) -> list[int]:
+    """Kits a revision has a completed run with."""
+    return sorted(
+        s.scalars(
+            select(RunRow.kit_id)
+            .where(RunRow.part_revision_id == revision_id, RunRow.status == "completed")
+            .distinct()
+        )
+    )
+
+
+def resolve_kit(s: Session, revision_id: int, kit_id: int | None, part: str) -> int:
+    """The kit to read: the one given (it must exist), else the only one planned."""
+    if kit_id is not None:
+        if s.get(KitRow, kit_id) is None:
+            raise NotStored(f"kit {kit_id} is not in the store")
+        return kit_id
+    kits = planned_kits(s, revision_id)
+    if len(kits) == 1:
+        return kits[0]
+    if not kits:
+        raise NotStored(f"part {part!r} has not been planned with any kit yet")
+    raise Ambiguous(f"part {part!r} was planned with kits {', '.join(map(str, kits))}: give kit=ID")
+
+
+# ----------------------------------------------------------------- members
+
+
+class Member(NamedTuple):
+    part: str
+    revision_id: int | None  # None: no revision registered
+    run_id: int | None  # the latest completed run with the kit; None: not planned
+
+
+def family_members(s: Session, family_id: int, kit_id: int) -> list[Member]:
+    """A family's members by name: current revision, latest completed run with the kit
+    (one query)."""
+    cur = (
+        select(PartRow.name.label("name"), current_revision(PartRow.id).label("rev"))
+        .join(FamilyMemberRow, FamilyMemberRow.part_id == PartRow.id)
+        .where(FamilyMemberRow.family_id == family_id)
+        .subquery()
+    )
+    rows = s.execute(
+        select(cur.c.name, cur.c.rev, completed_run(cur.c.rev, kit_id)).order_by(cur.c.name)
+    ).all()
+    return [
+        Member(str(n), None if r is None else int(r), None if run is None else int(run))
+        for n, r, run in rows
+    ]
+
+
+def members_hash(members: Sequence[Member], metric: str) -> str:
+    """What a stored plan is keyed by: the planned members' revisions and the metric."""
+    planned = [[m.part, m.revision_id] for m in members if m.run_id is not None]
+    return content_hash({"members": planned, "metric": metric})
+
+
+# ----------------------------------------------------------------- configurations
+
+
+@dataclass(frozen=True)
+class StoredConfigs:
+    """A revision's configurations with a kit as arrays, by key, then theta, then id
+    (the order of a stored result): ``ids`` (N,), ``key`` and ``type`` (N,) tuples,
+    ``theta``, ``x``, ``y``, ``gap_x`` (N,), ``width_left`` (N,) the left pattern's
+    columns, and ``metrics`` name -> (N,) stored value, NaN where none is stored."""
+
+    ids: np.ndarray
+    key: tuple[str, ...]
+    type: tuple[str, ...]
+    theta: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    gap_x: np.ndarray
+    width_left: np.ndarray
+    metrics: dict[str, np.ndarray]
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def has(self, name: str) -> bool:
+        """Every configuration has a stored value of metric ``name``."""
+        v = self.metrics.get(name)
+        return v is not None and not bool(np.isnan(v).any())
+
+
+def stored_configs(
+    s: Session, revision_id: int, kit_id: int, metrics: Sequence[str] = tuple(STORED_METRICS)
+) -> StoredConfigs:
+    """The :class:`StoredConfigs` of a revision with a kit, with the stored values of
+    ``metrics`` (API names, keys of :data:`STORED_METRICS`), in one query."""
+    names = [STORED_METRICS[m] for m in metrics]
+    joined = [aliased(MetricRow, name=f"m_{k}") for k in range(len(names))]
+    c = ConfigurationRow
+    q = select(
+        c.id, LayoutRow.key, LayoutRow.type, c.theta, c.x, c.y, c.gap_x, LayoutRow.width_left,
+        *(m.value for m in joined),
+    ).join(LayoutRow, LayoutRow.id == c.layout_id)  # fmt: skip
+    for m, name in zip(joined, names, strict=True):
+        q = q.outerjoin(
+            m, (m.configuration_id == c.id) & (m.name == name) & (m.params_hash == NO_PARAMS)
+        )
+    q = q.where(c.part_revision_id == revision_id, c.kit_id == kit_id)
+    rows = raw_rows(s, q)
+    rows.sort(key=lambda r: (r[1], r[3], r[0]))  # byte-wise key order, as the store's
+    n = len(rows)
+    cols: list[tuple[Any, ...]] = list(zip(*rows, strict=True)) if rows else [()] * (8 + len(names))
+    return StoredConfigs(
+        ids=np.array(cols[0], dtype=np.int64),
+        key=tuple(cols[1]),
+        type=tuple(cols[2]),
+        theta=np.array(cols[3], dtype=float).reshape(n),
+        x=np.array(cols[4], dtype=float).reshape(n),
+        y=np.array(cols[5], dtype=float).reshape(n),
+        gap_x=np.array(cols[6], dtype=float).reshape(n),
+        width_left=np.array(cols[7], dtype=np.int64).reshape(n),
+        # a missing value (NULL) becomes NaN
+        metrics={m: np.array(cols[8 + k], dtype=float).reshape(n) for k, m in enumerate(metrics)},
+    )
+
+
+def part_geometry(s: Session, revision_id: int, units: str) -> tuple[str, dict[str, Any]]:
+    """A revision's part name and its geometry in ``units`` (the kit's)."""
+    row = s.execute(
+        select(PartRow.name, PartRevisionRow.geometry)
+        .join(PartRow, PartRow.id == PartRevisionRow.part_id)
+        .where(PartRevisionRow.id == revision_id)
+    ).first()
+    if row is None:
+        raise NotStored(f"part revision {revision_id} is not in the store")
+    name, geometry = str(row[0]), dict(row[1])
+    if geometry.get("units") != units:  # the tolerance is in the kit's units
+        # (a stored geometry is a cleaned part's: parsing it again gives its own vertices)
+        geometry = parse_part(geometry, where="stored part").in_units(units).to_dict()
+    return name, geometry
+
+
+def members_configs(
+    s: Session, revision_ids: Sequence[int], kit_id: int, metric: str
+) -> list[PartConfigs | None]:
+    """Family members' :class:`~ranking.family.PartConfigs` (with row ids) straight from
+    the store; ``None`` for a member with a configuration that has no stored value of
+    ``metric`` (the caller computes it). The V7 gap is ``gap_x`` less the left pattern's
+    width, since each jaw's pattern starts at column 0 in the key's frame."""
+    from ranking.family import configs_from_arrays
+
+    if metric not in STORED_METRICS:
+        return [None] * len(revision_ids)
+    kit = kit_of(s, kit_id)
+    out: dict[int, PartConfigs | None] = {}
+    for rid in dict.fromkeys(revision_ids):
+        sc = stored_configs(s, rid, kit_id, [metric])
+        try:
+            name, geometry = part_geometry(s, rid, kit.units)
+        except NotStored:
+            out[rid] = None
+            continue
+        if not sc.has(metric):
+            out[rid] = None
+            continue
+        out[rid] = configs_from_arrays(
+            name,
+            kit,
+            geometry,
+            sc.key,
+            sc.theta,
+            sc.x,
+            sc.y,
+            sc.gap_x,
+            sc.gap_x - (sc.width_left - 1) * kit.lx,
+            sc.metrics[metric],
+            sc.ids,
+        )
+    return [out[r] for r in revision_ids]
+
+
+# ----------------------------------------------------------------- metrics
+
+
+def stored_contacts(s: Session, revision_id: int, kit_id: int) -> tuple[ContactSet, list[int]]:
+    """The contacts of a revision's stored configurations with a kit, and their ids
+    (straight from the configuration and layout columns, no result dictionaries)."""
+    from ranking.contacts import contacts_from_pegs
+
+    rev = s.get(PartRevisionRow, revision_id)
+    if rev is None:
+        raise NotStored(f"part revision {revision_id} does not exist")
+    kit = kit_of(s, kit_id)
+    where = f"stored revision {revision_id}"
+    part = parse_part(dict(rev.geometry), where=where).in_units(kit.units)
+    sp = stored_pegs(s, revision_id, kit_id)
+    ids = [int(v) for v in sp.ids]
+    cs = contacts_from_pegs(
+        part, kit, sp.pose, sp.gap_x, sp.right, sp.col, sp.row, sp.radius, sp.edge, where, ids
+    )
+    return cs, ids
+
+
+@dataclass(frozen=True)
+class ComputedMetrics:
+    """Stored metrics computed for configurations: ``values`` name -> (N,) (NaN where
+    the metric could not rank one), and the rows to store."""
+
+    ids: np.ndarray
+    values: dict[str, np.ndarray]
+    prepared: PreparedMetrics
+
+
+def compute_part_metrics(
+    cs: ContactSet, ids: Sequence[int], metrics: Sequence[str] = tuple(STORED_METRICS)
+) -> ComputedMetrics:
+    """The stored metrics (fast path) of configurations with contacts ``cs``; no store
+    needed (run it with no connection held)."""
+    from ranking.metrics import compute_metrics
+
+    cid = np.asarray(ids, dtype=np.int64)
+    if not len(cid):
+        return ComputedMetrics(cid, {m: np.zeros(0) for m in metrics}, PreparedMetrics(()))
+    res = compute_metrics(cs, tuple(metrics), method="fast")
+    rows: tuple[Any, ...] = ()
+    values = {}
+    for name, wc in res.items():
+        ok = np.asarray(wc.ok, dtype=bool)
+        values[name] = np.where(ok, np.asarray(wc.value, dtype=float), np.nan)
+        # encoded here, not under the write lock
+        rows += prepare_metric_arrays(
+            STORED_METRICS[name], cid[ok], wc.value[ok], wc.wrench[ok], wc.forces[ok]
+        ).rows
+    return ComputedMetrics(cid, values, PreparedMetrics(rows))
+
+
+# ----------------------------------------------------------------- family plans
+
+
+def family_id(s: Session, name: str) -> int | None:
+    fid = s.scalar(select(FamilyRow.id).where(FamilyRow.name == name))
+    return None if fid is None else int(fid)
+
+
+def stored_plan(
+    s: Session, fam_id: int, kit_id: int, metric: str, members: Sequence[Member]
+) -> FamilyPlanRow | None:
+    """The stored plan of a family's current members (``members``, as
+    :func:`family_members` gives them) with a kit and metric; ``None`` when none is, or
+    only one of another document format (:data:`ranking.family.DOCUMENT_FORMAT`)."""
+    from ranking.family import DOCUMENT_FORMAT
+
+    row = s.scalar(
+        select(FamilyPlanRow).where(
+            FamilyPlanRow.family_id == fam_id,
+            FamilyPlanRow.kit_id == kit_id,
+            FamilyPlanRow.members_hash == members_hash(members, metric),
+        )
+    )
+    return row if row is not None and row.plan.get("format") == DOCUMENT_FORMAT else None
+
+
+def store_plan(
+    s: Session,
+    fam_id: int,
+    kit_id: int,
+    metric: str,
+    members: Sequence[Member],
+    plan: dict[str, Any],
+) -> int:
+    """Store a family's plan of ``members`` (a plan already stored for them stays, but
+    one of an older document format is replaced); its row id."""
+    digest = members_hash(members, metric)
+    _insert_ignore(
+        s,
+        FamilyPlanRow,
+        {
+            "family_id": fam_id,
+            "kit_id": kit_id,
+            "members_hash": digest,
+            "members": [{"part": n, "revision_id": r, "run_id": run} for n, r, run in members],
+            "metric": metric,
+            "plan": plan,
+            "created_at": datetime.now(UTC),
+        },
+        ["family_id", "kit_id", "members_hash"],
+    )
+    row = s.scalar(
+        select(FamilyPlanRow).where(
+            FamilyPlanRow.family_id == fam_id,
+            FamilyPlanRow.kit_id == kit_id,
+            FamilyPlanRow.members_hash == digest,
+        )
+    )
+    assert row is not None
+    if row.plan.get("format") != plan.get("format"):
+        row.plan = plan
+        s.flush()
+    return int(row.id)

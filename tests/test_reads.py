@@ -1,0 +1,190 @@
+"""The store read model (issue 14): the API serves stored metrics and stored family
+plans, computes only what is not stored, and stores that on the way out."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest_api import populate
+from fastapi.testclient import TestClient
+from sqlalchemy import func, select
+
+from db.migrate import upgrade
+from db.models import FamilyPlanRow, MetricRow
+from db.store import open_store
+
+pytest_plugins = ["conftest_db", "conftest_api"]
+
+MakeClient = Callable[..., TestClient]
+
+READS = [
+    *(f"/api/parts/{p}/fixtures?limit=200" for p in ("wedge", "lbracket", "plate-with-hole")),
+    "/api/parts/wedge/fixtures?metric=ball&limit=50&offset=3",
+    "/api/parts/lbracket/fixtures?type=II&limit=20",
+    "/api/parts/blank/fixtures",
+    *(f"/api/families/{f}/shared?limit=200" for f in ("examples", "trio")),
+    *(f"/api/families/{f}/plan" for f in ("examples", "trio")),
+    "/api/families/trio/plan?metric=ball",
+    "/api/families/trio/shared?metric=ball&limit=5",
+    "/api/families/examples/unfixturable?include_unplanned=true",
+    "/api/families/unplanned/plan",
+]
+
+
+def _no_computing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every function that ranks configurations or plans a family raises."""
+    import api.app
+    import db.reads
+    import ranking.family
+    import ranking.metrics
+
+    def refuse(what: str) -> Callable[..., Any]:
+        def call(*_: Any, **__: Any) -> Any:
+            raise AssertionError(f"{what} was called for a stored part or family")
+
+        return call
+
+    for mod, name in [
+        (api.app, "compute_part_metrics"),
+        (api.app, "rank_result"),
+        (api.app, "family_from_results"),
+        (api.app, "family_from_configs"),
+        (api.app, "part_configs"),
+        (db.reads, "compute_part_metrics"),
+        (ranking.metrics, "compute_metrics"),
+        (ranking.family, "compute_metrics"),
+        (ranking.family, "fixture_table"),
+        (ranking.family, "solve_cover"),
+    ]:
+        monkeypatch.setattr(mod, name, refuse(f"{mod.__name__}.{name}"))
+    monkeypatch.setattr(ranking.family.Family, "plan", refuse("Family.plan"))
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def fresh_api_url(
+    request: pytest.FixtureRequest, tmp_path: Path, planned: list[tuple[Any, dict[str, Any]]]
+) -> Iterator[str]:
+    """A populated store of its own (parts stored without metrics, families unplanned)."""
+    if request.param == "sqlite":
+        url = f"sqlite:///{tmp_path / 'reads.sqlite3'}"
+        upgrade(url)
+        populate(url, planned)
+        yield url
+        return
+    from conftest_db import _create_pg_database, pg_url_or_skip
+
+    url, drop = _create_pg_database(pg_url_or_skip())
+    try:
+        upgrade(url)
+        populate(url, planned)
+        yield url
+    finally:
+        drop()
+
+
+def _counts(url: str) -> tuple[int, int]:
+    with open_store(url) as store, store.session() as s:
+        return (
+            int(s.scalar(select(func.count()).select_from(MetricRow)) or 0),
+            int(s.scalar(select(func.count()).select_from(FamilyPlanRow)) or 0),
+        )
+
+
+def test_stored_parts_and_families_are_served_without_computing(
+    fresh_api_url: str, make_client: MakeClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The first reads compute what is not stored and store it; a new server (empty
+    cache) then answers the same from the store alone, every ranking and family-planning
+    function raising."""
+    assert _counts(fresh_api_url) == (0, 0)
+    first = make_client(fresh_api_url)
+    want = {}
+    for path in READS:
+        r = first.get(path)
+        assert r.status_code == 200, (path, r.text)
+        want[path] = r.json()
+    shared = want["/api/families/trio/shared?limit=200"]["fixtures"]
+    assert shared, "the trio shares a fixture"
+    picture = f"/api/families/trio/picture.svg?key={shared[0]['key']}&m={shared[0]['m']}"
+    want_svg = first.get(picture)
+    assert want_svg.status_code == 200
+    n_metrics, n_plans = _counts(fresh_api_url)
+    assert n_metrics > 0 and n_plans == 3  # examples, trio (com) and trio (ball)
+
+    _no_computing(monkeypatch)
+    second = make_client(fresh_api_url)
+    for path in READS:
+        r = second.get(path)
+        assert r.status_code == 200, (path, r.text)
+        assert r.json() == want[path], path
+    svg = second.get(picture)
+    assert svg.status_code == 200 and svg.content == want_svg.content
+    assert _counts(fresh_api_url) == (n_metrics, n_plans)  # nothing stored twice
+
+
+def test_reads_of_a_job_planned_drop_equal_the_recomputed_answers(
+    tmp_path: Path, make_client: MakeClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A drop planned by the jobs pipeline (metrics and plan stored by its steps): the
+    API's stored answers equal those computed from the stored results by ranking."""
+    import math
+
+    from api import data
+    from jobs.demo import write_demo_drop
+    from jobs.submit import submit_drop
+    from ranking.family import family_from_results
+    from ranking.ids import fixture_id
+    from ranking.metrics import rank_result
+
+    url = f"sqlite:///{tmp_path / 'drop.sqlite3'}"
+    upgrade(url)
+    submit_drop(url, write_demo_drop(tmp_path / "demo"), wait=True, workers=1)
+    with open_store(url) as store, store.session() as s:
+        fr = data.family_results(s, "DEMO")
+        results = {n: data.stored_result(s, rev, fr.kit_id) for n, rev, _ in fr.planned}
+    assert len(results) >= 3
+
+    monkeypatch.setattr("ranking.family.Family.plan", None)  # nothing plans: all stored
+    client = make_client(url)
+    for name, result in results.items():
+        ranked = rank_result(result, metrics=("com", "ball"))
+        want: dict[str, dict[str, Any]] = {}
+        for cfg in ranked["configurations"]:
+            f = want.setdefault(
+                cfg["key"],
+                {
+                    "key": cfg["key"],
+                    "fixture_id": fixture_id(ranked["kit"], cfg["key"]),
+                    "rank": cfg["rank"],
+                    "com": cfg["metrics"]["com"].get("value"),
+                    "ids": [],
+                },
+            )
+            f["ids"].append(cfg["id"])
+        got = client.get(f"/api/parts/{name}/fixtures?limit=200").json()
+        assert got["total"] == len(want) and got["counts"] == result["counts"]
+        for g, w in zip(got["fixtures"], list(want.values())[:200], strict=True):
+            assert (g["key"], g["fixture_id"], g["rank"]) == (w["key"], w["fixture_id"], w["rank"])
+            assert sorted(g["configuration_ids"]) == sorted(w["ids"])
+            assert math.isclose(g["value"], w["com"], rel_tol=1e-9, abs_tol=1e-12)
+
+    # the family plan stored by the job equals the one ranking computes from the results
+    from ranking.family import Family
+
+    monkeypatch.undo()
+    doc = family_from_results(list(results.values()), "com", kit=fr.kit).document(20.0)
+    monkeypatch.setattr(Family, "plan", None)
+    plan = client.get("/api/families/DEMO/plan").json()
+    shared = client.get("/api/families/DEMO/shared?limit=200").json()
+    assert [f["key"] for f in shared["fixtures"]] == [f["key"] for f in doc["shared"]]
+    assert shared["fixtures"][0]["parts"].keys() == doc["shared"][0]["parts"].keys()
+    assert [(f["key"], f["m"]) for f in plan["fixtures"]] == [
+        (f["key"], f["m"]) for f in doc["plan"]["fixtures"]
+    ]
+    for f, g in zip(plan["fixtures"], doc["plan"]["fixtures"], strict=True):
+        for part, held in f["parts"].items():
+            assert held["configuration_id"] == g["parts"][part]["configuration_id"]
+    assert (plan["status"], plan["peg_moves"]) == (doc["plan"]["status"], doc["plan"]["peg_moves"])
