@@ -12,13 +12,14 @@ import importlib
 import math
 import re
 import tempfile
-from collections.abc import AsyncIterator, Iterator
+from collections.abc import AsyncIterator, Callable, Iterator
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import anyio
 import numpy as np
 from fastapi import (
     APIRouter,
@@ -199,6 +200,7 @@ def _ranked(request: Request, s: Session, rev: int, kit_id: int, metric: str) ->
         load,
         lambda result: rank_result(result, metrics=metrics),
         release=s.close,  # the request holds no connection while it waits
+        gone=_gone(request),
     )
 
 
@@ -229,6 +231,15 @@ class _PartView:
             "type_ii": len(kinds) - n1,
             "configurations": len(sc),
         }
+
+
+def _gone(request: Request) -> Callable[[], bool]:
+    """Whether the client of a (sync) route went away: asked of the event loop."""
+
+    def gone() -> bool:
+        return bool(anyio.from_thread.run(request.is_disconnected))
+
+    return gone
 
 
 def _stored_part(request: Request, s: Session, rev: int, kit_id: int) -> _PartView:
@@ -262,7 +273,9 @@ def _stored_part(request: Request, s: Session, rev: int, kit_id: int) -> _PartVi
         )
 
     cache: data.Cache = request.app.state.cache
-    return cache.compute(("part", rev, kit_id, run), load, work, release=s.close)
+    return cache.compute(
+        ("part", rev, kit_id, run), load, work, release=s.close, gone=_gone(request)
+    )
 
 
 def _fixture_list(
@@ -338,7 +351,9 @@ def _family_doc(
         return doc
 
     cache: data.Cache = request.app.state.cache
-    doc = cache.compute(("document", *fr.cache_key, metric), load, work, release=s.close)
+    doc = cache.compute(
+        ("document", *fr.cache_key, metric), load, work, release=s.close, gone=_gone(request)
+    )
     return fr, doc
 
 
@@ -359,7 +374,9 @@ def _family(
         return family_from_results(results, metric, kit=fr.kit), results
 
     cache: data.Cache = request.app.state.cache
-    fam, results = cache.compute(("family", *fr.cache_key, metric), load, work, release=s.close)
+    fam, results = cache.compute(
+        ("family", *fr.cache_key, metric), load, work, release=s.close, gone=_gone(request)
+    )
     return fr, fam, results
 
 
@@ -984,6 +1001,11 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
     async def busy(_: Request, exc: data.Busy) -> JSONResponse:
         retry = str(max(1, math.ceil(exc.retry_after)))
         return JSONResponse({"detail": str(exc)}, status_code=503, headers={"Retry-After": retry})
+
+    @app.exception_handler(data.Gone)
+    async def gone(_: Request, exc: data.Gone) -> JSONResponse:
+        # nobody reads this answer: the client closed its connection (nginx's 499)
+        return JSONResponse({"detail": str(exc)}, status_code=499)
 
     @app.exception_handler(data.NotFound)
     async def not_found(_: Request, exc: data.NotFound) -> JSONResponse:

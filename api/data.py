@@ -9,9 +9,10 @@ the completed runs they come from (a new run gives a new key).
 from __future__ import annotations
 
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import CancelledError, Future, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -51,6 +52,13 @@ class Busy(RuntimeError):
         self.retry_after = retry_after
 
 
+class Gone(RuntimeError):
+    """The client went away while its expensive read waited."""
+
+
+POLL = 0.2  # seconds between checks that a waiting read's client is still there
+
+
 class Cache:
     """A small thread-safe LRU for rankings and family plans, which computes them on a
     bounded pool of its own.
@@ -63,6 +71,11 @@ class Cache:
     cache for the next request); when ``max_pending`` computations are queued or
     running, or ``max_waiting`` requests wait, a new one is :class:`Busy` at once. So
     expensive reads never take all of the server's threads or connections.
+
+    A waiting request whose ``gone()`` turns true (its client disconnected) stops
+    waiting (:class:`Gone`); when no other request waits for the same key, a computation
+    that has not started yet is cancelled (a running one cannot be stopped: it goes on
+    and fills the cache).
     """
 
     def __init__(
@@ -78,6 +91,7 @@ class Cache:
         self._data: OrderedDict[Hashable, Any] = OrderedDict()
         self._lock = threading.Lock()
         self._pending: dict[Hashable, Future[Any]] = {}
+        self._waiters: dict[Hashable, int] = {}
         self._pool = ThreadPoolExecutor(workers, thread_name_prefix="fixvise-read")
         self.timeout = timeout
         self._max_pending = max_pending
@@ -106,6 +120,7 @@ class Cache:
         load: Callable[[], Any],
         work: Callable[[Any], T],
         release: Callable[[], None] = lambda: None,
+        gone: Callable[[], bool] | None = None,
     ) -> T:
         """The cached value of ``key``, else ``work(load())`` on the pool (see above).
 
@@ -130,17 +145,39 @@ class Cache:
                             self.timeout,
                         )
                     fut = self._pending[key] = self._pool.submit(self._fill, key, load, work)
-            release()
+                self._waiters[key] = self._waiters.get(key, 0) + 1
             try:
-                value: T = fut.result(self.timeout)
-            except FutureTimeout:
-                raise Busy(
-                    f"still computing after {self.timeout:g} s (it goes on): ask again shortly",
-                    self.timeout,
-                ) from None
-            return value
+                release()
+                return self._wait(key, fut, gone)
+            finally:
+                with self._lock:
+                    left = self._waiters.pop(key) - 1
+                    if left:
+                        self._waiters[key] = left
         finally:
             self._waiting.release()
+
+    def _wait(self, key: Hashable, fut: Future[T], gone: Callable[[], bool] | None) -> T:
+        deadline = time.monotonic() + self.timeout
+        while True:
+            left = deadline - time.monotonic()
+            try:
+                if left <= 0:
+                    raise FutureTimeout
+                return fut.result(min(left, POLL) if gone is not None else left)
+            except FutureTimeout:
+                if left <= POLL or gone is None:
+                    raise Busy(
+                        f"still computing after {self.timeout:g} s (it goes on): ask again shortly",
+                        self.timeout,
+                    ) from None
+            except CancelledError:  # its last other waiter went away just now
+                raise Busy("the computation was cancelled: ask again", 1.0) from None
+            if gone():
+                with self._lock:
+                    if self._waiters.get(key, 0) <= 1 and fut.cancel():
+                        self._pending.pop(key, None)  # never started: nothing fills it
+                raise Gone(f"the client went away while {key!r} was computed")
 
     def _fill(self, key: Hashable, load: Callable[[], Any], work: Callable[[Any], T]) -> T:
         try:

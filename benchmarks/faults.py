@@ -460,6 +460,7 @@ def sqlite3(tmp: Path, parts: int) -> dict[str, Any]:
     with open_store(url) as store, store.session() as s:
         rows = s.execute(
             select(PartRow.name, func.count())
+            .select_from(c)
             .join(PartRevisionRow, PartRevisionRow.id == c.part_revision_id)
             .join(PartRow, PartRow.id == PartRevisionRow.part_id)
             .group_by(PartRow.name)

@@ -724,3 +724,70 @@ def test_a_read_waits_at_most_the_timeout_and_the_computation_goes_on() -> None:
         assert cache.compute("k", lambda: 0, lambda x: -1) == 21  # the first computation's
     finally:
         cache.close()
+
+
+@pytest.mark.integration
+def test_a_queued_read_whose_client_disconnects_is_cancelled(
+    tmp_path: Path, planned: list[tuple[Any, dict[str, Any]]], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On a real server (uvicorn): a read queued behind another on the read pool is
+    dropped when its client closes the connection; its load never runs."""
+    import threading
+    import time
+
+    import httpx
+    import uvicorn
+    from conftest_api import populate, settings_for
+
+    import api.app as app_module
+    from api.app import create_app
+    from db.migrate import upgrade
+
+    url = f"sqlite:///{tmp_path / 'gone.sqlite3'}"
+    upgrade(url)
+    populate(url, planned)
+    release = threading.Event()
+    loads: list[int] = []
+    real = app_module.reads.stored_configs
+
+    def blocking(s: Any, rev: int, *args: Any) -> Any:
+        loads.append(rev)
+        assert release.wait(120)
+        return real(s, rev, *args)
+
+    monkeypatch.setattr(app_module.reads, "stored_configs", blocking)
+    app = create_app(settings_for(url, read_workers=1, read_timeout=120.0))
+    port = _closed_port()
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="error"))
+    serving = threading.Thread(target=server.run)
+    serving.start()
+    cache = app.state.cache
+    first: dict[str, Any] = {}
+
+    def until(what: Any) -> None:  # polls the server's state, bounded
+        for _ in range(600):
+            if what():
+                return
+            time.sleep(0.05)
+        raise AssertionError("the server did not get there")
+
+    def ask_first() -> None:
+        first["r"] = httpx.get(f"http://127.0.0.1:{port}/api/parts/wedge/fixtures", timeout=120)
+
+    try:
+        until(lambda: server.started)
+        asking = threading.Thread(target=ask_first)
+        asking.start()
+        until(lambda: len(loads) == 1)  # the pool's one worker is busy with wedge
+        with socket.create_connection(("127.0.0.1", port)) as sock:
+            sock.sendall(b"GET /api/parts/lbracket/fixtures HTTP/1.1\r\nHost: t\r\n\r\n")
+            until(lambda: len(cache._pending) == 2)  # lbracket is queued behind it
+        until(lambda: len(cache._pending) == 1)  # its client went away: dropped
+        release.set()
+        asking.join(120)
+        assert first["r"].status_code == 200
+        assert len(loads) == 1  # lbracket's load never ran
+    finally:
+        release.set()
+        server.should_exit = True
+        serving.join(30)
