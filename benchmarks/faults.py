@@ -345,7 +345,7 @@ def storm(
     from sqlalchemy.pool import NullPool
 
     configs = sum(p["configurations"] or 0 for p in report["parts"])
-    names = [p["part_number"] for p in report["parts"]]
+    names = [p["part_number"] for p in report["parts"] if p["configurations"]]
     family = report["families"][0]["family"]
     idle_max = [0.0]
     mix = [
@@ -399,7 +399,7 @@ def reads(
     each part (the server's first load of a part's arrays)."""
     import httpx
 
-    names = [p["part_number"] for p in report["parts"]]
+    names = [p["part_number"] for p in report["parts"] if p["configurations"]]
     with _server(tmp, pg_url) as base:
         t0 = time.perf_counter()
         for n in names:

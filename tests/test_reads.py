@@ -188,3 +188,35 @@ def test_reads_of_a_job_planned_drop_equal_the_recomputed_answers(
         for part, held in f["parts"].items():
             assert held["configuration_id"] == g["parts"][part]["configuration_id"]
     assert (plan["status"], plan["peg_moves"]) == (doc["plan"]["status"], doc["plan"]["peg_moves"])
+
+
+def test_the_cli_family_of_a_job_planned_drop_uses_the_stored_metrics(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``fixvise family --db``: members ranked by a job are not ranked again, and the
+    family equals the one from the recomputed results."""
+    import numpy as np
+
+    import ranking.family
+    from fixvise.commands.family_cmd import family_of_store
+    from jobs.demo import write_demo_drop
+    from jobs.submit import submit_drop
+
+    url = f"sqlite:///{tmp_path / 'cli.sqlite3'}"
+    upgrade(url)
+    submit_drop(url, write_demo_drop(tmp_path / "demo"), wait=True, workers=1)
+    real = ranking.family.compute_metrics
+
+    def refuse(*_: Any, **__: Any) -> Any:
+        raise AssertionError("a stored metric was computed again")
+
+    monkeypatch.setattr(ranking.family, "compute_metrics", refuse)
+    with open_store(url) as store:
+        fast, _ = family_of_store(store, "DEMO", metric="ball")  # F_ball is stored too
+    monkeypatch.setattr(ranking.family, "compute_metrics", real)
+    slow = ranking.family.family_from_results(list(fast.results), "ball", kit=fast.family.kit)
+    assert [pc.name for pc in fast.family.parts] == [pc.name for pc in slow.parts]
+    for a, b in zip(fast.family.parts, slow.parts, strict=True):
+        assert a.key == b.key
+        np.testing.assert_allclose(a.metric, b.metric, rtol=1e-9)
+    assert [(f.key, f.m) for f in fast.shared()] == [(f.key, f.m) for f in slow.shared()]

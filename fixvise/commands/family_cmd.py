@@ -207,10 +207,11 @@ def family_of_store(
 
     from db.models import FamilyRow
     from db.reads import family_members as _members
+    from db.reads import members_configs
     from db.store import StoreError, kit_of, load_result
     from enumerator.model import InputError
     from fixvise.commands.db_cmd import _resolve_kit
-    from ranking.family import family_from_results
+    from ranking.family import family_from_configs, part_configs
 
     with store.session() as s:
         fam = s.scalar(select(FamilyRow).where(FamilyRow.name == name))
@@ -226,16 +227,29 @@ def family_of_store(
         members = _members(s, fam.id, kit_id)
         if not members:
             raise StoreError(f"family {name!r} has no members")
-        results = [
-            load_result(s, rev, kit_id)
-            for _, rev, run in members
-            if rev is not None and run is not None
-        ]
+        revs = [rev for _, rev, run in members if rev is not None and run is not None]
+        results = [load_result(s, rev, kit_id) for rev in revs]
+        # the stored metric where every configuration has it (no ranking here)
+        stored = members_configs(s, revs, kit_id, metric) if task is None else [None] * len(revs)
     unplanned = tuple(n for n, rev, run in members if rev is None or run is None)
     if not results:
         raise InputError(f"no member of family {name!r} is planned with kit {kit_id}")
-    family = family_from_results(results, metric, task, kit=the_kit)
+    parts = [
+        pc if pc is not None and _same_order(r, pc) else part_configs(r, metric, task)
+        for r, pc in zip(results, stored, strict=True)
+    ]
+    family = family_from_configs(parts, metric, kit=the_kit)
     return Planned(family, unplanned, tuple(results)), kit_id
+
+
+def _same_order(result: dict[str, Any], pc: Any) -> bool:
+    """The stored arrays are in the result's configuration order (the family's
+    configuration indices point into the result)."""
+    cfgs = result["configurations"]
+    return len(cfgs) == len(pc) and all(
+        c["key"] == k and c["theta"] == t and c["x"] == x
+        for c, k, t, x in zip(cfgs, pc.key, pc.theta.tolist(), pc.x.tolist(), strict=True)
+    )
 
 
 def stored_family(args: argparse.Namespace, task: Any) -> Planned:
