@@ -191,7 +191,8 @@ def _rounded(v: Any) -> Any:
     if isinstance(v, float):
         return float(f"{v:.9g}")
     if isinstance(v, dict):
-        return {k: _rounded(x) for k, x in v.items() if k != "seconds"}
+        # row ids are each store's own: two stores hold the same rows under other ids
+        return {k: _rounded(x) for k, x in v.items() if k not in ("seconds", "configuration_id")}
     if isinstance(v, list):
         return [_rounded(x) for x in v]
     return v
