@@ -40,7 +40,7 @@ import contextlib
 import math
 import time
 import uuid
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -708,29 +708,6 @@ def rank_part(ctx: Context, jp_id: int) -> Steps:
         return settle(s, jp.job_id)
 
 
-def _attach_metric(
-    s: Session, result: dict[str, Any], ids: Sequence[int], metric: str
-) -> dict[str, Any]:
-    """Put the stored metric values into the result (when every configuration has one)."""
-    if not ids:
-        return result
-    stored: dict[int, float] = {}
-    name = STORED_METRICS[metric]
-    for k in range(0, len(ids), 500):
-        batch = list(ids[k : k + 500])
-        for cid, v in s.execute(
-            select(MetricRow.configuration_id, MetricRow.value).where(
-                MetricRow.configuration_id.in_(batch), MetricRow.name == name
-            )
-        ):
-            stored[int(cid)] = float(v)
-    if len(stored) < len(ids):
-        return result  # not ranked (or partly): ranking.family computes the metric
-    for cfg, cid in zip(result["configurations"], ids, strict=True):
-        cfg["metrics"] = {metric: {"value": stored[cid]}}
-    return result
-
-
 def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
     from ranking.family import family_from_configs, part_configs
 
@@ -753,9 +730,9 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
             planned = [rev for _n, rev, run in members if run is not None and rev is not None]
             for rev, pc in zip(planned, members_configs(s, planned, kit_id, metric), strict=True):
                 if pc is None:  # not ranked: the metric is computed from the result
-                    r, ids = stored_result(s, rev, kit_id)
+                    r, _ids = stored_result(s, rev, kit_id)
                     try:
-                        pc = part_configs(_attach_metric(s, r, ids, metric), metric)
+                        pc = part_configs(r, metric)
                     except InputError as exc:
                         error = str(exc)
                         break

@@ -219,12 +219,12 @@ def test_family_members_read_straight_from_the_store_match_their_results(
     import numpy as np
 
     from db.models import FamilyRow, PartRevisionRow
-    from db.queries import current_revision_id
+    from db.queries import current_revision_id, metric_values
+    from db.reads import STORED_METRICS, members_configs
     from db.reads import family_members as _members
-    from db.reads import members_configs
     from db.store import find_completed_run, register_part_revision
     from enumerator.model import parse_part
-    from jobs.pipeline import _attach_metric, stored_result
+    from jobs.pipeline import stored_result
     from ranking.family import part_configs
 
     url = f"sqlite:///{tmp_path / 'f.sqlite3'}"
@@ -243,7 +243,11 @@ def test_family_members_read_straight_from_the_store_match_their_results(
                 assert rev is not None
                 fast = members_configs(s, [rev], kit_id, metric)[0]
                 res, ids = stored_result(s, rev, kit_id)
-                slow = part_configs(_attach_metric(s, res, ids, metric), metric)
+                name = STORED_METRICS[metric]
+                stored = metric_values(s, ids, [name])
+                for cfg, cid in zip(res["configurations"], ids, strict=True):
+                    cfg["metrics"] = {metric: {"value": stored[cid][name]}}
+                slow = part_configs(res, metric)
                 assert fast is not None and len(fast) == len(slow) > 0
                 assert (fast.name, fast.key, fast.eps, fast.kit) == (
                     slow.name,
