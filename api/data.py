@@ -9,9 +9,10 @@ the completed runs they come from (a new run gives a new key).
 from __future__ import annotations
 
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import CancelledError, Future, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -19,6 +20,7 @@ from typing import Any, TypeVar
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from db import reads
 from db.keys import RADIUS_SCALE, parse_key
 from db.models import (
     ConfigurationRow,
@@ -29,9 +31,8 @@ from db.models import (
     KitRow,
     LayoutRow,
     PartRow,
-    RunRow,
 )
-from db.queries import current_revision_id, list_fixtures
+from db.queries import completed_run_id, current_revision_id, list_fixtures
 from db.store import StoreError, kit_of
 from db.store import result_header as store_result_header
 from enumerator.model import Kit
@@ -39,12 +40,8 @@ from enumerator.model import Kit
 T = TypeVar("T")
 
 
-class NotFound(LookupError):
-    """The thing asked for is not in the store (HTTP 404)."""
-
-
-class Unprocessable(ValueError):
-    """The request names things that cannot be combined (HTTP 422)."""
+NotFound = reads.NotStored  # HTTP 404
+Unprocessable = reads.Ambiguous  # the request names things that cannot be combined: 422
 
 
 class Busy(RuntimeError):
@@ -53,6 +50,13 @@ class Busy(RuntimeError):
     def __init__(self, message: str, retry_after: float) -> None:
         super().__init__(message)
         self.retry_after = retry_after
+
+
+class Gone(RuntimeError):
+    """The client went away while its expensive read waited."""
+
+
+POLL = 0.2  # seconds between checks that a waiting read's client is still there
 
 
 class Cache:
@@ -67,6 +71,11 @@ class Cache:
     cache for the next request); when ``max_pending`` computations are queued or
     running, or ``max_waiting`` requests wait, a new one is :class:`Busy` at once. So
     expensive reads never take all of the server's threads or connections.
+
+    A waiting request whose ``gone()`` turns true (its client disconnected) stops
+    waiting (:class:`Gone`); when no other request waits for the same key, a computation
+    that has not started yet is cancelled (a running one cannot be stopped: it goes on
+    and fills the cache).
     """
 
     def __init__(
@@ -82,6 +91,7 @@ class Cache:
         self._data: OrderedDict[Hashable, Any] = OrderedDict()
         self._lock = threading.Lock()
         self._pending: dict[Hashable, Future[Any]] = {}
+        self._waiters: dict[Hashable, int] = {}
         self._pool = ThreadPoolExecutor(workers, thread_name_prefix="fixvise-read")
         self.timeout = timeout
         self._max_pending = max_pending
@@ -110,6 +120,7 @@ class Cache:
         load: Callable[[], Any],
         work: Callable[[Any], T],
         release: Callable[[], None] = lambda: None,
+        gone: Callable[[], bool] | None = None,
     ) -> T:
         """The cached value of ``key``, else ``work(load())`` on the pool (see above).
 
@@ -134,17 +145,39 @@ class Cache:
                             self.timeout,
                         )
                     fut = self._pending[key] = self._pool.submit(self._fill, key, load, work)
-            release()
+                self._waiters[key] = self._waiters.get(key, 0) + 1
             try:
-                value: T = fut.result(self.timeout)
-            except FutureTimeout:
-                raise Busy(
-                    f"still computing after {self.timeout:g} s (it goes on): ask again shortly",
-                    self.timeout,
-                ) from None
-            return value
+                release()
+                return self._wait(key, fut, gone)
+            finally:
+                with self._lock:
+                    left = self._waiters.pop(key) - 1
+                    if left:
+                        self._waiters[key] = left
         finally:
             self._waiting.release()
+
+    def _wait(self, key: Hashable, fut: Future[T], gone: Callable[[], bool] | None) -> T:
+        deadline = time.monotonic() + self.timeout
+        while True:
+            left = deadline - time.monotonic()
+            try:
+                if left <= 0:
+                    raise FutureTimeout
+                return fut.result(min(left, POLL) if gone is not None else left)
+            except FutureTimeout:
+                if left <= POLL or gone is None:
+                    raise Busy(
+                        f"still computing after {self.timeout:g} s (it goes on): ask again shortly",
+                        self.timeout,
+                    ) from None
+            except CancelledError:  # its last other waiter went away just now
+                raise Busy("the computation was cancelled: ask again", 1.0) from None
+            if gone():
+                with self._lock:
+                    if self._waiters.get(key, 0) <= 1 and fut.cancel():
+                        self._pending.pop(key, None)  # never started: nothing fills it
+                raise Gone(f"the client went away while {key!r} was computed")
 
     def _fill(self, key: Hashable, load: Callable[[], Any], work: Callable[[Any], T]) -> T:
         try:
@@ -177,38 +210,11 @@ def kit_row(s: Session, kit_id: int) -> KitRow:
 
 
 def last_run(s: Session, revision_id: int, kit_id: int) -> int | None:
-    return s.scalar(
-        select(func.max(RunRow.id)).where(
-            RunRow.part_revision_id == revision_id,
-            RunRow.kit_id == kit_id,
-            RunRow.status == "completed",
-        )
-    )
+    return completed_run_id(s, revision_id, kit_id)
 
 
-def planned_kits(s: Session, revision_id: int) -> list[int]:
-    return sorted(
-        s.scalars(
-            select(RunRow.kit_id)
-            .where(RunRow.part_revision_id == revision_id, RunRow.status == "completed")
-            .distinct()
-        )
-    )
-
-
-def resolve_kit(s: Session, revision_id: int, kit_id: int | None, part: str) -> int:
-    """The kit to read: the one given (it must exist), else the only one planned."""
-    if kit_id is not None:
-        kit_row(s, kit_id)
-        return kit_id
-    kits = planned_kits(s, revision_id)
-    if len(kits) == 1:
-        return kits[0]
-    if not kits:
-        raise NotFound(f"part {part!r} has not been planned with any kit yet")
-    raise Unprocessable(
-        f"part {part!r} was planned with kits {', '.join(map(str, kits))}: give kit=ID"
-    )
+planned_kits = reads.planned_kits
+resolve_kit = reads.resolve_kit
 
 
 def result_header(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
@@ -234,7 +240,7 @@ def stored_result(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
         if page.next_after is None:
             break
         after = page.next_after
-    configurations.sort(key=lambda c: (c["key"], c["theta"]))
+    configurations.sort(key=lambda c: (c["key"], c["theta"], c["id"]))  # as db.reads
     out["counts"] = page.counts.to_dict()
     out["configurations"] = configurations
     return out
@@ -356,6 +362,8 @@ class FamilyResults:
     members: list[str]
     planned: list[tuple[str, int, int]]  # (part, revision id, run id)
     unplanned: list[str]
+    family_id: int = 0
+    current: tuple[reads.Member, ...] = ()  # every member, as db.reads.family_members
 
     @property
     def cache_key(self) -> tuple[Any, ...]:
@@ -364,10 +372,12 @@ class FamilyResults:
 
 def family_results(s: Session, name: str, kit_id: int | None = None) -> FamilyResults:
     info = family_info(s, name)
-    revs = {m: current_revision_id(s, m) for m in info.members}
+    fam_id = reads.family_id(s, name)
+    assert fam_id is not None
     kid = kit_id if kit_id is not None else info.kit_id
     if kid is None:
-        kits = sorted({k for r in revs.values() if r is not None for k in planned_kits(s, r)})
+        revs = [m.revision_id for m in reads.family_members(s, fam_id, -1)]
+        kits = sorted({k for r in revs if r is not None for k in planned_kits(s, r)})
         if len(kits) != 1:
             found = ", ".join(map(str, kits)) or "none"
             raise Unprocessable(
@@ -375,12 +385,12 @@ def family_results(s: Session, name: str, kit_id: int | None = None) -> FamilyRe
             )
         kid = kits[0]
     kit = kit_of(s, kid)
-    planned, unplanned = [], []
-    for m in info.members:
-        rev = revs[m]
-        run = None if rev is None else last_run(s, rev, kid)
-        if rev is None or run is None:
-            unplanned.append(m)
+    members = reads.family_members(s, fam_id, kid)
+    planned: list[tuple[str, int, int]] = []
+    unplanned: list[str] = []
+    for m in members:
+        if m.revision_id is None or m.run_id is None:
+            unplanned.append(m.part)
         else:
-            planned.append((m, rev, run))
-    return FamilyResults(name, kid, kit, info.members, planned, unplanned)
+            planned.append((m.part, m.revision_id, m.run_id))
+    return FamilyResults(name, kid, kit, info.members, planned, unplanned, fam_id, tuple(members))
