@@ -350,13 +350,24 @@ def sampled_roots(sy: System, samples: int = SAMPLES) -> tuple[np.ndarray, np.nd
     prv = np.roll(np.arange(samples), 1)
     th1 = theta[:, nxt] + np.where(nxt == 0, 2 * np.pi, 0.0)
     th0 = theta[:, prv] - np.where(prv == samples - 1, 2 * np.pi, 0.0)
-    # (rows, inside theta, outside theta) around every end of a branch's domain
+    # (rows, inside theta, outside theta) around every end of a branch's domain. Near an
+    # end F moves like sqrt(D), so two roots can crowd into the last sample step before
+    # it: the end scan starts one sample further in, and the sign-change test below
+    # leaves that step to it.
+    step = 2 * np.pi / samples
+    nxt2 = np.roll(np.arange(samples), -2)
     ends = []
     for enter in (False, True):
         edge = (inside & ~inside[:, nxt]) if not enter else (~inside & inside[:, nxt])
         r, k = np.nonzero(edge)
         if len(r):
-            ends.append((r, th1[r, k], theta[r, k]) if enter else (r, theta[r, k], th1[r, k]))
+            if enter:
+                deeper = inside[r, nxt2[k]]
+                ends.append((r, th1[r, k] + np.where(deeper, step, 0.0), theta[r, k]))
+            else:
+                deeper = inside[r, prv[k]]
+                ends.append((r, theta[r, k] - np.where(deeper, step, 0.0), th1[r, k]))
+    by_end = (inside[:, nxt] & ~inside[:, nxt2]) | (~inside[:, prv] & inside[:, nxt])
     # a gap narrower than the sampling: D dips below zero between inside samples
     dmin = inside & inside[:, prv] & inside[:, nxt] & (D <= D[:, prv]) & (D < D[:, nxt])
     r, k = np.nonzero(dmin)
@@ -373,7 +384,7 @@ def sampled_roots(sy: System, samples: int = SAMPLES) -> tuple[np.ndarray, np.nd
         f1 = f[:, nxt]
         # sign changes inside the branch's domain
         both = inside & inside[:, nxt]
-        ch = both & (np.sign(f) != np.sign(f1))
+        ch = both & ~by_end & (np.sign(f) != np.sign(f1))
         r, k = np.nonzero(ch)
         if len(r):
             rows_o.append(r)

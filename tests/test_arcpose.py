@@ -99,6 +99,17 @@ PATTERNS_I = [
 PATTERNS_II = [[True, False, False], [True, True, False], [True, False, True], [True, True, True]]
 
 
+def test_sampled_finds_two_roots_in_the_last_step_before_a_branch_end() -> None:
+    """Hypothesis found it: a pose 1e-3 rad from the end of its branch's domain, with a
+    second root between it and the last inside sample (no sign change between samples)."""
+    theta, t, s, arc, n, h, c, rho, hole = construct(
+        np.random.default_rng(134), 1, PATTERNS_I[2], None
+    )
+    sy = build_system(1, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    assert simple_root(sy, theta)
+    assert matches(solve(sy, "sampled"), theta, t, s, 1, 1e-7)
+
+
 @pytest.mark.parametrize("finder", FINDERS)
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), pat=st.sampled_from(range(len(PATTERNS_I))))
