@@ -6,19 +6,28 @@ reference's search with ``enumerator.fast.ARC_FINDER``; its pruned line path, th
 split of the work between the two paths (Type II line triples take arc fourths on
 the arc path only) and chunking are what these tests check; with
 ``ARC_FINDER = "polynomial"`` they compare the two root finders as well. Parts are
-small and kits coarse so the sampling reference stays within minutes per case; all but the smallest
-are marked ``slow`` (``pytest -m slow tests/test_arc_differential.py``).
+small and kits coarse, but the sampling reference still takes minutes per case: all but
+the smallest are the arc sweep (marked ``sweep``, which the test command leaves out:
+``pytest -m sweep tests/test_arc_differential.py`` runs it, 20 minutes and more).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 from test_fast_differential import assert_same
 
 from enumerator.model import Part, build_part, parse_kit, parse_part
+
+
+def SWEEP(test: Callable[..., None]) -> Callable[..., None]:
+    """Too long for CI until the fast enumerator prunes arc quartets (issue 16): opt-in;
+    also ``slow``, so the quick tier leaves it out too."""
+    return pytest.mark.sweep(pytest.mark.slow(test))  # type: ignore[no-any-return]
+
 
 T8 = math.tan(math.pi / 8)  # bulge of a quarter circle
 
@@ -55,7 +64,7 @@ def _has_arc_configs(part: Part, fast) -> bool:
     return bool(part.is_arc[fast.edge].any())
 
 
-@pytest.mark.slow
+@SWEEP
 @pytest.mark.parametrize(
     "data, kit",
     [
@@ -85,7 +94,7 @@ def random_arc_part(seed: int) -> Part:
     return build_part(f"arc-{seed}", "mm", np.column_stack([pts, bulge]))
 
 
-@pytest.mark.slow
+@SWEEP
 @pytest.mark.parametrize("seed", range(3))
 def test_random_arc_outlines(seed: int) -> None:
     try:
@@ -95,7 +104,7 @@ def test_random_arc_outlines(seed: int) -> None:
     assert_same(part, _kit())
 
 
-@pytest.mark.slow
+@SWEEP
 @pytest.mark.parametrize("seed", range(3, 9))
 def test_random_arc_outlines_more(seed: int) -> None:
     try:
