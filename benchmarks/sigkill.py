@@ -157,8 +157,9 @@ def main() -> int:
                     lost += max(0, -diff)
                     doubled += max(0, diff) + max(0, int(runs or 0) - 1)
                     print(
-                        f"  {p['part_number']}: {rows} configurations stored, {want['configurations']} "
-                        f"enumerated in-process, {runs} run(s), {jp.n_chunks} chunks"
+                        f"  {p['part_number']}: {rows} configurations stored, "
+                        f"{want['configurations']} enumerated in-process, {runs} run(s), "
+                        f"{jp.n_chunks} chunks"
                     )
             print(f"rows lost: {lost}, rows or runs doubled: {doubled}")
             return 0 if st["status"] == "done" and lost == doubled == 0 else 1
