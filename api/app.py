@@ -421,6 +421,14 @@ def _csv(frame: Any, filename: str) -> Response:
     )
 
 
+def _fixture_at(fam: Any, name: str, key: str, m: int) -> Any:
+    """The family's fixture of ``key`` whose placement range holds ``m`` (404 if none)."""
+    f = next((f for f in fam.fixtures if f.key == key and f.m <= m <= f.m_max), None)
+    if f is None:
+        raise data.NotFound(f"family {name!r}: no fixture with key {key!r} at m={m}")
+    return f
+
+
 def _sheet(sheet: Any, fmt: str) -> Response:
     if fmt == "html":
         return Response(sheets.to_html(sheet), media_type="text/html; charset=utf-8")
@@ -699,9 +707,7 @@ def _read_routes(r: APIRouter) -> None:
         # another fixture (not stored with the plan): from the family's table
         _, fam, results = _family(request, s, name, metric, kit)
         assert fam is not None
-        f = next((f for f in fam.fixtures if f.key == key and f.m <= m <= f.m_max), None)
-        if f is None:
-            raise data.NotFound(f"family {name!r}: no fixture with key {key!r} at m={m}")
+        f = _fixture_at(fam, name, key, m)
         names = list(fam.names)
         members = [
             (results[names.index(h.part)], results[names.index(h.part)]["configurations"][h.config])
@@ -731,9 +737,7 @@ def _read_routes(r: APIRouter) -> None:
         if key is None:
             plan = request.app.state.cache.get(("plan", *fr.cache_key, metric), lambda: fam.plan())
             return _sheet(sheets.plan_sheet(fam, results, plan), fmt)
-        f = next((f for f in fam.fixtures if f.key == key and f.m <= m <= f.m_max), None)
-        if f is None:
-            raise data.NotFound(f"family {name!r}: no fixture with key {key!r} at m={m}")
+        f = _fixture_at(fam, name, key, m)
         return _sheet(sheets.fixture_sheet(fam, results, f), fmt)
 
     @r.get(
