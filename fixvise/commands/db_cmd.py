@@ -13,6 +13,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from fixvise.commands.options import add_db_option
+
 # SQLAlchemy and the store are imported where they are used (fast ``--help``).
 if TYPE_CHECKING:
     from sqlalchemy.orm import Session
@@ -24,12 +26,8 @@ EXIT_ERROR = 2
 
 def add_db_argument(parser: argparse.ArgumentParser) -> None:
     """``--db URL``; what ``fixvise enumerate`` and others can reuse."""
-    parser.add_argument(
-        "--db",
-        metavar="URL",
-        default=None,
-        help="database URL (sqlite:///FILE or postgresql+psycopg://...); default: "
-        "$FIXVISE_DATABASE_URL, else a SQLite file in the user's data directory",
+    add_db_option(
+        parser, "database URL (sqlite:///FILE or postgresql+psycopg://...)", optional=False
     )
 
 

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from fixvise.commands.options import add_db_option, add_enumerator_option
 from fixvise.io import add_indent_argument
 
 # Heavy modules (numba, the store) are imported where they are used, so that
@@ -35,20 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("part", metavar="PART.json", help="part in the part format of SPEC 8")
     p.add_argument("--kit", required=True, metavar="KIT.json", help="fixture kit (SPEC 8)")
-    p.add_argument(
-        "--method",
-        choices=["reference", "fast"],
-        default="fast",
-        help="enumerator: 'fast' (default) or 'reference', the slow brute-force oracle",
-    )
-    p.add_argument(
-        "--db",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="URL",
-        help="store the result in the SQL store (bare --db: $FIXVISE_DATABASE_URL or the "
-        "embedded SQLite default); a part already planned with this kit is not enumerated again",
+    add_enumerator_option(p)
+    add_db_option(
+        p,
+        "store the result in the SQL store; a part already planned with this kit is not "
+        "enumerated again",
+        optional=True,
     )
     p.add_argument(
         "--out",

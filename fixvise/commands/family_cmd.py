@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
+from fixvise.commands.options import add_db_option, add_enumerator_option
 from ranking.options import DEFAULT_TIME_LIMIT, METRICS
 
 # The store, the enumerator and the solvers are imported where they are used, so
@@ -86,15 +87,7 @@ def add_family_arguments(q: argparse.ArgumentParser) -> None:
         help="fixture kit (SPEC 8); with --db also a stored kit id (default: the "
         "family's kit, else the only kit its members were planned with)",
     )
-    q.add_argument(
-        "--db",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="URL",
-        help="plan the stored parts of --family (bare --db: $FIXVISE_DATABASE_URL or "
-        "the embedded SQLite default)",
-    )
+    add_db_option(q, "plan the stored parts of --family", optional=True)
     q.add_argument("--family", metavar="NAME", help="with --db: the stored family")
     q.add_argument(
         "--metric",
@@ -103,12 +96,7 @@ def add_family_arguments(q: argparse.ArgumentParser) -> None:
         help="quality metric, lower is better (default com)",
     )
     q.add_argument("--task", metavar="T.json", help="task wrenches for --metric task (part frame)")
-    q.add_argument(
-        "--method",
-        choices=["reference", "fast"],
-        default="fast",
-        help="enumerator for parts: fast (default) or the slow reference",
-    )
+    add_enumerator_option(q)
     q.add_argument(
         "--time-limit",
         type=float,

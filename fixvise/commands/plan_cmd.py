@@ -7,6 +7,8 @@ import json
 import signal
 import sys
 
+from fixvise.commands.options import add_db_option
+
 EXAMPLES = """examples:
   fixvise plan examples/drop-demo                  # local runner, embedded SQLite
   fixvise plan DROP --kit kit.json --workers 2 --json
@@ -30,11 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("drop", metavar="DROP_DIR", help="the drop folder")
     p.add_argument("--kit", metavar="KIT.json", help="kit to plan with (overrides kit.json)")
-    p.add_argument(
-        "--db",
-        metavar="URL",
-        help="SQL store (default: $FIXVISE_DATABASE_URL or the embedded SQLite file)",
-    )
+    add_db_option(p, "SQL store", optional=False)
     p.add_argument(
         "--workers",
         type=int,

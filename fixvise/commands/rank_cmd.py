@@ -18,6 +18,7 @@ import math
 import sys
 from typing import TYPE_CHECKING, Any
 
+from fixvise.commands.options import add_db_option
 from fixvise.io import add_indent_argument
 from ranking.options import DEFAULT_METRICS, METHODS, METRICS
 
@@ -54,15 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         nargs="?",
         help="enumeration result (SPEC 8); or a stored part with --db and --part",
     )
-    p.add_argument(
-        "--db",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="URL",
-        help="rank a stored part revision and store its metrics (bare --db: "
-        "$FIXVISE_DATABASE_URL or the embedded SQLite default)",
-    )
+    add_db_option(p, "rank a stored part revision and store its metrics", optional=True)
     p.add_argument("--part", metavar="NAME", help="with --db: the stored part (current revision)")
     p.add_argument(
         "--kit",

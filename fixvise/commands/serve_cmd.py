@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from fixvise.commands.options import add_db_option
+
 EXAMPLES = """examples:
   fixvise serve                                   # 127.0.0.1:8000, $FIXVISE_DATABASE_URL
   fixvise serve --host 0.0.0.0 --port 8080 --db postgresql+psycopg://fixvise@db/fixvise
@@ -29,12 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8000, help="port (default 8000)")
-    p.add_argument(
-        "--db",
-        metavar="URL",
-        default=None,
-        help="database URL (default $FIXVISE_DATABASE_URL, else the embedded SQLite file)",
-    )
+    add_db_option(p, "database URL", optional=False)
     p.add_argument(
         "--hash-key", metavar="KEY", help="print the SHA-256 digest of KEY for the settings; exit"
     )
