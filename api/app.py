@@ -62,6 +62,7 @@ from db.store import (
 from enumerator.budget import WorkEstimate, check_work, estimate_part, kit_floor
 from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
 from fixvise import sheets
+from formats.dxf import read_dxf
 from ranking.family import (
     Family,
     PartConfigs,
@@ -905,15 +906,8 @@ def _write_routes(r: APIRouter) -> None:
         return _job_response(str(job_id), request, drop_dir=body.drop_dir)
 
 
-def _dxf_route(r: APIRouter, settings: ApiSettings) -> bool:
-    """``POST /parts/dxf`` when the DXF reader (``jobs.dxf.read_dxf``) is installed."""
-    try:
-        dxf = importlib.import_module("jobs.dxf")
-    except ImportError:
-        return False
-    reader = getattr(dxf, "read_dxf", None)
-    if reader is None:
-        return False
+def _dxf_route(r: APIRouter, settings: ApiSettings) -> None:
+    """``POST /parts/dxf``: a part from a DXF upload (:func:`formats.dxf.read_dxf`)."""
 
     @r.post("/parts/dxf", status_code=201, summary="store a part from a DXF upload")
     def submit_dxf(
@@ -929,7 +923,7 @@ def _dxf_route(r: APIRouter, settings: ApiSettings) -> bool:
         with tempfile.TemporaryDirectory(prefix="fixvise-dxf-") as tmp:
             path = Path(tmp) / "upload.dxf"
             path.write_bytes(raw)
-            part = reader(path, part_name, units=units, where=f"DXF upload {part_name!r}")
+            part = read_dxf(path, part_name, units=units, where=f"DXF upload {part_name!r}")
         rev = register_part_revision(s, part)
         return {
             "name": part.name,
@@ -938,8 +932,6 @@ def _dxf_route(r: APIRouter, settings: ApiSettings) -> bool:
             "edges": part.n_edges,
             "geometry": part.to_dict(),
         }
-
-    return True
 
 
 # ----------------------------------------------------------------- the app
@@ -984,7 +976,7 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
     _read_routes(reads)
     writes = APIRouter(prefix="/api", dependencies=[Depends(require_write)], tags=["write"])
     _write_routes(writes)
-    app.state.dxf = _dxf_route(writes, settings)
+    _dxf_route(writes, settings)
     app.include_router(reads)
     app.include_router(writes)
 

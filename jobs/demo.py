@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from jobs.dxf import write_profile
+from formats.dxf import write_profile
 
 DEMO_KIT = {"units": "mm", "lx": 10.0, "ly": 10.0, "radii": [2.5]}
 HEADER = "part_number,revision,family,geometry,units,accessible_edges\n"

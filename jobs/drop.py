@@ -280,7 +280,7 @@ def load_drop(
 def load_part(entry: Entry, *, profile_layer: str = "PROFILE", chord_tol_mm: float = 0.05) -> Part:
     """The part of a manifest row (its geometry file read and validated); InputError
     names the line and the file."""
-    from jobs.dxf import read_dxf
+    from formats.dxf import read_dxf
 
     if entry.error is not None:
         raise InputError(entry.error)

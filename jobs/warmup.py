@@ -36,7 +36,7 @@ def warm() -> None:
     global SECONDS
     t0 = time.perf_counter()
     with contextlib.suppress(Exception):
-        import jobs.dxf  # noqa: F401  (ingest_part: ezdxf, shapely)
+        import formats.dxf  # noqa: F401  (ingest_part: ezdxf, shapely)
         import ranking.family  # noqa: F401  (plan_family: scipy.optimize, pandas)
         from db.ingest import prepare_chunk
         from enumerator.fast import enumerate_chunks, run_chunk

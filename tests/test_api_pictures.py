@@ -99,8 +99,6 @@ def test_serve_help_and_hash_key(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_dxf_upload(sqlite_api_url: str, make_client: MakeClient, tmp_path: Path) -> None:
     client = make_client(sqlite_api_url)
-    if "/api/parts/dxf" not in client.get("/openapi.json").json()["paths"]:
-        pytest.skip("jobs.dxf (the DXF reader) is not installed")
     import ezdxf
 
     doc = ezdxf.new()

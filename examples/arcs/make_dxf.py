@@ -10,7 +10,7 @@ from pathlib import Path
 import ezdxf
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from jobs.dxf import write_profile
+from formats.dxf import write_profile
 
 t8 = math.tan(math.pi / 8)
 # the filleted bracket of filleted-bracket.json as one LWPOLYLINE with bulges

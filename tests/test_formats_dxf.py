@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from enumerator.model import InputError
-from jobs.dxf import read_dxf, write_profile
+from formats.dxf import read_dxf, write_profile
 
 RECT = [(0, 0), (30, 0), (30, 20), (0, 20)]
 
