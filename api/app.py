@@ -50,7 +50,6 @@ from db.models import KitRow, PartRevisionRow, PartRow
 from db.queries import manifest_revision, parts_without_fixtures
 from db.reads import compute_part_metrics
 from db.store import (
-    STORE_ERRORS,
     Store,
     find_kit,
     kit_of,
@@ -60,8 +59,9 @@ from db.store import (
     store_metrics,
 )
 from enumerator.budget import WorkEstimate, check_work, estimate_part, kit_floor
-from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from enumerator.model import Kit, Part, parse_kit, parse_part
 from fixvise import sheets
+from fixvise.errors import InputError, StoreError
 from formats.dxf import read_dxf
 from ranking.family import (
     Family,
@@ -387,7 +387,7 @@ def _kit_from(s: Session, spec: int | dict[str, Any] | None, register: bool) -> 
     if isinstance(spec, int):
         try:
             return kit_of(s, spec)
-        except STORE_ERRORS as exc:
+        except StoreError as exc:
             raise data.NotFound(str(exc)) from None
     kit = parse_kit(spec, where="kit")
     if register:

@@ -33,9 +33,10 @@ from db.models import (
     PartRow,
 )
 from db.queries import completed_run_id, current_revision_id, list_fixtures
-from db.store import StoreError, kit_of
+from db.store import kit_of
 from db.store import result_header as store_result_header
 from enumerator.model import Kit
+from fixvise.errors import StoreError
 
 T = TypeVar("T")
 

@@ -32,14 +32,11 @@ from pathlib import Path
 
 from db.settings import database_url
 from enumerator.budget import DEFAULT_MAX_WORK, max_work_from_env
+from fixvise.errors import SettingsError
 
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
 TRUE = {"1", "true", "yes", "on"}
 FALSE = {"0", "false", "no", "off", ""}
-
-
-class SettingsError(ValueError):
-    """A setting has a value that cannot be used (the message names it)."""
 
 
 def hash_key(key: str) -> str:

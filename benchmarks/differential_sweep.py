@@ -26,9 +26,10 @@ sys.path.insert(0, str(ROOT))
 
 from enumerator.fast import enumerate_fast  # noqa: E402
 from enumerator.keys import Canonical  # noqa: E402
-from enumerator.model import InputError, Part, parse_kit, parse_part  # noqa: E402
+from enumerator.model import Part, parse_kit, parse_part  # noqa: E402
 from enumerator.reference import enumerate_reference  # noqa: E402
 from enumerator.result import collect  # noqa: E402
+from fixvise.errors import InputError  # noqa: E402
 
 
 def _poses(part: Part, cc: Canonical) -> dict[str, list[tuple[float, float, float]]]:

@@ -94,7 +94,8 @@ def refusals(tmp: Path) -> dict[str, Any]:
     from api.settings import ApiSettings, hash_key
     from db.migrate import upgrade
     from enumerator.budget import DEFAULT_MAX_WORK, check_work, estimate_part
-    from enumerator.model import InputError, parse_kit, parse_part
+    from enumerator.model import parse_kit, parse_part
+    from fixvise.errors import InputError
 
     wedge = parse_part(json.loads(Path(WEDGE).read_text()))
     url = f"sqlite:///{tmp / 'api.sqlite3'}"

@@ -15,12 +15,10 @@ from typing import Any
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import URL, Connection, make_url
 
+from fixvise.errors import StoreURLError
+
 SQLITE_BUSY_TIMEOUT_MS = 60_000
 _BEGIN_OPTION = "fixvise_sqlite_begin"
-
-
-class StoreURLError(ValueError):
-    """A database URL the store cannot use."""
 
 
 def normalize_url(url: str | URL) -> URL:

@@ -3,7 +3,7 @@
 :class:`DatabaseUnreachable` says in one line which database could not be reached and
 why (``cannot reach the database at HOST:PORT: connection refused``); the store raises
 it when opening a connection fails, and the CLI prints it with its own exit status.
-It is a :class:`ConnectionError`, so retrying runners (Celery) treat it as transient.
+(The class itself lives with the other user-facing errors in :mod:`fixvise.errors`.)
 """
 
 from __future__ import annotations
@@ -13,9 +13,7 @@ import re
 from collections.abc import Iterator
 from typing import Any
 
-
-class DatabaseUnreachable(ConnectionError):
-    """The database cannot be reached; the message names it and the reason."""
+from fixvise.errors import DatabaseUnreachable
 
 
 def where(url: Any) -> str:

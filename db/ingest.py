@@ -48,6 +48,7 @@ from db.keys import (
     radius_code,
     theta_code,
 )
+from fixvise.errors import IngestError
 
 _THETA_MAX = math.pi + 1e-9
 _JAW_RANK = {"L": 0, "R": 1}
@@ -87,10 +88,6 @@ _TEXT_COLUMNS = {"key", "type"}
 
 STAGE_LAYOUTS = "fixvise_stage_layouts"
 STAGE_CONFIGS = "fixvise_stage_configs"
-
-
-class IngestError(ValueError):
-    """A configuration that cannot be stored; nothing of its chunk was stored."""
 
 
 @dataclass(frozen=True)

@@ -20,14 +20,11 @@ from sqlalchemy.pool import NullPool
 
 from db.engine import make_engine, writer
 from db.errors import reaching
+from fixvise.errors import NotMigratedError
 
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 #: Key of the PostgreSQL advisory lock that serialises concurrent upgrades.
 _LOCK_KEY = 0x66697876  # "fixv"
-
-
-class NotMigratedError(RuntimeError):
-    """The database is not at the migrations' head revision."""
 
 
 def alembic_config(connection: Connection | None = None) -> Config:

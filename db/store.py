@@ -30,9 +30,9 @@ from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session, sessionmaker
 
 from db import migrate
-from db.engine import StoreURLError, make_engine, normalize_url, writer
+from db.engine import make_engine, normalize_url, writer
 from db.errors import describe, reaching
-from db.ingest import IngestError, ingest_chunks, prepare_chunk
+from db.ingest import ingest_chunks, prepare_chunk
 from db.keys import content_hash, kit_content, kit_hash, revision_hash
 from db.models import (
     Base,
@@ -48,23 +48,11 @@ from db.models import (
 from db.queries import FixtureCounts, completed_run_id, fixture_counts, list_fixtures
 from db.settings import default_database_url, ensure_default_directory, is_default_url
 from db.writelock import write_gate
-from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from enumerator.model import Kit, Part, parse_kit, parse_part
+from fixvise.errors import IngestError, InputError, NotMigratedError, StoreError
 
 DEFAULT_CHUNK = 10_000
 METRIC_BATCH = 5_000  # metric rows per executemany in store_metrics
-
-
-class StoreError(RuntimeError):
-    """The store cannot do what was asked (the message says why)."""
-
-
-#: What a command should report as a user error (exit status 2), not a crash.
-STORE_ERRORS: tuple[type[Exception], ...] = (
-    StoreError,
-    IngestError,
-    StoreURLError,
-    migrate.NotMigratedError,
-)
 
 
 def _now() -> datetime:
@@ -148,7 +136,7 @@ def open_store(
                 migrate.upgrade(engine)
             else:
                 migrate.check_current(engine)
-    except migrate.NotMigratedError as exc:
+    except NotMigratedError as exc:
         engine.dispose()
         raise StoreError(f"{norm.render_as_string(hide_password=True)}: {exc}") from None
     except BaseException:

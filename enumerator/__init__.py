@@ -3,6 +3,6 @@
 Pure functions over numpy arrays; no I/O. The contract is SPEC.md.
 """
 
-from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from enumerator.model import Kit, Part, parse_kit, parse_part
 
-__all__ = ["InputError", "Kit", "Part", "parse_kit", "parse_part"]
+__all__ = ["Kit", "Part", "parse_kit", "parse_part"]

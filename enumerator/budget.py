@@ -32,7 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from enumerator.model import MM_PER_UNIT, InputError, Kit, Part
+from enumerator.model import MM_PER_UNIT, Kit, Part
+from fixvise.errors import InputError, WorkLimitError
 
 ENV_MAX_WORK = "FIXVISE_MAX_WORK"
 #: candidate quartets; the largest part in the examples and benchmarks needs ~1.1e10
@@ -46,10 +47,6 @@ _EXACT_COLUMNS = 100_000  # count disk holes exactly up to this many columns
 NOTICE_WORK = 1e11
 #: a unit conversion that multiplies the estimate by at least this much is worth a word
 CONVERSION_GROWTH = 1e3
-
-
-class WorkLimitError(InputError):
-    """The estimated work is above the limit (bad input: the message says why)."""
 
 
 @dataclass(frozen=True)

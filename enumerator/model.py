@@ -33,6 +33,7 @@ from enumerator.tolerance import (
     LENGTH_REL,
     Tolerance,
 )
+from fixvise.errors import InputError
 
 UNITS = ("mm", "in")
 MM_PER_UNIT = {"mm": 1.0, "in": 25.4}
@@ -41,10 +42,6 @@ RADIUS_QUANTUM = 1e-6  # radii carry at most 6 decimals (SPEC 3)
 # enumeration grows as radii^4, plate pictures and placements as nx and ny.
 MAX_RADII = 64
 MAX_PLATE_HOLES = 1000  # per side (nx, ny)
-
-
-class InputError(ValueError):
-    """Bad input; the message says what is wrong and where."""
 
 
 def check_fields(data: dict, known: Iterable[str], where: str) -> None:

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 
 from fixvise import __version__
 from fixvise.commands import COMMANDS
+from fixvise.errors import BrokerUnreachable, DatabaseUnreachable, InputError
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_DATABASE = 3
@@ -38,11 +39,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    # imported after parsing: help and argument errors need none of numpy and the rest
-    from db.errors import DatabaseUnreachable  # light: no SQLAlchemy until used
-    from enumerator.model import InputError
-    from jobs.errors import BrokerUnreachable
-
     try:
         return int(args.func(args) or 0)
     except InputError as exc:

@@ -18,7 +18,7 @@ COMPACT = (",", ":")
 
 
 def load_json(path: str | Path, what: str) -> Any:
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
 
     p = Path(path)
     try:

@@ -186,8 +186,8 @@ class FamilyView:
     def sheet(self, path: str | Path, key: str | None = None) -> None:
         """A setup sheet (``.html`` or ``.pdf``): the plan's, or one fixture's by ``key``
         (default, without a plan: the best fixture that holds every part)."""
-        from enumerator.model import InputError
         from fixvise import sheets
+        from fixvise.errors import InputError
 
         p = Path(path)
         if p.suffix.lower() not in (".html", ".pdf"):
@@ -223,7 +223,7 @@ def family(
     """A family from results (:class:`Result` or result dictionaries of one kit), or
     the stored family ``name`` of a :class:`StoreHandle` (``kit``: a stored kit id or a
     kit JSON path; default the family's)."""
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
     from ranking.family import family_from_results
 
     if isinstance(source, StoreHandle):
@@ -273,8 +273,8 @@ class StoreHandle:
         return pd.DataFrame(rows, columns=["part", "revision_id", "revision", "kits"])
 
     def _revision_and_kit(self, s: Any, part: str, kit: Any) -> tuple[int, int]:
-        from db.store import StoreError
         from fixvise.commands.db_cmd import _resolve_kit, _revision
+        from fixvise.errors import StoreError
 
         rev = _revision(s, part)
         spec = None if kit is None else str(kit)

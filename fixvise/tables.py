@@ -85,7 +85,7 @@ def for_people(frame: pd.DataFrame, kit: Kit | Mapping[str, Any]) -> pd.DataFram
 
 def check_table_path(path: str) -> None:
     """Refuse a table file that is neither CSV nor XLSX, before any work is done."""
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
 
     if Path(path).suffix.lower() not in TABLE_SUFFIXES:
         raise InputError(f"--table {path!r}: the file must end in .csv or .xlsx")

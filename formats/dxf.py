@@ -25,7 +25,7 @@
   manifest's units must agree when both are given; either alone decides; neither
   rejects the part.
 
-Every error is an :class:`~enumerator.model.InputError` that starts with the file.
+Every error is an :class:`~fixvise.errors.InputError` that starts with the file.
 """
 
 from __future__ import annotations
@@ -43,7 +43,8 @@ from ezdxf import recover
 from shapely.geometry import Polygon
 
 from enumerator.arcs import densify
-from enumerator.model import MM_PER_UNIT, InputError, Part, build_part
+from enumerator.model import MM_PER_UNIT, Part, build_part
+from fixvise.errors import InputError
 
 INSUNITS = {1: "in", 4: "mm"}
 INSUNITS_NAMES = {

@@ -6,7 +6,7 @@ Manifest columns (``../shared/examples/plm-drop-2026-12-01``): ``part_number``,
 column as a string (explicit types; nothing is guessed), line numbers as in the file
 (the header is line 1).
 
-- Whole-drop rejection (:class:`~enumerator.model.InputError`, exit status 2): no
+- Whole-drop rejection (:class:`~fixvise.errors.InputError`, exit status 2): no
   folder, no or unreadable manifest, missing or unknown columns, no kit at all, a bad
   kit file.
 - Row rejection (that part only, with its line number; the rest is planned):
@@ -28,7 +28,8 @@ from typing import Any
 
 import pandas as pd
 
-from enumerator.model import UNITS, InputError, Kit, Part, parse_kit, parse_part
+from enumerator.model import UNITS, Kit, Part, parse_kit, parse_part
+from fixvise.errors import InputError
 
 MANIFEST = "manifest.csv"
 KIT_FILE = "kit.json"

@@ -89,8 +89,9 @@ from db.store import (
 )
 from enumerator.budget import DEFAULT_MAX_WORK, check_work, estimate_part
 from enumerator.fast import WorkItem, enumerate_chunks, run_chunk
-from enumerator.model import InputError, Kit, Part, parse_part
+from enumerator.model import Kit, Part, parse_part
 from enumerator.result import configuration_dicts
+from fixvise.errors import InputError
 from jobs.drop import Drop, Entry, load_part
 
 TERMINAL = ("done", "skipped", "rejected", "failed")

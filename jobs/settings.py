@@ -15,7 +15,7 @@ from typing import Any
 
 from db.settings import database_url
 from enumerator.budget import DEFAULT_MAX_WORK, ENV_MAX_WORK, parse_max_work
-from enumerator.model import InputError
+from fixvise.errors import InputError
 
 DEFAULT_BROKER = "redis://127.0.0.1:6379/0"
 #: seconds between a task's hard time limit and its redelivery: no live task is handed

@@ -1,7 +1,7 @@
 """Submitting jobs and asking about them (the HTTP API calls these; so does the CLI).
 
 - :func:`submit_drop` validates a drop (whole-drop problems raise
-  :class:`~enumerator.model.InputError` before anything is stored), records a queued
+  :class:`~fixvise.errors.InputError` before anything is stored), records a queued
   job and starts it: ``backend="local"`` runs it on this machine (in a background
   thread driving a process pool; ``wait=True`` blocks until it is done),
   ``backend="celery"`` sends its first task to the broker.
@@ -22,13 +22,13 @@ from typing import Any
 from sqlalchemy import func, select
 from sqlalchemy.exc import InterfaceError, OperationalError
 
-from db.errors import DatabaseUnreachable, reason, where
+from db.errors import reason, where
 from db.models import JobChunkRow, JobPartRow, JobRow
 from db.store import Store, open_store
 from enumerator.budget import check_work, estimate_part, kit_floor
-from enumerator.model import InputError, Kit, Part, parse_kit
+from enumerator.model import Kit, Part, parse_kit
+from fixvise.errors import BrokerUnreachable, DatabaseUnreachable, InputError
 from jobs.drop import load_drop
-from jobs.errors import BrokerUnreachable, broker_reason
 from jobs.local import Stop
 from jobs.pipeline import (
     Context,
@@ -86,6 +86,13 @@ def _broker_error(exc: BaseException) -> bool:
     from redis.exceptions import TimeoutError as RedisTimeoutError
 
     return isinstance(exc, OperationalError | RedisConnectionError | RedisTimeoutError | OSError)
+
+
+def broker_reason(exc: BaseException) -> str:
+    """``connection refused`` from kombu's ``Error 111 connecting to H:P. Connection refused.``"""
+    text = str(exc).strip().rstrip(".")
+    last = text.rsplit(". ", 1)[-1].strip() or type(exc).__name__
+    return last[:1].lower() + last[1:]
 
 
 def _broker_where(url: str) -> str:

@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from enumerator.kernels import cross2, unrotate
-from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from enumerator.model import Kit, Part, parse_kit, parse_part
 from enumerator.validity import peg_contacts
+from fixvise.errors import InputError
 from ranking.tolerance import CONTACT_REL, FC_REL, LAMBDA_MIN
 
 N_CONTACTS = 4

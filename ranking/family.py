@@ -60,7 +60,8 @@ import pandas as pd
 from scipy.optimize import Bounds, LinearConstraint, linprog, milp
 from scipy.sparse import coo_matrix, csr_matrix
 
-from enumerator.model import InputError, Kit, parse_kit, parse_part
+from enumerator.model import Kit, parse_kit, parse_part
+from fixvise.errors import InputError
 from ranking.contacts import contacts_from_result
 from ranking.metrics import compute_metrics
 from ranking.options import DEFAULT_TIME_LIMIT, METRICS

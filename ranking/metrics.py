@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from enumerator.model import InputError
+from fixvise.errors import InputError
 from ranking import conic, fast
 from ranking.contacts import ContactSet, contacts_from_result, null_vector
 from ranking.options import DEFAULT_METRICS, METHODS, METRICS

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from enumerator.kernels import cross2
-from enumerator.model import InputError, check_fields
+from enumerator.model import check_fields
+from fixvise.errors import InputError
 
 TASK_FIELDS = ("point", "force", "torque")
 

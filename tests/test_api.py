@@ -14,7 +14,8 @@ import pytest
 from conftest_api import BLANK, READ_KEY, WRITE, WRITE_KEY, example_kit
 from fastapi.testclient import TestClient
 
-from api.settings import ApiSettings, SettingsError, hash_key
+from api.settings import ApiSettings, hash_key
+from fixvise.errors import SettingsError
 
 pytest_plugins = ["conftest_db", "conftest_api"]
 

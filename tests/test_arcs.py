@@ -24,8 +24,9 @@ import shapely
 
 from enumerator.arcs import bulge_arcs
 from enumerator.kernels import disks_clear
-from enumerator.model import InputError, parse_part
+from enumerator.model import parse_part
 from enumerator.validity import peg_contacts
+from fixvise.errors import InputError
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "arcs"
 

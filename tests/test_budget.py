@@ -16,7 +16,6 @@ from fastapi.testclient import TestClient
 from db.migrate import upgrade
 from enumerator.budget import (
     DEFAULT_MAX_WORK,
-    WorkLimitError,
     check_work,
     estimate_part,
     holes_in_disk,
@@ -24,9 +23,10 @@ from enumerator.budget import (
     max_work_from_env,
 )
 from enumerator.fast import ItemStats, enumerate_fast
-from enumerator.model import MAX_PLATE_HOLES, MAX_RADII, InputError, parse_kit
+from enumerator.model import MAX_PLATE_HOLES, MAX_RADII, parse_kit
 from fixvise.cli import main
 from fixvise.commands.enumerate_cmd import enumerate_part
+from fixvise.errors import InputError, WorkLimitError
 from jobs.drop import load_drop, load_part
 from jobs.settings import load_settings
 

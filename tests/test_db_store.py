@@ -29,15 +29,14 @@ from sqlalchemy import Engine, func, select, text
 from sqlalchemy.orm import Session
 
 from db import ingest, migrate
-from db.engine import StoreURLError, make_engine
-from db.ingest import IngestError, ingest_chunk, ingest_chunks
+from db.engine import make_engine
+from db.ingest import ingest_chunk, ingest_chunks
 from db.keys import LayoutKeyError, kit_hash, parse_key, revision_hash, theta_code
 from db.models import ConfigurationRow, LayoutRow, MetricRow, PartRevisionRow, RunRow
 from db.queries import fixture_counts, integrity_problems
 from db.settings import ENV_VAR, database_url, default_database_url
 from db.store import (
     Metric,
-    StoreError,
     delete_part_revision,
     find_completed_run,
     finish_run,
@@ -53,6 +52,7 @@ from db.store import (
 )
 from db.synthetic import synthetic_configurations
 from enumerator.model import parse_kit
+from fixvise.errors import IngestError, StoreError, StoreURLError
 
 pytest_plugins = ["conftest_db"]
 

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from enumerator.model import InputError
+from fixvise.errors import InputError
 from ranking.family import (
     Peg,
     _bottleneck,

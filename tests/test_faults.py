@@ -129,7 +129,8 @@ def test_huge_coordinates_name_the_real_problem(
 
     from conftest_api import WRITE
 
-    from enumerator.model import InputError, parse_part
+    from enumerator.model import parse_part
+    from fixvise.errors import InputError
 
     huge = {"name": "huge", "outer": [[0, 0], [1e300, 0], [0, 1e300]]}
     with pytest.raises(InputError, match=r"outer loop: vertex 1 \(1e\+300, 0\): coordinates too"):
@@ -225,7 +226,8 @@ def test_a_failing_step_stores_the_reason_without_sql(fresh_pg_url: str) -> None
 
 
 def test_control_characters_in_a_part_name_are_bad_input() -> None:
-    from enumerator.model import InputError, parse_part
+    from enumerator.model import parse_part
+    from fixvise.errors import InputError
 
     with pytest.raises(InputError, match=r"part 'a\\x00b': the name must not contain control"):
         parse_part({"name": "a\x00b", "outer": [[0, 0], [30, 0], [0, 20]]})
@@ -333,7 +335,7 @@ def test_waiting_submitter_survives_terminated_connections(fresh_pg_url: str) ->
 
 
 def test_waiting_submitter_gives_up_on_a_lasting_outage() -> None:
-    from db.errors import DatabaseUnreachable
+    from fixvise.errors import DatabaseUnreachable
     from jobs.submit import wait_job
 
     port = _closed_port()
@@ -594,7 +596,7 @@ def test_an_interrupted_job_of_other_files_is_superseded_not_resumed(tmp_path: P
 
 
 def test_visibility_timeout_follows_the_task_time_limit() -> None:
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
     from jobs.settings import VISIBILITY_MARGIN, load_settings
 
     s = load_settings({})

@@ -9,7 +9,7 @@ import ezdxf
 import numpy as np
 import pytest
 
-from enumerator.model import InputError
+from fixvise.errors import InputError
 from formats.dxf import read_dxf, write_profile
 
 RECT = [(0, 0), (30, 0), (30, 20), (0, 20)]

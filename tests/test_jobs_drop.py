@@ -14,9 +14,9 @@ import fixvise.progress
 from db.migrate import upgrade
 from db.models import JobChunkRow, JobPartRow, RunRow
 from db.store import open_store
-from enumerator.model import InputError
 from fixvise.cli import main
 from fixvise.commands.enumerate_cmd import enumerate_part
+from fixvise.errors import InputError
 from jobs.demo import write_demo_drop
 from jobs.drop import load_drop, load_part, read_manifest
 from jobs.settings import load_settings

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from enumerator.model import InputError, Part, build_part, parse_kit, parse_part
+from enumerator.model import Part, build_part, parse_kit, parse_part
+from fixvise.errors import InputError
 from fixvise.io import load_kit, load_part
 
 SQUARE = [[0, 0], [10, 0], [10, 10], [0, 10]]

@@ -170,7 +170,7 @@ def test_parse_task_wrenches_about_o() -> None:
     ],
 )
 def test_parse_task_rejects_bad_input(bad: object) -> None:
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
 
     with pytest.raises(InputError, match="task"):
         parse_task(bad, np.zeros(2), 1.0)
@@ -355,7 +355,8 @@ def test_wrench_matrix_shape_and_torque() -> None:
 
 
 def test_contacts_from_pegs_names_the_configuration_of_a_peg_off_its_edge() -> None:
-    from enumerator.model import InputError, parse_kit, parse_part
+    from enumerator.model import parse_kit, parse_part
+    from fixvise.errors import InputError
     from ranking.contacts import contacts_from_pegs
 
     part = parse_part(

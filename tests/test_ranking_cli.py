@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from enumerator.model import InputError, build_part, parse_part
+from enumerator.model import build_part, parse_part
 from fixvise.cli import main
+from fixvise.errors import InputError
 from ranking import compute_metrics, contacts_from_result, rank_result
 from ranking.contacts import null_vector
 from ranking.task import parse_task

@@ -16,8 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from enumerator.model import InputError, Kit, Part, parse_kit, parse_part
+from enumerator.model import Kit, Part, parse_kit, parse_part
 from enumerator.validity import peg_contacts
+from fixvise.errors import InputError
 from ranking.contacts import contacts_from_result
 from ranking.metrics import compute_metrics, metric_json
 

@@ -112,11 +112,11 @@ def _guarded(fn: Any) -> Any:
     def run(args: argparse.Namespace) -> int:
         from sqlalchemy.exc import OperationalError
 
-        from db.store import STORE_ERRORS
+        from fixvise.errors import StoreError
 
         try:
             return int(fn(args) or 0)
-        except STORE_ERRORS as exc:
+        except StoreError as exc:
             return _fail(str(exc))
         except OperationalError as exc:
             return _fail(f"cannot use the database: {exc.orig}")
@@ -126,7 +126,7 @@ def _guarded(fn: Any) -> Any:
 
 
 def _read_json(path: Path) -> Any:
-    from db.store import StoreError
+    from fixvise.errors import StoreError
 
     try:
         return json.loads(path.read_text())
@@ -140,8 +140,9 @@ def _resolve_kit(s: Session, spec: str | None, revision_ids: list[int]) -> int:
     from sqlalchemy import select
 
     from db.models import KitRow, RunRow
-    from db.store import StoreError, find_kit
+    from db.store import find_kit
     from enumerator.model import parse_kit
+    from fixvise.errors import StoreError
 
     if spec is not None:
         if spec.isdigit():
@@ -167,7 +168,7 @@ def _resolve_kit(s: Session, spec: str | None, revision_ids: list[int]) -> int:
 
 def _revision(s: Session, part: str) -> int:
     from db.queries import current_revision_id
-    from db.store import StoreError
+    from fixvise.errors import StoreError
 
     rev = current_revision_id(s, part)
     if rev is None:
@@ -230,8 +231,9 @@ def cmd_store(args: argparse.Namespace) -> int:
 @_guarded
 def cmd_fixtures(args: argparse.Namespace) -> int:
     from db.queries import list_fixtures, manifest_revision, metric_values
-    from db.store import StoreError, kit_of
+    from db.store import kit_of
     from fixvise.commands.rank_cmd import STORED_NAMES
+    from fixvise.errors import StoreError
     from fixvise.human import degrees, number, revision_text
     from ranking.ids import fixture_id
 
@@ -358,7 +360,7 @@ def cmd_unfixtured(args: argparse.Namespace) -> int:
 
     from db.models import FamilyRow
     from db.queries import parts_without_fixtures
-    from db.store import StoreError
+    from fixvise.errors import StoreError
 
     with _open(args) as store, store.session() as s:
         fam = s.scalar(select(FamilyRow).where(FamilyRow.name == args.family))

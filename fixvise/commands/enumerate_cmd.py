@@ -110,7 +110,7 @@ def enumerate_part(
 
 def check_out_path(path: str) -> None:
     """Refuse an ``--out`` that cannot be written, before any work is done."""
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
 
     p = Path(path)
     if p.is_dir():
@@ -121,8 +121,8 @@ def check_out_path(path: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from db.settings import database_url
-    from db.store import STORE_ERRORS, find_completed_run, load_result, open_store, store_result
-    from enumerator.model import InputError
+    from db.store import find_completed_run, load_result, open_store, store_result
+    from fixvise.errors import InputError, StoreError
     from fixvise.io import dump_json, load_kit, load_part, to_stdout, write_json_atomic
 
     part = load_part(args.part)
@@ -152,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
                 # the stored result is the answer: --out (or stdout) gets it all the same
                 with store.session() as s:
                     stored = load_result(s, done.revision_id, done.kit_id)
-        except STORE_ERRORS as exc:
+        except StoreError as exc:
             raise InputError(f"--db: {exc}") from exc
         if done is not None:
             store.close()

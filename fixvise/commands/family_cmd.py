@@ -112,7 +112,8 @@ def add_family_arguments(q: argparse.ArgumentParser) -> None:
 
 def load_inputs(paths: Sequence[str], kit: Kit) -> list[Part | dict[str, Any]]:
     """Parse every input before computing anything (SPEC 7): parts or results."""
-    from enumerator.model import InputError, Part, parse_kit, parse_part
+    from enumerator.model import Part, parse_kit, parse_part
+    from fixvise.errors import InputError
     from fixvise.io import load_json
 
     out: list[Part | dict[str, Any]] = []
@@ -170,7 +171,7 @@ class Planned:
 
 def check_mode(args: argparse.Namespace) -> None:
     """Exactly one source: PART.json files with --kit, or --db with --family."""
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
 
     if args.parts and args.db is not None:
         raise InputError("give PART.json files or --db (with --family), not both")
@@ -196,9 +197,9 @@ def family_of_store(
     from db.models import FamilyRow
     from db.reads import family_members as _members
     from db.reads import members_configs
-    from db.store import StoreError, kit_of, load_result
-    from enumerator.model import InputError
+    from db.store import kit_of, load_result
     from fixvise.commands.db_cmd import _resolve_kit
+    from fixvise.errors import InputError, StoreError
     from ranking.family import family_from_configs, part_configs
 
     with store.session() as s:
@@ -245,13 +246,13 @@ def stored_family(args: argparse.Namespace, task: Any) -> Planned:
     from sqlalchemy.exc import OperationalError
 
     from db.settings import database_url
-    from db.store import STORE_ERRORS, open_store
-    from enumerator.model import InputError
+    from db.store import open_store
+    from fixvise.errors import InputError, StoreError
 
     try:
         with open_store(database_url(args.db or None)) as store:
             planned, kit_id = family_of_store(store, args.family, args.kit, args.metric, task)
-    except STORE_ERRORS as exc:
+    except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
     except OperationalError as exc:
         raise InputError(f"--db: cannot use the database: {exc.orig}") from exc
@@ -265,7 +266,7 @@ def stored_family(args: argparse.Namespace, task: Any) -> Planned:
 
 def _options(args: argparse.Namespace) -> Any:
     """Validate the metric options; the task JSON or ``None``."""
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
     from fixvise.io import load_json
 
     if args.task and args.metric != "task":
@@ -279,8 +280,9 @@ def _options(args: argparse.Namespace) -> Any:
 
 
 def build_family(args: argparse.Namespace) -> Planned:
-    from enumerator.model import InputError, Part
+    from enumerator.model import Part
     from fixvise.commands.enumerate_cmd import enumerate_part, max_work
+    from fixvise.errors import InputError
     from fixvise.io import load_kit
     from fixvise.progress import Heartbeat
     from ranking.family import family_from_results

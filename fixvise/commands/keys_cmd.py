@@ -68,7 +68,7 @@ def run_new(args: argparse.Namespace) -> int:
     import secrets
 
     from api.settings import hash_key
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
 
     key = secrets.token_urlsafe(32)
     digest = hash_key(key)

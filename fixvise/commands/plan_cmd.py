@@ -74,9 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from sqlalchemy.engine import make_url
 
-    from db.store import STORE_ERRORS
     from enumerator.budget import parse_max_work
-    from enumerator.model import InputError
+    from fixvise.errors import InputError, StoreError
     from fixvise.progress import Heartbeat
     from jobs.report import format_report
     from jobs.settings import load_settings
@@ -136,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
                 raise KeyboardInterrupt(
                     f"job {job_id} is interrupted ({why}); the same fixvise plan resumes it"
                 ) from None
-    except STORE_ERRORS as exc:
+    except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
     if status["status"] == "failed":
         print(f"fixvise: job {job_id} failed: {status['error']}", file=sys.stderr)

@@ -148,7 +148,7 @@ def table(ranked: dict[str, Any], top: int) -> str:
 
 def check_mode(args: argparse.Namespace) -> None:
     """Exactly one source: RESULT.json, or ``--db`` with ``--part``."""
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
 
     if (args.result is None) == (args.db is None):
         raise InputError("give either RESULT.json or --db (with --part), not both or neither")
@@ -211,10 +211,10 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
 
     from db.queries import current_revision_id, manifest_revision
     from db.settings import database_url
-    from db.store import STORE_ERRORS, StoreError, find_completed_run, load_result, open_store
+    from db.store import find_completed_run, load_result, open_store
     from db.store import store_metrics as store_metric_rows
-    from enumerator.model import InputError
     from fixvise.commands.db_cmd import _resolve_kit
+    from fixvise.errors import InputError, StoreError
     from fixvise.human import revision_text
     from fixvise.progress import ticking
     from ranking import rank_result
@@ -242,7 +242,7 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
             rows = stored_metrics(ranked, ids, task, args.mu)
             with store.unit_of_work() as s:
                 new = store_metric_rows(s, rows)
-    except STORE_ERRORS as exc:
+    except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
     except OperationalError as exc:
         raise InputError(f"--db: cannot use the database: {exc.orig}") from exc
@@ -254,7 +254,7 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
 
 
 def run(args: argparse.Namespace) -> int:
-    from enumerator.model import InputError
+    from fixvise.errors import InputError
     from fixvise.io import dump_json, load_json, to_stdout, write_json_atomic
     from fixvise.progress import ticking
     from fixvise.tables import check_table_path, configurations_frame, for_people, write_tables

@@ -39,8 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from api.settings import ApiSettings, SettingsError, hash_key
-    from enumerator.model import InputError
+    from api.settings import ApiSettings, hash_key
+    from fixvise.errors import InputError, SettingsError
 
     if args.hash_key is not None:
         print(hash_key(args.hash_key))
@@ -54,14 +54,15 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from api.app import create_app
-    from db.store import STORE_ERRORS, open_store
+    from db.store import open_store
+    from fixvise.errors import StoreError
 
     try:
         # opened here, not in the app's startup: a store that cannot be reached or is
         # not migrated is one line and an exit status, not a server traceback
         store = open_store(settings.database_url, migrate_schema=settings.migrate_schema)
         app = create_app(settings, store)
-    except STORE_ERRORS as exc:
+    except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
     if not settings.write_key_hashes:
         print(

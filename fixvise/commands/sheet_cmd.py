@@ -53,9 +53,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from enumerator.model import InputError
     from fixvise.commands.enumerate_cmd import check_out_path
     from fixvise.commands.family_cmd import load_family
+    from fixvise.errors import InputError
     from fixvise.sheets import fixture_sheet, plan_sheet, to_html, to_pdf
 
     check_out_path(args.out)

@@ -52,9 +52,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _stored(args: argparse.Namespace) -> dict[str, Any]:
     from db.queries import current_revision_id
     from db.settings import database_url
-    from db.store import STORE_ERRORS, find_kit, load_result, open_store
-    from enumerator.model import InputError
+    from db.store import find_kit, load_result, open_store
     from fixvise.commands.db_cmd import _resolve_kit
+    from fixvise.errors import InputError, StoreError
     from fixvise.io import load_kit
 
     try:
@@ -69,13 +69,14 @@ def _stored(args: argparse.Namespace) -> dict[str, Any]:
             else:  # a kit id, or the only kit the part was planned with
                 kit_id = _resolve_kit(s, args.kit, [rev])
             return load_result(s, rev, kit_id)
-    except STORE_ERRORS as exc:
+    except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
 
 
 def run(args: argparse.Namespace) -> int:
-    from enumerator.model import InputError, parse_kit, parse_part
+    from enumerator.model import parse_kit, parse_part
     from fixvise.commands.enumerate_cmd import check_out_path, enumerate_part, max_work
+    from fixvise.errors import InputError
     from fixvise.io import load_json, load_kit
     from ranking.ids import fixture_id
     from ranking.metrics import rank_result
