@@ -1,4 +1,7 @@
-"""File input and output for the CLI: JSON parts, kits and results."""
+"""File output for the CLI: JSON results, atomically, compact or indented.
+
+Files are read by :mod:`formats.jsonfile`; this module writes them.
+"""
 
 from __future__ import annotations
 
@@ -8,44 +11,10 @@ import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from enumerator.model import Kit, Part
+from typing import IO, Any
 
 #: ``json.dump`` separators of the compact form (the default for results).
 COMPACT = (",", ":")
-
-
-def load_json(path: str | Path, what: str) -> Any:
-    from fixvise.errors import InputError
-
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{what} file {str(p)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{what} file {str(p)!r} cannot be read: {exc}") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(
-            f"{what} file {str(p)!r} is not valid JSON: {exc.msg} at line {exc.lineno} "
-            f"column {exc.colno}"
-        ) from None
-
-
-def load_part(path: str | Path) -> Part:
-    from enumerator.model import parse_part
-
-    return parse_part(load_json(path, "part"), where=f"part file {str(path)!r}")
-
-
-def load_kit(path: str | Path) -> Kit:
-    from enumerator.model import parse_kit
-
-    return parse_kit(load_json(path, "kit"), where=f"kit file {str(path)!r}")
 
 
 def dump_json(data: Any, fh: IO[str], indent: int | None = None) -> None:

@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 
 def _part(part: Part | Mapping[str, Any] | str | Path) -> Part:
     from enumerator.model import Part, parse_part
-    from fixvise.io import load_part
+    from formats.jsonfile import load_part
 
     if isinstance(part, Part):
         return part
@@ -42,7 +42,7 @@ def _part(part: Part | Mapping[str, Any] | str | Path) -> Part:
 
 def _kit(kit: Kit | Mapping[str, Any] | str | Path) -> Kit:
     from enumerator.model import Kit, parse_kit
-    from fixvise.io import load_kit
+    from formats.jsonfile import load_kit
 
     if isinstance(kit, Kit):
         return kit

@@ -17,7 +17,8 @@ from pathlib import Path
 from db.models import DropClaimRow
 from db.store import _insert_ignore
 from fixvise.errors import InputError
-from jobs.drop import MANIFEST, drop_content_key, load_drop
+from formats.manifest import MANIFEST
+from jobs.drop import drop_content_key, load_drop
 from jobs.pipeline import Context, Step, Steps, create_drop_job, job_options, now
 from jobs.settings import Settings
 

@@ -92,7 +92,8 @@ from enumerator.fast import WorkItem, enumerate_chunks, run_chunk
 from enumerator.model import Kit, Part, parse_part
 from enumerator.result import configuration_dicts
 from fixvise.errors import InputError
-from jobs.drop import Drop, Entry, load_part
+from formats.manifest import Entry
+from jobs.drop import Drop, load_part
 
 TERMINAL = ("done", "skipped", "rejected", "failed")
 METRIC = "com"

@@ -15,7 +15,8 @@ import pytest
 
 from fixvise.cli import main
 from fixvise.commands.enumerate_cmd import enumerate_part
-from fixvise.io import load_kit, load_part, write_json_atomic
+from fixvise.io import write_json_atomic
+from formats.jsonfile import load_kit, load_part
 from ranking.family import family_from_results, parse_key
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -24,7 +24,8 @@ from db.store import (
 )
 from fixvise.cli import main
 from fixvise.commands.enumerate_cmd import enumerate_part
-from fixvise.io import load_kit, load_part, write_json_atomic
+from fixvise.io import write_json_atomic
+from formats.jsonfile import load_kit, load_part
 
 ROOT = Path(__file__).resolve().parents[1]
 KIT = ROOT / "examples" / "kits" / "metric-10.json"

@@ -17,8 +17,9 @@ from db.store import open_store
 from fixvise.cli import main
 from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.errors import InputError
+from formats.manifest import read_manifest
 from jobs.demo import write_demo_drop
-from jobs.drop import load_drop, load_part, read_manifest
+from jobs.drop import load_drop, load_part
 from jobs.settings import load_settings
 from jobs.submit import job_status, submit_drop
 

@@ -11,7 +11,7 @@ import pytest
 
 from enumerator.model import Part, build_part, parse_kit, parse_part
 from fixvise.errors import InputError
-from fixvise.io import load_kit, load_part
+from formats.jsonfile import load_kit, load_part
 
 SQUARE = [[0, 0], [10, 0], [10, 10], [0, 10]]
 KIT = {"lx": 10, "ly": 10, "radii": [2.5]}

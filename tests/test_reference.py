@@ -25,7 +25,7 @@ import pytest
 from enumerator import reference
 from enumerator.model import Kit, Part, parse_kit, parse_part
 from enumerator.result import build_result, collect, revalidate
-from fixvise.io import load_kit, load_part
+from formats.jsonfile import load_kit, load_part
 
 TRI = {"name": "tri", "outer": [[0, 0], [30, 0], [12, 22]]}
 TRI_KITS = [{"lx": 12, "ly": 12, "radii": [3]}, {"lx": 13, "ly": 11, "radii": [2.5]}]

@@ -123,7 +123,8 @@ def run(args: argparse.Namespace) -> int:
     from db.settings import database_url
     from db.store import find_completed_run, load_result, open_store, store_result
     from fixvise.errors import InputError, StoreError
-    from fixvise.io import dump_json, load_kit, load_part, to_stdout, write_json_atomic
+    from fixvise.io import dump_json, to_stdout, write_json_atomic
+    from formats.jsonfile import load_kit, load_part
 
     part = load_part(args.part)
     kit = load_kit(args.kit)

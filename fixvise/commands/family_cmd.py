@@ -114,7 +114,7 @@ def load_inputs(paths: Sequence[str], kit: Kit) -> list[Part | dict[str, Any]]:
     """Parse every input before computing anything (SPEC 7): parts or results."""
     from enumerator.model import Part, parse_kit, parse_part
     from fixvise.errors import InputError
-    from fixvise.io import load_json
+    from formats.jsonfile import load_json
 
     out: list[Part | dict[str, Any]] = []
     for path in paths:
@@ -267,7 +267,7 @@ def stored_family(args: argparse.Namespace, task: Any) -> Planned:
 def _options(args: argparse.Namespace) -> Any:
     """Validate the metric options; the task JSON or ``None``."""
     from fixvise.errors import InputError
-    from fixvise.io import load_json
+    from formats.jsonfile import load_json
 
     if args.task and args.metric != "task":
         raise InputError("--task is given but --metric is not task")
@@ -283,8 +283,8 @@ def build_family(args: argparse.Namespace) -> Planned:
     from enumerator.model import Part
     from fixvise.commands.enumerate_cmd import enumerate_part, max_work
     from fixvise.errors import InputError
-    from fixvise.io import load_kit
     from fixvise.progress import Heartbeat
+    from formats.jsonfile import load_kit
     from ranking.family import family_from_results
 
     kit = load_kit(args.kit)

@@ -255,9 +255,10 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
 
 def run(args: argparse.Namespace) -> int:
     from fixvise.errors import InputError
-    from fixvise.io import dump_json, load_json, to_stdout, write_json_atomic
+    from fixvise.io import dump_json, to_stdout, write_json_atomic
     from fixvise.progress import ticking
     from fixvise.tables import check_table_path, configurations_frame, for_people, write_tables
+    from formats.jsonfile import load_json
     from ranking import rank_result
 
     check_mode(args)

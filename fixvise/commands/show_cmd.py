@@ -55,7 +55,7 @@ def _stored(args: argparse.Namespace) -> dict[str, Any]:
     from db.store import find_kit, load_result, open_store
     from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.errors import InputError, StoreError
-    from fixvise.io import load_kit
+    from formats.jsonfile import load_kit
 
     try:
         with open_store(database_url(args.db)) as store, store.session() as s:
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from enumerator.model import parse_kit, parse_part
     from fixvise.commands.enumerate_cmd import check_out_path, enumerate_part, max_work
     from fixvise.errors import InputError
-    from fixvise.io import load_json, load_kit
+    from formats.jsonfile import load_json, load_kit
     from ranking.ids import fixture_id
     from ranking.metrics import rank_result
 
