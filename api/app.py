@@ -43,7 +43,6 @@ from sqlalchemy.orm import Session
 
 from api import data
 from api.limits import BodyLimit
-from api.settings import ApiSettings, hash_key
 from db import reads
 from db.errors import reason as db_reason
 from db.models import KitRow, PartRevisionRow, PartRow
@@ -62,6 +61,8 @@ from enumerator.budget import WorkEstimate, check_work, estimate_part, kit_floor
 from enumerator.model import Kit, Part, parse_kit, parse_part
 from fixvise import sheets
 from fixvise.errors import InputError, StoreError
+from fixvise.settings import Settings as AppSettings
+from fixvise.settings import hash_key
 from formats.dxf import read_dxf
 from ranking.family import (
     Family,
@@ -85,8 +86,8 @@ Metric = Literal["com", "ball"]
 # ----------------------------------------------------------------- dependencies
 
 
-def get_settings(request: Request) -> ApiSettings:
-    settings: ApiSettings = request.app.state.settings
+def get_settings(request: Request) -> AppSettings:
+    settings: AppSettings = request.app.state.settings
     return settings
 
 
@@ -136,24 +137,24 @@ def require_write(request: Request) -> None:
     key = _presented_key(request)
     if key is None:
         raise _unauthorised("writing needs an API key (X-API-Key or Authorization: Bearer)")
-    if not _key_in(key, s.write_key_hashes):
+    if not _key_in(key, s.api.write_key_hashes):
         raise HTTPException(403, "this API key may not write")
 
 
 def require_read(request: Request) -> None:
     s = get_settings(request)
-    if s.open_reads:
+    if s.api.open_reads:
         return
     key = _presented_key(request)
     if key is None:
         raise _unauthorised("reading needs an API key (X-API-Key or Authorization: Bearer)")
-    if not _key_in(key, s.write_key_hashes | s.read_key_hashes):
+    if not _key_in(key, s.api.write_key_hashes | s.api.read_key_hashes):
         raise HTTPException(403, "this API key may not read")
 
 
 ReadSession = Annotated[Session, Depends(read_session)]
 WriteSession = Annotated[Session, Depends(write_session)]
-Settings = Annotated[ApiSettings, Depends(get_settings)]
+Settings = Annotated[AppSettings, Depends(get_settings)]
 
 
 # ----------------------------------------------------------------- bodies
@@ -395,8 +396,8 @@ def _kit_from(s: Session, spec: int | dict[str, Any] | None, register: bool) -> 
     return kit
 
 
-def _check_work(est: WorkEstimate, kit: Kit, settings: ApiSettings, where: str) -> None:
-    check_work(est, kit, settings.max_work, where, option=None)
+def _check_work(est: WorkEstimate, kit: Kit, settings: AppSettings, where: str) -> None:
+    check_work(est, kit, settings.limits.max_work, where, option=None)
 
 
 def _jobs() -> Any:
@@ -510,8 +511,8 @@ def _read_routes(r: APIRouter) -> None:
         limit: Annotated[int, Query(ge=1)] = 20,
         type: Annotated[Literal["I", "II"] | None, Query()] = None,
     ) -> dict[str, Any]:
-        if limit > settings.max_page:
-            raise HTTPException(422, f"limit must be at most {settings.max_page}, got {limit}")
+        if limit > settings.api.max_page:
+            raise HTTPException(422, f"limit must be at most {settings.api.max_page}, got {limit}")
         rev = data.revision_of(s, name)
         kit_id = data.resolve_kit(s, rev, kit, name)
         view = _stored_part(request, s, rev, kit_id)
@@ -621,8 +622,8 @@ def _read_routes(r: APIRouter) -> None:
         offset: Annotated[int, Query(ge=0)] = 0,
         limit: Annotated[int, Query(ge=1)] = 20,
     ) -> dict[str, Any]:
-        if limit > settings.max_page:
-            raise HTTPException(422, f"limit must be at most {settings.max_page}, got {limit}")
+        if limit > settings.api.max_page:
+            raise HTTPException(422, f"limit must be at most {settings.api.max_page}, got {limit}")
         fr, doc = _family_doc(request, s, name, metric, kit)
         shared = doc["shared"] if doc is not None else []
         return {
@@ -802,7 +803,7 @@ def _read_routes(r: APIRouter) -> None:
     def job(job_id: str, settings: Settings) -> dict[str, Any]:
         jobs = _jobs()
         try:
-            st = jobs.job_status(settings.database_url, job_id)
+            st = jobs.job_status(settings.store.database_url, job_id)
         except (KeyError, LookupError) as exc:
             raise data.NotFound(f"job {job_id!r} does not exist ({exc})") from None
         if st is None:
@@ -847,7 +848,13 @@ def _write_routes(r: APIRouter) -> None:
         kit = _kit_from(s, body.kit, register=False)
         assert kit is not None
         _check_work(estimate_part(part, kit), kit, settings, f"part {part.name!r}")
-        job_id = jobs.submit_part(settings.database_url, part, kit, backend=settings.jobs_backend)
+        job_id = jobs.submit_part(
+            settings.store.database_url,
+            part,
+            kit,
+            backend=settings.api.jobs_backend,
+            settings=settings,
+        )
         return _job_response(str(job_id), request, part=part.name)
 
     @r.post("/plan/family", status_code=202, summary="plan every member of a family: jobs")
@@ -871,10 +878,11 @@ def _write_routes(r: APIRouter) -> None:
         ids = [
             str(
                 jobs.submit_part(
-                    settings.database_url,
+                    settings.store.database_url,
                     p,
                     kit,
-                    backend=settings.jobs_backend,
+                    backend=settings.api.jobs_backend,
+                    settings=settings,
                     family=body.family,
                 )
             )
@@ -890,10 +898,10 @@ def _write_routes(r: APIRouter) -> None:
     @r.post("/plan/drop", status_code=202, summary="plan a drop folder on the server: a job")
     def plan_drop(body: PlanDrop, request: Request, s: WriteSession, settings: Settings) -> Any:
         jobs = _jobs()
-        if settings.drop_root is None:
+        if settings.api.drop_root is None:
             raise HTTPException(403, "planning drop folders over HTTP is off (FIXVISE_DROP_ROOT)")
-        folder = (settings.drop_root / body.drop_dir).resolve()
-        if not folder.is_relative_to(settings.drop_root):
+        folder = (settings.api.drop_root / body.drop_dir).resolve()
+        if not folder.is_relative_to(settings.api.drop_root):
             raise HTTPException(422, f"drop_dir {body.drop_dir!r} is outside the drop root")
         if not folder.is_dir():
             raise HTTPException(422, f"drop_dir {body.drop_dir!r} is not a folder")
@@ -901,12 +909,16 @@ def _write_routes(r: APIRouter) -> None:
         if kit is not None:
             _check_work(kit_floor(kit), kit, settings, "kit")
         job_id = jobs.submit_drop(
-            settings.database_url, str(folder), kit=kit, backend=settings.jobs_backend
+            settings.store.database_url,
+            str(folder),
+            kit=kit,
+            backend=settings.api.jobs_backend,
+            settings=settings,
         )
         return _job_response(str(job_id), request, drop_dir=body.drop_dir)
 
 
-def _dxf_route(r: APIRouter, settings: ApiSettings) -> None:
+def _dxf_route(r: APIRouter, settings: AppSettings) -> None:
     """``POST /parts/dxf``: a part from a DXF upload (:func:`formats.dxf.read_dxf`)."""
 
     @r.post("/parts/dxf", status_code=201, summary="store a part from a DXF upload")
@@ -916,9 +928,9 @@ def _dxf_route(r: APIRouter, settings: ApiSettings) -> None:
         name: Annotated[str | None, Form(description="part name (default: file name)")] = None,
         units: Annotated[Literal["mm", "in"] | None, Form()] = None,
     ) -> dict[str, Any]:
-        raw = file.file.read(settings.max_upload_bytes + 1)
-        if len(raw) > settings.max_upload_bytes:
-            raise HTTPException(413, f"upload is larger than {settings.max_upload_bytes} bytes")
+        raw = file.file.read(settings.api.max_upload_bytes + 1)
+        if len(raw) > settings.api.max_upload_bytes:
+            raise HTTPException(413, f"upload is larger than {settings.api.max_upload_bytes} bytes")
         part_name = name or Path(file.filename or "part.dxf").stem
         with tempfile.TemporaryDirectory(prefix="fixvise-dxf-") as tmp:
             path = Path(tmp) / "upload.dxf"
@@ -937,7 +949,7 @@ def _dxf_route(r: APIRouter, settings: ApiSettings) -> None:
 # ----------------------------------------------------------------- the app
 
 
-def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
+def create_app(settings: AppSettings, store: Store | None = None) -> FastAPI:
     """The application for ``settings``; ``store`` (tests) replaces opening one."""
 
     @asynccontextmanager
@@ -945,7 +957,7 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
         owned = app.state.store is None
         if owned:
             app.state.store = open_store(
-                settings.database_url, migrate_schema=settings.migrate_schema
+                settings.store.database_url, migrate_schema=settings.api.migrate_schema
             )
         try:
             yield
@@ -966,10 +978,10 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.store = store
     app.state.cache = data.Cache(
-        workers=settings.read_workers,
-        timeout=settings.read_timeout,
-        max_pending=settings.read_pending,
-        max_waiting=settings.read_waiting,
+        workers=settings.api.read_workers,
+        timeout=settings.api.read_timeout,
+        max_pending=settings.api.read_pending,
+        max_waiting=settings.api.read_waiting,
     )
 
     reads = APIRouter(prefix="/api", dependencies=[Depends(require_read)], tags=["read"])
@@ -1027,7 +1039,9 @@ def create_app(settings: ApiSettings, store: Store | None = None) -> FastAPI:
         return FileResponse(STATIC / "viewer.html", media_type="text/html")
 
     def limit_for(path: str) -> int:
-        return settings.max_upload_bytes if path.endswith("/dxf") else settings.max_body_bytes
+        return (
+            settings.api.max_upload_bytes if path.endswith("/dxf") else settings.api.max_body_bytes
+        )
 
     app.add_middleware(BodyLimit, limit_for=limit_for)
     return app

@@ -91,16 +91,18 @@ def refusals(tmp: Path) -> dict[str, Any]:
     from fastapi.testclient import TestClient
 
     from api.app import create_app
-    from api.settings import ApiSettings, hash_key
     from db.migrate import upgrade
-    from enumerator.budget import DEFAULT_MAX_WORK, check_work, estimate_part
+    from enumerator.budget import check_work, estimate_part
     from enumerator.model import parse_kit, parse_part
     from fixvise.errors import InputError
+    from fixvise.settings import DEFAULT_MAX_WORK, Settings, hash_key
 
     wedge = parse_part(json.loads(Path(WEDGE).read_text()))
     url = f"sqlite:///{tmp / 'api.sqlite3'}"
     upgrade(url)
-    settings = ApiSettings(url, write_key_hashes=frozenset({hash_key("k")}), open_reads=True)
+    settings = Settings().with_(
+        database_url=url, write_key_hashes=frozenset({hash_key("k")}), open_reads=True
+    )
     out: dict[str, Any] = {}
     with TestClient(create_app(settings)) as client:
         for name, kit in EXPLODING.items():

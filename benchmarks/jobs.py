@@ -44,9 +44,9 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 sys.path.insert(0, str(_HERE.parent))
 
 from db.migrate import upgrade  # noqa: E402
+from fixvise.settings import load_settings  # noqa: E402
 from jobs.demo import write_family_drop  # noqa: E402
 from jobs.local import start_fork_server  # noqa: E402
-from jobs.settings import load_settings  # noqa: E402
 from jobs.submit import job_status, submit_drop  # noqa: E402
 
 STEAL_WARN = 5.0  # percent of stolen CPU time above which a figure is flagged

@@ -3,7 +3,7 @@
 Runs ``deploy/local-cluster.sh`` (two solo workers, no beat) against a PostgreSQL database
 of its own and Redis database 10, with the shipped rule for redelivery: no
 ``FIXVISE_VISIBILITY_TIMEOUT``, so it follows the hard time limit plus 120 s
-(``jobs/settings.py``). With the shipped limit (1800 s) that is 1,920 s; ``--time-limit T``
+(``fixvise/settings.py``). With the shipped limit (1800 s) that is 1,920 s; ``--time-limit T``
 (default 60) runs the same rule with a hard limit of T seconds (soft: 0.8 T), so that the
 figure takes minutes. It submits a generated family with one work item per chunk,
 kills worker1 while it runs a chunk, starts it again, and waits for the job. Then it
@@ -41,9 +41,9 @@ from db.migrate import upgrade  # noqa: E402
 from db.models import ConfigurationRow, JobPartRow, RunRow  # noqa: E402
 from db.store import open_store  # noqa: E402
 from fixvise.commands.enumerate_cmd import enumerate_part  # noqa: E402
+from fixvise.settings import load_settings  # noqa: E402
 from jobs.demo import write_family_drop  # noqa: E402
 from jobs.drop import load_drop, load_part  # noqa: E402
-from jobs.settings import load_settings  # noqa: E402
 from jobs.submit import job_status, submit_drop  # noqa: E402
 
 SCRIPT = ROOT / "deploy" / "local-cluster.sh"
@@ -97,9 +97,9 @@ def main() -> int:
                 chunk_items=1,
             )
             print(
-                f"time limits: soft {settings.task_soft_time_limit:g} s, hard "
-                f"{settings.task_time_limit:g} s; visibility timeout "
-                f"{settings.visibility_timeout:g} s (hard limit + 120 s)"
+                f"time limits: soft {settings.jobs.task_soft_time_limit:g} s, hard "
+                f"{settings.jobs.task_time_limit:g} s; visibility timeout "
+                f"{settings.jobs.visibility_timeout:g} s (hard limit + 120 s)"
             )
             sh("start")
             drop = write_family_drop(Path(tmp) / "fam", args.parts, family="KILL")
@@ -125,7 +125,7 @@ def main() -> int:
                 st = job_status(url, job)
                 if st["status"] in ("done", "failed"):
                     break
-                if time.monotonic() - t_kill > settings.visibility_timeout + 600:
+                if time.monotonic() - t_kill > settings.jobs.visibility_timeout + 600:
                     print(f"job not done {time.monotonic() - t_kill:.0f} s after the kill")
                     return 1
                 time.sleep(0.5)

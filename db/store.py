@@ -46,10 +46,10 @@ from db.models import (
     RunRow,
 )
 from db.queries import FixtureCounts, completed_run_id, fixture_counts, list_fixtures
-from db.settings import default_database_url, ensure_default_directory, is_default_url
 from db.writelock import write_gate
 from enumerator.model import Kit, Part, parse_kit, parse_part
 from fixvise.errors import IngestError, InputError, NotMigratedError, StoreError
+from fixvise.settings import default_database_url, ensure_default_directory, is_default_url
 
 DEFAULT_CHUNK = 10_000
 METRIC_BATCH = 5_000  # metric rows per executemany in store_metrics

@@ -20,24 +20,21 @@ kits it exists to refuse are off by tens of orders of magnitude.
 
 :func:`check_work` refuses an estimate above a limit with an error that names the
 kit field at fault and how to raise the limit. Every entry point that enumerates
-(CLI, HTTP, jobs) calls it before the enumerator; the limit is a setting
-(``FIXVISE_MAX_WORK``, read by the callers' settings with :func:`max_work_from_env`).
+(CLI, HTTP, jobs) calls it before the enumerator with the limit of its settings
+(:attr:`fixvise.settings.Limits.max_work`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from enumerator.model import MM_PER_UNIT, Kit, Part
-from fixvise.errors import InputError, WorkLimitError
+from fixvise.errors import WorkLimitError
+from fixvise.settings import MAX_WORK_VAR
 
-ENV_MAX_WORK = "FIXVISE_MAX_WORK"
-#: candidate quartets; the largest part in the examples and benchmarks needs ~1.1e10
-DEFAULT_MAX_WORK = 1e14
 MIN_EDGES = 3  # the fewest accessible edges a part can have: the floor of any kit
 _EXACT_COLUMNS = 100_000  # count disk holes exactly up to this many columns
 
@@ -116,25 +113,6 @@ def kit_floor(kit: Kit) -> WorkEstimate:
     return estimate(kit, 0.0, MIN_EDGES)
 
 
-def parse_max_work(raw: str, what: str) -> float:
-    """A work limit as written by a user (``1e14``, ``200000000``); InputError if bad."""
-    try:
-        v = float(raw)
-    except ValueError:
-        raise InputError(f"{what}={raw!r}: expected a number of candidate quartets") from None
-    if not math.isfinite(v) or v <= 0:
-        raise InputError(f"{what}={raw!r}: expected a positive number")
-    return v
-
-
-def max_work_from_env(environ: Mapping[str, str]) -> float:
-    """The limit set by ``FIXVISE_MAX_WORK`` in ``environ``, else the default."""
-    raw = environ.get(ENV_MAX_WORK)
-    if raw is None or not raw.strip():
-        return DEFAULT_MAX_WORK
-    return parse_max_work(raw, ENV_MAX_WORK)
-
-
 def _why(kit: Kit, est: WorkEstimate) -> str:
     s4 = float(est.slots) ** 4
     if s4 >= est.lattice_factor:
@@ -161,7 +139,7 @@ def check_work(
     if est.total <= limit:
         return est
     n = _round_up(est.total)
-    how = f"{option} {n} or {ENV_MAX_WORK}={n}" if option else f"{ENV_MAX_WORK}={n} on the server"
+    how = f"{option} {n} or {MAX_WORK_VAR}={n}" if option else f"{MAX_WORK_VAR}={n} on the server"
     raise WorkLimitError(
         f"{where}: too much enumeration work: up to {est.total:.3g} candidate peg quartets, "
         f"above the limit of {limit:.3g}; {_why(kit, est)}. Use a coarser kit, or raise the "

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from fixvise import __version__
 from fixvise.commands import COMMANDS
 from fixvise.errors import BrokerUnreachable, DatabaseUnreachable, InputError
+from fixvise.settings import load_settings
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_DATABASE = 3
@@ -40,6 +41,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        # the one read of the environment (after parsing: help needs none of it)
+        args.settings = load_settings()
         return int(args.func(args) or 0)
     except InputError as exc:
         print(f"fixvise: error: {exc}", file=sys.stderr)

@@ -113,11 +113,12 @@ def enumerate(
     more when a unit conversion multiplies the work)."""
     import warnings
 
-    from enumerator.budget import DEFAULT_MAX_WORK, estimate_part, notices
+    from enumerator.budget import estimate_part, notices
     from fixvise.commands.enumerate_cmd import enumerate_part
+    from fixvise.settings import Limits
 
     p, k = _part(part), _kit(kit)
-    for line in notices(p, k, estimate_part(p, k), DEFAULT_MAX_WORK):
+    for line in notices(p, k, estimate_part(p, k), Limits.max_work):
         warnings.warn(line, stacklevel=2)
     return Result(enumerate_part(p, k, method, show=show))
 
@@ -369,10 +370,10 @@ def store(url: str | None = None, upgrade: bool = False) -> StoreHandle:
     embedded SQLite file); ``upgrade`` first applies the migrations (``fixvise db
     upgrade``), which a new store needs."""
     from db import migrate
-    from db.settings import database_url, ensure_default_directory
     from db.store import open_store
+    from fixvise.settings import ensure_default_directory, load_settings
 
-    u = database_url(url)
+    u = url or load_settings().store.database_url
     if upgrade:
         ensure_default_directory(u)
         migrate.upgrade(u)

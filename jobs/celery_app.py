@@ -14,7 +14,7 @@ worker process), and sends the steps that follow once the step has committed.
   (or family) failed and lets the job go on.
 - Beat (``fixvise nightly``) runs :func:`scan_inbox` on ``FIXVISE_SCAN_SCHEDULE``.
 
-Settings come from :func:`jobs.settings.load_settings`, read once when this module
+Settings come from :func:`fixvise.settings.load_settings`, read once when this module
 is imported (the worker's and beat's environment).
 """
 
@@ -33,8 +33,8 @@ from sqlalchemy.exc import OperationalError as SAOperationalError
 from sqlalchemy.exc import TimeoutError as SATimeoutError
 
 from db.store import open_store
+from fixvise.settings import Settings, load_settings
 from jobs.pipeline import Context, Step, fail_step, run_step
-from jobs.settings import Settings, load_settings
 
 #: errors worth retrying: the database or the broker is briefly away or busy
 TRANSIENT: tuple[type[BaseException], ...] = (
@@ -67,28 +67,28 @@ def beat_schedule(spec: str) -> Any:
 
 
 def make_app(settings: Settings) -> Celery:
-    app = Celery("fixvise", broker=settings.broker_url, set_as_current=True)
+    app = Celery("fixvise", broker=settings.jobs.broker_url, set_as_current=True)
     app.conf.update(
         result_backend=None,
         task_ignore_result=True,
         task_acks_late=True,
         task_reject_on_worker_lost=True,
         worker_prefetch_multiplier=1,
-        task_soft_time_limit=settings.task_soft_time_limit,
-        task_time_limit=settings.task_time_limit,
+        task_soft_time_limit=settings.jobs.task_soft_time_limit,
+        task_time_limit=settings.jobs.task_time_limit,
         task_default_queue=QUEUE,
         task_serializer="json",
         accept_content=["json"],
         broker_connection_retry_on_startup=True,
         broker_transport_options={
-            "visibility_timeout": settings.visibility_timeout,
+            "visibility_timeout": settings.jobs.visibility_timeout,
         },
-        worker_concurrency=settings.worker_concurrency or None,
+        worker_concurrency=settings.jobs.worker_concurrency or None,
         worker_hijack_root_logger=False,
         beat_schedule={
             "scan-inbox": {
                 "task": "fixvise.scan_inbox",
-                "schedule": beat_schedule(settings.scan_schedule),
+                "schedule": beat_schedule(settings.jobs.scan_schedule),
             }
         },
         timezone="UTC",
@@ -108,15 +108,17 @@ class PipelineTask(Task):
     acks_late = True
     autoretry_for = TRANSIENT
     retry_backoff = 2
-    retry_backoff_max = int(settings.retry_backoff_max)
+    retry_backoff_max = int(settings.jobs.retry_backoff_max)
     retry_jitter = True
-    max_retries = settings.max_retries
+    max_retries = settings.jobs.max_retries
     _ctx: Context | None = None
 
     @property
     def ctx(self) -> Context:
         if PipelineTask._ctx is None:
-            PipelineTask._ctx = Context(open_store(settings.database_url, migrate_schema=False))
+            PipelineTask._ctx = Context(
+                open_store(settings.store.database_url, migrate_schema=False)
+            )
         return PipelineTask._ctx
 
     def step(self, name: str, *args: Any) -> int:
@@ -178,7 +180,7 @@ def scan_inbox(self: PipelineTask) -> list[str]:
     """Claim and start every new drop in the inbox (each drop once; see jobs.nightly)."""
     from jobs.nightly import scan
 
-    if not settings.inbox:
+    if not settings.jobs.inbox:
         return []
     started, steps = scan(self.ctx, settings, backend="celery")
     dispatch(steps)

@@ -17,10 +17,10 @@ from pathlib import Path
 from db.models import DropClaimRow
 from db.store import _insert_ignore
 from fixvise.errors import InputError
+from fixvise.settings import Settings
 from formats.manifest import MANIFEST
 from jobs.drop import drop_content_key, load_drop
 from jobs.pipeline import Context, Step, Steps, create_drop_job, job_options, now
-from jobs.settings import Settings
 
 
 def inbox_drops(inbox: str | Path) -> list[Path]:
@@ -36,17 +36,12 @@ def inbox_drops(inbox: str | Path) -> list[Path]:
 
 def scan(ctx: Context, settings: Settings, backend: str = "celery") -> tuple[list[str], Steps]:
     """Claim the inbox's new drops; the new job ids and their first steps."""
-    if not settings.inbox:
+    if not settings.jobs.inbox:
         return [], []
-    options = job_options(
-        settings.profile_layer,
-        settings.chord_tol_mm,
-        settings.chunk_items,
-        settings.family_time_limit,
-    )
+    options = job_options(settings)
     started: list[str] = []
     steps: Steps = []
-    for folder in inbox_drops(settings.inbox):
+    for folder in inbox_drops(settings.jobs.inbox):
         key = drop_content_key(folder)
         with ctx.write() as s:
             claimed = _insert_ignore(
@@ -59,7 +54,7 @@ def scan(ctx: Context, settings: Settings, backend: str = "celery") -> tuple[lis
                 continue
             row = s.query(DropClaimRow).filter(DropClaimRow.content_key == key).one()
             try:
-                drop = load_drop(folder, None, settings.kit)
+                drop = load_drop(folder, None, settings.jobs.kit)
             except InputError as exc:
                 row.error = str(exc)
                 continue

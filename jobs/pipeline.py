@@ -87,11 +87,12 @@ from db.store import (
     start_run,
     store_metrics,
 )
-from enumerator.budget import DEFAULT_MAX_WORK, check_work, estimate_part
+from enumerator.budget import check_work, estimate_part
 from enumerator.fast import WorkItem, enumerate_chunks, run_chunk
 from enumerator.model import Kit, Part, parse_part
 from enumerator.result import configuration_dicts
 from fixvise.errors import InputError
+from fixvise.settings import Limits, Settings
 from formats.manifest import Entry
 from jobs.drop import Drop, load_part
 
@@ -145,20 +146,16 @@ class Context:
 # ----------------------------------------------------------------- creating jobs
 
 
-def job_options(
-    profile_layer: str,
-    chord_tol_mm: float,
-    chunk_items: int,
-    family_time_limit: float,
-    max_work: float = DEFAULT_MAX_WORK,
-) -> dict[str, Any]:
+def job_options(settings: Settings) -> dict[str, Any]:
+    """What a job records of the settings, so that every worker plans it the same way."""
+    jobs, limits = settings.jobs, settings.limits
     return {
-        "profile_layer": profile_layer,
-        "chord_tol_mm": chord_tol_mm,
-        "chunk_items": chunk_items,
-        "family_time_limit": family_time_limit,
+        "profile_layer": jobs.profile_layer,
+        "chord_tol_mm": jobs.chord_tol_mm,
+        "chunk_items": jobs.chunk_items,
+        "family_time_limit": limits.family_time_limit,
         "metric": METRIC,
-        "max_work": max_work,
+        "max_work": limits.max_work,
     }
 
 
@@ -518,7 +515,7 @@ def ingest_part(ctx: Context, jp_id: int) -> Steps:
     items: list[WorkItem] = []
     try:
         part = _load_job_part(jp, options)
-        limit = float(options.get("max_work", DEFAULT_MAX_WORK))
+        limit = float(options.get("max_work", Limits.max_work))
         check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
         items = enumerate_chunks(part.in_units(kit.units), kit)
         error = None
@@ -747,7 +744,8 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
         else:
             try:
                 fam = family_from_configs(parts, metric, kit=kit)
-                plan = fam.document(float(options.get("family_time_limit", 20.0)))
+                limit = float(options.get("family_time_limit", Limits.family_time_limit))
+                plan = fam.document(limit)
                 plan["seconds"] = time.perf_counter() - t0
             except InputError as exc:
                 error = str(exc)

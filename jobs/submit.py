@@ -28,6 +28,7 @@ from db.store import Store, open_store
 from enumerator.budget import check_work, estimate_part, kit_floor
 from enumerator.model import Kit, Part, parse_kit
 from fixvise.errors import BrokerUnreachable, DatabaseUnreachable, InputError
+from fixvise.settings import BACKENDS, Settings, load_settings
 from jobs.drop import load_drop
 from jobs.local import Stop
 from jobs.pipeline import (
@@ -40,9 +41,7 @@ from jobs.pipeline import (
     now,
     resumable_job,
 )
-from jobs.settings import Settings, load_settings
 
-BACKENDS = ("local", "celery")
 _THREADS: dict[str, threading.Thread] = {}
 _STOPS: dict[str, Stop] = {}
 _STORES: dict[str, Store] = {}
@@ -59,14 +58,9 @@ def _store(url: str) -> Store:
 
 
 def _settings(db_url: str | None, settings: Settings | None) -> Settings:
+    """``settings`` (default: the process environment's) with ``db_url`` if given."""
     s = settings or load_settings()
     return s.with_(database_url=db_url) if db_url else s
-
-
-def _options(s: Settings) -> dict[str, Any]:
-    return job_options(
-        s.profile_layer, s.chord_tol_mm, s.chunk_items, s.family_time_limit, s.max_work
-    )
 
 
 def _check_backend(backend: str) -> None:
@@ -111,23 +105,23 @@ def _start(s: Settings, job_id: str, backend: str, wait: bool, workers: int | No
         except Exception as exc:
             if not _broker_error(exc):
                 raise
-            reason = f"cannot reach the broker at {_broker_where(s.broker_url)}: "
+            reason = f"cannot reach the broker at {_broker_where(s.jobs.broker_url)}: "
             reason += broker_reason(exc)
-            with _store(s.database_url).unit_of_work() as sess:
+            with _store(s.store.database_url).unit_of_work() as sess:
                 fail_job(sess, job_id, reason)
             raise BrokerUnreachable(f"{reason} (job {job_id} is marked failed)") from None
         return
     from jobs.local import run_job
 
-    n = workers if workers is not None else (s.workers or None)
+    n = workers if workers is not None else (s.jobs.workers or None)
     if wait:
-        run_job(s.database_url, job_id, n)
+        run_job(s.store.database_url, job_id, n)
         return
     stop = _STOPS[job_id] = Stop()
 
     def run() -> None:
         try:
-            run_job(s.database_url, job_id, n, stop=stop)
+            run_job(s.store.database_url, job_id, n, stop=stop)
         except KeyboardInterrupt:  # stopped by stop_local: the job is marked interrupted
             pass
 
@@ -165,17 +159,17 @@ def submit_drop(
     """
     _check_backend(backend)
     s = _settings(db_url, settings)
-    drop = load_drop(drop_dir, _kit_arg(kit), s.kit)
+    drop = load_drop(drop_dir, _kit_arg(kit), s.jobs.kit)
     # a kit that no part could be planned with refuses the whole drop
-    check_work(kit_floor(drop.kit), drop.kit, s.max_work, f"kit ({drop.kit_source})")
+    check_work(kit_floor(drop.kit), drop.kit, s.limits.max_work, f"kit ({drop.kit_source})")
     tell = notice or (lambda _: None)
-    with _store(s.database_url).unit_of_work() as sess:
+    with _store(s.store.database_url).unit_of_work() as sess:
         resume, stale = resumable_job(sess, drop) if backend == "local" else (None, [])
         if resume is not None:
             job_id = resume.id
             tell(f"resuming job {job_id} of this drop ({resume.error})")
         else:
-            job_id = create_drop_job(sess, drop, _options(s), backend)
+            job_id = create_drop_job(sess, drop, job_options(s), backend)
         for old in stale:
             old.status, old.finished_at = "failed", now()
             old.error = f"{old.error}; superseded by job {job_id}"
@@ -201,16 +195,16 @@ def submit_part(
     """Submit one validated part with a kit; the job id."""
     _check_backend(backend)
     s = _settings(db_url, settings)
-    check_work(estimate_part(part, kit), kit, s.max_work, f"part {part.name!r}")
-    with _store(s.database_url).unit_of_work() as sess:
-        job_id = create_part_job(sess, part, kit, _options(s), backend, family)
+    check_work(estimate_part(part, kit), kit, s.limits.max_work, f"part {part.name!r}")
+    with _store(s.store.database_url).unit_of_work() as sess:
+        job_id = create_part_job(sess, part, kit, job_options(s), backend, family)
     _start(s, job_id, backend, wait, workers)
     return job_id
 
 
 def job_status(db_url: str | None, job_id: str) -> dict[str, Any]:
     """``{"status", "progress", "error", "report"}`` of a job (LookupError: no such job)."""
-    url = db_url or load_settings().database_url
+    url = db_url or load_settings().store.database_url
     ctx = Context(_store(url))
     with ctx.read() as s:
         job = s.get(JobRow, job_id)
@@ -260,7 +254,7 @@ def wait_job(
             if now - away_since >= outage:
                 if isinstance(exc, DatabaseUnreachable):
                     raise
-                url = db_url or load_settings().database_url
+                url = db_url or load_settings().store.database_url
                 raise DatabaseUnreachable(
                     f"cannot reach the database at {where(url)}: {reason(exc)}"
                 ) from None

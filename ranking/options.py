@@ -7,4 +7,4 @@ Kept free of numpy and the solvers so that the command line can build its parser
 METRICS = ("com", "ball", "task")
 METHODS = ("fast", "conic")
 DEFAULT_METRICS = ("com", "ball")
-DEFAULT_TIME_LIMIT = 30.0  # seconds for the set-cover MILPs of a family together
+DEFAULT_TIME_LIMIT = 20.0  # seconds for the set-cover MILPs of a family together

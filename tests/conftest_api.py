@@ -20,11 +20,11 @@ import pytest
 from fastapi.testclient import TestClient
 
 from api.app import create_app
-from api.settings import ApiSettings, hash_key
 from db.migrate import upgrade
 from db.store import add_family_members, create_family, open_store, register_kit, store_result
 from enumerator.model import Kit, Part, parse_kit, parse_part
 from fixvise.commands.enumerate_cmd import enumerate_part
+from fixvise.settings import Settings, hash_key
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 WRITE_KEY = "write-key-for-tests"
@@ -90,7 +90,7 @@ def pg_api_url(planned: list[tuple[Part, dict[str, Any]]]) -> Iterator[str]:
         drop()
 
 
-def settings_for(url: str, **overrides: Any) -> ApiSettings:
+def settings_for(url: str, **overrides: Any) -> Settings:
     base: dict[str, Any] = {
         "database_url": url,
         "write_key_hashes": frozenset({hash_key(WRITE_KEY)}),
@@ -100,7 +100,7 @@ def settings_for(url: str, **overrides: Any) -> ApiSettings:
         "max_upload_bytes": 256 * 1024,
     }
     base.update(overrides)
-    return ApiSettings(**base)
+    return Settings().with_(**base)
 
 
 @pytest.fixture

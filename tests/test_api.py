@@ -14,8 +14,8 @@ import pytest
 from conftest_api import BLANK, READ_KEY, WRITE, WRITE_KEY, example_kit
 from fastapi.testclient import TestClient
 
-from api.settings import ApiSettings, hash_key
 from fixvise.errors import SettingsError
+from fixvise.settings import hash_key, load_settings
 
 pytest_plugins = ["conftest_db", "conftest_api"]
 
@@ -42,12 +42,14 @@ def test_settings_from_env() -> None:
         "FIXVISE_API_OPEN_READS": "yes",
         "FIXVISE_API_MAX_BODY_BYTES": "1000",
     }
-    s = ApiSettings.from_env(env)
-    assert s.database_url == "sqlite:///x.db"
+    settings = load_settings(env)
+    s = settings.api
+    assert settings.store.database_url == "sqlite:///x.db"
     assert s.write_key_hashes == {hash_key("a"), hash_key("b")}
     assert s.open_reads and s.max_body_bytes == 1000 and s.jobs_backend == "local"
-    assert ApiSettings.from_env(env, db_url="sqlite:///y.db").database_url == "sqlite:///y.db"
-    assert not ApiSettings.from_env({}).open_reads  # reads are closed unless a setting opens them
+    again = load_settings(env, database_url="sqlite:///y.db")
+    assert again.store.database_url == "sqlite:///y.db"
+    assert not load_settings({}).api.open_reads  # reads are closed unless a setting opens them
     for bad in (
         {"FIXVISE_API_KEYS_SHA256": "plaintext-key"},
         {"FIXVISE_API_OPEN_READS": "maybe"},
@@ -55,7 +57,7 @@ def test_settings_from_env() -> None:
         {"FIXVISE_JOBS_BACKEND": "cron"},
     ):
         with pytest.raises(SettingsError):
-            ApiSettings.from_env(bad)
+            load_settings(bad)
 
 
 # ----------------------------------------------------------------- schema, viewer, health
@@ -339,12 +341,20 @@ def fake_jobs(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Any, ...]]:
     mod = types.ModuleType("jobs.submit")
 
     def submit_part(
-        db_url: str, part: Any, kit: Any, *, backend: str = "local", family: Any = None
+        db_url: str,
+        part: Any,
+        kit: Any,
+        *,
+        backend: str = "local",
+        family: Any = None,
+        settings: Any = None,
     ) -> str:
         calls.append(("part", db_url, part.name, kit, backend))
         return f"job-{len(calls)}"
 
-    def submit_drop(db_url: str, drop_dir: str, *, kit: Any = None, backend: str = "local") -> str:
+    def submit_drop(
+        db_url: str, drop_dir: str, *, kit: Any = None, backend: str = "local", settings: Any = None
+    ) -> str:
         calls.append(("drop", db_url, drop_dir, kit, backend))
         return f"job-{len(calls)}"
 

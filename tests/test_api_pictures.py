@@ -90,7 +90,7 @@ def test_show_stored_part(sqlite_api_url: str, tmp_path: Path) -> None:
 
 
 def test_serve_help_and_hash_key(capsys: pytest.CaptureFixture[str]) -> None:
-    from api.settings import hash_key
+    from fixvise.settings import hash_key
 
     assert main(["serve", "--hash-key", "k"]) == 0
     assert capsys.readouterr().out.strip() == hash_key("k")

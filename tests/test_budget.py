@@ -15,20 +15,18 @@ from fastapi.testclient import TestClient
 
 from db.migrate import upgrade
 from enumerator.budget import (
-    DEFAULT_MAX_WORK,
     check_work,
     estimate_part,
     holes_in_disk,
     kit_floor,
-    max_work_from_env,
 )
 from enumerator.fast import ItemStats, enumerate_fast
 from enumerator.model import MAX_PLATE_HOLES, MAX_RADII, parse_kit
 from fixvise.cli import main
 from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.errors import InputError, WorkLimitError
+from fixvise.settings import DEFAULT_MAX_WORK, load_settings
 from jobs.drop import load_drop, load_part
-from jobs.settings import load_settings
 
 pytest_plugins = ["conftest_db", "conftest_api"]
 
@@ -103,12 +101,9 @@ def test_kit_size_limits() -> None:
 
 
 def test_the_limit_is_a_setting() -> None:
-    assert max_work_from_env({}) == DEFAULT_MAX_WORK
-    assert max_work_from_env({"FIXVISE_MAX_WORK": "2.5e9"}) == 2.5e9
-    assert load_settings({"FIXVISE_MAX_WORK": "1e9"}).max_work == 1e9
+    assert load_settings({}).limits.max_work == DEFAULT_MAX_WORK
+    assert load_settings({"FIXVISE_MAX_WORK": "2.5e9"}).limits.max_work == 2.5e9
     for bad in ("lots", "-1", "inf", "0"):
-        with pytest.raises(InputError, match="FIXVISE_MAX_WORK"):
-            max_work_from_env({"FIXVISE_MAX_WORK": bad})
         with pytest.raises(InputError, match="FIXVISE_MAX_WORK"):
             load_settings({"FIXVISE_MAX_WORK": bad})
 

@@ -16,6 +16,7 @@ from conftest_db import K1, KIT_DICT, hand_result, rectangle
 
 from db.migrate import head_revision
 from fixvise.commands import COMMANDS, db_cmd
+from fixvise.settings import load_settings
 
 pytest_plugins = ["conftest_db"]
 
@@ -24,6 +25,7 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
     parser = argparse.ArgumentParser(prog="fixvise")
     db_cmd.register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(["db", *argv])
+    args.settings = load_settings()  # what fixvise.cli.main reads once
     code = args.func(args)
     out, err = capsys.readouterr()
     return code, out, err

@@ -34,7 +34,6 @@ from db.ingest import ingest_chunk, ingest_chunks
 from db.keys import LayoutKeyError, kit_hash, parse_key, revision_hash, theta_code
 from db.models import ConfigurationRow, LayoutRow, MetricRow, PartRevisionRow, RunRow
 from db.queries import fixture_counts, integrity_problems
-from db.settings import ENV_VAR, database_url, default_database_url
 from db.store import (
     Metric,
     delete_part_revision,
@@ -53,6 +52,7 @@ from db.store import (
 from db.synthetic import synthetic_configurations
 from enumerator.model import parse_kit
 from fixvise.errors import IngestError, StoreError, StoreURLError
+from fixvise.settings import DATABASE_URL_VAR, default_database_url, load_settings
 
 pytest_plugins = ["conftest_db"]
 
@@ -106,12 +106,12 @@ def test_content_hashes() -> None:
     assert revision_hash(rectangle("a")) != revision_hash(rectangle("a", w=101))
 
 
-def test_settings_precedence(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.delenv(ENV_VAR, raising=False)
-    assert database_url() == default_database_url()
+def test_settings_precedence() -> None:
+    assert load_settings({}).store.database_url == default_database_url()
     assert default_database_url().startswith("sqlite:///")
-    assert database_url(environ={ENV_VAR: "sqlite:///x.db"}) == "sqlite:///x.db"
-    assert database_url("sqlite:///y.db", environ={ENV_VAR: "sqlite:///x.db"}) == "sqlite:///y.db"
+    env = {DATABASE_URL_VAR: "sqlite:///x.db"}
+    assert load_settings(env).store.database_url == "sqlite:///x.db"
+    assert load_settings(env, database_url="sqlite:///y.db").store.database_url == "sqlite:///y.db"
 
 
 def test_unsupported_urls() -> None:

@@ -77,12 +77,12 @@ def test_compose_leaves_the_visibility_timeout_to_follow_the_time_limit(
     compose: dict[str, Any],
 ) -> None:
     """A fixed visibility timeout (it was 3600 s) would stall a dead worker's job for an hour."""
-    from jobs.settings import load_settings
+    from fixvise.settings import load_settings
 
     env = compose["x-fixvise-env"]
     assert "FIXVISE_VISIBILITY_TIMEOUT" not in env
     limit = env["FIXVISE_TASK_TIME_LIMIT"].split(":-")[1].rstrip("}")
-    s = load_settings({"FIXVISE_TASK_TIME_LIMIT": limit})
+    s = load_settings({"FIXVISE_TASK_TIME_LIMIT": limit}).jobs
     assert s.visibility_timeout <= float(limit) + 300
 
 

@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 
 from fixvise.cli import EXIT_NO_DATABASE, main
+from fixvise.settings import Settings
 
 pytest_plugins = ["conftest_db", "conftest_api"]
 
@@ -208,7 +209,9 @@ def test_a_failing_step_stores_the_reason_without_sql(fresh_pg_url: str) -> None
 
     kit = parse_kit({"lx": 10, "ly": 10, "radii": [2.5]})
     with ctx.write() as s:
-        job = create_part_job(s, part, kit, job_options("PROFILE", 0.05, 8, 5.0), "local")
+        job = create_part_job(
+            s, part, kit, job_options(Settings().with_(family_time_limit=5.0)), "local"
+        )
         jp_id = s.query(JobPartRow.id).filter(JobPartRow.job_id == job).scalar()
     try:
         with store.session() as s:
@@ -297,7 +300,9 @@ def test_waiting_submitter_survives_terminated_connections(fresh_pg_url: str) ->
     part = parse_part({"name": "tri", "outer": [[0, 0], [30, 0], [0, 20]]})
     kit = parse_kit({"lx": 10, "ly": 10, "radii": [2.5]})
     with open_store(fresh_pg_url) as store, store.unit_of_work() as s:
-        job_id = create_part_job(s, part, kit, job_options("PROFILE", 0.05, 8, 5.0), "celery")
+        job_id = create_part_job(
+            s, part, kit, job_options(Settings().with_(family_time_limit=5.0)), "celery"
+        )
     out: dict[str, object] = {}
 
     def waiter() -> None:
@@ -356,7 +361,7 @@ def test_a_duplicate_submission_reports_in_progress_in_the_other_job(fresh_url: 
 
     part = parse_part({"name": "tri", "outer": [[0, 0], [30, 0], [0, 20]]})
     kit = parse_kit({"lx": 10, "ly": 10, "radii": [2.5]})
-    options = job_options("PROFILE", 0.05, 8, 5.0)
+    options = job_options(Settings().with_(family_time_limit=5.0))
     store = open_store(fresh_url)
     ctx = Context(store)
 
@@ -437,7 +442,14 @@ def test_migration_0003_keeps_every_job_row(
     kit = parse_kit({"lx": 10, "ly": 10, "radii": [2.5]})
     try:
         with Session(writer(engine)) as s, s.begin():
-            job = create_part_job(s, part, kit, job_options("P", 0.05, 8, 5.0), "local", "F")
+            job = create_part_job(
+                s,
+                part,
+                kit,
+                job_options(Settings().with_(profile_layer="P", family_time_limit=5.0)),
+                "local",
+                "F",
+            )
             jp = s.execute(text("SELECT id FROM job_parts")).scalar()
             s.execute(
                 text(
@@ -579,7 +591,9 @@ def test_an_interrupted_job_of_other_files_is_superseded_not_resumed(tmp_path: P
     url = f"sqlite:///{tmp_path / 'plan.sqlite3'}"
     upgrade(url)
     with open_store(url) as store, store.unit_of_work() as s:
-        old = create_drop_job(s, load_drop(drop), job_options("PROFILE", 0.05, 8, 5.0), "local")
+        old = create_drop_job(
+            s, load_drop(drop), job_options(Settings().with_(family_time_limit=5.0)), "local"
+        )
         assert interrupt_job(s, old, "SIGTERM")
     (drop / "DEMO-130_A.json").write_text((drop / "DEMO-130_A.json").read_text() + "\n")
     notes: list[str] = []
@@ -597,15 +611,16 @@ def test_an_interrupted_job_of_other_files_is_superseded_not_resumed(tmp_path: P
 
 def test_visibility_timeout_follows_the_task_time_limit() -> None:
     from fixvise.errors import InputError
-    from jobs.settings import VISIBILITY_MARGIN, load_settings
+    from fixvise.settings import VISIBILITY_MARGIN, load_settings
 
-    s = load_settings({})
+    s = load_settings({}).jobs
     assert s.visibility_timeout == s.task_time_limit + VISIBILITY_MARGIN <= 2000
     assert s.visibility_timeout == 1920  # what make_app gives the broker
     # (jobs.celery_app is not imported here: it reads the broker URL once, at import)
     short = load_settings({"FIXVISE_TASK_TIME_LIMIT": "600", "FIXVISE_TASK_SOFT_TIME_LIMIT": "500"})
-    assert short.visibility_timeout == 720
-    assert load_settings({"FIXVISE_VISIBILITY_TIMEOUT": "5000"}).visibility_timeout == 5000
+    assert short.jobs.visibility_timeout == 720
+    five = load_settings({"FIXVISE_VISIBILITY_TIMEOUT": "5000"})
+    assert five.jobs.visibility_timeout == 5000
     with pytest.raises(InputError, match="FIXVISE_VISIBILITY_TIMEOUT"):
         load_settings({"FIXVISE_VISIBILITY_TIMEOUT": "-1"})
 

@@ -32,10 +32,10 @@ from db.migrate import upgrade
 from db.models import DropClaimRow, JobChunkRow, JobPartRow, JobRow, RunRow
 from db.store import open_store
 from fixvise.commands.enumerate_cmd import enumerate_part
+from fixvise.settings import load_settings
 from jobs.demo import write_demo_drop, write_family_drop
 from jobs.drop import load_drop, load_part
 from jobs.pipeline import Context, stored_result
-from jobs.settings import load_settings
 from jobs.submit import job_status, submit_drop
 
 pytestmark = pytest.mark.integration

@@ -17,10 +17,10 @@ from db.store import open_store
 from fixvise.cli import main
 from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.errors import InputError
+from fixvise.settings import load_settings
 from formats.manifest import read_manifest
 from jobs.demo import write_demo_drop
 from jobs.drop import load_drop, load_part
-from jobs.settings import load_settings
 from jobs.submit import job_status, submit_drop
 
 REPO = Path(__file__).resolve().parent.parent
@@ -103,7 +103,12 @@ def test_settings_from_the_environment() -> None:
             "FIXVISE_CHUNK_ITEMS": "3",
         }
     )
-    assert (s.database_url, s.chord_tol_mm, s.profile_layer, s.chunk_items) == (
+    assert (
+        s.store.database_url,
+        s.jobs.chord_tol_mm,
+        s.jobs.profile_layer,
+        s.jobs.chunk_items,
+    ) == (
         "sqlite:///x.db",
         0.01,
         "OUTLINE",
@@ -144,11 +149,11 @@ def test_demo_drop_local_runner_end_to_end(
     assert by["DEMO-900"]["status"] == "rejected"
     assert "DEMO-900_A.dxf: profile on layer PROFILE is not closed" in by["DEMO-900"]["reason"]
     settings = load_settings()
-    assert settings.database_url.startswith("sqlite:///" + str(tmp_path / "data"))
+    assert settings.store.database_url.startswith("sqlite:///" + str(tmp_path / "data"))
     # heartbeat lines in the log, and the first run says which database it wrote to
     assert re.search(r"^plan: \d+/100 % \(\d+%\), ", cap.err, re.M), cap.err
     assert re.search(r"^plan: 100/100 % \(100%\)", cap.err, re.M), cap.err
-    assert f"job {r1['job']} stored in {settings.database_url}" in cap.err
+    assert f"job {r1['job']} stored in {settings.store.database_url}" in cap.err
     # the stored counts are the enumerator's
     d = load_drop(drop)
     for e in d.entries[:2]:
@@ -160,7 +165,7 @@ def test_demo_drop_local_runner_end_to_end(
         )
     (fam,) = r1["families"]
     assert fam["family"] == "DEMO" and fam["plan"]["fixtures"] and fam["shared_count"] >= 1
-    runs = _runs(settings.database_url)
+    runs = _runs(settings.store.database_url)
     assert runs == 4
     # the store's tables name the manifest's revision, not a database id
     assert main(["db", "fixtures", "DEMO-100", "--limit", "1"]) == 0
@@ -170,8 +175,8 @@ def test_demo_drop_local_runner_end_to_end(
     job2 = submit_drop(None, drop, wait=True, workers=1)
     r2 = job_status(None, job2)["report"]
     assert r2["summary"]["planned"] == 0 and r2["summary"]["skipped"] == 4
-    assert _runs(settings.database_url) == runs
-    with open_store(settings.database_url) as store, store.session() as s:
+    assert _runs(settings.store.database_url) == runs
+    with open_store(settings.store.database_url) as store, store.session() as s:
         n_chunks = s.scalar(
             select(func.count())
             .select_from(JobChunkRow)
@@ -189,7 +194,7 @@ def test_demo_drop_local_runner_end_to_end(
     text = capsys.readouterr().out
     assert "parts: 1 planned, 3 skipped, 1 rejected" in text
     assert "changeover plan" in text and "unchanged: no member changed" not in text
-    assert _runs(settings.database_url) == runs + 1
+    assert _runs(settings.store.database_url) == runs + 1
 
 
 def test_shared_plm_drop_with_bad_open_part(shared_examples: Path, tmp_path: Path) -> None:

@@ -177,10 +177,9 @@ def _revision(s: Session, part: str) -> int:
 
 
 def _open(args: argparse.Namespace) -> Store:
-    from db.settings import database_url
     from db.store import open_store
 
-    return open_store(database_url(args.db))
+    return open_store(args.db or args.settings.store.database_url)
 
 
 def _print_json(value: Any) -> None:
@@ -195,9 +194,9 @@ def _print_json(value: Any) -> None:
 def cmd_upgrade(args: argparse.Namespace) -> int:
     from db import migrate
     from db.engine import normalize_url
-    from db.settings import database_url, ensure_default_directory
+    from fixvise.settings import ensure_default_directory
 
-    url = database_url(args.db)
+    url = args.db or args.settings.store.database_url
     ensure_default_directory(url)
     migrate.upgrade(url)
     shown = normalize_url(url).render_as_string(hide_password=True)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -11,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from fixvise.commands.options import add_db_option, add_enumerator_option
 from fixvise.io import add_indent_argument
+from fixvise.settings import DEFAULT_MAX_WORK, MAX_WORK_VAR, Limits
 
 # Heavy modules (numba, the store) are imported where they are used, so that
 # ``fixvise --help`` and argument errors answer at once.
@@ -53,11 +53,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-#: the help of --max-work; the number is enumerator.budget.DEFAULT_MAX_WORK (a test
-#: keeps them equal: the budget module is not imported before a command runs)
 MAX_WORK_HELP = (
     "refuse a part whose estimated enumeration work (an upper count of candidate peg "
-    "quartets) is above N (default: $FIXVISE_MAX_WORK or 1e+14)"
+    f"quartets) is above N (default: ${MAX_WORK_VAR} or {DEFAULT_MAX_WORK:g})"
 )
 
 
@@ -67,13 +65,13 @@ def add_max_work(p: argparse.ArgumentParser) -> None:
 
 
 def max_work(args: argparse.Namespace) -> float:
-    """The work limit of this command: ``--max-work``, else the environment's."""
-    from enumerator.budget import max_work_from_env, parse_max_work
+    """The work limit of this command: ``--max-work``, else the settings'."""
+    from fixvise.settings import parse_max_work
 
     raw = getattr(args, "max_work", None)
     if raw is not None:
-        return parse_max_work(raw, "--max-work")
-    return max_work_from_env(os.environ)
+        return parse_max_work("--max-work", raw)
+    return float(args.settings.limits.max_work)
 
 
 def enumerate_part(
@@ -88,13 +86,13 @@ def enumerate_part(
     A part whose estimated work is above ``limit`` (default: the budget's default) is
     refused before any work.
     """
-    from enumerator.budget import DEFAULT_MAX_WORK, check_work, estimate_part
+    from enumerator.budget import check_work, estimate_part
     from enumerator.fast import run_items, work_items
     from enumerator.reference import make_slots, reference_work, run_reference_item
     from enumerator.result import build_result, collect
     from fixvise.progress import progress
 
-    limit = DEFAULT_MAX_WORK if limit is None else limit
+    limit = Limits.max_work if limit is None else limit
     part = part.in_units(kit.units)
     check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
     label = f"enumerate {part.name}"
@@ -120,7 +118,6 @@ def check_out_path(path: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from db.settings import database_url
     from db.store import find_completed_run, load_result, open_store, store_result
     from fixvise.errors import InputError, StoreError
     from fixvise.io import dump_json, to_stdout, write_json_atomic
@@ -145,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
 
     store = None
     if args.db is not None:
-        url = database_url(args.db or None)
+        url = args.db or args.settings.store.database_url
         try:
             store = open_store(url)
             done = find_completed_run(store, part, kit)

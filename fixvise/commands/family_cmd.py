@@ -245,12 +245,11 @@ def stored_family(args: argparse.Namespace, task: Any) -> Planned:
     """``--family`` from the store (:func:`family_of_store`), reporting what it found."""
     from sqlalchemy.exc import OperationalError
 
-    from db.settings import database_url
     from db.store import open_store
     from fixvise.errors import InputError, StoreError
 
     try:
-        with open_store(database_url(args.db or None)) as store:
+        with open_store(args.db or args.settings.store.database_url) as store:
             planned, kit_id = family_of_store(store, args.family, args.kit, args.metric, task)
     except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc

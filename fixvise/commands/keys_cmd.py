@@ -7,6 +7,8 @@ import os
 import sys
 from pathlib import Path
 
+from fixvise.settings import READ_KEYS_VAR, WRITE_KEYS_VAR
+
 EXAMPLES = """examples:
   fixvise keys new                                  # prints KEY and its SHA-256 digest
   fixvise keys new --env-file deploy/api.env        # and puts the digest into the env file
@@ -17,9 +19,6 @@ digest (FIXVISE_API_KEYS_SHA256, or FIXVISE_API_READ_KEYS_SHA256 with --read). W
 --env-file the digest is added to that variable in the file (created 0600 if absent),
 keeping the digests already there; docker compose reads the file (deploy/README.md).
 """
-
-WRITE_VAR = "FIXVISE_API_KEYS_SHA256"
-READ_VAR = "FIXVISE_API_READ_KEYS_SHA256"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -67,12 +66,12 @@ def add_digest(path: Path, var: str, digest: str) -> None:
 def run_new(args: argparse.Namespace) -> int:
     import secrets
 
-    from api.settings import hash_key
     from fixvise.errors import InputError
+    from fixvise.settings import hash_key
 
     key = secrets.token_urlsafe(32)
     digest = hash_key(key)
-    var = READ_VAR if args.read else WRITE_VAR
+    var = READ_KEYS_VAR if args.read else WRITE_KEYS_VAR
     if args.env_file:
         path = Path(args.env_file)
         if not path.parent.is_dir():

@@ -74,15 +74,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from sqlalchemy.engine import make_url
 
-    from enumerator.budget import parse_max_work
     from fixvise.errors import InputError, StoreError
     from fixvise.progress import Heartbeat
+    from fixvise.settings import parse_max_work
     from jobs.report import format_report
-    from jobs.settings import load_settings
     from jobs.submit import job_status, stop_local, submit_drop, wait_job, wait_local
 
-    limit = None if args.max_work is None else parse_max_work(args.max_work, "--max-work")
-    settings = load_settings(database_url=args.db or None, max_work=limit)
+    settings = args.settings
+    if args.db:
+        settings = settings.with_(database_url=args.db)
+    if args.max_work is not None:
+        settings = settings.with_(max_work=parse_max_work("--max-work", args.max_work))
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     backend = "celery" if args.celery else "local"
@@ -92,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
         # the job runs in the background (local thread or the workers) while this
         # process reports its progress
         job_id = submit_drop(
-            settings.database_url,
+            settings.store.database_url,
             args.drop,
             kit=args.kit,
             backend=backend,
@@ -105,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         if args.celery:
             # a database away for a while only pauses the wait (bounded retry)
             status = wait_job(
-                settings.database_url,
+                settings.store.database_url,
                 job_id,
                 args.timeout,
                 on_status=lambda st: beat.update(round(100 * st["progress"])),
@@ -119,13 +121,13 @@ def run(args: argparse.Namespace) -> int:
                 return 1
         else:
             try:
-                status = job_status(settings.database_url, job_id)
+                status = job_status(settings.store.database_url, job_id)
                 while True:
                     beat.update(round(100 * status["progress"]))
                     if status["status"] in ("done", "failed"):
                         break
                     ended = wait_local(job_id, 0.5)
-                    status = job_status(settings.database_url, job_id)
+                    status = job_status(settings.store.database_url, job_id)
                     if ended and status["status"] not in ("done", "failed"):
                         print(f"fixvise: job {job_id} stopped unfinished", file=sys.stderr)
                         return 1
@@ -142,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     report = status["report"]
     # a first run on the embedded default must say where its results went
-    shown = make_url(settings.database_url).render_as_string(hide_password=True)
+    shown = make_url(settings.store.database_url).render_as_string(hide_password=True)
     print(f"fixvise plan: job {job_id} stored in {shown}", file=sys.stderr)
     if args.json:
         json.dump(report, sys.stdout, indent=1)

@@ -210,7 +210,6 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     from sqlalchemy.exc import OperationalError
 
     from db.queries import current_revision_id, manifest_revision
-    from db.settings import database_url
     from db.store import find_completed_run, load_result, open_store
     from db.store import store_metrics as store_metric_rows
     from fixvise.commands.db_cmd import _resolve_kit
@@ -220,7 +219,7 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     from ranking import rank_result
 
     try:
-        with open_store(database_url(args.db or None)) as store:
+        with open_store(args.db or args.settings.store.database_url) as store:
             with store.session() as s:
                 rev = current_revision_id(s, args.part)
                 if rev is None:

@@ -39,18 +39,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from api.settings import ApiSettings, hash_key
-    from fixvise.errors import InputError, SettingsError
+    from fixvise.errors import InputError
+    from fixvise.settings import hash_key
 
     if args.hash_key is not None:
         print(hash_key(args.hash_key))
         return 0
     if not 0 < args.port < 65536:
         raise InputError(f"--port must be 1..65535, got {args.port}")
-    try:
-        settings = ApiSettings.from_env(db_url=args.db)
-    except SettingsError as exc:
-        raise InputError(str(exc)) from None
+    settings = args.settings.with_(database_url=args.db) if args.db else args.settings
     import uvicorn
 
     from api.app import create_app
@@ -60,11 +57,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         # opened here, not in the app's startup: a store that cannot be reached or is
         # not migrated is one line and an exit status, not a server traceback
-        store = open_store(settings.database_url, migrate_schema=settings.migrate_schema)
+        store = open_store(settings.store.database_url, migrate_schema=settings.api.migrate_schema)
         app = create_app(settings, store)
     except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
-    if not settings.write_key_hashes:
+    if not settings.api.write_key_hashes:
         print(
             "fixvise serve: no write keys (FIXVISE_API_KEYS_SHA256): writes are refused",
             file=sys.stderr,

@@ -51,14 +51,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _stored(args: argparse.Namespace) -> dict[str, Any]:
     from db.queries import current_revision_id
-    from db.settings import database_url
     from db.store import find_kit, load_result, open_store
     from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.errors import InputError, StoreError
     from formats.jsonfile import load_kit
 
     try:
-        with open_store(database_url(args.db)) as store, store.session() as s:
+        with open_store(args.db or args.settings.store.database_url) as store, store.session() as s:
             rev = current_revision_id(s, args.stored_part)
             if rev is None:
                 raise InputError(f"--part {args.stored_part!r} is not in the store")
