@@ -44,7 +44,11 @@ from db.ingest import ingest_chunk, ingest_chunks
 from db.migrate import upgrade
 from db.models import ConfigurationRow
 from db.store import register_kit, register_part_revision, start_run
-from db.synthetic import synthetic_configurations
+
+# the synthetic configurations are test data: tests/synthetic.py, shared with the tests
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from synthetic import synthetic_configurations
+
 from enumerator.model import parse_kit, parse_part
 
 TARGETS = {"postgresql": 50_000, "sqlite": 20_000}

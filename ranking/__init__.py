@@ -5,7 +5,7 @@ Two paths compute the same metrics:
 - :mod:`ranking.fast`: exact closed forms for four frictionless contacts, vectorised
   over all configurations at once;
 - :mod:`ranking.conic`: linear (with friction, conic) programs solved by Clarabel,
-  batched, and a parametrised cvxpy (DPP) problem for one wrench at a time.
+  batched (``tests/dpp.py`` checks them one at a time through cvxpy).
 
 :mod:`ranking.contacts` turns an enumeration result (SPEC 8) into contact arrays,
 :mod:`ranking.task` reads task wrenches and :mod:`ranking.metrics` puts it together.
@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from ranking.metrics import MetricResult, compute_metrics, rank_result
     from ranking.task import parse_task
 
-# The solvers (cvxpy, Clarabel) load on first use, not with the package: importing
+# The solver (Clarabel) loads on first use, not with the package: importing
 # ``ranking.options`` for a command line's choices must stay cheap.
 _LAZY = {
     "ContactSet": "ranking.contacts",

@@ -5,8 +5,8 @@ Two ways to solve the same small programs:
 - :class:`BatchSolver` stacks many of them, block-diagonally, into one sparse Clarabel
   problem (cvxpy's per-call overhead would dominate such tiny programs), then checks
   every block's residuals and duality gap itself;
-- :class:`DppSolver` solves one at a time with parametrised cvxpy problems (DPP),
-  compiled once and re-solved with new parameter values.
+- ``tests/dpp.py`` solves them one at a time with parametrised cvxpy problems (DPP),
+  an independent check of the batched path (tests only: no runtime path needs cvxpy).
 
 Both give ``phi(w)`` (an LP in the ray coefficients of each contact's friction cone)
 and facet support values ``h(a) = max {a . G f : 0 <= f <= 1}``. The metric functions
@@ -16,9 +16,8 @@ solved, checked answer marks the configuration unranked with a reason.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Protocol
 
 import clarabel
 import numpy as np
@@ -36,15 +35,10 @@ from ranking.tolerance import (
 )
 from ranking.worst import REASON_NOT_CLOSURE, WorstCase, empty_reasons
 
-if TYPE_CHECKING:
-    import cvxpy as cp
-
 N_CONTACTS = 4
 DEFAULT_CHUNK = 64  # blocks per Clarabel problem (measured fastest: benchmarks/rank.py)
 # Clarabel's answer is then checked by us; "almost solved" may well pass that check.
 ACCEPTED_STATUS = (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved)
-# the same two, as cvxpy names them (cvxpy.OPTIMAL, cvxpy.OPTIMAL_INACCURATE)
-DPP_ACCEPTED = ("optimal", "optimal_inaccurate")
 
 
 @dataclass(frozen=True)
@@ -242,138 +236,6 @@ class BatchSolver:
         """Support LPs ``max c.f, 0 <= f <= 1``: ``c`` (M, 4); value is the maximum."""
         ans = solve_blocks(*support_program(c), chunk=self.chunk)
         return LpAnswer(-ans.value, ans.x, ans.ok, ans.reason)
-
-
-# --------------------------------------------------------------------------- cvxpy
-# cvxpy is imported when first needed: it costs about half a second, and only the
-# DPP cross-check solves through it (every process importing ranking paid it before).
-
-
-def _cvxpy() -> Any:
-    import cvxpy
-
-    return cvxpy
-
-
-class PhiProblem:
-    """``phi(w)`` of one configuration as a parametrised cvxpy problem (DPP).
-
-    Parameters ``gen`` (3, R) and ``w`` (3,); compiled on the first solve, re-solved
-    with new values after that.
-    """
-
-    def __init__(self, n_rays: int) -> None:
-        cp = _cvxpy()
-        self.gen = cp.Parameter((3, n_rays), name="gen")
-        self.w = cp.Parameter(3, name="w")
-        self.a = cp.Variable(n_rays, nonneg=True, name="a")
-        self.t = cp.Variable(name="t")
-        self.balance = self.gen @ self.a == -self.w
-        self.cap = selector(n_rays) @ self.a <= self.t
-        self.problem = cp.Problem(cp.Minimize(self.t), [self.balance, self.cap])
-
-
-class SupportProblem:
-    """Facet support ``max c.f, 0 <= f <= 1`` as a parametrised cvxpy problem (DPP)."""
-
-    def __init__(self) -> None:
-        cp = _cvxpy()
-        self.c = cp.Parameter(N_CONTACTS, name="c")
-        self.f = cp.Variable(N_CONTACTS, name="f")
-        self.lower = self.f >= 0
-        self.upper = self.f <= 1
-        self.problem = cp.Problem(cp.Maximize(self.c @ self.f), [self.lower, self.upper])
-
-
-def solver_options() -> dict[str, float]:
-    """Clarabel options passed through cvxpy."""
-    return {
-        "tol_gap_abs": SOLVER_TOL_GAP,
-        "tol_gap_rel": SOLVER_TOL_GAP,
-        "tol_feas": SOLVER_TOL_FEAS,
-    }
-
-
-def _solve_quietly(problem: cp.Problem) -> None:
-    """Solve with Clarabel; cvxpy's "may be inaccurate" warning is moot: we check."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-        problem.solve(solver=_cvxpy().CLARABEL, **solver_options())
-
-
-class DppSolver:
-    """One program at a time through compiled DPP problems; answers checked like blocks.
-
-    cvxpy's dual values are mapped onto Clarabel's form so that :func:`check_blocks`
-    applies: for ``min t`` the equality dual is ``-y`` and the cap duals are ``eta``.
-    """
-
-    def __init__(self) -> None:
-        self._phi: dict[int, PhiProblem] = {}
-        self._support = SupportProblem()
-
-    def phi_problem(self, n_rays: int) -> PhiProblem:
-        if n_rays not in self._phi:
-            self._phi[n_rays] = PhiProblem(n_rays)
-        return self._phi[n_rays]
-
-    def phi(self, gen: np.ndarray, w: np.ndarray) -> LpAnswer:
-        m, _, r = gen.shape
-        prob = self.phi_problem(r)
-        a_mat, b, q, n_eq = phi_program(gen, w)
-        x = np.zeros((m, r + 1))
-        z = np.zeros((m, a_mat.shape[1]))
-        status = empty_reasons(m)
-        for k in range(m):
-            prob.gen.value = gen[k]
-            prob.w.value = w[k]
-            _solve_quietly(prob.problem)
-            if prob.problem.status not in DPP_ACCEPTED:
-                status[k] = f"solver status {prob.problem.status}"
-                continue
-            a = np.asarray(prob.a.value)
-            x[k] = np.r_[a, np.asarray(prob.t.value, dtype=float).item()]
-            eta = np.asarray(prob.cap.dual_value)
-            y = np.asarray(prob.balance.dual_value)
-            # stationarity in a gives the bound duals of a >= 0
-            nu = gen[k].T @ y + selector(r).T @ eta
-            z[k] = np.r_[y, nu, eta]
-        return _checked(a_mat, b, q, n_eq, x, z, status)
-
-    def support(self, c: np.ndarray) -> LpAnswer:
-        m = c.shape[0]
-        prob = self._support
-        a_mat, b, q, n_eq = support_program(c)
-        x = np.zeros((m, N_CONTACTS))
-        z = np.zeros((m, 2 * N_CONTACTS))
-        status = empty_reasons(m)
-        for k in range(m):
-            prob.c.value = c[k]
-            _solve_quietly(prob.problem)
-            if prob.problem.status not in DPP_ACCEPTED:
-                status[k] = f"solver status {prob.problem.status}"
-                continue
-            x[k] = np.asarray(prob.f.value)
-            z[k] = np.r_[np.asarray(prob.lower.dual_value), np.asarray(prob.upper.dual_value)]
-        ans = _checked(a_mat, b, q, n_eq, x, z, status)
-        return LpAnswer(-ans.value, ans.x, ans.ok, ans.reason)
-
-
-def _checked(
-    a_mat: np.ndarray,
-    b: np.ndarray,
-    q: np.ndarray,
-    n_eq: int,
-    x: np.ndarray,
-    z: np.ndarray,
-    status: np.ndarray,
-) -> LpAnswer:
-    solved = status == ""
-    ok, reason = check_blocks(a_mat, b, q, n_eq, x, z)
-    ok &= solved
-    reason = np.where(solved, reason, status)
-    value = np.where(ok, np.einsum("mj,mj->m", q, x), np.nan)
-    return LpAnswer(value=value, x=x, ok=ok, reason=reason)
 
 
 # --------------------------------------------------------------------------- metrics

@@ -19,6 +19,7 @@ from conftest_db import kit, rectangle
 from sqlalchemy import func, select, text
 from sqlalchemy.orm import Session
 from sqlalchemy.pool import NullPool
+from synthetic import synthetic_configurations
 
 from db.engine import make_engine
 from db.keys import theta_code
@@ -26,7 +27,6 @@ from db.migrate import current_revision, head_revision
 from db.models import ConfigurationRow, LayoutRow
 from db.queries import integrity_problems
 from db.store import register_kit, register_part_revision, start_run
-from db.synthetic import synthetic_configurations
 
 pytest_plugins = ["conftest_db"]
 
@@ -37,7 +37,7 @@ CHILD = r"""
 import json, os, sys, time
 from db.engine import make_engine
 from db.ingest import ingest_chunks
-from db.synthetic import synthetic_configurations
+from synthetic import synthetic_configurations
 url, run_id, start, stop, chunk, reverse, go, total, seed = sys.argv[1:10]
 configs = synthetic_configurations(int(total), seed=int(seed))[int(start):int(stop)]
 chunks = [configs[k:k + int(chunk)] for k in range(0, len(configs), int(chunk))]
@@ -64,7 +64,7 @@ upgrade(url)
 
 
 def _spawn(code: str, *args: Any) -> subprocess.Popen[str]:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")])}
     return subprocess.Popen(
         [sys.executable, "-c", code, *map(str, args)],
         cwd=ROOT,

@@ -27,6 +27,7 @@ from conftest_db import (
 )
 from sqlalchemy import Engine, func, select, text
 from sqlalchemy.orm import Session
+from synthetic import synthetic_configurations
 
 from db import ingest, migrate
 from db.engine import make_engine
@@ -49,7 +50,6 @@ from db.store import (
     store_metrics,
     store_result,
 )
-from db.synthetic import synthetic_configurations
 from enumerator.model import parse_kit
 from fixvise.errors import IngestError, StoreError, StoreURLError
 from fixvise.settings import DATABASE_URL_VAR, default_database_url, load_settings

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dpp
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -181,15 +182,15 @@ def test_parse_task_rejects_bad_input(bad: object) -> None:
 
 def test_cvxpy_problems_are_dpp() -> None:
     for n_rays in (4, 8):
-        assert conic.PhiProblem(n_rays).problem.is_dpp()
-    assert conic.SupportProblem().problem.is_dpp()
+        assert dpp.PhiProblem(n_rays).problem.is_dpp()
+    assert dpp.SupportProblem().problem.is_dpp()
 
 
 def test_dpp_solver_agrees_with_fast_path(sets: ContactSet, task: np.ndarray) -> None:
     few = sets.take(slice(0, 15))
     g = few.wrenches()
     lam, closure = null_vector(g)
-    solver = conic.DppSolver()
+    solver = dpp.DppSolver()
     got = conic.facet_metrics(few, ("ball", "com"), solver)
     got_task = conic.f_task(few, task, 0.0, solver)
     assert got["ball"].ok.all() and got["com"].ok.all() and got_task.ok.all()
@@ -319,7 +320,7 @@ def test_hypothesis_fast_matches_lp(data: tuple) -> None:
     g = cs.wrenches()
     lam, _closure = null_vector(g)
     value, _f = fast.phi(g, lam, w[None])
-    for solver in (conic.BatchSolver(), conic.DppSolver()):
+    for solver in (conic.BatchSolver(), dpp.DppSolver()):
         lp_value, _coef, ok, reason = conic.phi_many(solver, g, w[None])
         assert ok[0], reason[0]
         assert abs(lp_value[0] - value[0, 0]) <= AGREE_REL * value[0, 0]

@@ -1,4 +1,5 @@
-"""Synthetic SPEC-8 configurations for tests and benchmarks.
+"""Synthetic SPEC-8 configurations for tests and benchmarks (``benchmarks/ingest.py``
+puts ``tests/`` on its path for them).
 
 Realistic in shape: normalised keys (SPEC 3) of both types on a small hole
 lattice, one to three poses per layout, contact parameters and a null vector.
