@@ -91,9 +91,9 @@ class DppSolver:
     def phi(self, gen: np.ndarray, w: np.ndarray) -> LpAnswer:
         m, _, r = gen.shape
         prob = self.phi_problem(r)
-        a_mat, b, q, n_eq = phi_program(gen, w)
+        program = phi_program(gen, w)
         x = np.zeros((m, r + 1))
-        z = np.zeros((m, a_mat.shape[1]))
+        z = np.zeros((m, program[0].shape[1]))
         status = empty_reasons(m)
         for k in range(m):
             prob.gen.value = gen[k]
@@ -109,12 +109,12 @@ class DppSolver:
             # stationarity in a gives the bound duals of a >= 0
             nu = gen[k].T @ y + selector(r).T @ eta
             z[k] = np.r_[y, nu, eta]
-        return _checked(a_mat, b, q, n_eq, x, z, status)
+        return _checked(program, x, z, status)
 
     def support(self, c: np.ndarray) -> LpAnswer:
         m = c.shape[0]
         prob = self._support
-        a_mat, b, q, n_eq = support_program(c)
+        program = support_program(c)
         x = np.zeros((m, N_CONTACTS))
         z = np.zeros((m, 2 * N_CONTACTS))
         status = empty_reasons(m)
@@ -126,21 +126,21 @@ class DppSolver:
                 continue
             x[k] = np.asarray(prob.f.value)
             z[k] = np.r_[np.asarray(prob.lower.dual_value), np.asarray(prob.upper.dual_value)]
-        ans = _checked(a_mat, b, q, n_eq, x, z, status)
+        ans = _checked(program, x, z, status)
         return LpAnswer(-ans.value, ans.x, ans.ok, ans.reason)
 
 
 def _checked(
-    a_mat: np.ndarray,
-    b: np.ndarray,
-    q: np.ndarray,
-    n_eq: int,
+    program: tuple[np.ndarray, np.ndarray, np.ndarray, int],
     x: np.ndarray,
     z: np.ndarray,
     status: np.ndarray,
 ) -> LpAnswer:
+    """The answers ``x``, ``z`` of ``program`` (``phi_program``'s or ``support_program``'s
+    form) checked by :func:`ranking.conic.check_blocks`; a solver failure is its status."""
+    q = program[2]
     solved = status == ""
-    ok, reason = check_blocks(a_mat, b, q, n_eq, x, z)
+    ok, reason = check_blocks(*program, x, z)
     ok &= solved
     reason = np.where(solved, reason, status)
     value = np.where(ok, np.einsum("mj,mj->m", q, x), np.nan)
