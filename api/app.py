@@ -401,6 +401,8 @@ def _check_work(est: WorkEstimate, kit: Kit, settings: AppSettings, where: str) 
 
 
 def _jobs() -> Any:
+    # looked up by name when planning is asked for (sys.modules first): the job machinery
+    # loads only then, and a server (or a test) without it answers 503
     try:
         return importlib.import_module("jobs.submit")
     except ImportError as exc:

@@ -22,8 +22,9 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 
-from ranking import compute_metrics, conic
+from ranking import conic
 from ranking.contacts import ContactSet, null_vector
+from ranking.metrics import compute_metrics
 from ranking.tolerance import AGREE_REL
 
 METRICS = ("com", "ball", "task")

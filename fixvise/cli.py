@@ -3,15 +3,36 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from collections.abc import Sequence
 
 from fixvise import __version__
-from fixvise.commands import COMMANDS
+from fixvise.commands import (
+    db_cmd,
+    enumerate_cmd,
+    family_cmd,
+    keys_cmd,
+    plan_cmd,
+    rank_cmd,
+    serve_cmd,
+    sheet_cmd,
+    show_cmd,
+)
 from fixvise.errors import BrokerUnreachable, DatabaseUnreachable, InputError
 from fixvise.settings import load_settings
 
+#: the sub-commands, in the order of ``fixvise --help``
+COMMANDS = (
+    enumerate_cmd,
+    rank_cmd,
+    db_cmd,
+    family_cmd,
+    plan_cmd,
+    serve_cmd,
+    show_cmd,
+    sheet_cmd,
+    keys_cmd,
+)
 EXIT_BAD_INPUT = 2
 EXIT_NO_DATABASE = 3
 EXIT_STATUS = """exit status:
@@ -32,8 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"fixvise {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMANDS:
-        importlib.import_module(f"fixvise.commands.{name}").register(sub)
+    for command in COMMANDS:
+        command.register(sub)
     return parser
 
 

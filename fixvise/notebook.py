@@ -77,7 +77,7 @@ class Result:
         self, metrics: Sequence[str] = ("com", "ball"), task: Any = None, mu: float = 0.0
     ) -> Result:
         """The same result with metrics (SPEC 4), best first by the first metric."""
-        from ranking import rank_result
+        from ranking.metrics import rank_result
 
         return Result(rank_result(self.data, metrics, task=task, mu=mu))
 

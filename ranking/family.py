@@ -269,7 +269,7 @@ def part_configs(
 
     A result whose configurations already carry ``metrics[metric]`` (``fixvise rank``
     output, or any ranked result) is used as it is; otherwise the metric is computed
-    here (:func:`ranking.compute_metrics`; ``task`` is the task JSON for the task
+    here (:func:`ranking.metrics.compute_metrics`; ``task`` is the task JSON for the task
     metric). Arrays are in the result's configuration order.
     """
     if metric not in METRICS:

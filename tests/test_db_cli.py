@@ -15,7 +15,8 @@ pytest.register_assert_rewrite("conftest_db")
 from conftest_db import K1, KIT_DICT, hand_result, rectangle
 
 from db.migrate import head_revision
-from fixvise.commands import COMMANDS, db_cmd
+from fixvise.cli import COMMANDS
+from fixvise.commands import db_cmd
 from fixvise.settings import load_settings
 
 pytest_plugins = ["conftest_db"]
@@ -37,7 +38,7 @@ def _write(path: Path, value: Any) -> Path:
 
 
 def test_listed_in_commands() -> None:
-    assert "db_cmd" in COMMANDS
+    assert db_cmd in COMMANDS
 
 
 def test_db_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

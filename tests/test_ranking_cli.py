@@ -14,8 +14,8 @@ from scipy.optimize import fsolve
 from enumerator.model import build_part, parse_part
 from fixvise.cli import main
 from fixvise.errors import InputError
-from ranking import compute_metrics, contacts_from_result, rank_result
-from ranking.contacts import null_vector
+from ranking.contacts import contacts_from_result, null_vector
+from ranking.metrics import compute_metrics, rank_result
 from ranking.task import parse_task
 from ranking.tolerance import AGREE_REL
 

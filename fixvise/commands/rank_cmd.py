@@ -1,10 +1,10 @@
 """``fixvise rank``: quality metrics of every configuration of a result, best first.
 
 The command reads an enumeration result (SPEC 8), computes the requested metrics of
-SPEC 4 with :func:`ranking.rank_result` and writes the same result with
+SPEC 4 with :func:`ranking.metrics.rank_result` and writes the same result with
 ``"metrics"`` on each configuration, best first. Where the configurations come from
 is this module's business only: the ranking package takes a result dictionary (or,
-for other sources, a :class:`ranking.ContactSet`).
+for other sources, a :class:`ranking.contacts.ContactSet`).
 
 With ``--db [URL] --part NAME`` the configurations are the stored ones of the part's
 current revision with ``--kit`` (:func:`db.store.load_result`), and the metrics are
@@ -216,7 +216,7 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     from fixvise.errors import InputError, StoreError
     from fixvise.human import revision_text
     from fixvise.progress import ticking
-    from ranking import rank_result
+    from ranking.metrics import rank_result
 
     try:
         with open_store(args.db or args.settings.store.database_url) as store:
@@ -258,7 +258,7 @@ def run(args: argparse.Namespace) -> int:
     from fixvise.progress import ticking
     from fixvise.tables import check_table_path, configurations_frame, for_people, write_tables
     from formats.jsonfile import load_json
-    from ranking import rank_result
+    from ranking.metrics import rank_result
 
     check_mode(args)
     if args.table:
