@@ -4,20 +4,24 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 
 from fixvise.commands.options import add_db_option
+from fixvise.settings import VARIABLES
 
 EXAMPLES = """examples:
   fixvise serve                                   # 127.0.0.1:8000, $FIXVISE_DATABASE_URL
   fixvise serve --host 0.0.0.0 --port 8080 --db postgresql+psycopg://fixvise@db/fixvise
   fixvise serve --hash-key 'my secret key'        # the digest for FIXVISE_API_KEYS_SHA256
 
-settings (environment): FIXVISE_API_KEYS_SHA256 (write keys, SHA-256 hex digests),
-FIXVISE_API_READ_KEYS_SHA256, FIXVISE_API_OPEN_READS=true (reads without a key, for a
-trusted network), FIXVISE_API_MAX_BODY_BYTES, FIXVISE_API_MAX_UPLOAD_BYTES,
-FIXVISE_JOBS_BACKEND (local|celery), FIXVISE_DROP_ROOT. The viewer is at /viewer, the
-OpenAPI schema at /openapi.json and its docs at /docs.
+The viewer is at /viewer, the OpenAPI schema at /openapi.json and its docs at /docs.
+
+settings (environment; deploy/README.md says what each does):
 """
+EXAMPLES += textwrap.fill(
+    ", ".join(v.name for v in VARIABLES if v.section in ("store", "api") or v.field == "max_work"),
+    88,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
