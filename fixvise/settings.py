@@ -145,12 +145,14 @@ class Settings:
         )
 
 
-#: field name -> the section that holds it
-SECTION_OF: dict[str, str] = {
-    f.name: s.name
-    for s in fields(Settings)
-    for f in fields(s.default_factory())  # type: ignore[misc]
+SECTIONS: dict[str, type] = {
+    "store": StoreSettings,
+    "limits": Limits,
+    "jobs": JobSettings,
+    "api": ApiSettings,
 }
+#: field name -> the section that holds it
+SECTION_OF: dict[str, str] = {f.name: sec for sec, cls in SECTIONS.items() for f in fields(cls)}
 
 
 # --------------------------------------------------------------------------- parsers

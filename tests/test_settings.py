@@ -97,3 +97,12 @@ def test_no_other_module_reads_the_environment() -> None:
             if rel != "fixvise/settings.py" and re.search(r"os\.environ|getenv\(", text):
                 readers.append(rel)
     assert readers == []
+
+
+def test_the_sections_are_the_settings_fields() -> None:
+    from dataclasses import fields
+
+    from fixvise.settings import SECTION_OF, SECTIONS
+
+    assert [f.name for f in fields(Settings)] == list(SECTIONS)
+    assert len(SECTION_OF) == sum(len(fields(c)) for c in SECTIONS.values())  # unique names
