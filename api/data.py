@@ -21,7 +21,6 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from db import reads
-from db.keys import RADIUS_SCALE, parse_key
 from db.models import (
     ConfigurationRow,
     FamilyMemberRow,
@@ -35,6 +34,7 @@ from db.models import (
 from db.queries import completed_run_id, current_revision_id, list_fixtures
 from db.store import kit_of
 from db.store import result_header as store_result_header
+from enumerator.layout import parse_key
 from enumerator.model import Kit
 from fixvise.errors import StoreError
 
@@ -280,10 +280,7 @@ def configuration(s: Session, configuration_id: int) -> StoredConfiguration:
         raise NotFound(f"configuration {configuration_id} is not in the store")
     cid, rev, kit_id, theta, x, y, gap_x, e1, e2, e3, e4, key, typ = row
     slots = parse_key(key).slots
-    pegs = [
-        {"jaw": jaw, "i": i, "j": j, "radius": r / RADIUS_SCALE, "edge": int(e)}
-        for (jaw, i, j, r), e in zip(slots, (e1, e2, e3, e4), strict=True)
-    ]
+    pegs = [{**p.to_dict(), "edge": int(e)} for p, e in zip(slots, (e1, e2, e3, e4), strict=True)]
     cfg = {
         "id": int(cid),
         "key": key,

@@ -40,14 +40,8 @@ from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session
 
 from db.engine import writer
-from db.keys import (
-    RADIUS_SCALE,
-    LayoutKeyError,
-    Pattern,
-    parse_key,
-    radius_code,
-    theta_code,
-)
+from db.keys import theta_code
+from enumerator.layout import RADIUS_SCALE, Layout, LayoutKeyError, parse_key, radius_code
 from fixvise.errors import IngestError
 
 _THETA_MAX = math.pi + 1e-9
@@ -108,8 +102,8 @@ class PreparedChunk:
 # ----------------------------------------------------------------- validation
 
 
-def _layout_row(p: Pattern) -> tuple[Any, ...]:
-    pegs = [v for t in p.left + p.right for v in t]
+def _layout_row(p: Layout) -> tuple[Any, ...]:
+    pegs = [v for q in p.slots for v in (q.i, q.j, q.r)]
     return (p.key, p.type, *pegs, p.width_left, p.width_right, p.height)
 
 
@@ -133,7 +127,7 @@ def _four(value: Any, what: str) -> list[float | None]:
 _NONE4: tuple[None, None, None, None] = (None, None, None, None)
 
 
-def _prepare_fast(c: Any, patterns: dict[str, Pattern]) -> tuple[Any, ...] | None:
+def _prepare_fast(c: Any, patterns: dict[str, Layout]) -> tuple[Any, ...] | None:
     """The common case in few operations; ``None`` sends it to :func:`_prepare_one`.
 
     Accepts only what :func:`_prepare_one` accepts: well-formed, canonical peg order,
@@ -180,7 +174,7 @@ def _prepare_fast(c: Any, patterns: dict[str, Pattern]) -> tuple[Any, ...] | Non
     return (p.key, theta_code(theta), theta, x, y, gap_x, *edges, *u, *lam)
 
 
-def _prepare_one(c: Any, where: str, patterns: dict[str, Pattern]) -> tuple[Any, ...]:
+def _prepare_one(c: Any, where: str, patterns: dict[str, Layout]) -> tuple[Any, ...]:
     """Validate one configuration; the error names it and the field."""
     if not isinstance(c, dict):
         raise IngestError(f"{where}: expected an object, got {type(c).__name__}")
@@ -231,7 +225,7 @@ def _prepare_one(c: Any, where: str, patterns: dict[str, Pattern]) -> tuple[Any,
 _EXPECTED: dict[str, list[tuple[int, int, int, int]]] = {}
 
 
-def _expected_slots(p: Pattern) -> list[tuple[int, int, int, int]]:
+def _expected_slots(p: Layout) -> list[tuple[int, int, int, int]]:
     e = _EXPECTED.get(p.key)
     if e is None:
         if len(_EXPECTED) > 65536:
@@ -245,7 +239,7 @@ def prepare_chunk(configurations: Sequence[Any], first_index: int = 0) -> Prepar
     """Validate a chunk and turn it into staging rows; raises :class:`IngestError`."""
     if not isinstance(configurations, Sequence) or isinstance(configurations, str | bytes):
         raise IngestError("configurations must be a list of configuration objects")
-    patterns: dict[str, Pattern] = {}
+    patterns: dict[str, Layout] = {}
     configs = []
     for k, c in enumerate(configurations):
         if isinstance(c, dict):

@@ -16,7 +16,6 @@ import numpy as np
 from sqlalchemy import Row, Select, and_, distinct, exists, func, select
 from sqlalchemy.orm import Session
 
-from db.keys import RADIUS_SCALE, parse_key
 from db.models import (
     ConfigurationRow,
     FamilyMemberRow,
@@ -29,6 +28,7 @@ from db.models import (
     PartRow,
     RunRow,
 )
+from enumerator.layout import RADIUS_SCALE, Peg, parse_key
 
 _IN_BATCH = 500
 
@@ -66,21 +66,9 @@ class FixtureCounts:
 
 
 @dataclass(frozen=True)
-class Peg:
-    jaw: str
-    i: int
-    j: int
-    radius: float
-    edge: int
-    u: float | None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"jaw": self.jaw, "i": self.i, "j": self.j, "radius": self.radius, "edge": self.edge}
-
-
-@dataclass(frozen=True)
 class Pose:
-    """A stored configuration of a layout: the pose in the key's frame and its pegs."""
+    """A stored configuration of a layout: the pose in the key's frame, its pegs (in
+    key order) with the edge each touches and its contact parameter (when stored)."""
 
     configuration_id: int
     theta: float
@@ -88,6 +76,8 @@ class Pose:
     y: float
     gap_x: float
     pegs: tuple[Peg, ...]
+    edges: tuple[int, ...]
+    u: tuple[float | None, ...]
     lambda_: tuple[float, ...] | None
 
     def to_spec(self, key: str, type_: str) -> dict[str, Any]:
@@ -99,11 +89,12 @@ class Pose:
             "x": self.x,
             "y": self.y,
             "gap_x": self.gap_x,
-            "pegs": [p.to_dict() for p in self.pegs],
+            "pegs": [
+                {**p.to_dict(), "edge": e} for p, e in zip(self.pegs, self.edges, strict=True)
+            ],
         }
-        u = [p.u for p in self.pegs]
-        if all(v is not None for v in u):
-            out["u"] = u
+        if all(v is not None for v in self.u):
+            out["u"] = list(self.u)
         if self.lambda_ is not None:
             out["lambda"] = list(self.lambda_)
         return out
@@ -179,14 +170,12 @@ _CONFIG_COLUMNS = (
 
 
 def _pose(row: Row[Any], key: str) -> Pose:
-    slots = parse_key(key).slots
     edges, us, lams = row[7:11], row[11:15], row[15:19]
-    pegs = tuple(
-        Peg(jaw, i, j, r / RADIUS_SCALE, int(e), u)
-        for (jaw, i, j, r), e, u in zip(slots, edges, us, strict=True)
-    )
     lam = None if any(v is None for v in lams) else tuple(float(v) for v in lams)
-    return Pose(int(row[0]), row[3], row[4], row[5], row[6], pegs, lam)
+    return Pose(
+        int(row[0]), row[3], row[4], row[5], row[6], parse_key(key).slots,
+        tuple(int(e) for e in edges), tuple(us), lam,
+    )  # fmt: skip
 
 
 def _batches(ids: Sequence[int]) -> Iterable[Sequence[int]]:

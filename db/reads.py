@@ -39,6 +39,7 @@ from db.models import (
 )
 from db.queries import completed_run, current_revision, raw_rows, stored_pegs
 from db.store import PreparedMetrics, _insert_ignore, kit_of, prepare_metric_arrays
+from enumerator.layout import v7_gap
 from enumerator.model import parse_part
 
 if TYPE_CHECKING:
@@ -231,7 +232,7 @@ def members_configs(
             sc.x,
             sc.y,
             sc.gap_x,
-            sc.gap_x - (sc.width_left - 1) * kit.lx,
+            v7_gap(sc.gap_x, sc.width_left, kit.lx),
             sc.metrics[metric],
             sc.ids,
         )

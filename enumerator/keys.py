@@ -1,5 +1,6 @@
 """Canonical layout keys (SPEC 3) and configuration identity.
 
+The key's string form and its parser live in :mod:`enumerator.layout`.
 :func:`canonicalise` turns valid candidates (world holes, pose, jaw offset) into
 their canonical form: the key string, the pose and ``gap_x`` in the key's frame,
 and the pegs as key-pattern holes. :func:`dedupe` keeps one configuration per
@@ -14,16 +15,12 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from enumerator.layout import key_strings, radius_codes
 from enumerator.model import Kit, Part
 from enumerator.pose import wrap_angle
 from enumerator.validity import Candidates
 
 THETA_SPLIT = -1.0  # representative theta lies in [-1, pi - 1) when both keys agree
-
-
-def radius_code(r: float) -> int:
-    """``R = round(r * 10^6)``: the radius in millionths of the length unit."""
-    return round(r * 1_000_000)
 
 
 @dataclass
@@ -86,65 +83,17 @@ def _normalise(
     return pat, a_l, a_r, j0
 
 
-def _key_strings(
-    right: np.ndarray, pat: np.ndarray, rcode: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Key strings and the peg order (left sorted by (i, j, R), then right sorted).
-
-    right (N, 4) bool, pat (N, 4, 2) int, rcode (N, 4) int -> (N,) object str, (N, 4) order.
-    """
-    n = len(right)
-    rows = np.repeat(np.arange(n), 4)
-    flat = np.lexsort(
-        (rcode.ravel(), pat[..., 1].ravel(), pat[..., 0].ravel(), right.ravel(), rows)
-    )
-    order = (flat % 4).reshape(n, 4)
-    idx = np.arange(n)[:, None]
-    i_s, j_s, r_s = pat[idx, order, 0], pat[idx, order, 1], rcode[idx, order]
-    n_left = (~right).sum(axis=1)
-    if (n_left == 0).any() or (n_left == 4).any():  # pragma: no cover - both jaws always
-        raise ValueError("a configuration needs pegs on both jaws")
-    if n == 0:
-        return np.empty(0, dtype=object), order
-    # each distinct peg (i, j, R) is formatted once
-    radii, r_idx = np.unique(r_s.ravel(), return_inverse=True)
-    ii, jj = i_s.ravel() - i_s.min(), j_s.ravel() - j_s.min()  # >= 0 for packing
-    span_j, span_r = int(jj.max()) + 1, len(radii)
-    packed = (ii * span_j + jj) * span_r + np.asarray(r_idx).ravel()
-    uniq, inverse = np.unique(packed, return_inverse=True)
-    u_r = radii[uniq % span_r]
-    u_j = (uniq // span_r) % span_j + j_s.min()
-    u_i = (uniq // span_r) // span_j + i_s.min()
-    peg = [f"{i},{j},{r}" for i, j, r in zip(u_i.tolist(), u_j.tolist(), u_r.tolist(), strict=True)]
-    code = np.asarray(inverse).reshape(n, 4)
-    keys = np.empty(n, dtype=object)
-    for nl in (1, 2, 3):
-        rows_nl = np.flatnonzero(n_left == nl)
-        if not len(rows_nl):
-            continue
-        cols = [[peg[q] for q in code[rows_nl, c].tolist()] for c in range(4)]
-        if nl == 2:
-            made = [f"L:{a};{b}|R:{c};{d}" for a, b, c, d in zip(*cols, strict=True)]
-        elif nl == 3:
-            made = [f"L:{a};{b};{c}|R:{d}" for a, b, c, d in zip(*cols, strict=True)]
-        else:
-            made = [f"L:{a}|R:{b};{c};{d}" for a, b, c, d in zip(*cols, strict=True)]
-        keys[rows_nl] = made
-    return keys, order
-
-
 def canonicalise(part: Part, kit: Kit, c: Candidates) -> Canonical:
     """Canonical key, key-frame pose and gap, and key-ordered pegs of each candidate."""
     lx, ly = kit.lx, kit.ly
     right = c.right
-    # np.rint rounds half to even, as round() in radius_code does
-    rcode = np.rint(c.radius * 1_000_000).astype(np.int64)
+    rcode = radius_codes(c.radius)
     pat, a_l, a_r, j0 = _normalise(right, c.hole)
     theta = wrap_angle(c.theta)
     x = c.t[:, 0] - a_l * lx
     y = c.t[:, 1] - j0 * ly
     gap = c.s + (a_r - a_l) * lx
-    keys, orders = _key_strings(right, pat, rcode)
+    keys, orders = key_strings(right, pat, rcode)
 
     # 180-degree image (Type I only): old right pegs become the left jaw
     rot_right = ~right
@@ -156,7 +105,7 @@ def canonicalise(part: Part, kit: Kit, c: Candidates) -> Canonical:
     t1 = c.kind == 1
     rot_keys, rot_orders = keys.copy(), orders.copy()
     if t1.any():
-        rot_keys[t1], rot_orders[t1] = _key_strings(rot_right[t1], rot_pat[t1], rcode[t1])
+        rot_keys[t1], rot_orders[t1] = key_strings(rot_right[t1], rot_pat[t1], rcode[t1])
 
     n = len(c)
     # equal keys: the representative theta lies in [-1, pi - 1)

@@ -116,7 +116,7 @@ class Sheet:
 
 
 def _holes(key: str, kit: Kit) -> list[Hole]:
-    from ranking.family import parse_key
+    from enumerator.layout import parse_key
 
     out = []
     for p in sorted(parse_key(key).pegs, key=lambda p: (p.jaw, p.j, p.i)):

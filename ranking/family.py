@@ -51,7 +51,7 @@ import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property, lru_cache
+from functools import cached_property
 from itertools import pairwise, permutations
 from typing import Any
 
@@ -60,6 +60,14 @@ import pandas as pd
 from scipy.optimize import Bounds, LinearConstraint, linprog, milp
 from scipy.sparse import coo_matrix, csr_matrix
 
+from enumerator.layout import (
+    Peg,
+    parse_key,
+    peg_move_count,
+    peg_moves,
+    placement_range,
+    v7_gap,
+)
 from enumerator.model import Kit, parse_kit, parse_part
 from fixvise.errors import InputError
 from ranking.contacts import contacts_from_result
@@ -67,132 +75,9 @@ from ranking.metrics import compute_metrics
 from ranking.options import DEFAULT_TIME_LIMIT, METRICS
 from ranking.task import parse_task
 
-RADIUS_SCALE = 1_000_000  # key radii are in millionths of the length unit (SPEC 3)
 LENGTH_REL = 1e-9  # SPEC 5: eps = 1e-9 * D
 EXACT_ORDER_LIMIT = 12  # fixtures up to which the peg-move order is exact
 DOCUMENT_FORMAT = 2  # of Family.document; a stored plan of another format is planned again
-
-# --------------------------------------------------------------------------- layouts
-
-
-@dataclass(frozen=True, order=True)
-class Peg:
-    """One peg of a layout in its key frame: jaw ``L``/``R``, pattern hole, radius."""
-
-    jaw: str
-    i: int
-    j: int
-    r: int  # radius in millionths (the key's ``R``)
-
-    @property
-    def radius(self) -> float:
-        return self.r / RADIUS_SCALE
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"jaw": self.jaw, "i": self.i, "j": self.j, "radius": self.radius}
-
-    def __str__(self) -> str:
-        return f"{self.jaw}({self.i},{self.j}) r={self.radius:g}"
-
-    def position(self, kit: Kit) -> tuple[float, float]:
-        """The hole's centre from its plate's datum (key-frame hole ``(0, 0)`` of the jaw)."""
-        return self.i * kit.lx, self.j * kit.ly
-
-    def describe(self, kit: Kit) -> str:
-        """The peg as an operator reads it: plate, hole, position from the datum, radius."""
-        x, y = self.position(kit)
-        side = "left" if self.jaw == "L" else "right"
-        return (
-            f"{side} plate hole ({self.i},{self.j}) at x={x:g} y={y:g} {kit.units} from "
-            f"datum {self.jaw}0, peg r={self.radius:g} {kit.units}"
-        )
-
-
-@dataclass(frozen=True)
-class Layout:
-    """The pegs of a key (SPEC 3) in its key frame."""
-
-    key: str
-    left: tuple[Peg, ...]
-    right: tuple[Peg, ...]
-
-    @property
-    def pegs(self) -> frozenset[Peg]:
-        return frozenset(self.left + self.right)
-
-    @cached_property
-    def _widths(self) -> tuple[int, int]:
-        left = [p.i for p in self.left]
-        right = [p.i for p in self.right]
-        return max(left) - min(left) + 1, max(right) - min(right) + 1
-
-    @property
-    def w_left(self) -> int:
-        """Column span ``wL`` of the left pattern."""
-        return self._widths[0]
-
-    @property
-    def w_right(self) -> int:
-        return self._widths[1]
-
-    def placements(self, kit: Kit) -> int | None:
-        """``M = (nx - wL) + (nx - wR)``; ``None`` on unbounded plates, -1 if it cannot fit."""
-        if kit.nx is None:
-            return None
-        wl, wr = self._widths
-        if wl > kit.nx or wr > kit.nx:
-            return -1
-        return (kit.nx - wl) + (kit.nx - wr)
-
-
-def parse_key(key: str) -> Layout:
-    """The layout of a key string ``L:i,j,R;...|R:i,j,R;...``; bad keys are bad input."""
-    if not isinstance(key, str):
-        raise InputError(f"layout key must be a string, got {key!r}")
-    return _parse_key(key)
-
-
-@lru_cache(maxsize=1 << 16)
-def _parse_key(key: str) -> Layout:
-    # a family's members share keys and each key has several poses: parse each once
-    try:
-        left_s, right_s = key.split("|")
-        if not (left_s.startswith("L:") and right_s.startswith("R:")):
-            raise ValueError
-        sides: list[tuple[Peg, ...]] = []
-        for jaw, text in (("L", left_s[2:]), ("R", right_s[2:])):
-            pegs = []
-            for triple in text.split(";"):
-                i, j, r = (int(v) for v in triple.split(","))
-                if r <= 0:
-                    raise ValueError
-                pegs.append(Peg(jaw, i, j, r))
-            sides.append(tuple(pegs))
-    except ValueError:
-        raise InputError(
-            f"malformed layout key {key!r} (SPEC 3: 'L:i,j,R;...|R:i,j,R;...')"
-        ) from None
-    left, right = sides
-    if len(left) + len(right) != 4 or not left or not right:
-        raise InputError(f"layout key {key!r} must have four pegs on both jaws")
-    return Layout(key, left, right)
-
-
-def peg_moves(a: str, b: str) -> tuple[tuple[Peg, ...], tuple[Peg, ...]]:
-    """Pegs to remove and to insert to change layout ``a`` into ``b`` (SPEC 6).
-
-    Both layouts are taken in their key frames; a hole counts when it is used by one
-    layout and not the other. A hole used by both with pegs of different radii counts
-    twice (remove one peg, insert the other): the hole-with-its-peg is what differs.
-    """
-    pa, pb = parse_key(a).pegs, parse_key(b).pegs
-    return tuple(sorted(pa - pb)), tuple(sorted(pb - pa))
-
-
-def peg_move_count(a: str, b: str) -> int:
-    remove, insert = peg_moves(a, b)
-    return len(remove) + len(insert)
-
 
 # --------------------------------------------------------------------------- part data
 
@@ -297,25 +182,13 @@ def part_configs(
     arr = np.zeros((6, n))
     for q, cfg in enumerate(configs):
         w = f"{where}: configuration {q}"
-        for k in ("key", "theta", "x", "y", "gap_x", "pegs"):
+        for k in ("key", "theta", "x", "y", "gap_x"):
             if k not in cfg:
                 raise InputError(f"{w}: missing {k!r}")
-        layout = parse_key(cfg["key"])
+        layout = parse_key(cfg["key"], where=w)
         keys.append(layout.key)
         theta, x, y, gap_x = (_num(cfg[k], f"{w}: {k}") for k in ("theta", "x", "y", "gap_x"))
-        pegs = cfg["pegs"]
-        if not isinstance(pegs, list) or len(pegs) != 4:
-            raise InputError(f"{w}: 'pegs' must list four pegs")
-        left: list[float] = []
-        right: list[float] = []
-        for t, peg in enumerate(pegs):
-            if not isinstance(peg, Mapping) or peg.get("jaw") not in ("L", "R"):
-                raise InputError(f"{w}: peg {t} needs 'jaw' 'L' or 'R'")
-            i = _num(peg.get("i"), f"{w}: peg {t} i")
-            (right if peg["jaw"] == "R" else left).append(i * kit.lx)
-        if not left or not right:
-            raise InputError(f"{w}: pegs must stand on both jaws")
-        gap = (gap_x + min(right)) - max(left)
+        gap = v7_gap(gap_x, layout.width_left, kit.lx)
         if values is not None:
             m = float(values[q])
         else:
@@ -355,7 +228,7 @@ def configs_from_arrays(
     store holds them: what :func:`part_configs` builds from a result's dicts."""
     where = f"configurations of part {name!r}"
     eps = LENGTH_REL * _diameter(geometry, where)
-    canon = {k: parse_key(k).key for k in set(keys)}
+    canon = {k: parse_key(k, where=where).key for k in set(keys)}
     return PartConfigs(
         name,
         tuple(canon[k] for k in keys),
@@ -451,17 +324,6 @@ def _held(pc: PartConfigs, q: int, m: int, kit: Kit) -> Held:
     )
 
 
-def placement_range(gap: float, eps: float, kit: Kit, big_m: int | None) -> tuple[int, int]:
-    """Placements ``lo..hi`` (maybe empty, ``lo > hi``) with sigma = gap - m*lx in range."""
-    hi = math.floor((gap - kit.sigma_min + eps) / kit.lx)
-    lo = 0
-    if math.isfinite(kit.sigma_max):
-        lo = max(0, math.ceil((gap - kit.sigma_max - eps) / kit.lx))
-    if big_m is not None:
-        hi = min(hi, big_m)
-    return lo, hi
-
-
 def key_fixtures(
     key: str,
     parts: Sequence[PartConfigs],
@@ -484,7 +346,7 @@ def key_fixtures(
         pc = parts[pi]
         lo, hi = placement_range(float(pc.gap[q]), pc.eps, kit, big_m)
         if lo <= hi:
-            entries.append((pi, q, lo, hi))
+            entries.append((pi, q, int(lo), int(hi)))
     if not entries:
         return []
     cuts = sorted({e[2] for e in entries} | {e[3] + 1 for e in entries})
@@ -579,11 +441,7 @@ def fixture_table(parts: Sequence[PartConfigs], kit: Kit) -> FixtureTable:
     gap = np.concatenate([np.asarray(pc.gap, dtype=float) for pc in parts])
     eps = np.repeat(np.array([pc.eps for pc in parts], dtype=float), n)
     metric = np.concatenate([np.asarray(pc.metric, dtype=float) for pc in parts])
-    # placement_range, element-wise (the same floating-point operations)
-    hi = np.floor((gap - kit.sigma_min + eps) / kit.lx)
-    lo = np.zeros_like(hi)
-    if math.isfinite(kit.sigma_max):
-        lo = np.maximum(0.0, np.ceil((gap - kit.sigma_max - eps) / kit.lx))
+    lo, hi = placement_range(gap, eps, kit)
     if kit.nx is not None:
         live = np.unique(kc[lo <= hi])
         big = np.full(len(keys), np.inf)

@@ -13,7 +13,7 @@ import random
 from collections.abc import Sequence
 from typing import Any
 
-from db.keys import radius_code
+from enumerator.layout import format_key, parse_key, radius_code
 
 
 def make_key(
@@ -23,25 +23,14 @@ def make_key(
     j0 = min(j for _, j, _ in [*left, *right])
     a_l = min(i for i, _, _ in left)
     a_r = min(i for i, _, _ in right)
-    lt = sorted((i - a_l, j - j0, radius_code(r)) for i, j, r in left)
-    rt = sorted((i - a_r, j - j0, radius_code(r)) for i, j, r in right)
-
-    def fmt(ts: list[tuple[int, int, int]]) -> str:
-        return ";".join(f"{i},{j},{r}" for i, j, r in ts)
-
-    return f"L:{fmt(lt)}|R:{fmt(rt)}"
+    return format_key(
+        [(i - a_l, j - j0, radius_code(r)) for i, j, r in left],
+        [(i - a_r, j - j0, radius_code(r)) for i, j, r in right],
+    )
 
 
 def _pegs_of(key: str, rng: random.Random, n_edges: int) -> list[dict[str, Any]]:
-    left_s, right_s = key[2:].split("|R:")
-    pegs = []
-    for jaw, s in (("L", left_s), ("R", right_s)):
-        for t in s.split(";"):
-            i, j, r = (int(v) for v in t.split(","))
-            pegs.append(
-                {"jaw": jaw, "i": i, "j": j, "radius": r / 1e6, "edge": rng.randrange(n_edges)}
-            )
-    return pegs
+    return [{**p.to_dict(), "edge": rng.randrange(n_edges)} for p in parse_key(key).slots]
 
 
 def synthetic_layouts(

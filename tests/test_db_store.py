@@ -32,7 +32,7 @@ from synthetic import synthetic_configurations
 from db import ingest, migrate
 from db.engine import make_engine
 from db.ingest import ingest_chunk, ingest_chunks
-from db.keys import LayoutKeyError, kit_hash, parse_key, revision_hash, theta_code
+from db.keys import kit_hash, revision_hash, theta_code
 from db.models import ConfigurationRow, LayoutRow, MetricRow, PartRevisionRow, RunRow
 from db.queries import fixture_counts, integrity_problems
 from db.store import (
@@ -68,26 +68,6 @@ def _count(db_session: Session, model: Any) -> int:
 
 
 # ----------------------------------------------------------------- pure parts
-
-
-def test_parse_key_and_pattern() -> None:
-    p = parse_key(K3)
-    assert p.type == "II"
-    assert p.slots == (
-        ("L", 0, 0, 1000000),
-        ("L", 1, 0, 1000000),
-        ("L", 1, 2, 750000),
-        ("R", 0, 1, 1000000),
-    )
-    assert (p.width_left, p.width_right, p.height) == (2, 1, 3)
-    for bad in (
-        "",
-        "L:0,0,1|R:0,0,1",
-        "L:1,0,1;2,0,1|R:0,0,1;0,1,1",
-        "L:0,0,1;0,0,1|R:0,0,1;1,0,1",
-    ):
-        with pytest.raises(LayoutKeyError):
-            parse_key(bad)
 
 
 def test_theta_code_folds_minus_pi() -> None:

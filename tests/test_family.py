@@ -11,17 +11,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from enumerator.layout import format_key, parse_key, peg_move_count
 from fixvise.errors import InputError
 from ranking.family import (
-    Peg,
     _bottleneck,
     family_from_results,
     greedy_cover,
     order_by_moves,
-    parse_key,
-    peg_move_count,
-    peg_moves,
-    placement_range,
     solve_cover,
 )
 
@@ -69,29 +65,7 @@ def result(name: str, configs: list[dict[str, Any]], kit: dict[str, Any] = KIT) 
     }
 
 
-# --------------------------------------------------------------------------- layouts
-
-
-def test_parse_key_and_spans() -> None:
-    lay = parse_key(K2)
-    assert lay.w_left == 2 and lay.w_right == 1
-    assert Peg("L", 1, 1, R) in lay.pegs
-    for bad in ["", "L:0,0,1|R:", "R:0,0,1|L:0,1,1", "L:0,0,1;0,1,1;0,2,1;0,3,1|R:0,0,1", "x"]:
-        with pytest.raises(InputError):
-            parse_key(bad)
-
-
-def test_peg_moves_counts_holes_used_by_one_layout_only() -> None:
-    remove, insert = peg_moves(K1, K2)
-    assert {str(p) for p in remove} == {"L(0,1) r=2.5", "R(0,1) r=2.5"}
-    assert {str(p) for p in insert} == {"L(1,1) r=2.5", "R(0,2) r=2.5"}
-    assert peg_move_count(K1, K2) == peg_move_count(K2, K1) == 4
-    assert peg_move_count(K1, K1) == 0
-    # the same holes with a peg of another radius: remove one, insert the other
-    k1_big = f"L:0,0,{R};0,1,3000000|R:0,0,{R};0,1,{R}"
-    assert peg_move_count(K1, k1_big) == 2
-    # Type II against Type I: L(1,2) in, R(0,1) out
-    assert peg_move_count(K1, K3) == 2
+# --------------------------------------------------------------------------- ordering
 
 
 def _brute_order(keys: list[str]) -> int:
@@ -104,12 +78,12 @@ def _brute_order(keys: list[str]) -> int:
 def _random_key(rng: random.Random) -> str:
     holes = rng.sample([(i, j) for i in range(3) for j in range(3)], 4)
     n_left = rng.choice([2, 3])
-    left, right = sorted(holes[:n_left]), sorted(holes[n_left:])
+    left, right = holes[:n_left], holes[n_left:]
     j0 = min(j for _, j in holes)
     al, ar = min(i for i, _ in left), min(i for i, _ in right)
-    lt = ";".join(f"{i - al},{j - j0},{R}" for i, j in left)
-    rt = ";".join(f"{i - ar},{j - j0},{R}" for i, j in right)
-    return f"L:{lt}|R:{rt}"
+    return format_key(
+        [(i - al, j - j0, R) for i, j in left], [(i - ar, j - j0, R) for i, j in right]
+    )
 
 
 def test_order_by_moves_exact_and_heuristic() -> None:
@@ -138,18 +112,6 @@ def test_order_prefers_small_placement_changes_on_ties() -> None:
 
 
 # --------------------------------------------------------------------------- placements
-
-
-def test_placement_range_and_tolerance() -> None:
-    fam = family_from_results([result("a", [cfg(K1, 25.0, 1.0)])])
-    kit = fam.kit
-    assert kit.sigma_min == 10.0 and math.isinf(kit.sigma_max)
-    assert placement_range(25.0, 1e-8, kit, None) == (0, 1)
-    # exactly on the bound counts, within eps too
-    assert placement_range(30.0, 1e-8, kit, None) == (0, 2)
-    assert placement_range(30.0 - 1e-9, 1e-8, kit, None) == (0, 2)
-    assert placement_range(30.0 - 1e-6, 1e-8, kit, None) == (0, 1)
-    assert placement_range(25.0, 1e-8, kit, 0) == (0, 0)
 
 
 def test_two_parts_share_a_known_layout() -> None:

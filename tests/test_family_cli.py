@@ -13,11 +13,12 @@ from typing import Any
 
 import pytest
 
+from enumerator.layout import parse_key
 from fixvise.cli import main
 from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.io import write_json_atomic
 from formats.jsonfile import load_kit, load_part
-from ranking.family import family_from_results, parse_key
+from ranking.family import family_from_results
 
 ROOT = Path(__file__).resolve().parents[1]
 KIT = ROOT / "examples" / "kits" / "metric-10.json"

@@ -14,7 +14,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from enumerator.keys import Canonical, canonicalise, dedupe, radius_code
+from enumerator.keys import Canonical, canonicalise, dedupe
+from enumerator.layout import radius_code
 from enumerator.model import parse_kit, parse_part
 from enumerator.result import counts
 from enumerator.validity import Candidates

@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from enumerator.layout import parse_key
 from enumerator.model import parse_kit
 from fixvise.cli import main
 from fixvise.sheets import fixture_sheet, plan_sheet, to_png_pages
-from ranking.family import family_from_results, parse_key
+from ranking.family import family_from_results
 from ranking.ids import fixture_id
 
 REPO = Path(__file__).resolve().parent.parent

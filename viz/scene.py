@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from enumerator.layout import split_placement
 from enumerator.model import Kit, Part, parse_kit, parse_part
 from enumerator.validity import peg_contacts
 from fixvise.errors import InputError
@@ -164,14 +165,6 @@ def _place(part: Part, kit: Kit, cfg: Mapping[str, Any]) -> _Placed:
     )
 
 
-def _split_placement(m: int, kit: Kit, w_left: int) -> tuple[int, int]:
-    """Free columns inside the left plate (mL) and the right plate (mR) for placement m."""
-    if kit.nx is None:
-        return 0, m
-    m_left = max(0, min(m, kit.nx - w_left))
-    return m_left, m - m_left
-
-
 def _plates(
     scene: Scene,
     kit: Kit,
@@ -185,7 +178,7 @@ def _plates(
     cols_r = [placed.holes[k][0] for k in range(4) if placed.jaws[k] == "R"]
     rows = [h[1] for h in placed.holes]
     w_left = max(cols_l) - min(cols_l) + 1
-    m_left, m_right = _split_placement(m, kit, w_left)
+    m_left, m_right = split_placement(m, kit, w_left)
     inner_l = max(cols_l) + m_left
     inner_r = min(cols_r) - m_right
     xmin, ymin, xmax, ymax = extent
