@@ -17,7 +17,7 @@ from contextlib import asynccontextmanager
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import anyio
 import numpy as np
@@ -74,13 +74,17 @@ from ranking.family import (
 )
 from ranking.ids import fixture_id
 from ranking.metrics import rank_result
+from ranking.registry import DEFAULT_METRICS
 from viz import configuration_scene, family_scene, to_png, to_svg
 
 STATIC = Path(__file__).with_name("static")
 ID_MAX = 2**63 - 1  # row ids are SQL bigints: a larger one is bad input, not a lookup
 KitQuery = Annotated[int | None, Query(ge=0, le=ID_MAX, description="kit id")]
-READ_METRICS = ("com", "ball")
-Metric = Literal["com", "ball"]
+READ_METRICS = DEFAULT_METRICS  # the stored metrics, read (or computed and stored)
+if TYPE_CHECKING:
+    Metric = str
+else:
+    Metric = Literal[READ_METRICS]  # the API's choices, from the metric registry
 
 
 # ----------------------------------------------------------------- dependencies

@@ -41,13 +41,14 @@ from db.queries import completed_run, current_revision, raw_rows, stored_pegs
 from db.store import PreparedMetrics, _insert_ignore, kit_of, prepare_metric_arrays
 from enumerator.layout import v7_gap
 from enumerator.model import parse_part
+from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
 if TYPE_CHECKING:
     from ranking.contacts import ContactSet
     from ranking.family import PartConfigs
 
 # the metrics a store keeps per configuration (without parameters), by API/CLI name
-STORED_METRICS = {"com": "F_com", "ball": "F_ball"}
+STORED_METRICS = {m: STORED_NAMES[m] for m in DEFAULT_METRICS}
 NO_PARAMS = content_hash({})
 
 

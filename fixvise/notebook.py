@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ranking.registry import DEFAULT_METRICS, STORED_NAMES
+
 if TYPE_CHECKING:
     import pandas as pd
 
@@ -74,7 +76,7 @@ class Result:
         return "ranking" in self.data
 
     def rank(
-        self, metrics: Sequence[str] = ("com", "ball"), task: Any = None, mu: float = 0.0
+        self, metrics: Sequence[str] = DEFAULT_METRICS, task: Any = None, mu: float = 0.0
     ) -> Result:
         """The same result with metrics (SPEC 4), best first by the first metric."""
         from ranking.metrics import rank_result
@@ -301,10 +303,9 @@ class StoreHandle:
 
         from db.queries import list_fixtures, metric_values
         from db.store import kit_of
-        from fixvise.commands.rank_cmd import STORED_NAMES
         from ranking.ids import fixture_id
 
-        names = [STORED_NAMES["com"], STORED_NAMES["ball"]]
+        names = [STORED_NAMES[m] for m in DEFAULT_METRICS]
         rows = []
         with self._store.session() as s:
             rev, kit_id = self._revision_and_kit(s, part, kit)

@@ -20,6 +20,8 @@ from datetime import UTC, datetime
 from html import escape
 from typing import TYPE_CHECKING, Any
 
+from ranking.registry import DEFAULT_METRICS, STORED_NAMES
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -28,7 +30,7 @@ if TYPE_CHECKING:
     from viz.scene import Scene
 
 #: Metrics every sheet lists for each part (lower is better).
-SHEET_METRICS = ("com", "ball")
+SHEET_METRICS = DEFAULT_METRICS
 
 DATUM_NOTE = (
     "Datum L0: the left-plate hole in the left-most column of the left pegs and the lowest "
@@ -274,7 +276,7 @@ def part_head(units: str) -> list[str]:
         f"x [{units}]",
         f"y [{units}]",
         f"sigma [{units}]",
-        *(f"F_{n}" for n in SHEET_METRICS),
+        *(STORED_NAMES[n] for n in SHEET_METRICS),
     ]
 
 

@@ -45,6 +45,7 @@ def warm() -> None:
         from enumerator.result import build_result, configuration_dicts
         from ranking.contacts import contacts_from_result
         from ranking.metrics import compute_metrics
+        from ranking.registry import DEFAULT_METRICS
 
         kit = parse_kit({"units": "mm", "lx": 10.0, "ly": 10.0, "radii": [2.5]}, where="warm-up")
         part = parse_part(
@@ -62,7 +63,7 @@ def warm() -> None:
         result = build_result(part, kit, cc)
         if result["configurations"]:
             cs, _ = contacts_from_result(result)
-            compute_metrics(cs, ("com", "ball"), method="fast")
+            compute_metrics(cs, DEFAULT_METRICS, method="fast")
     gc.collect()
     gc.freeze()  # the workers inherit these objects: their collections skip them
     SECONDS = time.perf_counter() - t0

@@ -36,6 +36,7 @@ from ranking.tolerance import (
 from ranking.worst import REASON_NOT_CLOSURE, WorstCase, empty_reasons
 
 N_CONTACTS = 4
+FACET_KINDS = ("ball", "com")  # the metrics that the zonotope's facets bound
 DEFAULT_CHUNK = 64  # blocks per Clarabel problem (measured fastest: benchmarks/rank.py)
 # Clarabel's answer is then checked by us; "almost solved" may well pass that check.
 ACCEPTED_STATUS = (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved)
@@ -272,16 +273,17 @@ def _forces(coef: np.ndarray, mu: float) -> tuple[np.ndarray, np.ndarray | None]
 def f_task(
     cs: ContactSet, w: np.ndarray, mu: float = 0.0, solver: LpSolver | None = None
 ) -> WorstCase:
-    """``F_task(W)`` with Coulomb friction ``mu``: ``w`` (K, 3) scaled task wrenches."""
+    """``F_task(W)`` with Coulomb friction ``mu``: ``w`` (K, 3) scaled task wrenches, or
+    (N, K, 3) a list for each configuration."""
     solver = solver or BatchSolver()
-    n, k_count = len(cs), w.shape[0]
+    n, k_count = len(cs), w.shape[-2]
     g = cs.wrenches()
     _, closure = null_vector(g)
     gen = friction_generators(cs.points, cs.normals, cs.o, cs.rho, mu) if mu > 0 else g
     idx = np.flatnonzero(closure)
     r = gen.shape[-1]
     gen_rep = np.repeat(gen[idx], k_count, axis=0)
-    w_rep = np.tile(w, (len(idx), 1))
+    w_rep = np.tile(w, (len(idx), 1)) if w.ndim == 2 else w[idx].reshape(-1, 3)
     value, coef, ok, reason = phi_many(solver, gen_rep, w_rep)
     value = value.reshape(len(idx), k_count)
     ok = ok.reshape(len(idx), k_count)
@@ -295,7 +297,7 @@ def f_task(
     first_bad = np.argmax(~ok, axis=1)
     normal, tangential = _forces(coef[rows, worst], mu)
     out.value[idx] = np.where(all_ok, value[rows, worst], np.nan)
-    out.wrench[idx] = w[worst]
+    out.wrench[idx] = w[worst] if w.ndim == 2 else w[idx][rows, worst]
     out.forces[idx] = normal
     if tangential is not None and out.tangential is not None:
         out.tangential[idx] = tangential
@@ -370,7 +372,8 @@ def _worst_of_facets(
 def facet_metrics(
     cs: ContactSet, kinds: tuple[str, ...] = ("ball", "com"), solver: LpSolver | None = None
 ) -> dict[str, WorstCase]:
-    """``F_ball`` and/or ``F_com`` from facet support LPs (solved once for both).
+    """``F_ball`` and/or ``F_com`` (:data:`FACET_KINDS`) from facet support LPs (solved
+    once for both).
 
     The worst wrench is the facet's; a ``phi`` LP at it gives the resisting forces and
     must agree with the facet value to ``AGREE_REL`` (a cross-check of the two LPs).

@@ -29,13 +29,15 @@ class ContactSet:
 
     ``points`` (N, 4, 2) contact points ``p_k``; ``normals`` (N, 4, 2) unit inward
     normals ``m_k`` (the direction a peg pushes); ``o`` (2,) the reference point;
-    ``rho`` the torque scale (SPEC 4).
+    ``rho`` the torque scale (SPEC 4); ``theta`` (N,) each configuration's pose angle
+    (part frame to vise frame), when known, for metrics that depend on the pose.
     """
 
     points: np.ndarray
     normals: np.ndarray
     o: np.ndarray
     rho: float
+    theta: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.points.ndim != 3 or self.points.shape[1:] != (N_CONTACTS, 2):
@@ -44,13 +46,16 @@ class ContactSet:
             raise ValueError(f"normals must be {self.points.shape}, got {self.normals.shape}")
         if not (self.rho > 0 and math.isfinite(self.rho)):
             raise ValueError(f"rho must be positive and finite, got {self.rho}")
+        if self.theta is not None and self.theta.shape != self.points.shape[:1]:
+            raise ValueError(f"theta must be ({len(self.points)},), got {self.theta.shape}")
 
     def __len__(self) -> int:
         return int(self.points.shape[0])
 
     def take(self, index: np.ndarray | slice) -> ContactSet:
         """The configurations selected by ``index`` (same reference point and scale)."""
-        return ContactSet(self.points[index], self.normals[index], self.o, self.rho)
+        theta = None if self.theta is None else self.theta[index]
+        return ContactSet(self.points[index], self.normals[index], self.o, self.rho, theta)
 
     def wrenches(self) -> np.ndarray:
         """(N, 3, 4) scaled unit wrench matrix ``G`` (see :func:`wrench_matrix`)."""
@@ -269,4 +274,5 @@ def contacts_from_pegs(
             f"{where}: {name(q)}: peg {k} does not touch edge {edges[q, k]} "
             f"(distance off by {offset[q, k]:.3g}, contact parameter {u[q, k]:.6g})"
         )
-    return ContactSet(points, normals, part.centroid.copy(), part.rho)
+    theta = np.asarray(pose[:, 0], dtype=float).copy()
+    return ContactSet(points, normals, part.centroid.copy(), part.rho, theta)

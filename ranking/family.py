@@ -72,7 +72,8 @@ from enumerator.model import Kit, parse_kit, parse_part
 from fixvise.errors import InputError
 from ranking.contacts import contacts_from_result
 from ranking.metrics import compute_metrics
-from ranking.options import DEFAULT_TIME_LIMIT, METRICS
+from ranking.options import DEFAULT_TIME_LIMIT
+from ranking.registry import METRICS
 from ranking.task import parse_task
 
 LENGTH_REL = 1e-9  # SPEC 5: eps = 1e-9 * D

@@ -183,8 +183,9 @@ def f_com(
 
 
 def f_task(g: np.ndarray, lam: np.ndarray, closure: np.ndarray, w: np.ndarray) -> WorstCase:
-    """``F_task(W)`` without friction: ``w`` (K, 3) scaled task wrenches; other shapes
-    as :func:`f_ball`. ``index`` is the worst wrench of the list."""
+    """``F_task(W)`` without friction: ``w`` (K, 3) scaled task wrenches, or (N, K, 3)
+    a list for each configuration; other shapes as :func:`f_ball`. ``index`` is the
+    worst wrench of the list."""
     n = g.shape[0]
     lam_safe = np.where(closure[:, None], lam, 1.0)
     g_safe = np.where(closure[:, None, None], g, np.eye(3, 4))
@@ -198,7 +199,7 @@ def f_task(g: np.ndarray, lam: np.ndarray, closure: np.ndarray, w: np.ndarray) -
     reason[~ok] = REASON_NOT_CLOSURE
     return WorstCase(
         value=np.where(ok, value, np.nan),
-        wrench=np.where(ok[:, None], w[k], np.nan),
+        wrench=np.where(ok[:, None], w[k] if w.ndim == 2 else w[rows, k], np.nan),
         forces=np.where(ok[:, None], forces, np.nan),
         tangential=None,
         index=k,

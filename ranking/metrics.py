@@ -10,6 +10,8 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -17,7 +19,8 @@ import numpy as np
 from fixvise.errors import InputError
 from ranking import conic, fast
 from ranking.contacts import ContactSet, contacts_from_result, null_vector
-from ranking.options import DEFAULT_METRICS, METHODS, METRICS
+from ranking.options import METHODS
+from ranking.registry import BY_NAME, DEFAULT_METRICS, FRICTION_METRICS, METRICS
 from ranking.task import parse_task
 from ranking.worst import WorstCase
 
@@ -30,19 +33,93 @@ def check_options(
     """Validate metric names and options; returns the metrics without repeats, in order."""
     names = tuple(dict.fromkeys(metrics))
     if not names:
-        raise InputError("no metric requested (choose from com, ball, task)")
+        raise InputError(f"no metric requested (choose from {', '.join(METRICS)})")
     for name in names:
-        if name not in METRICS:
+        if name not in BY_NAME:
             raise InputError(f"unknown metric {name!r} (choose from {', '.join(METRICS)})")
     if method not in METHODS:
         raise InputError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
-    if "task" in names and task is None:
-        raise InputError("metric 'task' needs task wrenches (--task PATH.json)")
+    for name in names:
+        if BY_NAME[name].needs_task and task is None:
+            raise InputError(f"metric {name!r} needs task wrenches (--task PATH.json)")
     if isinstance(mu, bool) or not isinstance(mu, int | float) or not math.isfinite(mu) or mu < 0:
         raise InputError(f"friction coefficient mu must be a finite number >= 0, got {mu!r}")
-    if mu > 0 and "task" not in names:
-        raise InputError("friction (mu > 0) applies to the task metric only (SPEC 4)")
+    if mu > 0 and not any(BY_NAME[name].friction for name in names):
+        raise InputError(
+            f"friction (mu > 0) applies to the {' and '.join(FRICTION_METRICS)} metric only "
+            "(SPEC 4)"
+        )
     return names
+
+
+@dataclass
+class MetricInput:
+    """What a metric function (:mod:`ranking.registry`) is given: the contacts, the
+    options, and what several metrics share, computed once on first use."""
+
+    cs: ContactSet
+    names: tuple[str, ...]  # the metrics of this call
+    task: np.ndarray | None  # (K, 3) scaled task wrenches about cs.o
+    mu: float
+    solver: conic.LpSolver
+
+    @cached_property
+    def g(self) -> np.ndarray:
+        """(N, 3, 4) the scaled wrench matrices."""
+        return self.cs.wrenches()
+
+    @cached_property
+    def _null(self) -> tuple[np.ndarray, np.ndarray]:
+        return null_vector(self.g)
+
+    @property
+    def lam(self) -> np.ndarray:
+        """(N, 4) the null vectors."""
+        return self._null[0]
+
+    @property
+    def closure(self) -> np.ndarray:
+        """(N,) force closure."""
+        return self._null[1]
+
+    @cached_property
+    def facets(self) -> fast.Facets:
+        """The zonotope's facets (:func:`ranking.fast.facets`)."""
+        return fast.facets(self.g)
+
+    @cached_property
+    def conic_facets(self) -> dict[str, WorstCase]:
+        """The facet metrics of this call by LPs, solved together."""
+        kinds = tuple(n for n in self.names if n in conic.FACET_KINDS)
+        return conic.facet_metrics(self.cs, kinds, self.solver)
+
+    def need_task(self) -> np.ndarray:
+        assert self.task is not None  # check_options refuses a task metric without one
+        return self.task
+
+
+def fast_com(x: MetricInput) -> WorstCase:
+    return fast.f_com(x.g, x.lam, x.closure, x.facets)
+
+
+def fast_ball(x: MetricInput) -> WorstCase:
+    return fast.f_ball(x.g, x.lam, x.closure, x.facets)
+
+
+def fast_task(x: MetricInput) -> WorstCase:
+    return fast.f_task(x.g, x.lam, x.closure, x.need_task())
+
+
+def conic_com(x: MetricInput) -> WorstCase:
+    return x.conic_facets["com"]
+
+
+def conic_ball(x: MetricInput) -> WorstCase:
+    return x.conic_facets["ball"]
+
+
+def conic_task(x: MetricInput) -> WorstCase:
+    return conic.f_task(x.cs, x.need_task(), x.mu, x.solver)
 
 
 def compute_metrics(
@@ -56,29 +133,16 @@ def compute_metrics(
     """The requested metrics of every configuration of ``cs``.
 
     ``task`` (K, 3) scaled wrenches about ``cs.o`` (see :func:`ranking.task.parse_task`);
-    ``method`` "fast" uses the closed forms, "conic" the LPs. With friction the task
-    metric is always computed by the conic path (no closed form).
+    ``method`` "fast" uses the closed forms, "conic" the LPs. With friction a metric
+    that takes it is always computed by the conic path (no closed form).
     """
     names = check_options(metrics, task, mu, method)
-    out: dict[str, WorstCase] = {}
-    g = cs.wrenches()
-    lam, closure = null_vector(g)
-    solver = solver or conic.BatchSolver()
-    facet_kinds = tuple(name for name in names if name != "task")
-    fac: fast.Facets | None = None
-    if method == "conic" and facet_kinds:
-        out.update(conic.facet_metrics(cs, facet_kinds, solver))
+    x = MetricInput(cs, names, task, float(mu), solver or conic.BatchSolver())
+    out = {}
     for name in names:
-        if name == "task":
-            assert task is not None
-            if method == "fast" and mu == 0:
-                out[name] = fast.f_task(g, lam, closure, task)
-            else:
-                out[name] = conic.f_task(cs, task, mu, solver)
-        elif method == "fast":
-            fac = fac or fast.facets(g)
-            out[name] = (fast.f_ball if name == "ball" else fast.f_com)(g, lam, closure, fac)
-    return {name: out[name] for name in names}
+        m = BY_NAME[name]
+        out[name] = m.function("conic" if m.friction and mu > 0 else method)(x)
+    return out
 
 
 def metric_json(res: WorstCase, q: int, rho: float, name: str, mu: float) -> dict[str, Any]:
@@ -91,8 +155,10 @@ def metric_json(res: WorstCase, q: int, rho: float, name: str, mu: float) -> dic
         "wrench": {"force": [float(w[0]), float(w[1])], "torque": float(w[2] * rho)},
         "forces": [float(f) for f in res.forces[q]],
     }
-    if name == "task":
+    m = BY_NAME[name]
+    if m.needs_task:
         entry["task_index"] = int(res.index[q])
+    if m.friction:
         entry["mu"] = float(mu)
         if res.tangential is not None:
             entry["tangential"] = [float(f) for f in res.tangential[q]]

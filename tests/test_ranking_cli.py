@@ -306,3 +306,10 @@ def test_cli_bad_result_exits_2(files: dict[str, Path], capsys: pytest.CaptureFi
     files["result"].write_text(json.dumps(data))
     assert main(["rank", str(files["result"])]) == 2
     assert "does not touch" in capsys.readouterr().err
+
+
+def test_the_registry_defaults_need_no_task_and_stored_names_are_distinct() -> None:
+    from ranking.registry import BY_NAME, DEFAULT_METRICS, REGISTRY, STORED_NAMES
+
+    assert DEFAULT_METRICS and not any(BY_NAME[m].needs_task for m in DEFAULT_METRICS)
+    assert len(set(STORED_NAMES.values())) == len(REGISTRY) == len(BY_NAME)

@@ -22,6 +22,7 @@ from enumerator.validity import peg_contacts
 from fixvise.errors import InputError
 from ranking.contacts import contacts_from_result
 from ranking.metrics import compute_metrics, metric_json
+from ranking.registry import DEFAULT_METRICS
 
 PALETTE = ("#1f5fa8", "#c8501e", "#2a8a3e", "#8a3ea8", "#a8861e", "#1e8aa8", "#a81e5a")
 FORCE_COLOUR = "#d62728"
@@ -96,7 +97,7 @@ def _part_and_kit(result: Mapping[str, Any]) -> tuple[Part, Kit]:
 
 
 def config_metrics(
-    result: Mapping[str, Any], cfg: Mapping[str, Any], metrics: Sequence[str] = ("com", "ball")
+    result: Mapping[str, Any], cfg: Mapping[str, Any], metrics: Sequence[str] = DEFAULT_METRICS
 ) -> dict[str, Any]:
     """The configuration's metric entries (value, worst wrench, forces): the ranked
     result's own when present, else computed now."""
@@ -339,7 +340,7 @@ def configuration_scene(
     (``com`` or ``ball``) as arrows scaled to the largest."""
     part, kit = _part_and_kit(result)
     placed = _place(part, kit, cfg)
-    mets = config_metrics(result, cfg, tuple(dict.fromkeys((metric, "com", "ball"))))
+    mets = config_metrics(result, cfg, tuple(dict.fromkeys((metric, *DEFAULT_METRICS))))
     chosen = mets[metric]
     forces = [float(f) for f in chosen.get("forces", [])] if "value" in chosen else []
     sigma = placed.gap - m * kit.lx

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from fixvise.commands.options import add_db_option
+from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
 # SQLAlchemy and the store are imported where they are used (fast ``--help``).
 if TYPE_CHECKING:
@@ -55,10 +56,10 @@ def register(subparsers: Any) -> None:
     fx.add_argument("--after", metavar="KEY", help="start after this key (the previous page's)")
     fx.add_argument(
         "--sort",
-        choices=["key", "com", "ball"],
+        choices=["key", *DEFAULT_METRICS],
         default="key",
         help="order: by key (default, pages with --after), or best first by the stored "
-        "F_com or F_ball of each fixture's best pose (fixvise rank --db stores them)",
+        "metric of each fixture's best pose (fixvise rank --db stores them)",
     )
     _json_argument(fx)
     add_db_argument(fx)
@@ -231,7 +232,6 @@ def cmd_store(args: argparse.Namespace) -> int:
 def cmd_fixtures(args: argparse.Namespace) -> int:
     from db.queries import list_fixtures, manifest_revision, metric_values
     from db.store import kit_of
-    from fixvise.commands.rank_cmd import STORED_NAMES
     from fixvise.errors import StoreError
     from fixvise.human import degrees, number, revision_text
     from ranking.ids import fixture_id
@@ -240,7 +240,7 @@ def cmd_fixtures(args: argparse.Namespace) -> int:
         raise StoreError("--limit must be at least 1")
     if args.sort != "key" and args.after is not None:
         raise StoreError("--after pages the key order; it does not go with --sort")
-    names = [STORED_NAMES["com"], STORED_NAMES["ball"]]
+    names = [STORED_NAMES[m] for m in DEFAULT_METRICS]
     with _open(args) as store, store.session() as s:
         rev = _revision(s, args.part)
         kit_id = _resolve_kit(s, args.kit, [rev])
@@ -299,15 +299,15 @@ def cmd_fixtures(args: argparse.Namespace) -> int:
     )
     print(
         f"      {'theta [deg]':>11} {'x [' + u + ']':>10} {'y [' + u + ']':>10} "
-        f"{'gap_x [' + u + ']':>11} {names[0]:>10} {names[1]:>10}"
+        f"{'gap_x [' + u + ']':>11}" + "".join(f" {n:>10}" for n in names)
     )
     for f in fixtures:
         print(f"{f.type:>2}  {fixture_id(kit, f.key)}  {f.key}")
         for p in f.poses:
             m = values.get(p.configuration_id, {})
             print(
-                f"      {degrees(p.theta):>11} {p.x:>10.4f} {p.y:>10.4f} {p.gap_x:>11.4f} "
-                f"{number(m.get(names[0])):>10} {number(m.get(names[1])):>10}"
+                f"      {degrees(p.theta):>11} {p.x:>10.4f} {p.y:>10.4f} {p.gap_x:>11.4f}"
+                + "".join(f" {number(m.get(n)):>10}" for n in names)
             )
     if more is not None:
         print(f"more: --after '{more}'")

@@ -24,7 +24,8 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 from fixvise.commands.options import add_db_option, add_enumerator_option
-from ranking.options import DEFAULT_TIME_LIMIT, METRICS
+from ranking.options import DEFAULT_TIME_LIMIT
+from ranking.registry import BY_NAME, METRICS, TASK_METRICS
 
 # The store, the enumerator and the solvers are imported where they are used, so
 # that ``--help`` answers at once.
@@ -268,11 +269,12 @@ def _options(args: argparse.Namespace) -> Any:
     from fixvise.errors import InputError
     from formats.jsonfile import load_json
 
-    if args.task and args.metric != "task":
-        raise InputError("--task is given but --metric is not task")
+    needs_task = BY_NAME[args.metric].needs_task
+    if args.task and not needs_task:
+        raise InputError(f"--task is given but --metric is not {' or '.join(TASK_METRICS)}")
     task = load_json(args.task, "task") if args.task else None
-    if args.metric == "task" and task is None:
-        raise InputError("--metric task needs --task T.json")
+    if needs_task and task is None:
+        raise InputError(f"--metric {args.metric} needs --task T.json")
     if not math.isfinite(args.time_limit) or args.time_limit < 0:
         raise InputError(f"--time-limit must be a number >= 0, got {args.time_limit}")
     return task

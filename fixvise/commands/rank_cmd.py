@@ -20,7 +20,15 @@ from typing import TYPE_CHECKING, Any
 
 from fixvise.commands.options import add_db_option
 from fixvise.io import add_indent_argument
-from ranking.options import DEFAULT_METRICS, METHODS, METRICS
+from ranking.options import METHODS
+from ranking.registry import (
+    BY_NAME,
+    DEFAULT_METRICS,
+    METRICS,
+    REGISTRY,
+    STORED_NAMES,
+    TASK_METRICS,
+)
 
 # The store and the solvers are imported where they are used (fast ``--help``).
 if TYPE_CHECKING:
@@ -35,17 +43,16 @@ EXAMPLES = """examples:
   fixvise rank --db --part bracket-41 --kit kit.json     # stored part; stores the metrics
 """
 
-#: Metric names in the store (``metrics.name``), as the planning pipeline writes them.
-STORED_NAMES = {"com": "F_com", "ball": "F_ball", "task": "F_task"}
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "rank",
         help="rank the configurations of a result JSON by worst-case contact force (SPEC 4)",
-        description="Compute F_com, F_ball and/or F_task (lower is better) for every "
-        "configuration of RESULT.json and list them best first. The ranked result JSON "
-        "goes to --out and/or stdout (--json); otherwise a table of the best goes to stdout.",
+        description="Compute "
+        + "; ".join(f"{m.stored} ({m.name}: {m.summary})" for m in REGISTRY)
+        + " (lower is better) for every configuration of RESULT.json and list them best "
+        "first. The ranked result JSON goes to --out and/or stdout (--json); otherwise a "
+        "table of the best goes to stdout.",
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -68,7 +75,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="append",
         choices=list(METRICS),
         help="metric to compute; repeat for several, the first orders the list "
-        "(default: com and ball, and task when --task is given)",
+        f"(default: {' and '.join(DEFAULT_METRICS)}, and {' and '.join(TASK_METRICS)} "
+        "when --task is given)",
     )
     p.add_argument(
         "--task",
@@ -110,7 +118,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def chosen_metrics(args: argparse.Namespace) -> list[str]:
     if args.metric:
         return list(args.metric)
-    return [*DEFAULT_METRICS, *(["task"] if args.task else [])]
+    return [*DEFAULT_METRICS, *(TASK_METRICS if args.task else ())]
 
 
 def table(ranked: dict[str, Any], top: int) -> str:
@@ -197,7 +205,7 @@ def stored_metrics(ranked: dict[str, Any], ids: list[int], task: Any, mu: float)
                     cid,
                     STORED_NAMES[name],
                     float(entry["value"]),
-                    {"task": task, "mu": float(mu)} if name == "task" else None,
+                    {"task": task, "mu": float(mu)} if BY_NAME[name].needs_task else None,
                     [float(w["force"][0]), float(w["force"][1]), float(w["torque"]) / rho],
                     [float(f) for f in entry["forces"]],
                 )
@@ -270,8 +278,8 @@ def run(args: argparse.Namespace) -> int:
     if not math.isfinite(args.mu) or args.mu < 0:
         raise InputError(f"--mu must be a finite number >= 0, got {args.mu}")
     metrics = chosen_metrics(args)
-    if args.task and "task" not in metrics:
-        raise InputError("--task is given but --metric task is not")
+    if args.task and not any(BY_NAME[m].needs_task for m in metrics):
+        raise InputError(f"--task is given but --metric {' or '.join(TASK_METRICS)} is not")
     task = load_json(args.task, "task") if args.task else None
     if args.db is not None:
         ranked = rank_stored(args, metrics, task)

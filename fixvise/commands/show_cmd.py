@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ranking.registry import DEFAULT_METRICS
+
 EXAMPLES = """examples:
   fixvise show examples/parts/wedge.json --kit examples/kits/metric-10.json --out wedge.svg
   fixvise show part.json --kit kit.json --key 'L:0,0,2500000;1,0,2500000|R:0,1,2500000;0,2,2500000'
@@ -40,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--kit", metavar="KIT.json|ID", help="kit file; with --db also a stored kit's id"
     )
     p.add_argument("--key", help="draw the best configuration of this layout key")
-    p.add_argument("--metric", choices=["com", "ball"], default="com", help="ranking metric")
+    p.add_argument("--metric", choices=DEFAULT_METRICS, default="com", help="ranking metric")
     p.add_argument("--m", type=int, default=0, metavar="M", help="plate placement (SPEC 6)")
     p.add_argument("--out", metavar="FILE.svg|.png", help="output file (default: SVG on stdout)")
     p.add_argument("--db", metavar="URL", help="read a stored part from this store")
@@ -118,7 +120,9 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"--key {args.key!r}: the part has no configuration with this key")
     if not configs:
         raise InputError(f"part {result['part']!r} has no valid configuration with this kit")
-    ranked = rank_result({**result, "configurations": configs}, metrics=(args.metric, "ball"))
+    ranked = rank_result(
+        {**result, "configurations": configs}, metrics=(args.metric, *DEFAULT_METRICS)
+    )
     best = ranked["configurations"][0]
     from viz import configuration_scene, to_png, to_svg
 
