@@ -14,6 +14,7 @@ import pytest
 import fixvise
 from fixvise.cli import main
 from ranking.ids import fixture_id
+from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
 REPO = Path(__file__).resolve().parent.parent
 KIT = REPO / "examples" / "kits" / "metric-10.json"
@@ -64,7 +65,8 @@ def test_store_handle_reads_fixtures_metrics_and_results(tmp_path: Path) -> None
         best = result.rank().configurations_frame()
         assert fixtures["F_com"][0] == pytest.approx(best["F_com"][0])
         metrics = st.metrics("wedge")
-        assert set(metrics["metric"]) == {"F_com", "F_ball"} and len(metrics) == 2 * len(fixtures)
+        stored = {STORED_NAMES[m] for m in DEFAULT_METRICS}
+        assert set(metrics["metric"]) == stored and len(metrics) == len(stored) * len(fixtures)
 
 
 def test_the_example_notebook_runs(tmp_path: Path) -> None:

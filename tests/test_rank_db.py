@@ -22,6 +22,7 @@ from fixvise.cli import main
 from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.io import write_json_atomic
 from formats.jsonfile import load_kit, load_part
+from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 KIT = ROOT / "examples" / "kits" / "metric-10.json"
@@ -87,20 +88,21 @@ def test_rank_db_stores_the_file_mode_metrics(
     code, out, err = run(capsys, "--db", url, "--part", "wedge", "--kit", str(KIT), "--json")
     assert code == 0, err
     by_db = json.loads(out)
-    assert "stored 754 new metric(s) of 754" in err  # 377 configurations, com and ball
+    n = 377 * len(DEFAULT_METRICS)  # 377 configurations, each default metric
+    assert f"stored {n} new metric(s) of {n}" in err
     assert by_db["ranking"] == by_file["ranking"]
     assert [c["rank"] for c in by_db["configurations"]] == list(range(1, 378))
     assert all("_index" not in c for c in by_db["configurations"])
 
     values = _stored_values(url)
-    assert set(values) == {"F_com", "F_ball"}
-    for name in ("com", "ball"):
+    assert set(values) == {STORED_NAMES[m] for m in DEFAULT_METRICS}
+    for name in DEFAULT_METRICS:
         _same(_by_pose(by_db, name), _by_pose(by_file, name))
-        _same(values[f"F_{name}"], _by_pose(by_file, name))
+        _same(values[STORED_NAMES[name]], _by_pose(by_file, name))
 
     # again, by kit id and with the table: nothing new is stored, the table is the same
     code, out_db, err = run(capsys, "--db", url, "--part", "wedge", "--kit", "1")
-    assert code == 0 and "stored 0 new metric(s) of 754" in err
+    assert code == 0 and f"stored 0 new metric(s) of {n}" in err
     code, out_file, _ = run(capsys, str(result_file))
     assert code == 0
     assert out_db.splitlines()[:2] == out_file.splitlines()[:2]

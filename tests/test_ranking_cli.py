@@ -16,6 +16,7 @@ from fixvise.cli import main
 from fixvise.errors import InputError
 from ranking.contacts import contacts_from_result, null_vector
 from ranking.metrics import compute_metrics, rank_result
+from ranking.registry import DEFAULT_METRICS, TASK_METRICS
 from ranking.task import parse_task
 from ranking.tolerance import AGREE_REL
 
@@ -267,7 +268,7 @@ def test_cli_rank_json(files: dict[str, Path], capsys: pytest.CaptureFixture[str
     printed = json.loads(capsys.readouterr().out)
     written = json.loads(out.read_text())
     assert printed == written
-    assert written["ranking"]["metrics"] == ["com", "ball", "task"]
+    assert written["ranking"]["metrics"] == [*DEFAULT_METRICS, *TASK_METRICS]
     assert [c["rank"] for c in written["configurations"]] == [1, 2, 3, None]
 
 

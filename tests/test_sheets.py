@@ -17,6 +17,7 @@ from fixvise.cli import main
 from fixvise.sheets import fixture_sheet, plan_sheet, to_png_pages
 from ranking.family import family_from_results
 from ranking.ids import fixture_id
+from ranking.registry import DEFAULT_METRICS
 
 REPO = Path(__file__).resolve().parent.parent
 # a narrow jaw range makes parts of different sizes need different fixtures
@@ -118,10 +119,8 @@ def test_fixture_sheet_pages_render_with_ink_where_the_text_and_picture_are(
     assert [h.plate for h in sheet.pages[0].holes].count("left") in (2, 3)
     p = sheet.pages[0].parts[0]
     held = wedge.shared()[0].parts[0]
-    assert p.theta_deg == pytest.approx(np.degrees(held.theta)) and set(p.metrics) == {
-        "com",
-        "ball",
-    }
+    assert p.theta_deg == pytest.approx(np.degrees(held.theta))
+    assert set(p.metrics) == set(DEFAULT_METRICS)
 
 
 def test_plan_sheet_from_the_library(files: dict[str, Path]) -> None:

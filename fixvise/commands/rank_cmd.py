@@ -48,11 +48,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "rank",
         help="rank the configurations of a result JSON by worst-case contact force (SPEC 4)",
-        description="Compute "
-        + "; ".join(f"{m.stored} ({m.name}: {m.summary})" for m in REGISTRY)
-        + " (lower is better) for every configuration of RESULT.json and list them best "
-        "first. The ranked result JSON goes to --out and/or stdout (--json); otherwise a "
-        "table of the best goes to stdout.",
+        description="Compute worst-case contact force metrics (lower is better) for every "
+        "configuration of RESULT.json and list them best first. The ranked result JSON goes "
+        "to --out and/or stdout (--json); otherwise a table of the best goes to stdout.\n\n"
+        "metrics:\n" + "\n".join(f"  {m.name:<8} {m.stored}: {m.summary}" for m in REGISTRY),
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
