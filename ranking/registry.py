@@ -64,6 +64,12 @@ def _task() -> tuple[MetricFunction, MetricFunction]:
     return fast_task, conic_task
 
 
+def _gravity() -> tuple[MetricFunction, MetricFunction]:
+    from ranking.gravity import conic_gravity, fast_gravity
+
+    return fast_gravity, conic_gravity
+
+
 REGISTRY: tuple[Metric, ...] = (
     Metric(
         "com",
@@ -85,6 +91,13 @@ REGISTRY: tuple[Metric, ...] = (
         needs_task=True,
         friction=True,
         default=False,
+    ),
+    Metric(
+        "gravity",
+        "F_gravity",
+        _gravity,
+        "the part's unit weight held in a vertical vise (gravity along -y)",
+        default=False,  # asked for by name: planning does not store it for every part
     ),
 )
 
