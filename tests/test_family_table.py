@@ -1,9 +1,9 @@
 """The vectorised fixture table against :func:`key_fixtures`, its plain statement.
 
 :func:`ranking.family.fixture_table` lists every fixture of a family in one pass of
-array operations; :func:`ranking.family.key_fixtures` states the same runs key by key
-with a loop over elementary intervals (and is itself checked against the definition,
-placement by placement, in ``test_family.py``). Here random families, with shared
+array operations; :func:`key_fixtures` here states the same runs key by key with a
+loop over elementary intervals (the family's fixtures are checked against the
+definition, placement by placement, in ``test_family.py``). Here random families, with shared
 keys, tied and unrankable metrics, bounded and unbounded plates, open and closed
 separation ranges, must give the same fixtures, in the same order.
 """
@@ -11,21 +11,18 @@ separation ranges, must give the same fixtures, in the same order.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from enumerator.model import parse_kit
-from ranking.family import (
-    Family,
-    PartConfigs,
-    _quality_order,
-    configs_from_arrays,
-    fixture_table,
-    key_fixtures,
-)
+from enumerator.layout import parse_key, placement_range
+from enumerator.model import Kit, parse_kit
+from ranking.family import Family, Fixture, PartConfigs, configs_from_arrays, fixture_table
+from ranking.family.table import held_at
 
 R = 2_500_000
 KEYS = [
@@ -38,13 +35,63 @@ KEYS = [
 GEOMETRY = {"name": "g", "outer": [[0, 0], [20, 0], [20, 20], [0, 20]]}
 
 
+def key_fixtures(
+    key: str,
+    parts: Sequence[PartConfigs],
+    kit: Kit,
+    members: Sequence[tuple[int, int]] | None = None,
+) -> list[Fixture]:
+    """Every fixture of ``key``: one per maximal run of placements with equal choices.
+
+    ``members``: the (part index, configuration index) pairs with this key, when the
+    caller has grouped them already.
+    """
+    big_m = parse_key(key).placements(kit)
+    if big_m is not None and big_m < 0:
+        return []
+    if members is None:
+        members = [(pi, q) for pi, pc in enumerate(parts) for q, k in enumerate(pc.key) if k == key]
+    # (part index, config index, lo, hi)
+    entries: list[tuple[int, int, int, int]] = []
+    for pi, q in members:
+        pc = parts[pi]
+        lo, hi = placement_range(float(pc.gap[q]), pc.eps, kit, big_m)
+        if lo <= hi:
+            entries.append((pi, q, int(lo), int(hi)))
+    if not entries:
+        return []
+    cuts = sorted({e[2] for e in entries} | {e[3] + 1 for e in entries})
+    runs: list[tuple[int, int, tuple[tuple[int, int], ...]]] = []
+    for start, stop in pairwise(cuts):
+        best: dict[int, int] = {}
+        for pi, q, lo, hi in entries:
+            if lo <= start <= hi:
+                cur = best.get(pi)
+                if cur is None or (parts[pi].metric[q], q) < (parts[pi].metric[cur], cur):
+                    best[pi] = q
+        choice = tuple(sorted(best.items()))
+        if runs and runs[-1][1] == start - 1 and runs[-1][2] == choice:
+            runs[-1] = (runs[-1][0], stop - 1, choice)
+        elif choice:
+            runs.append((start, stop - 1, choice))
+    out = []
+    for m, m_max, choice in runs:
+        held = [held_at(parts[pi], q, m, kit) for pi, q in choice]
+        out.append(Fixture(key, m, m_max, tuple(held)))
+    return out
+
+
+def quality_order(f: Fixture) -> tuple[Any, ...]:
+    return (-len(f.parts), f.worst, f.key, f.m)
+
+
 def _reference(parts: list[PartConfigs], kit: Any) -> list[Any]:
     groups: dict[str, list[tuple[int, int]]] = {}
     for pi, pc in enumerate(parts):
         for q, k in enumerate(pc.key):
             groups.setdefault(k, []).append((pi, q))
     out = [f for key in sorted(groups) for f in key_fixtures(key, parts, kit, groups[key])]
-    return sorted(out, key=_quality_order)
+    return sorted(out, key=quality_order)
 
 
 kits = st.sampled_from(

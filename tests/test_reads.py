@@ -38,7 +38,8 @@ def _no_computing(monkeypatch: pytest.MonkeyPatch) -> None:
     """Every function that ranks configurations or plans a family raises."""
     import api.app
     import db.reads
-    import ranking.family
+    import ranking.family.members
+    import ranking.family.plan
     import ranking.metrics
 
     def refuse(what: str) -> Callable[..., Any]:
@@ -55,9 +56,9 @@ def _no_computing(monkeypatch: pytest.MonkeyPatch) -> None:
         (api.app, "part_configs"),
         (db.reads, "compute_part_metrics"),
         (ranking.metrics, "compute_metrics"),
-        (ranking.family, "compute_metrics"),
-        (ranking.family, "fixture_table"),
-        (ranking.family, "solve_cover"),
+        (ranking.family.members, "compute_metrics"),
+        (ranking.family.plan, "fixture_table"),
+        (ranking.family.plan, "solve_cover"),
     ]:
         monkeypatch.setattr(mod, name, refuse(f"{mod.__name__}.{name}"))
     monkeypatch.setattr(ranking.family.Family, "plan", refuse("Family.plan"))
@@ -197,7 +198,7 @@ def test_the_cli_family_of_a_job_planned_drop_uses_the_stored_metrics(
     family equals the one from the recomputed results."""
     import numpy as np
 
-    import ranking.family
+    import ranking.family.members
     from fixvise.commands.family_cmd import family_of_store
     from jobs.demo import write_demo_drop
     from jobs.submit import submit_drop
@@ -205,15 +206,15 @@ def test_the_cli_family_of_a_job_planned_drop_uses_the_stored_metrics(
     url = f"sqlite:///{tmp_path / 'cli.sqlite3'}"
     upgrade(url)
     submit_drop(url, write_demo_drop(tmp_path / "demo"), wait=True, workers=1)
-    real = ranking.family.compute_metrics
+    real = ranking.family.members.compute_metrics
 
     def refuse(*_: Any, **__: Any) -> Any:
         raise AssertionError("a stored metric was computed again")
 
-    monkeypatch.setattr(ranking.family, "compute_metrics", refuse)
+    monkeypatch.setattr(ranking.family.members, "compute_metrics", refuse)
     with open_store(url) as store:
         fast, _ = family_of_store(store, "DEMO", metric="ball")  # F_ball is stored too
-    monkeypatch.setattr(ranking.family, "compute_metrics", real)
+    monkeypatch.setattr(ranking.family.members, "compute_metrics", real)
     slow = ranking.family.family_from_results(list(fast.results), "ball", kit=fast.family.kit)
     assert [pc.name for pc in fast.family.parts] == [pc.name for pc in slow.parts]
     for a, b in zip(fast.family.parts, slow.parts, strict=True):
