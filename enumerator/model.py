@@ -93,7 +93,8 @@ class Kit:
         }
 
 
-def _number(value: Any, what: str) -> float:
+def finite_number(value: Any, what: str) -> float:
+    """``value`` as a finite float; otherwise :class:`InputError` naming ``what``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InputError(f"{what} must be a number, got {value!r}")
     x = float(value)
@@ -124,7 +125,7 @@ def parse_kit(data: Any, where: str = "kit") -> Kit:
     for name in ("lx", "ly"):
         if name not in data:
             raise InputError(f"{where}: missing hole spacing {name}")
-        v = _number(data[name], f"{where}: {name}")
+        v = finite_number(data[name], f"{where}: {name}")
         if v <= 0:
             raise InputError(f"{where}: hole spacing {name} must be positive, got {v:g}")
         spacing[name] = v
@@ -137,7 +138,7 @@ def parse_kit(data: Any, where: str = "kit") -> Kit:
         )
     radii: list[float] = []
     for k, r in enumerate(radii_in):
-        v = _number(r, f"{where}: radii[{k}]")
+        v = finite_number(r, f"{where}: radii[{k}]")
         if v <= 0:
             raise InputError(f"{where}: radii[{k}] must be positive, got {v:g}")
         if abs(v / RADIUS_QUANTUM - round(v / RADIUS_QUANTUM)) > 1e-6:
@@ -158,11 +159,11 @@ def parse_kit(data: Any, where: str = "kit") -> Kit:
                 )
     lx = spacing["lx"]
     smin_in = data.get("sigma_min")
-    sigma_min = lx if smin_in is None else _number(smin_in, f"{where}: sigma_min")
+    sigma_min = lx if smin_in is None else finite_number(smin_in, f"{where}: sigma_min")
     if sigma_min < 0:
         raise InputError(f"{where}: sigma_min must not be negative, got {sigma_min:g}")
     smax_in = data.get("sigma_max")
-    sigma_max = math.inf if smax_in is None else _number(smax_in, f"{where}: sigma_max")
+    sigma_max = math.inf if smax_in is None else finite_number(smax_in, f"{where}: sigma_max")
     if sigma_max < sigma_min + lx:
         raise InputError(
             f"{where}: sigma_max ({sigma_max:g}) must be at least sigma_min + lx "

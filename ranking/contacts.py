@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from enumerator.kernels import cross2, unrotate
-from enumerator.model import Kit, Part, parse_kit, parse_part
+from enumerator.model import Kit, Part, finite_number, parse_kit, parse_part
 from enumerator.validity import peg_contacts
 from fixvise.errors import InputError
 from ranking.tolerance import CONTACT_REL, FC_REL, LAMBDA_MIN
@@ -121,15 +121,6 @@ def null_vector(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------- results
 
 
-def _num(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"{what} must be a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise InputError(f"{what} must be finite, got {value!r}")
-    return x
-
-
 def _int(value: Any, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise InputError(f"{what} must be an integer, got {value!r}")
@@ -192,8 +183,8 @@ def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
         for name in ("theta", "x", "y", "gap_x", "pegs"):
             if name not in cfg:
                 raise InputError(f"{where}: missing {name!r}")
-        pose[q] = [_num(cfg[name], f"{where}: {name}") for name in ("theta", "x", "y")]
-        gap_x[q] = _num(cfg["gap_x"], f"{where}: gap_x")
+        pose[q] = [finite_number(cfg[name], f"{where}: {name}") for name in ("theta", "x", "y")]
+        gap_x[q] = finite_number(cfg["gap_x"], f"{where}: gap_x")
         pegs = cfg["pegs"]
         if not isinstance(pegs, Sequence) or len(pegs) != N_CONTACTS:
             raise InputError(f"{where}: 'pegs' must list exactly {N_CONTACTS} pegs")
@@ -206,7 +197,7 @@ def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
                 raise InputError(f"{pw}: jaw must be 'L' or 'R', got {jaw!r}")
             col[q, k] = _int(peg.get("i"), f"{pw}: i")
             row[q, k] = _int(peg.get("j"), f"{pw}: j")
-            r = _num(peg.get("radius"), f"{pw}: radius")
+            r = finite_number(peg.get("radius"), f"{pw}: radius")
             if r <= 0:
                 raise InputError(f"{pw}: radius must be positive, got {r:g}")
             e = _int(peg.get("edge"), f"{pw}: edge")

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from enumerator.layout import parse_key, v7_gap
-from enumerator.model import Kit, parse_kit, parse_part
+from enumerator.model import Kit, finite_number, parse_kit, parse_part
 from fixvise.errors import InputError
 from ranking.contacts import contacts_from_result
 from ranking.metrics import compute_metrics
@@ -45,15 +45,6 @@ class PartConfigs:
 
     def id_of(self, q: int) -> int | None:
         return None if self.ids is None else int(self.ids[q])
-
-
-def _num(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"{what} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(f"{what} must be finite, got {value!r}")
-    return v
 
 
 def _diameter(geometry: Any, where: str) -> float:
@@ -125,13 +116,15 @@ def part_configs(
                 raise InputError(f"{w}: missing {k!r}")
         layout = parse_key(cfg["key"], where=w)
         keys.append(layout.key)
-        theta, x, y, gap_x = (_num(cfg[k], f"{w}: {k}") for k in ("theta", "x", "y", "gap_x"))
+        theta, x, y, gap_x = (
+            finite_number(cfg[k], f"{w}: {k}") for k in ("theta", "x", "y", "gap_x")
+        )
         gap = v7_gap(gap_x, layout.width_left, kit.lx)
         if values is not None:
             m = float(values[q])
         else:
             value = cfg["metrics"][metric].get("value")
-            m = math.inf if value is None else _num(value, f"{w}: metric {metric}")
+            m = math.inf if value is None else finite_number(value, f"{w}: metric {metric}")
         arr[:, q] = (theta, x, y, gap_x, gap, m)
     ids = [cfg.get("id") for cfg in configs]
     return PartConfigs(
