@@ -59,7 +59,9 @@ class Heartbeat:
         """``stage: done/total unit (p%), rate unit/s, ETA t``."""
         elapsed = now - self.start
         rate = done / elapsed if elapsed > 0 else math.nan
-        if self.total:
+        if self.total and self.unit == "%":  # already a percentage: say it once
+            head = f"{100 * done / self.total:.0f}%"
+        elif self.total:
             head = f"{done}/{self.total} {self.unit} ({100 * done / self.total:.0f}%)"
         else:
             head = f"{done} {self.unit}"

@@ -108,3 +108,11 @@ def test_ticking_writes_heartbeats_while_a_block_runs(capsys: pytest.CaptureFixt
     capsys.readouterr()  # lines written before the block ended
     time.sleep(0.05)
     assert capsys.readouterr().err == ""  # the ticker stopped with the block
+
+
+def test_heartbeat_in_percent_says_the_percentage_once() -> None:
+    clock, out = Clock(), io.StringIO()
+    beat = Heartbeat("plan", 100, "%", interval=1, stream=out, clock=clock)
+    clock.t = 10
+    beat.update(28)
+    assert out.getvalue() == "plan: 28%, 2.8 %/s, ETA 26 s, 10 s elapsed\n"
