@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from enumerator.kernels import cross2
+from enumerator.planar import cross2
 
 TWO_PI = 2.0 * math.pi
 

@@ -7,10 +7,7 @@ import math
 import numba as nb
 import numpy as np
 
-
-def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Planar cross product ``a_x b_y - a_y b_x``; (..., 2), (..., 2) -> (...)."""
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+from enumerator.planar import cross2 as cross2  # re-exported: its home is planar
 
 
 def rotate(p: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:

@@ -10,10 +10,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-HEAVY = ("numba", "cvxpy", "sqlalchemy")
+HEAVY = ("numba", "cvxpy", "sqlalchemy", "scipy", "pandas", "alembic")
 
 PROBE = """
 import json, sys
@@ -60,3 +61,20 @@ def test_help_and_argument_errors_import_no_heavy_library(argv: list[str]) -> No
 def test_the_probe_sees_heavy_imports_when_a_command_runs() -> None:
     # the check above can fail: running a command that ranks does import the solvers
     assert "numba" in loaded_heavy(["rank", "/nonexistent/result.json"])
+
+
+EXPLODING_KITS = {  # issue 15: each is refused before any heavy import
+    "spacing": {"units": "mm", "lx": 1e-6, "ly": 1e-6, "radii": [2.5]},
+    "radii": {"units": "mm", "lx": 10, "ly": 10, "radii": [0.01 * (k + 1) for k in range(2000)]},
+    "holes": {"units": "mm", "lx": 10, "ly": 10, "radii": [2.5], "nx": 100_000, "ny": 100_000},
+}
+
+
+@pytest.mark.parametrize("name", sorted(EXPLODING_KITS))
+def test_an_exploding_kit_is_refused_before_heavy_imports(name: str, tmp_path: Path) -> None:
+    kit = tmp_path / "kit.json"
+    kit.write_text(json.dumps(EXPLODING_KITS[name]))
+    wedge = str(Path(__file__).resolve().parent.parent / "examples" / "parts" / "wedge.json")
+    argv = ["enumerate", wedge, "--kit", str(kit), "--out", str(tmp_path / "r.json")]
+    assert loaded_heavy(argv) == []
+    assert not (tmp_path / "r.json").exists()

@@ -118,7 +118,6 @@ def check_out_path(path: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from db.store import find_completed_run, load_result, open_store, store_result
     from fixvise.errors import InputError, StoreError
     from fixvise.io import dump_json, to_stdout, write_json_atomic
     from formats.jsonfile import load_kit, load_part
@@ -139,6 +138,9 @@ def run(args: argparse.Namespace) -> int:
             write_json_atomic(args.out, result, args.indent)
         else:
             to_stdout(lambda fh: dump_json(result, fh, args.indent))
+
+    # the store is imported only now: a refused part answers without SQLAlchemy's imports
+    from db.store import find_completed_run, load_result, open_store, store_result
 
     store = None
     if args.db is not None:
