@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hmac
 import importlib
+import json
 import math
 import re
 import tempfile
@@ -90,7 +91,9 @@ else:
 # ----------------------------------------------------------------- dependencies
 
 
-def get_settings(request: Request) -> AppSettings:
+# cheap dependencies are coroutines: FastAPI runs a plain function on the thread pool,
+# and each hop there costs more than the work
+async def get_settings(request: Request) -> AppSettings:
     settings: AppSettings = request.app.state.settings
     return settings
 
@@ -136,8 +139,8 @@ def _unauthorised(detail: str) -> HTTPException:
     return HTTPException(401, detail, headers={"WWW-Authenticate": 'Bearer realm="fixvise"'})
 
 
-def require_write(request: Request) -> None:
-    s = get_settings(request)
+async def require_write(request: Request) -> None:
+    s: AppSettings = request.app.state.settings
     key = _presented_key(request)
     if key is None:
         raise _unauthorised("writing needs an API key (X-API-Key or Authorization: Bearer)")
@@ -145,8 +148,8 @@ def require_write(request: Request) -> None:
         raise HTTPException(403, "this API key may not write")
 
 
-def require_read(request: Request) -> None:
-    s = get_settings(request)
+async def require_read(request: Request) -> None:
+    s: AppSettings = request.app.state.settings
     if s.api.open_reads:
         return
     key = _presented_key(request)
@@ -218,11 +221,20 @@ class _PartView:
     configs: reads.StoredConfigs
     kit: Kit
     memo: dict[tuple[str, str | None], list[dict[str, Any]]] = field(default_factory=dict)
+    encoded: dict[tuple[str, str | None], list[str]] = field(default_factory=dict)
 
     def fixtures(self, metric: str, type_: str | None) -> list[dict[str, Any]]:
         got = self.memo.get((metric, type_))
         if got is None:  # two threads may both make it: the same list
             got = self.memo[(metric, type_)] = _fixture_list(self.configs, self.kit, metric, type_)
+        return got
+
+    def fixtures_json(self, metric: str, type_: str | None) -> list[str]:
+        """:meth:`fixtures` each as its JSON text: a page is a join of slices, not an
+        encoding of dictionaries per request."""
+        got = self.encoded.get((metric, type_))
+        if got is None:
+            got = self.encoded[(metric, type_)] = [_json(f) for f in self.fixtures(metric, type_)]
         return got
 
     @cached_property
@@ -248,15 +260,32 @@ def _gone(request: Request) -> Callable[[], bool]:
     return gone
 
 
-def _stored_part(request: Request, s: Session, rev: int, kit_id: int) -> _PartView:
-    """A part's stored configurations with the stored metrics of :data:`READ_METRICS`.
+def _json(value: Any) -> str:
+    """JSON text as FastAPI's JSONResponse writes it."""
+    return json.dumps(value, ensure_ascii=False, allow_nan=False, separators=(",", ":"))
+
+
+def _part_run(s: Session, name: str, kit: int | None) -> reads.PartRun:
+    """The part's current revision, kit and completed run (one query); when there is no
+    single answer the step-by-step reads say why (404 or 422)."""
+    pr = reads.part_run(s, name, kit)
+    if pr is not None:
+        return pr
+    rev = data.revision_of(s, name)
+    kit_id = data.resolve_kit(s, rev, kit, name)
+    run = data.last_run(s, rev, kit_id)
+    if run is None:
+        raise data.NotFound(f"part revision {rev} has no completed run with kit {kit_id}")
+    return reads.PartRun(rev, kit_id, run)
+
+
+def _stored_part(request: Request, s: Session, rev: int, kit_id: int, run: int) -> _PartView:
+    """A part's stored configurations of run ``run`` with the stored metrics of
+    :data:`READ_METRICS`.
 
     What is not stored (a part stored by ``fixvise enumerate --db``) is computed on the
     read pool and stored on the way out, in a unit of work of its own; no connection is
     held while it is computed."""
-    run = data.last_run(s, rev, kit_id)
-    if run is None:
-        raise data.NotFound(f"part revision {rev} has no completed run with kit {kit_id}")
     store = get_store(request)
 
     def load() -> tuple[reads.StoredConfigs, Kit]:
@@ -503,11 +532,11 @@ def _read_routes(r: APIRouter) -> None:
     @r.get(
         "/parts/{name}/fixtures",
         summary="a part's fixtures (layout keys), best first by a metric, paginated",
+        response_class=JSONResponse,
     )
     def fixtures(
         name: str,
         request: Request,
-        s: ReadSession,
         settings: Settings,
         kit: Annotated[
             int | None, Query(ge=0, le=ID_MAX, description="kit id (default: the only one)")
@@ -516,25 +545,26 @@ def _read_routes(r: APIRouter) -> None:
         offset: Annotated[int, Query(ge=0)] = 0,
         limit: Annotated[int, Query(ge=1)] = 20,
         type: Annotated[Literal["I", "II"] | None, Query()] = None,
-    ) -> dict[str, Any]:
+    ) -> Response:
         if limit > settings.api.max_page:
             raise HTTPException(422, f"limit must be at most {settings.api.max_page}, got {limit}")
-        rev = data.revision_of(s, name)
-        kit_id = data.resolve_kit(s, rev, kit, name)
-        view = _stored_part(request, s, rev, kit_id)
-        items = view.fixtures(metric, type)
-        counts = view.counts
-        return {
+        # the hot read: one query, then the cached part's pre-encoded page
+        with get_store(request).session() as s:
+            rev, kit_id, run = _part_run(s, name, kit)
+            view = _stored_part(request, s, rev, kit_id, run)
+        items = view.fixtures_json(metric, type)
+        head = {
             "part": name,
             "revision_id": rev,
             "kit_id": kit_id,
             "metric": metric,
-            "counts": counts,
+            "counts": view.counts,
             "total": len(items),
             "offset": offset,
             "limit": limit,
-            "fixtures": items[offset : offset + limit],
         }
+        body = f'{_json(head)[:-1]},"fixtures":[{",".join(items[offset : offset + limit])}]}}'
+        return Response(body, media_type="application/json")
 
     @r.get(
         "/configurations/{configuration_id}",
@@ -955,6 +985,21 @@ def _dxf_route(r: APIRouter, settings: AppSettings) -> None:
 # ----------------------------------------------------------------- the app
 
 
+#: Engine options of the API's store. Connections are not pinged at checkout: the ping
+#: is a round trip per request, as dear as the read itself; a connection the server
+#: dropped fails one request (503), and that disconnect makes SQLAlchemy replace every
+#: pooled connection. The pool keeps as many connections as requests run at once (the
+#: thread pool's size), so they are not opened and closed per request.
+API_ENGINE: dict[str, Any] = {"pool_pre_ping": False, "pool_size": 20, "max_overflow": 20}
+
+
+def open_api_store(settings: AppSettings) -> Store:
+    """The store of an API server, with :data:`API_ENGINE`."""
+    url = settings.store.database_url
+    options = {} if url.startswith("sqlite") else API_ENGINE
+    return open_store(url, migrate_schema=settings.api.migrate_schema, **options)
+
+
 def create_app(settings: AppSettings, store: Store | None = None) -> FastAPI:
     """The application for ``settings``; ``store`` (tests) replaces opening one."""
 
@@ -962,9 +1007,7 @@ def create_app(settings: AppSettings, store: Store | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         owned = app.state.store is None
         if owned:
-            app.state.store = open_store(
-                settings.store.database_url, migrate_schema=settings.api.migrate_schema
-            )
+            app.state.store = open_api_store(settings)
         try:
             yield
         finally:

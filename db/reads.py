@@ -21,7 +21,7 @@ from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-from sqlalchemy import select
+from sqlalchemy import bindparam, func, select
 from sqlalchemy.orm import Session, aliased
 
 from db.keys import content_hash
@@ -86,6 +86,44 @@ def resolve_kit(s: Session, revision_id: int, kit_id: int | None, part: str) -> 
     if not kits:
         raise NotStored(f"part {part!r} has not been planned with any kit yet")
     raise Ambiguous(f"part {part!r} was planned with kits {', '.join(map(str, kits))}: give kit=ID")
+
+
+class PartRun(NamedTuple):
+    revision_id: int
+    kit_id: int
+    run_id: int
+
+
+def _part_run_query(with_kit: bool) -> Any:
+    cur = (
+        select(current_revision(PartRow.id).label("rev"))
+        .where(PartRow.name == bindparam("part"))
+        .scalar_subquery()
+    )
+    q = (
+        select(RunRow.part_revision_id, RunRow.kit_id, func.max(RunRow.id))
+        .where(RunRow.part_revision_id == cur, RunRow.status == "completed")
+        .group_by(RunRow.part_revision_id, RunRow.kit_id)
+        .limit(2)
+    )
+    return q.where(RunRow.kit_id == bindparam("kit")) if with_kit else q
+
+
+# built once: the hottest read of the API pays for no statement construction
+_PART_RUN = {False: _part_run_query(False), True: _part_run_query(True)}
+
+
+def part_run(s: Session, part: str, kit_id: int | None) -> PartRun | None:
+    """A part's current revision, the kit to read (:func:`resolve_kit`'s rule) and its
+    latest completed run with it, in one query; ``None`` when that rule has no single
+    answer (the part is not stored, not planned, planned with several kits, or the kit
+    is unknown: the caller asks the step-by-step functions, which say which)."""
+    q = _PART_RUN[kit_id is not None]
+    rows = s.connection().execute(q, {"part": part, "kit": kit_id}).all()
+    if len(rows) != 1:
+        return None
+    rev, kit, run = rows[0]
+    return PartRun(int(rev), int(kit), int(run))
 
 
 # ----------------------------------------------------------------- members

@@ -54,14 +54,13 @@ def run(args: argparse.Namespace) -> int:
     settings = args.settings.with_(database_url=args.db) if args.db else args.settings
     import uvicorn
 
-    from api.app import create_app
-    from db.store import open_store
+    from api.app import create_app, open_api_store
     from fixvise.errors import StoreError
 
     try:
         # opened here, not in the app's startup: a store that cannot be reached or is
         # not migrated is one line and an exit status, not a server traceback
-        store = open_store(settings.store.database_url, migrate_schema=settings.api.migrate_schema)
+        store = open_api_store(settings)
         app = create_app(settings, store)
     except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
