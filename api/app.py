@@ -13,7 +13,7 @@ import json
 import math
 import re
 import tempfile
-from collections.abc import AsyncIterator, Callable, Iterator
+from collections.abc import AsyncIterator, Callable, Iterator, Sequence
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -65,16 +65,9 @@ from fixvise.errors import InputError, StoreError
 from fixvise.settings import Settings as AppSettings
 from fixvise.settings import hash_key
 from formats.dxf import read_dxf
-from ranking.family import (
-    Family,
-    PartConfigs,
-    family_from_configs,
-    family_from_results,
-    part_configs,
-    plan_frame,
-)
+from ranking.family import Family, PartConfigs, family_from_configs, part_configs
 from ranking.ids import fixture_id
-from ranking.metrics import rank_result
+from ranking.metrics import metric_json, rank_result, ranked_result
 from ranking.registry import DEFAULT_METRICS
 from viz import configuration_scene, family_scene, to_png, to_svg
 
@@ -192,25 +185,54 @@ class PlanDrop(BaseModel):
 
 
 def _ranked(request: Request, s: Session, rev: int, kit_id: int, metric: str) -> dict[str, Any]:
+    """A part's stored configurations as :func:`ranking.metrics.rank_result` gives them,
+    from the stored metrics (those not stored are computed and stored first, by
+    :func:`_stored_part`)."""
     run = data.last_run(s, rev, kit_id)
     if run is None:
         raise data.NotFound(f"part revision {rev} has no completed run with kit {kit_id}")
     metrics = (metric, *(m for m in READ_METRICS if m != metric))
-
+    _stored_part(request, s, rev, kit_id, run)
     store = get_store(request)
 
-    def load() -> dict[str, Any]:
+    def load() -> tuple[dict[str, Any], dict[str, Any] | None]:
         with store.session() as own:  # on the read pool: a short session of its own
-            return data.stored_result(own, rev, kit_id)
+            result = data.stored_result(own, rev, kit_id)
+            ids = [c["id"] for c in result["configurations"]]
+            return result, reads.stored_worst_cases(own, rev, kit_id, ids, metrics)
+
+    def work(loaded: tuple[dict[str, Any], dict[str, Any] | None]) -> dict[str, Any]:
+        result, stored = loaded
+        if stored is None:  # a configuration no metric could rank is not stored
+            return rank_result(result, metrics=metrics)
+        part = parse_part(dict(result["geometry"]), where=f"stored revision {rev}")
+        return ranked_result(result, stored, part.centroid, part.rho)
 
     cache: data.Cache = request.app.state.cache
     return cache.compute(
-        ("ranked", rev, kit_id, run, metric),
-        load,
-        lambda result: rank_result(result, metrics=metrics),
-        release=s.close,  # the request holds no connection while it waits
-        gone=_gone(request),
+        ("ranked", rev, kit_id, run, metric), load, work, release=s.close, gone=_gone(request)
     )
+
+
+def _stored_by_id(s: Session, ids: Sequence[int]) -> dict[int, dict[str, Any]]:
+    """Stored configurations by row id, each as its part's result header with that one
+    configuration, carrying its stored metric entries (none is computed here)."""
+    out: dict[int, dict[str, Any]] = {}
+    groups: dict[tuple[int, int], list[int]] = {}
+    for c in dict.fromkeys(int(c) for c in ids):
+        sc = data.configuration(s, c)
+        out[c] = sc.result
+        groups.setdefault((sc.revision_id, sc.kit_id), []).append(c)
+    for (rev, kit_id), cids in groups.items():
+        stored = reads.stored_worst_cases(s, rev, kit_id, cids, READ_METRICS)
+        if stored is None:  # not stored: the sheet's picture computes them
+            continue
+        geometry = dict(out[cids[0]]["geometry"])
+        rho = parse_part(geometry, where=f"stored revision {rev}").rho
+        for q, cid in enumerate(cids):
+            entries = {m: metric_json(stored[m], q, rho, m, 0.0) for m in READ_METRICS}
+            out[cid]["configurations"][0]["metrics"] = entries
+    return out
 
 
 @dataclass
@@ -392,27 +414,46 @@ def _family_doc(
     return fr, doc
 
 
-def _family(
-    request: Request, s: Session, name: str, metric: str, kit_id: int | None
-) -> tuple[data.FamilyResults, Family | None, list[dict[str, Any]]]:
-    fr = data.family_results(s, name, kit_id)
-    if not fr.planned:
-        return fr, None, []
-
+def _configs_family(
+    request: Request,
+    s: Session,
+    members: Sequence[tuple[str, int, int]],
+    kit_id: int,
+    kit: Kit,
+    metric: str,
+) -> Family:
+    """The family of ``members`` (part, revision id, run id) from their stored metrics:
+    metrics not stored are computed and stored first (:func:`_stored_part`); the
+    fixtures are intersected here, nothing is ranked."""
+    for _, rev, run in members:
+        if metric in READ_METRICS:
+            _stored_part(request, s, rev, kit_id, run)
     store = get_store(request)
+    revs = [rev for _, rev, _ in members]
 
-    def load() -> list[dict[str, Any]]:
+    def load() -> list[Any]:
         with store.session() as own:  # on the read pool: a short session of its own
-            return [data.stored_result(own, rev, fr.kit_id) for _, rev, _ in fr.planned]
+            pcs = reads.members_configs(own, revs, kit_id, metric)
+            return [
+                pc if pc is not None else data.stored_result(own, rev, kit_id)
+                for rev, pc in zip(revs, pcs, strict=True)
+            ]
 
-    def work(results: list[dict[str, Any]]) -> tuple[Family, list[dict[str, Any]]]:
-        return family_from_results(results, metric, kit=fr.kit), results
+    def work(parts: list[Any]) -> Family:
+        pcs = [p if isinstance(p, PartConfigs) else part_configs(p, metric) for p in parts]
+        return family_from_configs(pcs, metric, kit=kit)
 
     cache: data.Cache = request.app.state.cache
-    fam, results = cache.compute(
-        ("family", *fr.cache_key, metric), load, work, release=s.close, gone=_gone(request)
-    )
-    return fr, fam, results
+    key = ("configs-family", kit_id, tuple(members), metric)
+    return cache.compute(key, load, work, release=s.close, gone=_gone(request))
+
+
+def _fixture_doc(fam: Family, f: Any) -> tuple[dict[str, Any], list[int]]:
+    """A fixture of a family from stored metrics as a stored document's fixture, and the
+    configuration ids it names."""
+    doc = fam.fixture_document(f)
+    ids = [int(e["configuration_id"]) for e in doc["parts"].values()]
+    return doc, ids
 
 
 def _kit_from(s: Session, spec: int | dict[str, Any] | None, register: bool) -> Kit | None:
@@ -743,16 +784,12 @@ def _read_routes(r: APIRouter) -> None:
             scene = family_scene([(r, r["configurations"][0]) for r in stored], m=m, title=title)
             return _picture(scene, fmt)
         # another fixture (not stored with the plan): from the family's table
-        _, fam, results = _family(request, s, name, metric, kit)
-        assert fam is not None
-        f = _fixture_at(fam, name, key, m)
-        names = list(fam.names)
-        members = [
-            (results[names.index(h.part)], results[names.index(h.part)]["configurations"][h.config])
-            for h in f.parts
-        ]
-        scene = family_scene(members, m=m, title=title)
-        return _picture(scene, fmt)
+        fr = data.family_results(s, name, kit)
+        fam = _configs_family(request, s, fr.planned, fr.kit_id, fr.kit, metric)
+        _, ids = _fixture_doc(fam, _fixture_at(fam, name, key, m))
+        configs = _stored_by_id(s, ids)
+        members = [(configs[c], configs[c]["configurations"][0]) for c in ids]
+        return _picture(family_scene(members, m=m, title=title), fmt)
 
     @r.get(
         "/families/{name}/sheet.{fmt}",
@@ -769,14 +806,20 @@ def _read_routes(r: APIRouter) -> None:
         metric: Metric = "com",
         kit: int | None = None,
     ) -> Response:
-        fr, fam, results = _family(request, s, name, metric, kit)
-        if fam is None:
+        fr, doc = _family_doc(request, s, name, metric, kit)
+        if doc is None:
             raise data.NotFound(f"family {name!r}: nothing planned yet")
         if key is None:
-            plan = request.app.state.cache.get(("plan", *fr.cache_key, metric), lambda: fam.plan())
-            return _sheet(sheets.plan_sheet(fam, results, plan), fmt)
-        f = _fixture_at(fam, name, key, m)
-        return _sheet(sheets.fixture_sheet(fam, results, f), fmt)
+            configs = _stored_by_id(s, sheets.document_ids(doc))
+            return _sheet(sheets.document_plan_sheet(doc, fr.kit, configs), fmt)
+        shared = [f for f in doc["shared"] if f["key"] == key and f["m"] <= m <= f["m_max"]]
+        if shared:
+            fdoc = shared[0]
+        else:  # a fixture that does not hold every part: from the family's table
+            fam = _configs_family(request, s, fr.planned, fr.kit_id, fr.kit, metric)
+            fdoc, _ = _fixture_doc(fam, _fixture_at(fam, name, key, m))
+        configs = _stored_by_id(s, [int(e["configuration_id"]) for e in fdoc["parts"].values()])
+        return _sheet(sheets.document_fixture_sheet(fdoc, fr.kit, metric, configs), fmt)
 
     @r.get(
         "/parts/{name}/sheet.{fmt}",
@@ -792,16 +835,16 @@ def _read_routes(r: APIRouter) -> None:
         metric: Metric = "com",
         kit: int | None = None,
     ) -> Response:
-        rev = data.revision_of(s, name)
-        kit_id = data.resolve_kit(s, rev, kit, name)
-        ranked = _ranked(request, s, rev, kit_id, metric)
-        fam = family_from_results([ranked], metric)
+        rev, kit_id, run = _part_run(s, name, kit)
+        fam = _configs_family(request, s, [(name, rev, run)], kit_id, kit_of(s, kit_id), metric)
         fixtures = fam.shared() if key is None else [f for f in fam.fixtures if f.key == key]
         if not fixtures:
             raise data.NotFound(
                 f"part {name!r}: no fixture" + (f" with key {key!r}" if key else "")
             )
-        return _sheet(sheets.fixture_sheet(fam, [ranked], fixtures[0]), fmt)
+        fdoc, ids = _fixture_doc(fam, fixtures[0])
+        configs = _stored_by_id(s, ids)
+        return _sheet(sheets.document_fixture_sheet(fdoc, fam.kit, metric, configs), fmt)
 
     @r.get(
         "/parts/{name}/configurations.csv",
@@ -827,13 +870,13 @@ def _read_routes(r: APIRouter) -> None:
     def family_plan_csv(
         name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: int | None = None
     ) -> Response:
-        from fixvise.tables import for_people
+        from fixvise.tables import for_people, plan_document_frame
 
-        fr, fam, _ = _family(request, s, name, metric, kit)
-        if fam is None:
+        fr, doc = _family_doc(request, s, name, metric, kit)
+        if doc is None:
             raise data.NotFound(f"family {name!r}: nothing planned yet")
-        plan = request.app.state.cache.get(("plan", *fr.cache_key, metric), lambda: fam.plan())
-        return _csv(for_people(plan_frame(plan), fam.kit), f"{name}-plan.csv")
+        frame = plan_document_frame(doc["plan"])
+        return _csv(for_people(frame, fr.kit), f"{name}-plan.csv")
 
     @r.get("/jobs/{job_id}", name="job", summary="a planning job's status and progress")
     def job(job_id: str, settings: Settings) -> dict[str, Any]:

@@ -15,6 +15,7 @@ with :func:`store_part_metrics` / :func:`store_plan`, in a short unit of work of
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -46,6 +47,7 @@ from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 if TYPE_CHECKING:
     from ranking.contacts import ContactSet
     from ranking.family import PartConfigs
+    from ranking.worst import WorstCase
 
 # the metrics a store keeps per configuration (without parameters), by API/CLI name
 STORED_METRICS = {m: STORED_NAMES[m] for m in DEFAULT_METRICS}
@@ -298,6 +300,59 @@ def stored_contacts(s: Session, revision_id: int, kit_id: int) -> tuple[ContactS
         part, kit, sp.pose, sp.gap_x, sp.right, sp.col, sp.row, sp.radius, sp.edge, where, ids
     )
     return cs, ids
+
+
+def stored_worst_cases(
+    s: Session, revision_id: int, kit_id: int, ids: Sequence[int], metrics: Sequence[str]
+) -> dict[str, WorstCase] | None:
+    """The stored metrics (API names, keys of :data:`STORED_METRICS`) of a revision's
+    configurations ``ids`` with a kit, as :class:`~ranking.worst.WorstCase` arrays in the
+    order of ``ids``; ``None`` when one of them has no stored value (compute it)."""
+    from ranking.worst import WorstCase, empty_reasons
+
+    if any(m not in STORED_METRICS for m in metrics):
+        return None
+    pos = {int(c): q for q, c in enumerate(ids)}
+    n = len(pos)
+    c, m = ConfigurationRow, MetricRow
+    rows = raw_rows(
+        s,
+        select(m.configuration_id, m.name, m.value, m.worst_wrench, m.contact_forces)
+        .join(c, c.id == m.configuration_id)
+        .where(
+            c.part_revision_id == revision_id,
+            c.kit_id == kit_id,
+            m.name.in_([STORED_METRICS[k] for k in metrics]),
+            m.params_hash == NO_PARAMS,
+        ),
+    )
+    by_name = {STORED_METRICS[k]: k for k in metrics}
+    value = {k: np.full(n, np.nan) for k in metrics}
+    wrench = {k: np.zeros((n, 3)) for k in metrics}
+    forces = {k: np.zeros((n, 4)) for k in metrics}
+    for cid, name, v, w, f in rows:
+        q = pos.get(int(cid))
+        if q is None or w is None or f is None:
+            continue
+        k = by_name[str(name)]
+        value[k][q] = v
+        # a JSON column may come back as text (raw rows skip the type's decoding)
+        wrench[k][q] = json.loads(w) if isinstance(w, str) else w
+        forces[k][q] = json.loads(f) if isinstance(f, str) else f
+    if any(np.isnan(v).any() for v in value.values()):
+        return None
+    return {
+        k: WorstCase(
+            value[k],
+            wrench[k],
+            forces[k],
+            None,
+            np.zeros(n, dtype=np.int64),
+            np.ones(n, dtype=bool),
+            empty_reasons(n),
+        )
+        for k in metrics
+    }
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ through matplotlib's PDF backend (one page per fixture, after the plan's overvie
 from __future__ import annotations
 
 import io
+import math
 import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -26,7 +27,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from enumerator.model import Kit
-    from ranking.family import Family, Fixture, Plan
+    from ranking.family import Family, Fixture, Held, Move, Plan
     from viz.scene import Scene
 
 #: Metrics every sheet lists for each part (lower is better).
@@ -135,8 +136,6 @@ def _page(
     kit: Kit,
     metric: str,
 ) -> FixturePage:
-    import math
-
     from ranking.ids import fixture_id
     from viz.scene import config_metrics, configuration_scene, family_scene
 
@@ -182,34 +181,135 @@ def _by_name(results: Sequence[Mapping[str, Any]]) -> dict[str, Mapping[str, Any
 
 def fixture_sheet(family: Family, results: Sequence[Mapping[str, Any]], fixture: Fixture) -> Sheet:
     """The sheet of one fixture with every part of ``family`` that it holds."""
-    page = _page(1, fixture, None, _by_name(results), family.kit, family.metric)
+    return _fixture_sheet(fixture, _by_name(results), family.kit, family.metric)
+
+
+def _fixture_sheet(
+    fixture: Fixture, by: Mapping[str, Mapping[str, Any]], kit: Kit, metric: str
+) -> Sheet:
+    page = _page(1, fixture, None, by, kit, metric)
     parts = ", ".join(p.part for p in page.parts)
-    return Sheet("fixture", f"Setup sheet: fixture {page.fixture_id} ({parts})", family.kit,
-                 family.metric, [page])  # fmt: skip
+    return Sheet("fixture", f"Setup sheet: fixture {page.fixture_id} ({parts})", kit, metric,
+                 [page])  # fmt: skip
 
 
 def plan_sheet(family: Family, results: Sequence[Mapping[str, Any]], plan: Plan) -> Sheet:
     """The sheet of a changeover plan: overview, moves, then one page per fixture."""
-    by = _by_name(results)
-    pages = [
-        _page(k + 1, f, plan.parts_of(k), by, family.kit, family.metric)
-        for k, f in enumerate(plan.fixtures)
-    ]
-    steps = [
-        Step(mv.heading(family.kit), mv.actions(family.kit), list(mv.parts)) for mv in plan.moves
-    ]
+    parts_of = [plan.parts_of(k) for k in range(len(plan.fixtures))]
+    return _plan_sheet(
+        list(plan.fixtures), parts_of, list(plan.moves), list(plan.unfixturable),
+        _by_name(results), family.kit, family.metric, len(family.parts),
+    )  # fmt: skip
+
+
+def _plan_sheet(
+    fixtures: Sequence[Fixture],
+    parts_of: Sequence[Sequence[str]],
+    moves: Sequence[Move],
+    unfixturable: Sequence[tuple[str, str]],
+    by: Mapping[str, Mapping[str, Any]],
+    kit: Kit,
+    metric: str,
+    n_parts: int,
+) -> Sheet:
+    pages = [_page(k + 1, f, parts_of[k], by, kit, metric) for k, f in enumerate(fixtures)]
+    steps = [Step(mv.heading(kit), mv.actions(kit), list(mv.parts)) for mv in moves]
     for page, step in zip(pages, steps, strict=False):
         page.step = step
-    n = len(family.parts)
     return Sheet(
         "plan",
-        f"Changeover plan: {len(pages)} fixture(s) for {n} part(s)",
-        family.kit,
-        family.metric,
+        f"Changeover plan: {len(pages)} fixture(s) for {n_parts} part(s)",
+        kit,
+        metric,
         pages,
         steps=steps,
-        unfixturable=list(plan.unfixturable),
+        unfixturable=list(unfixturable),
     )
+
+
+# ------------------------------------------------------------- from a stored plan
+
+#: a stored configuration by its row id: its part's result header with that one
+#: configuration (``"configurations": [cfg]``, metrics entries on it where stored)
+StoredConfigs = Mapping[int, Mapping[str, Any]]
+
+
+class _Members:
+    """The members' results of a stored document: per part the configurations the
+    document names, in the order they are first asked for."""
+
+    def __init__(self, configs: StoredConfigs) -> None:
+        self.configs = configs
+        self.by: dict[str, dict[str, Any]] = {}
+        self.index: dict[int, int] = {}
+
+    def held(self, part: str, entry: Mapping[str, Any]) -> Held:
+        from ranking.family import Held
+
+        cid = int(entry["configuration_id"])
+        one = self.configs[cid]
+        result = self.by.setdefault(part, {**one, "configurations": []})
+        if cid not in self.index:
+            self.index[cid] = len(result["configurations"])
+            result["configurations"].append(one["configurations"][0])
+        metric = entry.get("metric")
+        return Held(part, self.index[cid], float(entry["theta"]), float(entry["x"]),
+                    float(entry["y"]), float(entry["gap_x"]), math.nan, float(entry["sigma"]),
+                    math.inf if metric is None else float(metric))  # fmt: skip
+
+    def fixture(self, doc: Mapping[str, Any]) -> Fixture:
+        from ranking.family import Fixture
+
+        held = tuple(self.held(p, e) for p, e in doc["parts"].items())
+        return Fixture(doc["key"], int(doc["m"]), int(doc.get("m_max", doc["m"])), held)
+
+
+def document_ids(doc: Mapping[str, Any]) -> list[int]:
+    """The configuration ids a stored family document's fixtures name (shared and plan)."""
+    fixtures = [*doc.get("shared", []), *doc["plan"]["fixtures"]]
+    ids = (e.get("configuration_id") for f in fixtures for e in f["parts"].values())
+    return sorted({int(c) for c in ids if c is not None})
+
+
+def document_plan_sheet(doc: Mapping[str, Any], kit: Kit, configs: StoredConfigs) -> Sheet:
+    """:func:`plan_sheet` of a stored plan (:meth:`ranking.family.Family.document`) and
+    the stored configurations it names: nothing is planned or ranked again."""
+    from enumerator.layout import Peg, radius_code
+    from ranking.family import Move
+
+    members = _Members(configs)
+    plan = doc["plan"]
+    fixtures = [members.fixture(f) for f in plan["fixtures"]]
+    parts_of = [list(f["parts"]) for f in plan["fixtures"]]
+
+    def pegs(rows: Sequence[Mapping[str, Any]]) -> tuple[Peg, ...]:
+        return tuple(
+            Peg(p["jaw"], int(p["i"]), int(p["j"]), radius_code(float(p["radius"]))) for p in rows
+        )
+
+    moves = [
+        Move(
+            int(mv["step"]),
+            fixtures[k - 1] if k else None,
+            fixtures[k],
+            pegs(mv["remove"]),
+            pegs(mv["insert"]),
+            tuple(mv["parts"]),
+        )
+        for k, mv in enumerate(plan["moves"])
+    ]
+    bad = [(u["part"], u["reason"]) for u in plan["unfixturable"]]
+    n_parts = len({p for ps in parts_of for p in ps}) + len(bad)
+    return _plan_sheet(fixtures, parts_of, moves, bad, members.by, kit, doc["metric"], n_parts)
+
+
+def document_fixture_sheet(
+    fixture: Mapping[str, Any], kit: Kit, metric: str, configs: StoredConfigs
+) -> Sheet:
+    """:func:`fixture_sheet` of a fixture of a stored document (``shared`` or the plan's)."""
+    members = _Members(configs)
+    f = members.fixture(fixture)
+    return _fixture_sheet(f, members.by, kit, metric)
 
 
 # --------------------------------------------------------------------------- HTML

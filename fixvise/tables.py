@@ -62,6 +62,33 @@ def configurations_frame(result: Mapping[str, Any]) -> pd.DataFrame:
     return frame
 
 
+def plan_document_frame(plan: Mapping[str, Any]) -> pd.DataFrame:
+    """:func:`ranking.family.plan_frame` of a stored plan (the ``"plan"`` of
+    :meth:`ranking.family.Family.document`): row per part, ``configuration_id`` (the
+    store's row) in place of the result index ``config``."""
+    import pandas as pd
+
+    rows = []
+    for k, f in enumerate(plan["fixtures"]):
+        for name, h in f["parts"].items():
+            rows.append(
+                {
+                    "step": k + 1,
+                    "key": f["key"],
+                    "m": f["m"],
+                    "m_max": f["m_max"],
+                    "worst": f["worst"],
+                    "part": name,
+                    "configuration_id": h.get("configuration_id"),
+                    **{c: h[c] for c in ("theta", "x", "y", "gap_x", "sigma", "metric")},
+                    "pegs_moved_before": plan["moves"][k]["pegs_moved"] if k else 0,
+                }
+            )
+    cols = ["step", "key", "m", "m_max", "worst", "part", "configuration_id", "theta", "x"]
+    cols += ["y", "gap_x", "sigma", "metric", "pegs_moved_before"]
+    return pd.DataFrame(rows, columns=cols)
+
+
 def for_people(frame: pd.DataFrame, kit: Kit | Mapping[str, Any]) -> pd.DataFrame:
     """A copy with the fixture id beside each key, theta in degrees beside radians and
     the units in the length columns' names (``x [mm]``)."""

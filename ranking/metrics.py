@@ -198,6 +198,23 @@ def rank_result(
     wrenches = None if task is None else parse_task(task, cs.o, cs.rho)
     names = check_options(metrics, wrenches, mu, method)
     results = compute_metrics(cs, names, wrenches, mu, method)
+    n_task = None if wrenches is None else len(wrenches)
+    return ranked_result(result, results, cs.o, cs.rho, method, mu, n_task)
+
+
+def ranked_result(
+    result: Mapping[str, Any],
+    results: Mapping[str, WorstCase],
+    o: np.ndarray,
+    rho: float,
+    method: str = "fast",
+    mu: float = 0.0,
+    task_wrenches: int | None = None,
+) -> dict[str, Any]:
+    """:func:`rank_result`'s answer from metrics already at hand (``results``, name ->
+    arrays in the result's configuration order; computed, or read from a store), the
+    reference point ``o`` (2,) and torque scale ``rho``; the first metric orders."""
+    names = tuple(results)
     out = {k: copy.deepcopy(v) for k, v in result.items() if k != "configurations"}
     configs = result["configurations"]
     ranked_list = []
@@ -207,7 +224,7 @@ def rank_result(
         for q in (int(i) for i in idx):
             cfg = dict(configs[q])
             cfg["metrics"] = {
-                name: metric_json(res, q, cs.rho, name, mu) for name, res in results.items()
+                name: metric_json(res, q, rho, name, mu) for name, res in results.items()
             }
             if ranked[q]:
                 rank += 1
@@ -223,11 +240,11 @@ def rank_result(
         "order": f"best first by {names[0]} (lower is better), unranked last",
         "method": method,
         "mu": float(mu),
-        "reference_point": [float(c) for c in cs.o],
-        "rho": float(cs.rho),
+        "reference_point": [float(c) for c in o],
+        "rho": float(rho),
         "ranked": sum(1 for c in ranked_list if c["rank"] is not None),
         "unranked": sum(1 for c in ranked_list if c["rank"] is None),
     }
-    if wrenches is not None:
-        out["ranking"]["task_wrenches"] = len(wrenches)
+    if task_wrenches is not None:
+        out["ranking"]["task_wrenches"] = task_wrenches
     return out

@@ -3,6 +3,7 @@ plans, computes only what is not stored, and stores that on the way out."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -34,13 +35,16 @@ READS = [
 ]
 
 
-def _no_computing(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Every function that ranks configurations or plans a family raises."""
+def _no_computing(monkeypatch: pytest.MonkeyPatch, tables: bool = False) -> None:
+    """Every function that ranks configurations or plans a family raises; with
+    ``tables``, intersecting the members' fixtures (for a fixture that is stored with no
+    plan: one that does not hold every part) is allowed."""
     import api.app
     import db.reads
     import ranking.family.members
     import ranking.family.plan
     import ranking.metrics
+    import viz.scene
 
     def refuse(what: str) -> Callable[..., Any]:
         def call(*_: Any, **__: Any) -> Any:
@@ -51,14 +55,17 @@ def _no_computing(monkeypatch: pytest.MonkeyPatch) -> None:
     for mod, name in [
         (api.app, "compute_part_metrics"),
         (api.app, "rank_result"),
-        (api.app, "family_from_results"),
-        (api.app, "family_from_configs"),
         (api.app, "part_configs"),
         (db.reads, "compute_part_metrics"),
         (ranking.metrics, "compute_metrics"),
         (ranking.family.members, "compute_metrics"),
-        (ranking.family.plan, "fixture_table"),
+        (viz.scene, "compute_metrics"),  # a picture's or sheet's metrics of a configuration
         (ranking.family.plan, "solve_cover"),
+        *(
+            []
+            if tables
+            else [(ranking.family.plan, "fixture_table"), (api.app, "family_from_configs")]
+        ),
     ]:
         monkeypatch.setattr(mod, name, refuse(f"{mod.__name__}.{name}"))
     monkeypatch.setattr(ranking.family.Family, "plan", refuse("Family.plan"))
@@ -124,6 +131,66 @@ def test_stored_parts_and_families_are_served_without_computing(
     svg = second.get(picture)
     assert svg.status_code == 200 and svg.content == want_svg.content
     assert _counts(fresh_api_url) == (n_metrics, n_plans)  # nothing stored twice
+
+
+def _printed(text: str) -> str:
+    return re.sub(r"Printed [0-9: -]+UTC", "Printed -", text)
+
+
+def test_sheets_tables_and_pictures_read_stored_metrics_and_plans(
+    fresh_api_url: str, make_client: MakeClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Setup sheets, CSV tables and family pictures of stored parts and plans: once the
+    metrics and plans are stored (by the first reads), a new server answers them the
+    same with every ranking and planning function raising; a fixture that holds only
+    some parts, and a part's sheet, need the members' fixtures intersected, and no metric
+    or plan either."""
+    first = make_client(fresh_api_url)
+    plan = first.get("/api/families/trio/plan").json()
+    fixtures = first.get("/api/parts/lbracket/fixtures?limit=200").json()["fixtures"]
+    shared_keys = {
+        f["key"] for f in first.get("/api/families/trio/shared?limit=200").json()["fixtures"]
+    }
+    one = plan["fixtures"][0]
+    paths = [
+        "/api/families/trio/sheet.html",
+        f"/api/families/trio/sheet.html?key={one['key']}&m={one['m']}",
+        "/api/families/trio/plan.csv",
+        "/api/parts/lbracket/configurations.csv",
+        "/api/parts/wedge/configurations.csv?metric=ball",
+    ]
+    want = {p: first.get(p) for p in paths}
+    for p, r in want.items():
+        assert r.status_code == 200, (p, r.text)
+    assert "Changeover plan" in want[paths[0]].text and "F-" in want[paths[0]].text
+    assert want[paths[2]].text.count("\n") == 1 + sum(len(f["parts"]) for f in plan["fixtures"])
+    # a fixture of one part only (not shared, not in the plan's document)
+    lone = next(f for f in fixtures if f["key"] not in shared_keys)
+    lone_paths = [  # and a part's sheet: the fixtures of a family of one
+        f"/api/families/trio/picture.svg?key={lone['key']}&m=0",
+        f"/api/families/trio/sheet.html?key={lone['key']}&m=0",
+        "/api/parts/wedge/sheet.html",
+        f"/api/parts/lbracket/sheet.html?key={fixtures[3]['key']}",
+    ]
+    want_lone = {p: first.get(p) for p in lone_paths}
+    for p, r in want_lone.items():
+        assert r.status_code == 200, (p, r.text)
+    counts = _counts(fresh_api_url)
+
+    _no_computing(monkeypatch)
+    second = make_client(fresh_api_url)
+    for p in paths:
+        r = second.get(p)
+        assert r.status_code == 200, (p, r.text)
+        assert _printed(r.text) == _printed(want[p].text), p
+    monkeypatch.undo()
+    _no_computing(monkeypatch, tables=True)
+    third = make_client(fresh_api_url)
+    for p in lone_paths:
+        r = third.get(p)
+        assert r.status_code == 200, (p, r.text)
+        assert _printed(r.text) == _printed(want_lone[p].text), p
+    assert _counts(fresh_api_url) == counts
 
 
 def test_reads_of_a_job_planned_drop_equal_the_recomputed_answers(
