@@ -67,7 +67,7 @@ from fixvise.settings import hash_key
 from formats.dxf import read_dxf
 from ranking.family import Family, PartConfigs, family_from_configs, part_configs
 from ranking.ids import fixture_id
-from ranking.metrics import metric_json, rank_result, ranked_result
+from ranking.metrics import rank_result, ranked_result
 from ranking.registry import DEFAULT_METRICS
 from viz import configuration_scene, family_scene, to_png, to_svg
 
@@ -215,24 +215,11 @@ def _ranked(request: Request, s: Session, rev: int, kit_id: int, metric: str) ->
 
 
 def _stored_by_id(s: Session, ids: Sequence[int]) -> dict[int, dict[str, Any]]:
-    """Stored configurations by row id, each as its part's result header with that one
-    configuration, carrying its stored metric entries (none is computed here)."""
-    out: dict[int, dict[str, Any]] = {}
-    groups: dict[tuple[int, int], list[int]] = {}
-    for c in dict.fromkeys(int(c) for c in ids):
-        sc = data.configuration(s, c)
-        out[c] = sc.result
-        groups.setdefault((sc.revision_id, sc.kit_id), []).append(c)
-    for (rev, kit_id), cids in groups.items():
-        stored = reads.stored_worst_cases(s, rev, kit_id, cids, READ_METRICS)
-        if stored is None:  # not stored: the sheet's picture computes them
-            continue
-        geometry = dict(out[cids[0]]["geometry"])
-        rho = parse_part(geometry, where=f"stored revision {rev}").rho
-        for q, cid in enumerate(cids):
-            entries = {m: metric_json(stored[m], q, rho, m, 0.0) for m in READ_METRICS}
-            out[cid]["configurations"][0]["metrics"] = entries
-    return out
+    """:func:`db.reads.configurations_with_metrics`, with the API's 404."""
+    try:
+        return reads.configurations_with_metrics(s, ids)
+    except StoreError as exc:
+        raise data.NotFound(str(exc)) from None
 
 
 @dataclass

@@ -22,19 +22,16 @@ from sqlalchemy.orm import Session
 
 from db import reads
 from db.models import (
-    ConfigurationRow,
     FamilyMemberRow,
     FamilyRow,
     JobFamilyRow,
     JobRow,
     KitRow,
-    LayoutRow,
     PartRow,
 )
 from db.queries import completed_run_id, current_revision_id, list_fixtures
 from db.store import kit_of
 from db.store import result_header as store_result_header
-from enumerator.layout import parse_key
 from enumerator.model import Kit
 from fixvise.errors import StoreError
 
@@ -247,53 +244,14 @@ def stored_result(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
     return out
 
 
-@dataclass(frozen=True)
-class StoredConfiguration:
-    id: int
-    revision_id: int
-    kit_id: int
-    result: dict[str, Any]  # header with this one configuration
+StoredConfiguration = reads.StoredConfiguration
 
 
 def configuration(s: Session, configuration_id: int) -> StoredConfiguration:
-    c = ConfigurationRow
-    row = s.execute(
-        select(
-            c.id,
-            c.part_revision_id,
-            c.kit_id,
-            c.theta,
-            c.x,
-            c.y,
-            c.gap_x,
-            c.e1,
-            c.e2,
-            c.e3,
-            c.e4,
-            LayoutRow.key,
-            LayoutRow.type,
-        )
-        .join(LayoutRow, LayoutRow.id == c.layout_id)
-        .where(c.id == configuration_id)
-    ).first()
-    if row is None:
-        raise NotFound(f"configuration {configuration_id} is not in the store")
-    cid, rev, kit_id, theta, x, y, gap_x, e1, e2, e3, e4, key, typ = row
-    slots = parse_key(key).slots
-    pegs = [{**p.to_dict(), "edge": int(e)} for p, e in zip(slots, (e1, e2, e3, e4), strict=True)]
-    cfg = {
-        "id": int(cid),
-        "key": key,
-        "type": typ,
-        "theta": theta,
-        "x": x,
-        "y": y,
-        "gap_x": gap_x,
-        "pegs": pegs,
-    }
-    result = result_header(s, int(rev), int(kit_id))
-    result["configurations"] = [cfg]
-    return StoredConfiguration(int(cid), int(rev), int(kit_id), result)
+    try:
+        return reads.stored_configuration(s, configuration_id)
+    except StoreError as exc:  # its part's header
+        raise NotFound(str(exc)) from None
 
 
 # ----------------------------------------------------------------- families

@@ -39,8 +39,14 @@ from db.models import (
     RunRow,
 )
 from db.queries import completed_run, current_revision, raw_rows, stored_pegs
-from db.store import PreparedMetrics, _insert_ignore, kit_of, prepare_metric_arrays
-from enumerator.layout import v7_gap
+from db.store import (
+    PreparedMetrics,
+    _insert_ignore,
+    kit_of,
+    prepare_metric_arrays,
+    result_header,
+)
+from enumerator.layout import parse_key, v7_gap
 from enumerator.model import parse_part
 from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
@@ -278,6 +284,80 @@ def members_configs(
             sc.ids,
         )
     return [out[r] for r in revision_ids]
+
+
+@dataclass(frozen=True)
+class StoredConfiguration:
+    id: int
+    revision_id: int
+    kit_id: int
+    result: dict[str, Any]  # header with this one configuration
+
+
+def stored_configuration(s: Session, configuration_id: int) -> StoredConfiguration:
+    """One stored configuration (with its ``id``) as its part's result header with it."""
+    c = ConfigurationRow
+    row = s.execute(
+        select(
+            c.id,
+            c.part_revision_id,
+            c.kit_id,
+            c.theta,
+            c.x,
+            c.y,
+            c.gap_x,
+            c.e1,
+            c.e2,
+            c.e3,
+            c.e4,
+            LayoutRow.key,
+            LayoutRow.type,
+        )
+        .join(LayoutRow, LayoutRow.id == c.layout_id)
+        .where(c.id == configuration_id)
+    ).first()
+    if row is None:
+        raise NotStored(f"configuration {configuration_id} is not in the store")
+    cid, rev, kit_id, theta, x, y, gap_x, e1, e2, e3, e4, key, typ = row
+    slots = parse_key(key).slots
+    pegs = [{**p.to_dict(), "edge": int(e)} for p, e in zip(slots, (e1, e2, e3, e4), strict=True)]
+    cfg = {
+        "id": int(cid),
+        "key": key,
+        "type": typ,
+        "theta": theta,
+        "x": x,
+        "y": y,
+        "gap_x": gap_x,
+        "pegs": pegs,
+    }
+    result = result_header(s, int(rev), int(kit_id))
+    result["configurations"] = [cfg]
+    return StoredConfiguration(int(cid), int(rev), int(kit_id), result)
+
+
+def configurations_with_metrics(s: Session, ids: Sequence[int]) -> dict[int, dict[str, Any]]:
+    """Stored configurations by row id (:func:`stored_configuration`'s results), each
+    carrying its stored metric entries of :data:`STORED_METRICS` in the ranked result's
+    form where every one of them is stored (none is computed here)."""
+    from ranking.metrics import metric_json
+
+    out: dict[int, dict[str, Any]] = {}
+    groups: dict[tuple[int, int], list[int]] = {}
+    for c in dict.fromkeys(int(c) for c in ids):
+        sc = stored_configuration(s, c)
+        out[c] = sc.result
+        groups.setdefault((sc.revision_id, sc.kit_id), []).append(c)
+    for (rev, kit_id), cids in groups.items():
+        stored = stored_worst_cases(s, rev, kit_id, cids, tuple(STORED_METRICS))
+        if stored is None:  # not stored: whoever draws it computes them
+            continue
+        geometry = dict(out[cids[0]]["geometry"])
+        rho = parse_part(geometry, where=f"stored revision {rev}").rho
+        for q, cid in enumerate(cids):
+            entries = {m: metric_json(w, q, rho, m, 0.0) for m, w in stored.items()}
+            out[cid]["configurations"][0]["metrics"] = entries
+    return out
 
 
 # ----------------------------------------------------------------- metrics

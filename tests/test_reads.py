@@ -288,3 +288,51 @@ def test_the_cli_family_of_a_job_planned_drop_uses_the_stored_metrics(
         assert a.key == b.key
         np.testing.assert_allclose(a.metric, b.metric, rtol=1e-9)
     assert [(f.key, f.m) for f in fast.shared()] == [(f.key, f.m) for f in slow.shared()]
+
+
+def test_cli_sheet_and_rank_of_a_job_planned_drop_read_what_is_stored(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``fixvise sheet plan --db --family`` prints the stored plan, and ``fixvise rank
+    --db`` the stored metrics, with every ranking and planning function raising; the
+    ranked result equals the one computed from the stored result."""
+    import json
+
+    from fixvise.cli import main
+    from jobs.demo import write_demo_drop
+    from jobs.submit import submit_drop
+    from ranking.metrics import rank_result
+
+    url = f"sqlite:///{tmp_path / 'cli.sqlite3'}"
+    upgrade(url)
+    submit_drop(url, write_demo_drop(tmp_path / "demo"), wait=True, workers=1)
+    with open_store(url) as store, store.session() as s:
+        from db.queries import current_revision_id
+        from db.store import load_result
+
+        rev = current_revision_id(s, "DEMO-120")
+        assert rev is not None
+        want = rank_result(load_result(s, rev, 1), metrics=("ball", "com"))
+    capsys.readouterr()
+    _no_computing(monkeypatch)
+    out = tmp_path / "plan.html"
+    argv = ["sheet", "plan", "--db", url, "--family", "DEMO", "--out", str(out)]
+    assert main(argv) == 0
+    assert "the stored plan" in capsys.readouterr().err
+    html = out.read_text()
+    assert "Changeover plan" in html and "Order of fixtures and peg moves" in html
+    assert "DEMO-120" in html and "<svg" in html
+    ranked = tmp_path / "ranked.json"
+    argv = ["rank", "--db", url, "--part", "DEMO-120", "--metric", "ball", "--metric", "com"]
+    assert main([*argv, "--out", str(ranked)]) == 0
+    got = json.loads(ranked.read_text())
+    assert [c["key"] for c in got["configurations"]] == [c["key"] for c in want["configurations"]]
+    assert [c["rank"] for c in got["configurations"]] == [c["rank"] for c in want["configurations"]]
+    for g, w in zip(got["configurations"], want["configurations"], strict=True):
+        for m in ("ball", "com"):
+            assert g["metrics"][m]["value"] == pytest.approx(w["metrics"][m]["value"], rel=1e-9)
+            assert g["metrics"][m]["forces"] == pytest.approx(w["metrics"][m]["forces"], abs=1e-9)
+            for k in ("force", "torque"):
+                assert g["metrics"][m]["wrench"][k] == pytest.approx(
+                    w["metrics"][m]["wrench"][k], abs=1e-9
+                )

@@ -187,32 +187,41 @@ def check_mode(args: argparse.Namespace) -> None:
         raise InputError("--db needs --family NAME")
 
 
+def family_kit(s: Any, name: str, kit: str | None) -> tuple[Any, int]:
+    """A stored family's row and the kit id to read it with: ``kit`` (a kit JSON path or
+    stored id), else the family's, else the only one its members were planned with."""
+    from sqlalchemy import select
+
+    from db.models import FamilyRow
+    from db.reads import family_members
+    from fixvise.commands.db_cmd import _resolve_kit
+    from fixvise.errors import StoreError
+
+    fam = s.scalar(select(FamilyRow).where(FamilyRow.name == name))
+    if fam is None:
+        raise StoreError(f"family {name!r} is not in the store")
+    if kit is None and fam.kit_id is not None:
+        return fam, int(fam.kit_id)
+    # no kit yet: only the members' current revisions are used here
+    revs = [r for _, r, _ in family_members(s, fam.id, -1) if r is not None]
+    return fam, _resolve_kit(s, kit, revs)
+
+
 def family_of_store(
     store: Any, name: str, kit: str | None = None, metric: str = "com", task: Any = None
 ) -> tuple[Planned, int]:
     """A stored family: each member's current revision's result with the kit (a kit
     JSON path or stored id; default the family's, else the only one its members were
     planned with), and the kit id. Store errors propagate; the caller names the store."""
-    from sqlalchemy import select
 
-    from db.models import FamilyRow
     from db.reads import family_members as _members
     from db.reads import members_configs
     from db.store import kit_of, load_result
-    from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.errors import InputError, StoreError
     from ranking.family import family_from_configs, part_configs
 
     with store.session() as s:
-        fam = s.scalar(select(FamilyRow).where(FamilyRow.name == name))
-        if fam is None:
-            raise StoreError(f"family {name!r} is not in the store")
-        if kit is None and fam.kit_id is not None:
-            kit_id = fam.kit_id
-        else:
-            # no kit yet: only the members' current revisions are used here
-            revs = [r for _, r, _ in _members(s, fam.id, -1) if r is not None]
-            kit_id = _resolve_kit(s, kit, revs)
+        fam, kit_id = family_kit(s, name, kit)
         the_kit = kit_of(s, kit_id)
         members = _members(s, fam.id, kit_id)
         if not members:

@@ -217,13 +217,15 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     from sqlalchemy.exc import OperationalError
 
     from db.queries import current_revision_id, manifest_revision
+    from db.reads import stored_worst_cases
     from db.store import find_completed_run, load_result, open_store
     from db.store import store_metrics as store_metric_rows
+    from enumerator.model import parse_part
     from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.errors import InputError, StoreError
     from fixvise.human import revision_text
     from fixvise.progress import ticking
-    from ranking.metrics import rank_result
+    from ranking.metrics import rank_result, ranked_result
 
     try:
         with open_store(args.db or args.settings.store.database_url) as store:
@@ -240,11 +242,19 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
                 result = load_result(s, rev, kit_id)
                 shown_rev = revision_text(manifest_revision(s, rev), rev)
                 ids = _configuration_ids(s, rev, kit_id, result["configurations"])
+                # the metrics the jobs store (fast path, no task) are read, not computed
+                stored = None
+                if task is None and args.method == "fast":
+                    stored = stored_worst_cases(s, rev, kit_id, ids, metrics)
             for q, cfg in enumerate(result["configurations"]):
                 cfg["_index"] = q
             n = len(result["configurations"])
-            with ticking(f"rank {args.part}: {n} configurations"):
-                ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
+            if stored is not None:
+                part = parse_part(dict(result["geometry"]), where=f"stored part {args.part!r}")
+                ranked = ranked_result(result, stored, part.centroid, part.rho)
+            else:
+                with ticking(f"rank {args.part}: {n} configurations"):
+                    ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
             rows = stored_metrics(ranked, ids, task, args.mu)
             with store.unit_of_work() as s:
                 new = store_metric_rows(s, rows)

@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from fixvise.commands.family_cmd import add_family_arguments
+
+if TYPE_CHECKING:
+    from fixvise.sheets import Sheet
 
 EXAMPLES = """examples:
   fixvise sheet fixture --kit kit.json part.json --out part.pdf          # its best fixture
@@ -52,6 +56,35 @@ def register(sub: argparse._SubParsersAction) -> None:
         q.set_defaults(func=run)
 
 
+def _stored_plan_sheet(args: argparse.Namespace) -> Sheet | None:
+    """With ``--db --family``: the sheet of the family's stored plan (the one its jobs
+    or the API stored for its current members), read as stored; ``None`` when there is
+    none (it is planned here, from the members' stored metrics)."""
+    if args.db is None or args.metric not in ("com", "ball") or args.task:
+        return None
+    from db import reads
+    from db.store import kit_of, open_store
+    from fixvise.commands.family_cmd import family_kit
+    from fixvise.errors import InputError, StoreError
+    from fixvise.sheets import document_ids, document_plan_sheet
+
+    try:
+        with open_store(args.db or args.settings.store.database_url) as store:
+            with store.session() as s:
+                fam, kit_id = family_kit(s, args.family, args.kit)
+                members = reads.family_members(s, fam.id, kit_id)
+                row = reads.stored_plan(s, fam.id, kit_id, args.metric, members)
+                if row is None:
+                    return None
+                doc = row.plan
+                configs = reads.configurations_with_metrics(s, document_ids(doc))
+                kit = kit_of(s, kit_id)
+    except StoreError as exc:
+        raise InputError(f"--db: {exc}") from exc
+    print(f"family {args.family!r}, kit {kit_id}: the stored plan", file=sys.stderr)
+    return document_plan_sheet(doc, kit, configs)
+
+
 def run(args: argparse.Namespace) -> int:
     from fixvise.commands.enumerate_cmd import check_out_path
     from fixvise.commands.family_cmd import load_family
@@ -62,10 +95,14 @@ def run(args: argparse.Namespace) -> int:
     suffix = Path(args.out).suffix.lower()
     if suffix not in (".html", ".pdf"):
         raise InputError(f"--out {args.out!r}: the file must end in .html or .pdf")
-    fam = load_family(args)
-    if args.sheet_kind == "plan":
+    stored = _stored_plan_sheet(args) if args.sheet_kind == "plan" else None
+    if stored is not None:
+        sheet = stored
+    elif args.sheet_kind == "plan":
+        fam = load_family(args)
         sheet = plan_sheet(fam.family, fam.results, fam.plan(args.time_limit))
     else:
+        fam = load_family(args)
         if args.key is None:
             candidates = fam.shared()
             if not candidates:
