@@ -121,13 +121,38 @@ def _part_run_query(with_kit: bool) -> Any:
 _PART_RUN = {False: _part_run_query(False), True: _part_run_query(True)}
 
 
+_Compiled = tuple[str, tuple[str, ...] | None, dict[str, Any]]
+_COMPILED: dict[tuple[str, bool], _Compiled] = {}
+
+
+def _compiled(dialect: Any, with_kit: bool) -> _Compiled:
+    """:data:`_PART_RUN`'s SQL for a dialect, its parameters' order (``None``: by
+    name) and the values of its fixed parameters, compiled once."""
+    got = _COMPILED.get((dialect.name, with_kit))
+    if got is None:
+        c = _PART_RUN[with_kit].compile(dialect=dialect)
+        got = _COMPILED[(dialect.name, with_kit)] = (
+            str(c),
+            tuple(c.positiontup or ()) if c.positional else None,
+            dict(c.construct_params({"part": None, "kit": None})),
+        )
+    return got
+
+
 def part_run(s: Session, part: str, kit_id: int | None) -> PartRun | None:
     """A part's current revision, the kit to read (:func:`resolve_kit`'s rule) and its
     latest completed run with it, in one query; ``None`` when that rule has no single
     answer (the part is not stored, not planned, planned with several kits, or the kit
     is unknown: the caller asks the step-by-step functions, which say which)."""
-    q = _PART_RUN[kit_id is not None]
-    rows = s.connection().execute(q, {"part": part, "kit": kit_id}).all()
+    conn = s.connection()
+    sql, names, fixed = _compiled(conn.dialect, kit_id is not None)
+    values = {**fixed, "part": part, "kit": kit_id}
+    cur = conn.connection.cursor()
+    try:  # the driver's cursor: SQLAlchemy's execution context cost more than the query
+        cur.execute(sql, tuple(values[n] for n in names) if names is not None else values)
+        rows = cur.fetchall()
+    finally:
+        cur.close()
     if len(rows) != 1:
         return None
     rev, kit, run = rows[0]
