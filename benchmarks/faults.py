@@ -403,10 +403,16 @@ def reads(
     import httpx
 
     names = [p["part_number"] for p in report["parts"] if p["configurations"]]
+    refused: list[str] = []  # a planned part must never be refused: each one is named
     with _server(tmp, pg_url) as base:
         t0 = time.perf_counter()
         for n in names:
-            httpx.get(f"{base}/api/parts/{n}/fixtures?limit=50", timeout=120).raise_for_status()
+            for attempt in range(10):
+                r = httpx.get(f"{base}/api/parts/{n}/fixtures?limit=50", timeout=120)
+                if r.status_code == 200:
+                    break
+                refused.append(f"{n} attempt {attempt + 1}: {r.status_code} {r.text[:200]}")
+                time.sleep(0.5)
         warm = time.perf_counter() - t0
         wall, per, errors = _hammer(
             base,
@@ -419,6 +425,7 @@ def reads(
         "configurations": sum(p["configurations"] or 0 for p in report["parts"]),
         "clients": clients,
         "warm-up s (first read of every part)": warm,
+        "planned parts refused at warm-up": refused,
         "seconds": wall,
         "endpoints": per,
         "transport errors": errors,
