@@ -29,9 +29,8 @@ from db.models import (
     KitRow,
     PartRow,
 )
-from db.queries import completed_run_id, current_revision_id, list_fixtures
+from db.queries import completed_run_id, current_revision_id
 from db.store import kit_of
-from db.store import result_header as store_result_header
 from enumerator.model import Kit
 from fixvise.errors import StoreError
 
@@ -215,33 +214,12 @@ planned_kits = reads.planned_kits
 resolve_kit = reads.resolve_kit
 
 
-def result_header(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
-    """A result without configurations (the store's header, with the API's 404)."""
-    try:
-        return store_result_header(s, revision_id, kit_id)
-    except StoreError as exc:
-        raise NotFound(str(exc)) from None
-
-
 def stored_result(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
     """Every stored configuration of a revision with a kit, each with its ``id``."""
-    out = result_header(s, revision_id, kit_id)
-    configurations: list[dict[str, Any]] = []
-    after: str | None = None
-    while True:
-        page = list_fixtures(s, revision_id, kit_id, limit=1000, after=after)
-        for f in page.fixtures:
-            for p in f.poses:
-                cfg = p.to_spec(f.key, f.type)
-                cfg["id"] = p.configuration_id
-                configurations.append(cfg)
-        if page.next_after is None:
-            break
-        after = page.next_after
-    configurations.sort(key=lambda c: (c["key"], c["theta"], c["id"]))  # as db.reads
-    out["counts"] = page.counts.to_dict()
-    out["configurations"] = configurations
-    return out
+    try:
+        return reads.stored_result(s, revision_id, kit_id).to_spec(ids=True)
+    except StoreError as exc:
+        raise NotFound(str(exc)) from None
 
 
 StoredConfiguration = reads.StoredConfiguration

@@ -40,7 +40,8 @@ from sqlalchemy.pool import NullPool  # noqa: E402
 from db.migrate import upgrade  # noqa: E402
 from db.models import ConfigurationRow, JobPartRow, RunRow  # noqa: E402
 from db.store import open_store  # noqa: E402
-from fixvise.commands.enumerate_cmd import enumerate_part  # noqa: E402
+from enumerator.plan import enumerate_part  # noqa: E402
+from enumerator.result import counts  # noqa: E402
 from fixvise.settings import load_settings  # noqa: E402
 from jobs.demo import write_family_drop  # noqa: E402
 from jobs.drop import load_drop, load_part  # noqa: E402
@@ -136,7 +137,7 @@ def main() -> int:
             lost = doubled = 0
             with open_store(url) as store, store.session() as s:
                 for p in st["report"]["parts"]:
-                    want = enumerate_part(load_part(d.entries[p["line"] - 2]), d.kit)["counts"]
+                    want = counts(enumerate_part(load_part(d.entries[p["line"] - 2]), d.kit))
                     jp = s.scalar(
                         select(JobPartRow).where(
                             JobPartRow.job_id == job, JobPartRow.line == p["line"]

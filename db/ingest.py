@@ -1,9 +1,10 @@
 """Bulk ingest of enumeration results, chunk by chunk.
 
-:func:`ingest_chunk` takes a list of SPEC-8 configuration dicts (optionally with
-``"u"``, the four contact parameters, and ``"lambda"``, the force-closure null
-vector, both in the order of ``"pegs"``) and stores them for the run's part
-revision and kit. It is
+:func:`ingest_chunk` takes configurations as the enumerator's arrays
+(:class:`~enumerator.keys.Canonical`, optionally with ``u``, the four contact
+parameters, and ``lam``, the force-closure null vector) or as SPEC-8 dicts (parsed by
+:func:`formats.spec8.from_spec`) and stores them for the run's part revision and kit.
+It is
 
 - *validating*: the whole chunk is checked (keys, types, pegs against their key,
   finite numbers) before the database is touched; the error names the
@@ -32,20 +33,23 @@ import random
 import time
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Any
 
+import numpy as np
 from sqlalchemy import Connection, Engine, text
 from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session
 
 from db.engine import writer
 from db.keys import theta_code
-from enumerator.layout import RADIUS_SCALE, Layout, LayoutKeyError, parse_key, radius_code
-from fixvise.errors import IngestError
+from enumerator.keys import Canonical
+from enumerator.layout import LayoutKeyError, parse_key, radius_codes
+from fixvise.errors import IngestError, InputError
+from formats.spec8 import from_spec, to_spec
 
 _THETA_MAX = math.pi + 1e-9
-_JAW_RANK = {"L": 0, "R": 1}
 _RETRY_SQLSTATES = {"40P01", "40001"}  # deadlock detected, serialization failure
 _MAX_ATTEMPTS = 5
 
@@ -102,157 +106,147 @@ class PreparedChunk:
 # ----------------------------------------------------------------- validation
 
 
-def _layout_row(p: Layout) -> tuple[Any, ...]:
+@lru_cache(maxsize=1 << 16)
+def _layout(key: str) -> tuple[tuple[Any, ...], list[tuple[int, int, int, int]], int]:
+    """A key's staging row, its pegs as ``(right, i, j, R)`` in slot order, and its kind
+    (1, 2); raises :class:`LayoutKeyError`. Every pose of a layout carries its key."""
+    p = parse_key(key)
     pegs = [v for q in p.slots for v in (q.i, q.j, q.r)]
-    return (p.key, p.type, *pegs, p.width_left, p.width_right, p.height)
+    row = (p.key, p.type, *pegs, p.width_left, p.width_right, p.height)
+    slots = [(int(q.jaw == "R"), q.i, q.j, q.r) for q in p.slots]
+    return row, slots, 1 if p.type == "I" else 2
 
 
-def _finite(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise IngestError(f"{what} must be a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise IngestError(f"{what} must be finite, got {value!r}")
-    return x
+def _in_slot_order(cc: Canonical) -> Canonical:
+    """``cc`` with each configuration's pegs (and ``u``, ``lam``) in the key's slot
+    order: left, then right, each by ``(i, j, R)``. The enumerator's already are."""
+    n = len(cc)
+    rcode = radius_codes(cc.radius)
+    flat = np.lexsort(
+        (
+            rcode.ravel(),
+            cc.hole[..., 1].ravel(),
+            cc.hole[..., 0].ravel(),
+            cc.right.ravel(),
+            np.repeat(np.arange(n), 4),
+        )
+    )
+    order = (flat % 4).reshape(n, 4)
+    if (order == np.arange(4)).all():
+        return cc
+    idx = np.arange(n)[:, None]
+    return replace(
+        cc,
+        right=cc.right[idx, order],
+        hole=cc.hole[idx, order],
+        radius=cc.radius[idx, order],
+        edge=cc.edge[idx, order],
+        u=None if cc.u is None else cc.u[idx, order],
+        lam=None if cc.lam is None else cc.lam[idx, order],
+    )
 
 
-def _four(value: Any, what: str) -> list[float | None]:
-    if value is None:
-        return [None, None, None, None]
-    if not isinstance(value, list | tuple) or len(value) != 4:
-        raise IngestError(f"{what} must be a list of 4 numbers or null, got {value!r}")
-    return [_finite(v, f"{what}[{q}]") for q, v in enumerate(value)]
+def _nullable(a: np.ndarray | None, n: int) -> list[tuple[float | None, ...]]:
+    """Columns of an optional (N, 4) array for the staging rows: NaN -> NULL."""
+    if a is None:
+        return [(None,) * n] * 4
+    obj = a.T.astype(object)
+    obj[np.isnan(a.T)] = None
+    return [tuple(col) for col in obj.tolist()]
 
 
-_NONE4: tuple[None, None, None, None] = (None, None, None, None)
+def prepare_chunk(configurations: Canonical | Sequence[Any], first_index: int = 0) -> PreparedChunk:
+    """Validate a chunk and turn it into staging rows; raises :class:`IngestError`.
 
-
-def _prepare_fast(c: Any, patterns: dict[str, Layout]) -> tuple[Any, ...] | None:
-    """The common case in few operations; ``None`` sends it to :func:`_prepare_one`.
-
-    Accepts only what :func:`_prepare_one` accepts: well-formed, canonical peg order,
-    plain ``int``/``float`` numbers, all finite, theta in range.
+    ``configurations`` are arrays (as the enumerator gives them), or SPEC 8 dicts, which
+    :func:`formats.spec8.from_spec` parses first. Each configuration must be in the
+    store's range (finite, theta in (-pi, pi], edge indices) and its pegs and type must
+    be its key's. The error names the first bad configuration (numbered from
+    ``first_index``) and its field.
     """
-    try:
-        p = patterns[c["key"]]
-        if c["type"] != p.type:
-            return None
-        theta, x, y, gap_x = c["theta"], c["x"], c["y"], c["gap_x"]
-        q0, q1, q2, q3 = c["pegs"]
-        slots = [
-            (_JAW_RANK[q["jaw"]], q["i"], q["j"], round(q["radius"] * RADIUS_SCALE))
-            for q in (q0, q1, q2, q3)
-        ]
-        edges = (q0["edge"], q1["edge"], q2["edge"], q3["edge"])
-        u = c.get("u")
-        lam = c.get("lambda")
-    except (KeyError, TypeError, ValueError, AttributeError):
-        return None
-    if slots != _expected_slots(p):
-        return None
-    nums = [theta, x, y, gap_x]
-    if u is not None:
-        if type(u) is not list or len(u) != 4:
-            return None
-        nums += u
+    if isinstance(configurations, Canonical):
+        cc = configurations
     else:
-        u = _NONE4
-    if lam is not None:
-        if type(lam) is not list or len(lam) != 4:
-            return None
-        nums += lam
-    else:
-        lam = _NONE4
-    for v in nums:
-        if type(v) is not float and type(v) is not int:
-            return None
-    for e in edges:
-        if type(e) is not int or e < 0:
-            return None
-    if not math.isfinite(math.fsum(nums)) or abs(theta) > _THETA_MAX:
-        return None
-    return (p.key, theta_code(theta), theta, x, y, gap_x, *edges, *u, *lam)
-
-
-def _prepare_one(c: Any, where: str, patterns: dict[str, Layout]) -> tuple[Any, ...]:
-    """Validate one configuration; the error names it and the field."""
-    if not isinstance(c, dict):
-        raise IngestError(f"{where}: expected an object, got {type(c).__name__}")
-    key = c.get("key")
-    p = patterns.get(key) if isinstance(key, str) else None
-    if p is None:
         try:
-            p = parse_key(key)
+            cc = from_spec(configurations, first_index)
+        except InputError as exc:
+            raise IngestError(str(exc)) from None
+    cc = _in_slot_order(cc)
+    n = len(cc)
+    keys = cc.key.tolist()
+    layouts: dict[str, tuple[tuple[Any, ...], list[tuple[int, int, int, int]], int]] = {}
+    bad_key: dict[str, str] = {}
+    for key in dict.fromkeys(keys):
+        try:
+            layouts[key] = _layout(key)
         except LayoutKeyError as exc:
-            raise IngestError(f"{where}: {exc}") from None
-        patterns[p.key] = p
-    if c.get("type") != p.type:
-        raise IngestError(f"{where}: type {c.get('type')!r} does not match key {key!r} ({p.type})")
-    theta = _finite(c.get("theta"), f"{where}: theta")
-    if abs(theta) > _THETA_MAX:
-        raise IngestError(f"{where}: theta {theta!r} is outside (-pi, pi]")
-    x = _finite(c.get("x"), f"{where}: x")
-    y = _finite(c.get("y"), f"{where}: y")
-    gap_x = _finite(c.get("gap_x"), f"{where}: gap_x")
-    pegs = c.get("pegs")
-    if not isinstance(pegs, list) or len(pegs) != 4:
-        raise IngestError(f"{where}: pegs must be a list of 4 pegs")
-    try:
-        slots = [
-            (_JAW_RANK[q["jaw"]], int(q["i"]), int(q["j"]), radius_code(q["radius"])) for q in pegs
-        ]
-        edges = [q["edge"] for q in pegs]
-    except (KeyError, TypeError, ValueError):
-        raise IngestError(
-            f"{where}: each peg needs jaw 'L'|'R', integers i, j, edge and a radius"
-        ) from None
-    for e in edges:
-        if isinstance(e, bool) or not isinstance(e, int) or e < 0:
-            raise IngestError(f"{where}: peg edge {e!r} is not an edge index")
-    u = _four(c.get("u"), f"{where}: u")
-    lam = _four(c.get("lambda"), f"{where}: lambda")
-    expected = _expected_slots(p)
-    if slots != expected:
-        order = sorted(range(4), key=slots.__getitem__)
-        if [slots[q] for q in order] != expected:
-            raise IngestError(f"{where}: pegs {pegs!r} do not match key {p.key!r}")
-        edges = [edges[q] for q in order]
-        u = [u[q] for q in order]
-        lam = [lam[q] for q in order]
-    return (p.key, theta_code(theta), theta, x, y, gap_x, *edges, *u, *lam)
-
-
-_EXPECTED: dict[str, list[tuple[int, int, int, int]]] = {}
-
-
-def _expected_slots(p: Layout) -> list[tuple[int, int, int, int]]:
-    e = _EXPECTED.get(p.key)
-    if e is None:
-        if len(_EXPECTED) > 65536:
-            _EXPECTED.clear()
-        e = [(_JAW_RANK[jaw], i, j, r) for jaw, i, j, r in p.slots]
-        _EXPECTED[p.key] = e
-    return e
-
-
-def prepare_chunk(configurations: Sequence[Any], first_index: int = 0) -> PreparedChunk:
-    """Validate a chunk and turn it into staging rows; raises :class:`IngestError`."""
-    if not isinstance(configurations, Sequence) or isinstance(configurations, str | bytes):
-        raise IngestError("configurations must be a list of configuration objects")
-    patterns: dict[str, Layout] = {}
-    configs = []
-    for k, c in enumerate(configurations):
-        if isinstance(c, dict):
-            key = c.get("key")
-            if isinstance(key, str) and key not in patterns:
-                with contextlib.suppress(LayoutKeyError):
-                    patterns[key] = parse_key(key)
-        row = _prepare_fast(c, patterns)
-        if row is None:
-            row = _prepare_one(c, f"configuration {first_index + k}", patterns)
-        configs.append(row)
-    layouts = [_layout_row(patterns[k]) for k in sorted(patterns)]
-    return PreparedChunk(layouts, configs)
+            bad_key[key] = str(exc)
+    row_key = np.array([k in bad_key for k in keys], dtype=bool).reshape(n)
+    names = sorted(layouts)
+    index = {k: q for q, k in enumerate(names)}
+    which = np.array([index.get(k, 0) for k in keys], dtype=np.int64).reshape(n)
+    ok_key = ~row_key
+    want_kind = np.array([layouts[k][2] for k in names] or [0])[which]
+    want = np.array([layouts[k][1] for k in names] or np.zeros((1, 4, 4)), dtype=np.int64)
+    got = np.stack(
+        [
+            cc.right.astype(np.int64),
+            cc.hole[..., 0],
+            cc.hole[..., 1],
+            radius_codes(cc.radius),
+        ],
+        axis=-1,
+    ).reshape(n, 4, 4)
+    pose = np.stack([cc.theta, cc.x, cc.y, cc.gap_x], axis=-1).reshape(n, 4)
+    finite = np.isfinite(pose)
+    # the checks in the order of a configuration's fields: the first failing one is named
+    checks: list[tuple[Any, Any]] = [
+        (row_key, lambda q: bad_key[keys[q]]),
+        (
+            ok_key & (cc.kind != want_kind),
+            lambda q: (
+                f"type {'I' if cc.kind[q] == 1 else 'II'!r} does not match key "
+                f"{keys[q]!r} ({layouts[keys[q]][0][1]})"
+            ),
+        ),
+        *(
+            (~finite[:, c], lambda q, c=c, f=f: f"{f} must be finite, got {float(pose[q, c])!r}")
+            for c, f in enumerate(("theta", "x", "y", "gap_x"))
+        ),
+        (
+            finite[:, 0] & (np.abs(cc.theta) > _THETA_MAX),
+            lambda q: f"theta {float(cc.theta[q])!r} is outside (-pi, pi]",
+        ),
+        (
+            (cc.edge < 0).any(axis=1),
+            lambda q: f"peg edge {int(cc.edge[q].min())} is not an edge index",
+        ),
+        (
+            ok_key & (got != want[which]).any(axis=(1, 2)),
+            lambda q: (
+                f"pegs {to_spec(cc.take(np.array([q])))[0]['pegs']!r} do not match key {keys[q]!r}"
+            ),
+        ),
+    ]
+    firsts = [int(np.argmax(m)) for m, _ in checks if m.any()]
+    if firsts:
+        q = min(firsts)
+        message = next(say for m, say in checks if m[q])
+        raise IngestError(f"configuration {first_index + q}: {message(q)}")
+    theta = cc.theta.tolist()
+    columns = [
+        keys,
+        [theta_code(t) for t in theta],
+        theta,
+        cc.x.tolist(),
+        cc.y.tolist(),
+        cc.gap_x.tolist(),
+        *cc.edge.T.tolist(),
+        *_nullable(cc.u, n),
+        *_nullable(cc.lam, n),
+    ]
+    configs = list(zip(*columns, strict=True))
+    return PreparedChunk([layouts[k][0] for k in names], configs)
 
 
 # ----------------------------------------------------------------- database
@@ -384,10 +378,10 @@ def ingest_prepared(
 def ingest_chunk(
     target: Session | Engine | Connection,
     run_id: int,
-    configurations: Sequence[dict[str, Any]],
+    configurations: Canonical | Sequence[dict[str, Any]],
     first_index: int = 0,
 ) -> IngestStats:
-    """Store a chunk of SPEC-8 configurations for enumeration run ``run_id``.
+    """Store a chunk of configurations (arrays, or SPEC-8 dicts) for run ``run_id``.
 
     ``target`` is an engine (the chunk is its own transaction, committed here) or a
     session or connection (the chunk runs in a savepoint; the caller commits).
@@ -399,7 +393,7 @@ def ingest_chunk(
 def ingest_chunks(
     engine: Engine,
     run_id: int,
-    chunks: Iterable[Sequence[dict[str, Any]] | PreparedChunk],
+    chunks: Iterable[Canonical | Sequence[dict[str, Any]] | PreparedChunk],
 ) -> IngestStats:
     """Ingest many chunks, each in its own transaction, in order.
 

@@ -12,7 +12,6 @@ from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-import numpy as np
 from sqlalchemy import Row, Select, and_, distinct, exists, func, select
 from sqlalchemy.orm import Session
 
@@ -28,7 +27,7 @@ from db.models import (
     PartRow,
     RunRow,
 )
-from enumerator.layout import RADIUS_SCALE, Peg, parse_key
+from enumerator.layout import Peg, parse_key
 
 _IN_BATCH = 500
 
@@ -328,58 +327,6 @@ def shared_layouts(
         )
         out.append(SharedLayout(int(lid), key, typ, int(n), parts))
     return out
-
-
-@dataclass(frozen=True)
-class StoredPegs:
-    """A revision's configurations with one kit as arrays, by configuration id: what
-    contact wrenches need, without a result dictionary per configuration.
-
-    ``pose`` (N, 3) ``theta, x, y``; per peg (N, 4), in the key's slot order (Type I
-    L, L, R, R; Type II L, L, L, R): ``right``, lattice ``col`` and ``row``,
-    ``radius`` (``R / 10^6``) and the touched ``edge``.
-    """
-
-    ids: np.ndarray
-    pose: np.ndarray
-    gap_x: np.ndarray
-    right: np.ndarray
-    col: np.ndarray
-    row: np.ndarray
-    radius: np.ndarray
-    edge: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.ids)
-
-
-_RIGHT = {"I": (False, False, True, True), "II": (False, False, False, True)}
-
-
-def stored_pegs(session: Session, revision_id: int, kit_id: int) -> StoredPegs:
-    """The :class:`StoredPegs` of a revision's configurations with a kit (one query)."""
-    peg_cols = [getattr(LayoutRow, f"p{k}_{c}") for k in range(1, 5) for c in "ijr"]
-    rows = raw_rows(
-        session,
-        # id, then theta, x, y, gap_x and the edges e1..e4 of _CONFIG_COLUMNS
-        select(_CONFIG_COLUMNS[0], *_CONFIG_COLUMNS[3:11], LayoutRow.type, *peg_cols)
-        .join(LayoutRow, LayoutRow.id == ConfigurationRow.layout_id)
-        .where(ConfigurationRow.part_revision_id == revision_id, ConfigurationRow.kit_id == kit_id)
-        .order_by(ConfigurationRow.id),
-    )
-    n = len(rows)
-    cols: list[tuple[Any, ...]] = list(zip(*rows, strict=True)) if rows else [()] * 22
-    pegs = np.array(cols[10:], dtype=np.int64).reshape(4, 3, n)
-    return StoredPegs(
-        ids=np.array(cols[0], dtype=np.int64),
-        pose=np.array(cols[1:4], dtype=float).reshape(3, n).T.copy(),
-        gap_x=np.array(cols[4], dtype=float),
-        right=np.array([_RIGHT[t] for t in cols[9]], dtype=bool).reshape(n, 4),
-        col=pegs[:, 0].T.copy(),
-        row=pegs[:, 1].T.copy(),
-        radius=pegs[:, 2].T / RADIUS_SCALE,
-        edge=np.array(cols[5:9], dtype=np.int64).reshape(4, n).T.copy(),
-    )
 
 
 # The one statement of "current revision, latest completed run" (SQL expressions, so

@@ -1,7 +1,9 @@
 """The store's read model: what the API, the viewer, the CLI and the jobs read.
 
-- a stored part's configurations as arrays with their row ids and stored metrics
-  (:func:`stored_configs`, one query);
+- a stored part's configurations as the columnar :class:`~enumerator.keys.Canonical`
+  with their row ids (:func:`stored_configurations`, one query; with the result's header
+  :func:`stored_result`): every reader of stored configurations starts here;
+- the lean listing of them with stored metrics (:func:`stored_configs`, one query);
 - family members by the one rule "current revision, latest completed run"
   (:func:`family_members`; the rule itself is :func:`db.queries.current_revision` and
   :func:`db.queries.completed_run`);
@@ -17,7 +19,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -38,16 +40,12 @@ from db.models import (
     PartRow,
     RunRow,
 )
-from db.queries import completed_run, current_revision, raw_rows, stored_pegs
-from db.store import (
-    PreparedMetrics,
-    _insert_ignore,
-    kit_of,
-    prepare_metric_arrays,
-    result_header,
-)
-from enumerator.layout import parse_key, v7_gap
+from db.queries import completed_run, current_revision, raw_rows
+from db.store import PreparedMetrics, _insert_ignore, kit_of, prepare_metric_arrays
+from enumerator.keys import Canonical
+from enumerator.layout import RADIUS_SCALE, v7_gap
 from enumerator.model import parse_part
+from formats.spec8 import result_dict
 from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
 if TYPE_CHECKING:
@@ -195,6 +193,88 @@ def members_hash(members: Sequence[Member], metric: str) -> str:
 # ----------------------------------------------------------------- configurations
 
 
+_PEG_COLUMNS = [getattr(LayoutRow, f"p{k}_{c}") for k in range(1, 5) for c in "ijr"]
+_KIND = {"I": 1, "II": 2}
+_RIGHT = {"I": (False, False, True, True), "II": (False, False, False, True)}
+
+
+def _canonical(s: Session, *where: Any) -> Canonical:
+    c = ConfigurationRow
+    rows = raw_rows(
+        s,
+        select(
+            c.id, LayoutRow.key, LayoutRow.type, c.theta, c.x, c.y, c.gap_x,
+            c.e1, c.e2, c.e3, c.e4, c.u1, c.u2, c.u3, c.u4,
+            c.lambda1, c.lambda2, c.lambda3, c.lambda4, *_PEG_COLUMNS,
+        ).join(LayoutRow, LayoutRow.id == c.layout_id).where(*where),
+    )  # fmt: skip
+    rows.sort(key=lambda r: (r[1], r[3], r[0]))  # byte-wise key order, as the store's
+    n = len(rows)
+    if not n:
+        return replace(Canonical.concat([]), ids=np.zeros(0, dtype=np.int64))
+    cols: list[tuple[Any, ...]] = list(zip(*rows, strict=True))
+    pegs = np.array(cols[19:], dtype=np.int64).reshape(4, 3, n)  # slot, (i, j, R), config
+    u = np.array(cols[11:15], dtype=float).T  # NULL -> NaN
+    lam = np.array(cols[15:19], dtype=float).T
+    return Canonical(
+        key=np.array(cols[1], dtype=object),
+        kind=np.array([_KIND[t] for t in cols[2]], dtype=np.int8),
+        theta=np.array(cols[3], dtype=float),
+        x=np.array(cols[4], dtype=float),
+        y=np.array(cols[5], dtype=float),
+        gap_x=np.array(cols[6], dtype=float),
+        right=np.array([_RIGHT[t] for t in cols[2]], dtype=bool).reshape(n, 4),
+        hole=pegs[:, :2].transpose(2, 0, 1).copy(),
+        radius=pegs[:, 2].T / RADIUS_SCALE,
+        edge=np.array(cols[7:11], dtype=np.int64).T.copy(),
+        ids=np.array(cols[0], dtype=np.int64),
+        u=None if np.isnan(u).all() else u.copy(),
+        lam=None if np.isnan(lam).all() else lam.copy(),
+    )
+
+
+def stored_configurations(s: Session, revision_id: int, kit_id: int) -> Canonical:
+    """Every stored configuration of a revision with a kit, with its row id (and ``u``,
+    ``lambda`` where stored), by key, then theta, then id: the order of a result. Pegs
+    come from the layout's slots (key order), in one query."""
+    c = ConfigurationRow
+    return _canonical(s, c.part_revision_id == revision_id, c.kit_id == kit_id)
+
+
+@dataclass(frozen=True)
+class StoredResult:
+    """A stored revision's configurations with a kit and the header of their result
+    (part, units, geometry in the kit's units, edge map, kit: :func:`stored_header`)."""
+
+    header: dict[str, Any]
+    configs: Canonical
+
+    def to_spec(self, ids: bool = False) -> dict[str, Any]:
+        """The SPEC 8 result (``"id"`` on each configuration when ``ids``)."""
+        return result_dict(self.header, self.configs, ids=ids)
+
+
+def stored_header(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
+    """A stored result without counts and configurations."""
+    kit = kit_of(s, kit_id)
+    name, geometry = part_geometry(s, revision_id, kit.units)
+    edge_map = s.scalar(select(PartRevisionRow.edge_map).where(PartRevisionRow.id == revision_id))
+    return {
+        "part": name,
+        "units": kit.units,
+        "geometry": geometry,
+        "edge_map": edge_map,
+        "kit": kit.to_dict(),
+    }
+
+
+def stored_result(s: Session, revision_id: int, kit_id: int) -> StoredResult:
+    """:func:`stored_configurations` with their result's header."""
+    return StoredResult(
+        stored_header(s, revision_id, kit_id), stored_configurations(s, revision_id, kit_id)
+    )
+
+
 @dataclass(frozen=True)
 class StoredConfigs:
     """A revision's configurations with a kit as arrays, by key, then theta, then id
@@ -320,45 +400,15 @@ class StoredConfiguration:
 
 
 def stored_configuration(s: Session, configuration_id: int) -> StoredConfiguration:
-    """One stored configuration (with its ``id``) as its part's result header with it."""
+    """One stored configuration (with its ``id``) as its part's result header with it
+    (:func:`stored_result`'s read, of one row)."""
     c = ConfigurationRow
-    row = s.execute(
-        select(
-            c.id,
-            c.part_revision_id,
-            c.kit_id,
-            c.theta,
-            c.x,
-            c.y,
-            c.gap_x,
-            c.e1,
-            c.e2,
-            c.e3,
-            c.e4,
-            LayoutRow.key,
-            LayoutRow.type,
-        )
-        .join(LayoutRow, LayoutRow.id == c.layout_id)
-        .where(c.id == configuration_id)
-    ).first()
-    if row is None:
+    found = s.execute(select(c.part_revision_id, c.kit_id).where(c.id == configuration_id)).first()
+    if found is None:
         raise NotStored(f"configuration {configuration_id} is not in the store")
-    cid, rev, kit_id, theta, x, y, gap_x, e1, e2, e3, e4, key, typ = row
-    slots = parse_key(key).slots
-    pegs = [{**p.to_dict(), "edge": int(e)} for p, e in zip(slots, (e1, e2, e3, e4), strict=True)]
-    cfg = {
-        "id": int(cid),
-        "key": key,
-        "type": typ,
-        "theta": theta,
-        "x": x,
-        "y": y,
-        "gap_x": gap_x,
-        "pegs": pegs,
-    }
-    result = result_header(s, int(rev), int(kit_id))
-    result["configurations"] = [cfg]
-    return StoredConfiguration(int(cid), int(rev), int(kit_id), result)
+    rev, kit_id = int(found[0]), int(found[1])
+    one = StoredResult(stored_header(s, rev, kit_id), _canonical(s, c.id == configuration_id))
+    return StoredConfiguration(configuration_id, rev, kit_id, one.to_spec(ids=True))
 
 
 def configurations_with_metrics(s: Session, ids: Sequence[int]) -> dict[int, dict[str, Any]]:
@@ -389,8 +439,8 @@ def configurations_with_metrics(s: Session, ids: Sequence[int]) -> dict[int, dic
 
 
 def stored_contacts(s: Session, revision_id: int, kit_id: int) -> tuple[ContactSet, list[int]]:
-    """The contacts of a revision's stored configurations with a kit, and their ids
-    (straight from the configuration and layout columns, no result dictionaries)."""
+    """The contacts of a revision's stored configurations with a kit, and their ids, by
+    id (straight from :func:`stored_configurations`, no result dictionaries)."""
     from ranking.contacts import contacts_from_pegs
 
     rev = s.get(PartRevisionRow, revision_id)
@@ -399,11 +449,15 @@ def stored_contacts(s: Session, revision_id: int, kit_id: int) -> tuple[ContactS
     kit = kit_of(s, kit_id)
     where = f"stored revision {revision_id}"
     part = parse_part(dict(rev.geometry), where=where).in_units(kit.units)
-    sp = stored_pegs(s, revision_id, kit_id)
-    ids = [int(v) for v in sp.ids]
+    cc = stored_configurations(s, revision_id, kit_id)
+    assert cc.ids is not None
+    cc = cc.take(np.argsort(cc.ids, kind="stable"))  # metrics are stored in id order
+    ids = cc.ids.tolist() if cc.ids is not None else []
+    pose = np.stack([cc.theta, cc.x, cc.y], axis=-1).reshape(len(cc), 3)
     cs = contacts_from_pegs(
-        part, kit, sp.pose, sp.gap_x, sp.right, sp.col, sp.row, sp.radius, sp.edge, where, ids
-    )
+        part, kit, pose, cc.gap_x, cc.right, cc.hole[..., 0], cc.hole[..., 1], cc.radius,
+        cc.edge, where, ids,
+    )  # fmt: skip
     return cs, ids
 
 

@@ -9,6 +9,8 @@
 - :func:`find_completed_run` and :func:`store_result` are what ``fixvise enumerate
   --db`` needs: "already planned?" (no writes) and "store this result" (its own
   transactions: the run, then one per chunk of configurations, then the run's end).
+
+Reading stored configurations back is :mod:`db.reads` (:func:`db.reads.stored_result`).
 """
 
 from __future__ import annotations
@@ -45,11 +47,14 @@ from db.models import (
     PartRow,
     RunRow,
 )
-from db.queries import FixtureCounts, completed_run_id, fixture_counts, list_fixtures
+from db.queries import FixtureCounts, completed_run_id, fixture_counts
 from db.writelock import write_gate
-from enumerator.model import Kit, Part, parse_kit, parse_part
+from enumerator.keys import Canonical
+from enumerator.model import Kit, Part, parse_kit
+from enumerator.result import counts
 from fixvise.errors import IngestError, InputError, NotMigratedError, StoreError
 from fixvise.settings import default_database_url, ensure_default_directory, is_default_url
+from formats.spec8 import from_spec
 
 DEFAULT_CHUNK = 10_000
 METRIC_BATCH = 5_000  # metric rows per executemany in store_metrics
@@ -582,26 +587,8 @@ def _expected_counts(result: dict[str, Any]) -> FixtureCounts | None:
         ) from None
 
 
-def store_result(
-    url_or_store: Store | str | None,
-    part: Part,
-    kit: Kit,
-    result: dict[str, Any],
-    *,
-    chunk_size: int = DEFAULT_CHUNK,
-    version: str | None = None,
-    force: bool = False,
-) -> StoreOutcome:
-    """Store a SPEC-8 enumeration result of ``part`` with ``kit``.
-
-    The whole result is validated first (nothing is stored if it is bad). If the
-    part's revision already has a completed run with the kit, nothing is done
-    (``already_planned``) unless ``force``. Otherwise: a run is started, the
-    configurations are ingested chunk by chunk (each chunk its own transaction,
-    idempotent, so an interrupted store can simply be repeated) and the run is
-    completed with the stored counts (or failed, with the reason, if a chunk failed
-    or the counts do not match the result's).
-    """
+def _from_result(part: Part, kit: Kit, result: Any) -> tuple[Canonical, FixtureCounts | None]:
+    """The configurations and counts of a SPEC 8 result of ``part`` with ``kit``."""
     if not isinstance(result, dict) or not isinstance(result.get("configurations"), list):
         raise IngestError("result: expected an object with a 'configurations' list")
     if "kit" in result:
@@ -614,11 +601,46 @@ def store_result(
     if result.get("part", part.name) != part.name:
         raise IngestError(f"result is for part {result.get('part')!r}, not {part.name!r}")
     expected = _expected_counts(result)
-    configs: list[dict[str, Any]] = result["configurations"]
+    try:
+        return from_spec(result["configurations"]), expected
+    except InputError as exc:
+        raise IngestError(str(exc)) from None
+
+
+def store_result(
+    url_or_store: Store | str | None,
+    part: Part,
+    kit: Kit,
+    result: Canonical | dict[str, Any],
+    *,
+    chunk_size: int = DEFAULT_CHUNK,
+    version: str | None = None,
+    force: bool = False,
+) -> StoreOutcome:
+    """Store the configurations of ``part`` with ``kit``: arrays, or a SPEC 8 result
+    dictionary (a file's; its counts, when given, must be what is stored).
+
+    The whole result is validated first (nothing is stored if it is bad). If the
+    part's revision already has a completed run with the kit, nothing is done
+    (``already_planned``) unless ``force``. Otherwise: a run is started, the
+    configurations are ingested chunk by chunk (each chunk its own transaction,
+    idempotent, so an interrupted store can simply be repeated) and the run is
+    completed with the stored counts (or failed, with the reason, if a chunk failed
+    or the counts do not match the result's).
+    """
+    if isinstance(result, Canonical):
+        configs = result
+        c = counts(configs)
+        expected: FixtureCounts | None = FixtureCounts(
+            c["fixtures"], c["type_i"], c["type_ii"], c["configurations"]
+        )
+    else:
+        configs, expected = _from_result(part, kit, result)
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be at least 1, got {chunk_size}")
     chunks = [
-        prepare_chunk(configs[k : k + chunk_size], k) for k in range(0, len(configs), chunk_size)
+        prepare_chunk(configs.take(slice(k, k + chunk_size)), k)
+        for k in range(0, len(configs), chunk_size)
     ]
     owned = not isinstance(url_or_store, Store)
     store = open_store(url_or_store) if not isinstance(url_or_store, Store) else url_or_store
@@ -644,43 +666,3 @@ def store_result(
     finally:
         if owned:
             store.close()
-
-
-def result_header(session: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
-    """A result without configurations: part, units, geometry in the kit's units, kit."""
-    rev = session.get(PartRevisionRow, revision_id)
-    if rev is None:
-        raise StoreError(f"part revision {revision_id} is not in the store")
-    kit = kit_of(session, kit_id)
-    geometry = dict(rev.geometry)
-    if rev.units != kit.units:
-        geometry = parse_part(geometry, where="stored part").in_units(kit.units).to_dict()
-    return {
-        "part": rev.part.name,
-        "units": kit.units,
-        "geometry": geometry,
-        "edge_map": rev.edge_map,
-        "kit": kit.to_dict(),
-    }
-
-
-def load_result(session: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
-    """The stored configurations of a revision with a kit as a SPEC-8 result dict.
-
-    Configurations are sorted by key (code points), then theta; ``u`` and
-    ``lambda`` are included where stored.
-    """
-    out = result_header(session, revision_id, kit_id)
-    configurations: list[dict[str, Any]] = []
-    after: str | None = None
-    while True:
-        page = list_fixtures(session, revision_id, kit_id, limit=1000, after=after)
-        for f in page.fixtures:
-            configurations.extend(p.to_spec(f.key, f.type) for p in f.poses)
-        if page.next_after is None:
-            break
-        after = page.next_after
-    configurations.sort(key=lambda c: (c["key"], c["theta"]))
-    out["counts"] = page.counts.to_dict()
-    out["configurations"] = configurations
-    return out

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -29,7 +30,13 @@ class Canonical:
 
     key (N,) object str; kind (N,) 1|2; theta, x, y, gap_x (N,);
     jaw (N, 4) bool right; hole (N, 4, 2) key-pattern holes; radius (N, 4);
-    edge (N, 4) cleaned edge indices.
+    edge (N, 4) cleaned edge indices. Optional (``None`` when absent): ``ids`` (N,)
+    store row ids; ``u`` (N, 4) contact parameters and ``lam`` (N, 4) force-closure
+    null vectors in peg order, NaN rows where a configuration has none.
+
+    This is the one form configurations take between the enumerator, the store,
+    ranking and pictures; SPEC 8 dictionaries are made at the edges only
+    (:mod:`formats.spec8`).
     """
 
     key: np.ndarray
@@ -42,12 +49,19 @@ class Canonical:
     hole: np.ndarray
     radius: np.ndarray
     edge: np.ndarray
+    ids: np.ndarray | None = None
+    u: np.ndarray | None = None
+    lam: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.key)
 
-    def take(self, idx: np.ndarray) -> Canonical:
-        return Canonical(**{f: getattr(self, f)[idx] for f in _CFIELDS})
+    def take(self, idx: np.ndarray | slice) -> Canonical:
+        cols: dict[str, Any] = {f: getattr(self, f)[idx] for f in _CFIELDS}
+        for f in _OPTIONAL:
+            v = getattr(self, f)
+            cols[f] = None if v is None else v[idx]
+        return Canonical(**cols)
 
     @staticmethod
     def concat(items: list[Canonical]) -> Canonical:
@@ -64,10 +78,17 @@ class Canonical:
                 np.zeros((0, 4)),
                 np.zeros((0, 4), dtype=np.int64),
             )
-        return Canonical(**{f: np.concatenate([getattr(c, f) for c in items]) for f in _CFIELDS})
+        opt: dict[str, Any] = {}
+        for f in _OPTIONAL:  # kept only when every item has it
+            parts = [getattr(c, f) for c in items]
+            opt[f] = None if any(v is None for v in parts) else np.concatenate(parts)
+        return Canonical(
+            **{f: np.concatenate([getattr(c, f) for c in items]) for f in _CFIELDS}, **opt
+        )
 
 
 _CFIELDS = ("key", "kind", "theta", "x", "y", "gap_x", "right", "hole", "radius", "edge")
+_OPTIONAL = ("ids", "u", "lam")
 
 
 def _normalise(

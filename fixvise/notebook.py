@@ -116,13 +116,15 @@ def enumerate(
     import warnings
 
     from enumerator.budget import estimate_part, notices
-    from fixvise.commands.enumerate_cmd import enumerate_part
+    from enumerator.plan import enumerate_part
+    from fixvise.progress import stages
     from fixvise.settings import Limits
+    from formats.spec8 import build_result
 
     p, k = _part(part), _kit(kit)
     for line in notices(p, k, estimate_part(p, k), Limits.max_work):
         warnings.warn(line, stacklevel=2)
-    return Result(enumerate_part(p, k, method, show=show))
+    return Result(build_result(p, k, enumerate_part(p, k, method, progress=stages(show))))
 
 
 @dataclass
@@ -289,11 +291,11 @@ class StoreHandle:
     def result(self, part: str, kit: int | str | None = None) -> Result:
         """The stored result of ``part``'s current revision with ``kit`` (id or JSON path;
         default: its only kit)."""
-        from db.store import load_result
+        from db.reads import stored_result
 
         with self._store.session() as s:
             rev, kit_id = self._revision_and_kit(s, part, kit)
-            return Result(load_result(s, rev, kit_id))
+            return Result(stored_result(s, rev, kit_id).to_spec())
 
     def fixtures(self, part: str, kit: int | str | None = None) -> pd.DataFrame:
         """One row per stored configuration: fixture id, key, type, pose, and the stored

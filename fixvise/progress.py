@@ -129,3 +129,9 @@ def progress(
     for done, item in enumerate(items, 1):
         yield item
         beat.update(done)
+
+
+def stages(show: bool) -> Callable[[Iterable[T], str], Iterator[T]]:
+    """:func:`progress` with ``show`` fixed: the ``progress`` argument of
+    :func:`enumerator.plan.enumerate_part`."""
+    return lambda items, label: progress(items, label, show)

@@ -62,7 +62,6 @@ from db.models import (
     PartRevisionRow,
     RunRow,
 )
-from db.queries import list_fixtures
 from db.reads import (
     STORED_METRICS,
     compute_part_metrics,
@@ -72,6 +71,7 @@ from db.reads import (
     store_plan,
     stored_contacts,
     stored_plan,
+    stored_result,
 )
 from db.store import (
     Store,
@@ -90,7 +90,6 @@ from db.store import (
 from enumerator.budget import check_work, estimate_part
 from enumerator.fast import WorkItem, enumerate_chunks, run_chunk
 from enumerator.model import Kit, Part, parse_part
-from enumerator.result import configuration_dicts
 from fixvise.errors import InputError
 from fixvise.settings import Limits, Settings
 from formats.manifest import Entry
@@ -593,15 +592,13 @@ def enumerate_chunk(ctx: Context, jp_id: int, index: int) -> Steps:
         run = s.get(RunRow, jp.run_id)
         assert run is not None
         already = s.get(JobChunkRow, (jp_id, index)) is not None
-        configs: list[dict[str, Any]] = []
         if not already:
             part, kit, items = _planning_inputs(ctx, s, jp.revision_id, run.kit_id)
     prepared = None
     if not already:
         mine = items[index * jp.chunk_items : (index + 1) * jp.chunk_items]
-        cc = run_chunk(part, kit, mine)
-        configs = configuration_dicts(cc)
-        prepared = prepare_chunk(configs)  # validation before the write lock, not under it
+        # validated (from the arrays) before the write lock, not under it
+        prepared = prepare_chunk(run_chunk(part, kit, mine))
     with ctx.write() as s:
         if prepared is not None:
             ingest_prepared(s, jp.run_id, prepared)
@@ -611,7 +608,7 @@ def enumerate_chunk(ctx: Context, jp_id: int, index: int) -> Steps:
                 {
                     "job_part_id": jp_id,
                     "chunk_index": index,
-                    "configurations": len(configs),
+                    "configurations": len(prepared.configs),
                     "finished_at": now(),
                 },
                 ["job_part_id", "chunk_index"],
@@ -652,37 +649,6 @@ def finalize_part(ctx: Context, jp_id: int) -> Steps:
         if len(_chunks_done(s, jp_id)) < jp.n_chunks:
             return part_resume_steps(s, jp)
         return _finalize(s, jp)
-
-
-def stored_result(s: Session, revision_id: int, kit_id: int) -> tuple[dict[str, Any], list[int]]:
-    """The stored configurations as a SPEC-8 result (by key, then theta) and their ids."""
-    rev = s.get(PartRevisionRow, revision_id)
-    if rev is None:
-        raise LookupError(f"part revision {revision_id} does not exist")
-    kit = kit_of(s, kit_id)
-    geometry = parse_part(dict(rev.geometry), where="stored part").in_units(kit.units).to_dict()
-    rows: list[tuple[str, float, int, dict[str, Any]]] = []
-    after: str | None = None
-    while True:
-        page = list_fixtures(s, revision_id, kit_id, limit=1000, after=after)
-        for f in page.fixtures:
-            for p in f.poses:
-                cfg = {**p.to_spec(f.key, f.type), "id": p.configuration_id}
-                rows.append((f.key, p.theta, p.configuration_id, cfg))
-        if page.next_after is None:
-            break
-        after = page.next_after
-    rows.sort(key=lambda r: (r[0], r[1], r[2]))  # the order of db.reads.stored_configs
-    result = {
-        "part": rev.part.name,
-        "units": kit.units,
-        "geometry": geometry,
-        "edge_map": rev.edge_map,
-        "kit": kit.to_dict(),
-        "counts": page.counts.to_dict(),
-        "configurations": [r[3] for r in rows],
-    }
-    return result, [r[2] for r in rows]
 
 
 def rank_part(ctx: Context, jp_id: int) -> Steps:
@@ -729,7 +695,7 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
             planned = [rev for _n, rev, run in members if run is not None and rev is not None]
             for rev, pc in zip(planned, members_configs(s, planned, kit_id, metric), strict=True):
                 if pc is None:  # not ranked: the metric is computed from the result
-                    r, _ids = stored_result(s, rev, kit_id)
+                    r = stored_result(s, rev, kit_id).to_spec(ids=True)
                     try:
                         pc = part_configs(r, metric)
                     except InputError as exc:

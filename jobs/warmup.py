@@ -42,7 +42,7 @@ def warm() -> None:
         from enumerator.fast import enumerate_chunks, run_chunk
         from enumerator.keys import Canonical
         from enumerator.model import parse_kit, parse_part
-        from enumerator.result import build_result, configuration_dicts
+        from formats.spec8 import build_result
         from ranking.contacts import contacts_from_result
         from ranking.metrics import compute_metrics
         from ranking.registry import DEFAULT_METRICS
@@ -59,7 +59,7 @@ def warm() -> None:
         )
         items = enumerate_chunks(part, kit)
         cc = Canonical.concat([run_chunk(part, kit, it) for it in items])
-        prepare_chunk(configuration_dicts(cc))
+        prepare_chunk(cc)
         result = build_result(part, kit, cc)
         if result["configurations"]:
             cs, _ = contacts_from_result(result)

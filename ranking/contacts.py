@@ -2,7 +2,8 @@
 
 Kernels here are pure: arrays in, arrays out, shapes in the docstrings, validity as
 masks. :func:`contacts_from_result` is the one entry point that reads a result
-dictionary (SPEC 8); it validates it and raises :class:`InputError` on bad input.
+dictionary (SPEC 8, its configurations through :func:`formats.spec8.from_spec`); it
+validates it and raises :class:`InputError` on bad input.
 """
 
 from __future__ import annotations
@@ -15,9 +16,10 @@ from typing import Any
 import numpy as np
 
 from enumerator.kernels import cross2, unrotate
-from enumerator.model import Kit, Part, finite_number, parse_kit, parse_part
+from enumerator.model import Kit, Part, parse_kit, parse_part
 from enumerator.validity import peg_contacts
 from fixvise.errors import InputError
+from formats.spec8 import from_spec
 from ranking.tolerance import CONTACT_REL, FC_REL, LAMBDA_MIN
 
 N_CONTACTS = 4
@@ -121,12 +123,6 @@ def null_vector(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------- results
 
 
-def _int(value: Any, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError(f"{what} must be an integer, got {value!r}")
-    return value
-
-
 def _check_geometry(part: Part, geometry: Mapping[str, Any]) -> None:
     """Parsing a cleaned part must keep its vertices, hence its edge numbering."""
     raw = [geometry["outer"], *(geometry.get("holes") or [])]
@@ -167,45 +163,13 @@ def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
     configs = result["configurations"]
     if not isinstance(configs, list):
         raise InputError("result: 'configurations' must be a list")
-    n = len(configs)
-    pose = np.zeros((n, 3))
-    gap_x = np.zeros(n)
-    right = np.zeros((n, N_CONTACTS), dtype=bool)
-    col = np.zeros((n, N_CONTACTS), dtype=np.int64)
-    row = np.zeros((n, N_CONTACTS), dtype=np.int64)
-    radii = np.zeros((n, N_CONTACTS))
-    edges = np.zeros((n, N_CONTACTS), dtype=np.intp)
-    n_edges = part.n_edges
-    for q, cfg in enumerate(configs):
-        where = f"result: configuration {q}"
-        if not isinstance(cfg, Mapping):
-            raise InputError(f"{where}: expected an object")
-        for name in ("theta", "x", "y", "gap_x", "pegs"):
-            if name not in cfg:
-                raise InputError(f"{where}: missing {name!r}")
-        pose[q] = [finite_number(cfg[name], f"{where}: {name}") for name in ("theta", "x", "y")]
-        gap_x[q] = finite_number(cfg["gap_x"], f"{where}: gap_x")
-        pegs = cfg["pegs"]
-        if not isinstance(pegs, Sequence) or len(pegs) != N_CONTACTS:
-            raise InputError(f"{where}: 'pegs' must list exactly {N_CONTACTS} pegs")
-        for k, peg in enumerate(pegs):
-            pw = f"{where}: peg {k}"
-            if not isinstance(peg, Mapping):
-                raise InputError(f"{pw}: expected an object")
-            jaw = peg.get("jaw")
-            if jaw not in ("L", "R"):
-                raise InputError(f"{pw}: jaw must be 'L' or 'R', got {jaw!r}")
-            col[q, k] = _int(peg.get("i"), f"{pw}: i")
-            row[q, k] = _int(peg.get("j"), f"{pw}: j")
-            r = finite_number(peg.get("radius"), f"{pw}: radius")
-            if r <= 0:
-                raise InputError(f"{pw}: radius must be positive, got {r:g}")
-            e = _int(peg.get("edge"), f"{pw}: edge")
-            if not 0 <= e < n_edges:
-                raise InputError(f"{pw}: edge {e} does not exist (edges are 0..{n_edges - 1})")
-            right[q, k] = jaw == "R"
-            radii[q, k] = r
-            edges[q, k] = e
+    try:
+        cc = from_spec(configs)
+    except InputError as exc:
+        raise InputError(f"result: {exc}") from None
+    pose = np.stack([cc.theta, cc.x, cc.y], axis=-1).reshape(len(cc), 3)
+    right, col, row = cc.right, cc.hole[..., 0], cc.hole[..., 1]
+    radii, edges, gap_x = cc.radius, cc.edge, cc.gap_x
     return contacts_from_pegs(part, kit, pose, gap_x, right, col, row, radii, edges), part
 
 

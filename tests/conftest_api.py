@@ -23,8 +23,9 @@ from api.app import create_app
 from db.migrate import upgrade
 from db.store import add_family_members, create_family, open_store, register_kit, store_result
 from enumerator.model import Kit, Part, parse_kit, parse_part
-from fixvise.commands.enumerate_cmd import enumerate_part
+from enumerator.plan import enumerate_part
 from fixvise.settings import Settings, hash_key
+from formats.spec8 import build_result
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 WRITE_KEY = "write-key-for-tests"
@@ -46,7 +47,7 @@ def example_part(name: str) -> Part:
 def planned() -> list[tuple[Part, dict[str, Any]]]:
     kit = example_kit()
     parts = [example_part(n) for n in PARTS] + [parse_part(BLANK)]
-    return [(p, enumerate_part(p, kit, "fast")) for p in parts]
+    return [(p, build_result(p, kit, enumerate_part(p, kit, "fast"))) for p in parts]
 
 
 def populate(url: str, planned: list[tuple[Part, dict[str, Any]]]) -> None:

@@ -219,21 +219,13 @@ def configuration(
 
 def result_of(part: Part, k: Kit, configurations: list[dict[str, Any]]) -> dict[str, Any]:
     """A SPEC-8 result dict around hand-made configurations (sorted, counts filled)."""
+    from enumerator.result import counts
+    from formats.spec8 import from_spec, result_header
+
     configs = sorted(configurations, key=lambda c: (c["key"], c["theta"]))
-    keys = {c["key"]: c["type"] for c in configs}
-    n1 = sum(1 for t in keys.values() if t == "I")
     return {
-        "part": part.name,
-        "units": k.units,
-        "geometry": part.to_dict(),
-        "edge_map": [list(e) for e in part.edge_map],
-        "kit": k.to_dict(),
-        "counts": {
-            "fixtures": len(keys),
-            "type_i": n1,
-            "type_ii": len(keys) - n1,
-            "configurations": len(configs),
-        },
+        **result_header(part, k),
+        "counts": counts(from_spec(configs)),
         "configurations": configs,
     }
 

@@ -190,7 +190,8 @@ def test_arc_result_contacts_and_picture() -> None:
     (SPEC 9), and the picture draws the arc as an arc (chords within 1e-4 D)."""
     from enumerator.fast import enumerate_fast
     from enumerator.model import parse_kit
-    from enumerator.result import build_result, collect
+    from enumerator.result import collect
+    from formats.spec8 import build_result
     from ranking.contacts import contacts_from_result
     from viz.scene import configuration_scene
 

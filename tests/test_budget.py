@@ -22,8 +22,8 @@ from enumerator.budget import (
 )
 from enumerator.fast import ItemStats, enumerate_fast
 from enumerator.model import MAX_PLATE_HOLES, MAX_RADII, parse_kit
+from enumerator.plan import enumerate_part
 from fixvise.cli import main
-from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.errors import InputError, WorkLimitError
 from fixvise.settings import DEFAULT_MAX_WORK, load_settings
 from jobs.drop import load_drop, load_part

@@ -13,8 +13,9 @@ import pytest
 
 from enumerator import reference
 from enumerator.model import parse_kit, parse_part
-from enumerator.result import build_result, collect, revalidate
+from enumerator.result import collect, revalidate
 from fixvise.cli import EXIT_BAD_INPUT, build_parser, main
+from formats.spec8 import build_result, from_spec
 
 TRI = {"name": "tri", "outer": [[0, 0], [30, 0], [12, 22]]}
 KIT = {"lx": 13, "ly": 11, "radii": [2.5]}
@@ -48,7 +49,7 @@ def test_writes_result_to_out_and_counts_to_stderr(files, tmp_path: Path, capsys
     part, kit = parse_part(TRI), parse_kit(KIT)
     lib = build_result(part, kit, collect(part, kit, reference.enumerate_reference(part, kit)))
     assert result == json.loads(json.dumps(lib))
-    assert revalidate(part, kit, result["configurations"]).all()
+    assert revalidate(part, kit, from_spec(result["configurations"])).all()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp left
 
 

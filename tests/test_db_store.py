@@ -35,12 +35,12 @@ from db.ingest import ingest_chunk, ingest_chunks
 from db.keys import kit_hash, revision_hash, theta_code
 from db.models import ConfigurationRow, LayoutRow, MetricRow, PartRevisionRow, RunRow
 from db.queries import fixture_counts, integrity_problems
+from db.reads import stored_result
 from db.store import (
     Metric,
     delete_part_revision,
     find_completed_run,
     finish_run,
-    load_result,
     open_store,
     prepare_metric_arrays,
     prepare_metrics,
@@ -133,7 +133,7 @@ def test_round_trip(db_session: Session) -> None:
     info = finish_run(db_session, run_id, expected=fixture_counts(db_session, rev_id, kit_id))
     assert info.status == "completed"
     assert info.counts is not None and info.counts.to_dict() == result["counts"]
-    assert load_result(db_session, rev_id, kit_id) == result
+    assert stored_result(db_session, rev_id, kit_id).to_spec() == result
     assert integrity_problems(db_session).ok
 
 
@@ -180,7 +180,7 @@ def test_peg_order_is_normalised_with_u_and_lambda(db_session: Session) -> None:
     shuffled["u"] = [c["u"][q] for q in order]
     shuffled["lambda"] = [c["lambda"][q] for q in order]
     ingest_chunk(db_session, run_id, [shuffled])
-    assert load_result(db_session, rev_id, kit_id)["configurations"] == [c]
+    assert stored_result(db_session, rev_id, kit_id).to_spec()["configurations"] == [c]
 
 
 def test_bad_configuration_stores_nothing(db_session: Session) -> None:
@@ -311,7 +311,7 @@ def test_store_result_and_already_planned(fresh_url: str) -> None:
         # a changed part is a new revision: not planned
         assert find_completed_run(store, rectangle("plate", w=99), k) is None
         with store.session() as s:
-            assert load_result(s, out.revision_id, out.kit_id) == result
+            assert stored_result(s, out.revision_id, out.kit_id).to_spec() == result
     assert find_completed_run(fresh_url, part, k) is not None
 
 
@@ -424,7 +424,7 @@ def test_open_store_default_migrates(tmp_path: Any, monkeypatch: pytest.MonkeyPa
     assert find_completed_run(None, rectangle("d"), kit()) is not None
 
 
-def test_units_conversion_in_load_result(db_session: Session) -> None:
+def test_units_conversion_in_stored_result(db_session: Session) -> None:
     from enumerator.model import parse_part
 
     part = parse_part({"name": "inch", "units": "in", "outer": [[0, 0], [4, 0], [4, 2], [0, 2]]})
@@ -432,7 +432,7 @@ def test_units_conversion_in_load_result(db_session: Session) -> None:
     kit_id = register_kit(db_session, kit())
     run_id = start_run(db_session, rev.id, kit_id)
     ingest_chunk(db_session, run_id, [configuration(K1, 0.1)])
-    out = load_result(db_session, rev.id, kit_id)
+    out = stored_result(db_session, rev.id, kit_id).to_spec()
     assert out["units"] == "mm" and out["geometry"]["outer"][1] == pytest.approx([101.6, 0.0])
 
 
@@ -449,7 +449,8 @@ def real_result() -> tuple[Any, Any, dict[str, Any]]:
     """One real (small) enumeration with the reference enumerator: about 3 s."""
     from enumerator.model import parse_part
     from enumerator.reference import reference_work, run_reference_item
-    from enumerator.result import build_result, collect
+    from enumerator.result import collect
+    from formats.spec8 import build_result
 
     part = parse_part({"name": "triangle", "outer": [[0, 0], [30, 0], [0, 20]]})
     k = parse_kit({"lx": 10, "ly": 10, "radii": [2.5], "nx": 4, "ny": 4})
@@ -467,5 +468,83 @@ def test_round_trip_of_a_real_enumeration(
     assert out.run.status == "completed" and out.inserted == result["counts"]["configurations"]
     assert out.run.counts is not None and out.run.counts.to_dict() == result["counts"]
     with open_store(fresh_url) as store, store.session() as s:
-        assert load_result(s, out.revision_id, out.kit_id) == result
+        assert stored_result(s, out.revision_id, out.kit_id).to_spec() == result
     assert store_result(fresh_url, part, k, result).already_planned
+
+
+def test_arrays_and_dicts_store_the_same_rows_and_the_read_has_their_ids(
+    fresh_url: str, real_result: tuple[Any, Any, dict[str, Any]]
+) -> None:
+    """The enumerator's arrays and the same result as dicts (a file's) store equal rows;
+    the store read gives each configuration its own row id."""
+    from dataclasses import replace
+
+    from db.queries import current_revision_id
+    from formats.spec8 import from_spec
+
+    part, k, result = real_result
+    by_arrays, by_dicts = replace(part, name="by-arrays"), replace(part, name="by-dicts")
+    shuffled = {**copy.deepcopy(result), "part": "by-dicts"}
+    for c in shuffled["configurations"]:
+        c["pegs"].reverse()  # another peg order: stored in the key's
+    store_result(fresh_url, by_arrays, k, from_spec(result["configurations"]), chunk_size=5)
+    store_result(fresh_url, by_dicts, k, shuffled, chunk_size=5)
+    c = ConfigurationRow
+    cols = [col for col in c.__table__.c if col.name not in ("id", "part_revision_id")]
+    rows = []
+    with open_store(fresh_url) as store, store.session() as s:
+        for name in ("by-arrays", "by-dicts"):
+            rev = current_revision_id(s, name)
+            assert rev is not None
+            rows.append(
+                s.execute(
+                    select(*cols)
+                    .where(c.part_revision_id == rev)
+                    .order_by(c.layout_id, c.theta_urad)
+                ).all()
+            )
+            kit_id = s.scalar(select(c.kit_id).where(c.part_revision_id == rev).limit(1))
+            assert kit_id is not None
+            read = stored_result(s, rev, kit_id)
+            ids = {
+                (key, theta): cid
+                for key, theta, cid in s.execute(
+                    select(LayoutRow.key, c.theta, c.id)
+                    .join(LayoutRow, LayoutRow.id == c.layout_id)
+                    .where(c.part_revision_id == rev)
+                )
+            }
+            assert read.configs.ids is not None
+            want = [ids[(q, t)] for q, t in zip(read.configs.key, read.configs.theta, strict=True)]
+            assert read.configs.ids.tolist() == want and len(set(want)) == len(want)
+            geometry = {**result["geometry"], "name": name}
+            assert read.to_spec() == {**result, "part": name, "geometry": geometry}
+    assert rows[0] == rows[1] and len(rows[0]) == result["counts"]["configurations"]
+
+
+def test_arrays_are_validated_as_dicts_are() -> None:
+    """Arrays handed over directly (the pipeline's path) meet the same checks."""
+    from dataclasses import replace
+
+    from formats.spec8 import from_spec
+
+    good = from_spec([configuration(K1, 0.1 * q) for q in range(5)])
+    assert len(ingest.prepare_chunk(good).configs) == 5
+
+    def with_(field: str, q: int, value: Any) -> Any:
+        arr = getattr(good, field).copy()
+        arr[q] = value
+        return replace(good, **{field: arr})
+
+    cases = [
+        (with_("x", 3, float("nan")), "configuration 13: x must be finite"),
+        (with_("gap_x", 1, float("inf")), "configuration 11: gap_x must be finite"),
+        (with_("theta", 2, 3.5), "configuration 12: theta 3.5 is outside"),
+        (with_("kind", 4, 2), "configuration 14: type 'II' does not match key"),
+        (with_("edge", 0, [0, -1, 2, 3]), "configuration 10: peg edge -1"),
+        (with_("radius", 3, [1.0, 1.0, 1.0, 1.0]), "configuration 13: pegs .* do not match key"),
+        (with_("key", 2, "L:0,0|R:"), "configuration 12: layout key"),
+    ]
+    for bad, message in cases:
+        with pytest.raises(IngestError, match=message):
+            ingest.prepare_chunk(bad, first_index=10)

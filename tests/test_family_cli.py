@@ -14,10 +14,11 @@ from typing import Any
 import pytest
 
 from enumerator.layout import parse_key
+from enumerator.plan import enumerate_part
 from fixvise.cli import main
-from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.io import write_json_atomic
 from formats.jsonfile import load_kit, load_part
+from formats.spec8 import build_result
 from ranking.family import family_from_results
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,7 +32,8 @@ def result_files(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
     out = []
     d = tmp_path_factory.mktemp("family")
     for path in PARTS:
-        res = enumerate_part(load_part(path), kit, "fast")
+        part = load_part(path)
+        res = build_result(part, kit, enumerate_part(part, kit, "fast"))
         target = d / f"{path.stem}.result.json"
         write_json_atomic(target, res)
         out.append(target)

@@ -22,10 +22,11 @@ from db.store import (
     register_part_revision,
     store_result,
 )
+from enumerator.plan import enumerate_part
 from fixvise.cli import main
-from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.io import write_json_atomic
 from formats.jsonfile import load_kit, load_part
+from formats.spec8 import build_result
 
 ROOT = Path(__file__).resolve().parents[1]
 KIT = ROOT / "examples" / "kits" / "metric-10.json"
@@ -42,7 +43,7 @@ def stored(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, list[Path]]:
     files = []
     for name in PARTS:
         part = load_part(ROOT / "examples" / "parts" / f"{name}.json")
-        result = enumerate_part(part, kit, "fast")
+        result = build_result(part, kit, enumerate_part(part, kit, "fast"))
         store_result(url, part, kit, result)
         files.append(d / f"{name}.result.json")
         write_json_atomic(files[-1], result)

@@ -17,7 +17,7 @@ from enumerator.fast import enumerate_fast, run_chunk, work_items
 from enumerator.keys import Canonical, dedupe
 from enumerator.model import Kit, Part, build_part, parse_kit, parse_part
 from enumerator.reference import enumerate_reference
-from enumerator.result import collect, configuration_dicts, revalidate
+from enumerator.result import collect, revalidate
 
 # The quick tier (pytest -m "not slow") keeps the convex, hole, two-radii and two random
 # cases; the full suite (CI) runs every case.
@@ -58,7 +58,7 @@ def assert_same(part: Part, kit: Kit) -> tuple[Canonical, Canonical]:
             assert abs(math.remainder(t1 - t2, 2 * math.pi)) <= tol.pose_theta, key
             assert math.hypot(x1 - x2, y1 - y2) <= tol.pose_pos, key
     # the result also re-validates from the stored key, pose and gap
-    assert revalidate(part, kit, configuration_dicts(fast)).all()
+    assert revalidate(part, kit, fast).all()
     return fast, ref
 
 

@@ -30,12 +30,14 @@ from sqlalchemy import func, select
 
 from db.migrate import upgrade
 from db.models import DropClaimRow, JobChunkRow, JobPartRow, JobRow, RunRow
+from db.reads import stored_result
 from db.store import open_store
-from fixvise.commands.enumerate_cmd import enumerate_part
+from enumerator.plan import enumerate_part
+from enumerator.result import counts
 from fixvise.settings import load_settings
 from jobs.demo import write_demo_drop, write_family_drop
 from jobs.drop import load_drop, load_part
-from jobs.pipeline import Context, stored_result
+from jobs.pipeline import Context
 from jobs.submit import job_status, submit_drop
 
 pytestmark = pytest.mark.integration
@@ -166,7 +168,8 @@ def _stored(url: str, report: dict[str, Any]) -> dict[str, Any]:
                 if p["status"] not in ("planned", "skipped"):
                     continue
                 kit_id = s.get(RunRow, p["run_id"]).kit_id
-                result, ids = stored_result(s, p["revision_id"], kit_id)
+                st = stored_result(s, p["revision_id"], kit_id)
+                result, ids = st.to_spec(), st.configs.ids.tolist()
                 vals = dict(
                     s.execute(
                         select(MetricRow.configuration_id, MetricRow.value).where(
@@ -263,7 +266,7 @@ def test_sigkill_mid_chunk_loses_and_duplicates_nothing(cluster: Cluster, tmp_pa
     d = load_drop(drop)
     with open_store(cluster.url) as store, store.session() as s:
         for p in r["parts"]:
-            want = enumerate_part(load_part(d.entries[p["line"] - 2]), d.kit)["counts"]
+            want = counts(enumerate_part(load_part(d.entries[p["line"] - 2]), d.kit))
             assert (p["fixtures"], p["configurations"]) == (
                 want["fixtures"],
                 want["configurations"],

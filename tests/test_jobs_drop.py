@@ -14,8 +14,9 @@ import fixvise.progress
 from db.migrate import upgrade
 from db.models import JobChunkRow, JobPartRow, RunRow
 from db.store import open_store
+from enumerator.plan import enumerate_part
+from enumerator.result import counts
 from fixvise.cli import main
-from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.errors import InputError
 from fixvise.settings import load_settings
 from formats.manifest import read_manifest
@@ -157,7 +158,7 @@ def test_demo_drop_local_runner_end_to_end(
     # the stored counts are the enumerator's
     d = load_drop(drop)
     for e in d.entries[:2]:
-        want = enumerate_part(load_part(e), d.kit)["counts"]
+        want = counts(enumerate_part(load_part(e), d.kit))
         got = by[e.part_number]
         assert (got["fixtures"], got["configurations"]) == (
             want["fixtures"],
@@ -226,11 +227,10 @@ def test_family_members_read_straight_from_the_store_match_their_results(
 
     from db.models import FamilyRow, PartRevisionRow
     from db.queries import current_revision_id, metric_values
-    from db.reads import STORED_METRICS, members_configs
+    from db.reads import STORED_METRICS, members_configs, stored_result
     from db.reads import family_members as _members
     from db.store import find_completed_run, register_part_revision
     from enumerator.model import parse_part
-    from jobs.pipeline import stored_result
     from ranking.family import part_configs
 
     url = f"sqlite:///{tmp_path / 'f.sqlite3'}"
@@ -248,7 +248,8 @@ def test_family_members_read_straight_from_the_store_match_their_results(
             for _name, rev in members:
                 assert rev is not None
                 fast = members_configs(s, [rev], kit_id, metric)[0]
-                res, ids = stored_result(s, rev, kit_id)
+                st = stored_result(s, rev, kit_id)
+                res, ids = st.to_spec(ids=True), st.configs.ids.tolist()
                 name = STORED_METRICS[metric]
                 stored = metric_values(s, ids, [name])
                 for cfg, cid in zip(res["configurations"], ids, strict=True):
@@ -296,7 +297,7 @@ def test_stored_contacts_equal_the_contacts_of_the_stored_result(tmp_path: Path)
     """rank_part's contacts from the store's columns are those of the SPEC-8 result."""
     import numpy as np
 
-    from jobs.pipeline import stored_contacts, stored_result
+    from db.reads import stored_contacts, stored_result
     from ranking.contacts import contacts_from_result
 
     url = f"sqlite:///{tmp_path / 'c.sqlite3'}"
@@ -307,7 +308,8 @@ def test_stored_contacts_equal_the_contacts_of_the_stored_result(tmp_path: Path)
         assert len(pairs) >= 3
         for rev, kit_id in pairs:
             fast, ids = stored_contacts(s, rev, kit_id)
-            result, slow_ids = stored_result(s, rev, kit_id)
+            st = stored_result(s, rev, kit_id)
+            result, slow_ids = st.to_spec(), st.configs.ids.tolist()
             slow, _ = contacts_from_result(result)
             assert sorted(ids) == sorted(slow_ids) and ids == sorted(ids) and len(ids) > 0
             at = np.argsort(slow_ids)

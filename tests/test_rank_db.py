@@ -18,10 +18,11 @@ from db.migrate import upgrade
 from db.models import MetricRow
 from db.queries import current_revision_id, list_fixtures
 from db.store import find_kit, open_store, store_result
+from enumerator.plan import enumerate_part
 from fixvise.cli import main
-from fixvise.commands.enumerate_cmd import enumerate_part
 from fixvise.io import write_json_atomic
 from formats.jsonfile import load_kit, load_part
+from formats.spec8 import build_result
 from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +37,7 @@ def stored(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path]:
     url = f"sqlite:///{d / 'store.sqlite3'}"
     upgrade(url)
     part, kit = load_part(PART), load_kit(KIT)
-    result = enumerate_part(part, kit, "fast")
+    result = build_result(part, kit, enumerate_part(part, kit, "fast"))
     store_result(url, part, kit, result)
     write_json_atomic(d / "wedge.result.json", result)
     return url, d / "wedge.result.json"

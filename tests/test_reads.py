@@ -308,11 +308,11 @@ def test_cli_sheet_and_rank_of_a_job_planned_drop_read_what_is_stored(
     submit_drop(url, write_demo_drop(tmp_path / "demo"), wait=True, workers=1)
     with open_store(url) as store, store.session() as s:
         from db.queries import current_revision_id
-        from db.store import load_result
+        from db.reads import stored_result
 
         rev = current_revision_id(s, "DEMO-120")
         assert rev is not None
-        want = rank_result(load_result(s, rev, 1), metrics=("ball", "com"))
+        want = rank_result(stored_result(s, rev, 1).to_spec(), metrics=("ball", "com"))
     capsys.readouterr()
     _no_computing(monkeypatch)
     out = tmp_path / "plan.html"

@@ -24,8 +24,9 @@ import pytest
 
 from enumerator import reference
 from enumerator.model import Kit, Part, parse_kit, parse_part
-from enumerator.result import build_result, collect, revalidate
+from enumerator.result import collect, revalidate
 from formats.jsonfile import load_kit, load_part
+from formats.spec8 import build_result, from_spec
 
 TRI = {"name": "tri", "outer": [[0, 0], [30, 0], [12, 22]]}
 TRI_KITS = [{"lx": 12, "ly": 12, "radii": [3]}, {"lx": 13, "ly": 11, "radii": [2.5]}]
@@ -97,7 +98,7 @@ def check_result(part: Part, kit: Kit, result: dict) -> None:
     assert set(result["geometry"]["accessible"]) == set(part.accessible_edges.tolist())
     # every configuration re-validates from its key, pose and gap
     if configs:
-        assert revalidate(part, kit, configs).all()
+        assert revalidate(part, kit, from_spec(configs)).all()
     for c in configs:
         pegs = c["pegs"]
         jaws = [p["jaw"] for p in pegs]
@@ -179,12 +180,13 @@ def test_revalidation_can_fail(example_results) -> None:
         if not configs:
             continue
         for field, delta in (("theta", 1e-6), ("gap_x", 1e-5), ("x", 1e-5), ("y", -1e-5)):
-            assert not revalidate(part, kit, perturbed(configs, field, delta)).any(), field
+            moved = from_spec(perturbed(configs, field, delta))
+            assert not revalidate(part, kit, moved).any(), field
         # another radius breaks contact
         bad = [
             {**c, "pegs": [{**p, "radius": p["radius"] * 1.01} for p in c["pegs"]]} for c in configs
         ]
-        assert not revalidate(part, kit, bad).any()
+        assert not revalidate(part, kit, from_spec(bad)).any()
 
 
 @pytest.mark.slow

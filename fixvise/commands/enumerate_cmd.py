@@ -10,11 +10,12 @@ from typing import TYPE_CHECKING
 
 from fixvise.commands.options import add_db_option, add_enumerator_option
 from fixvise.io import add_indent_argument
-from fixvise.settings import DEFAULT_MAX_WORK, MAX_WORK_VAR, Limits
+from fixvise.settings import DEFAULT_MAX_WORK, MAX_WORK_VAR
 
 # Heavy modules (numba, the store) are imported where they are used, so that
 # ``fixvise --help`` and argument errors answer at once.
 if TYPE_CHECKING:
+    from enumerator.keys import Canonical
     from enumerator.model import Kit, Part
 
 EXAMPLES = """examples:
@@ -74,36 +75,23 @@ def max_work(args: argparse.Namespace) -> float:
     return float(args.settings.limits.max_work)
 
 
-def enumerate_part(
-    part: Part,
-    kit: Kit,
-    method: str = "fast",
-    show: bool = False,
-    limit: float | None = None,
+def enumerate_shown(
+    part: Part, kit: Kit, method: str = "fast", show: bool = False, limit: float | None = None
+) -> Canonical:
+    """:func:`enumerator.plan.enumerate_part` with the commands' progress display."""
+    from enumerator.plan import enumerate_part
+    from fixvise.progress import stages
+
+    return enumerate_part(part, kit, method, limit=limit, progress=stages(show))
+
+
+def enumerate_result(
+    part: Part, kit: Kit, method: str = "fast", show: bool = False, limit: float | None = None
 ) -> dict:
-    """Plan ``part`` (in any units) with ``kit``; returns the result dictionary.
+    """:func:`enumerate_shown` as the SPEC 8 result dictionary the commands print."""
+    from formats.spec8 import build_result
 
-    A part whose estimated work is above ``limit`` (default: the budget's default) is
-    refused before any work.
-    """
-    from enumerator.budget import check_work, estimate_part
-    from enumerator.fast import run_items, work_items
-    from enumerator.reference import make_slots, reference_work, run_reference_item
-    from enumerator.result import build_result, collect
-    from fixvise.progress import progress
-
-    limit = Limits.max_work if limit is None else limit
-    part = part.in_units(kit.units)
-    check_work(estimate_part(part, kit), kit, limit, f"part {part.name!r}")
-    label = f"enumerate {part.name}"
-    if method == "fast":
-        slots = make_slots(part, kit)
-        fitems = work_items(part, kit, slots)
-        batches = run_items(part, kit, progress(fitems, label, show), slots)
-    else:
-        items = reference_work(part, kit)
-        batches = (run_reference_item(part, kit, it) for it in progress(items, label, show))
-    return build_result(part, kit, collect(part, kit, batches))
+    return build_result(part, kit, enumerate_shown(part, kit, method, show, limit))
 
 
 def check_out_path(path: str) -> None:
@@ -140,7 +128,9 @@ def run(args: argparse.Namespace) -> int:
             to_stdout(lambda fh: dump_json(result, fh, args.indent))
 
     # the store is imported only now: a refused part answers without SQLAlchemy's imports
-    from db.store import find_completed_run, load_result, open_store, store_result
+    from db.reads import stored_result
+    from db.store import find_completed_run, open_store, store_result
+    from formats.spec8 import build_result
 
     store = None
     if args.db is not None:
@@ -151,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
             if done is not None:
                 # the stored result is the answer: --out (or stdout) gets it all the same
                 with store.session() as s:
-                    stored = load_result(s, done.revision_id, done.kit_id)
+                    stored = stored_result(s, done.revision_id, done.kit_id).to_spec()
         except StoreError as exc:
             raise InputError(f"--db: {exc}") from exc
         if done is not None:
@@ -165,14 +155,15 @@ def run(args: argparse.Namespace) -> int:
     for line in notices(part, kit, est, limit):
         print(line, file=sys.stderr)
     t0 = time.perf_counter()
-    result = enumerate_part(part, kit, args.method, show=True, limit=limit)
+    cc = enumerate_shown(part, kit, args.method, show=True, limit=limit)
     seconds = time.perf_counter() - t0
     if store is not None:
         with store:
-            outcome = store_result(store, part, kit, result)
+            outcome = store_result(store, part, kit, cc)
         print(
             f"stored: run {outcome.run.id}, {outcome.inserted} new configurations", file=sys.stderr
         )
+    result = build_result(part, kit, cc)
     emit(result)
     c = result["counts"]
     print(

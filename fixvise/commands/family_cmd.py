@@ -215,8 +215,8 @@ def family_of_store(
     planned with), and the kit id. Store errors propagate; the caller names the store."""
 
     from db.reads import family_members as _members
-    from db.reads import members_configs
-    from db.store import kit_of, load_result
+    from db.reads import members_configs, stored_result
+    from db.store import kit_of
     from fixvise.errors import InputError, StoreError
     from ranking.family import family_from_configs, part_configs
 
@@ -227,7 +227,7 @@ def family_of_store(
         if not members:
             raise StoreError(f"family {name!r} has no members")
         revs = [rev for _, rev, run in members if rev is not None and run is not None]
-        results = [load_result(s, rev, kit_id) for rev in revs]
+        results = [stored_result(s, rev, kit_id).to_spec() for rev in revs]
         # the stored metric where every configuration has it (no ranking here)
         stored = members_configs(s, revs, kit_id, metric) if task is None else [None] * len(revs)
     unplanned = tuple(n for n, rev, run in members if rev is None or run is None)
@@ -291,7 +291,7 @@ def _options(args: argparse.Namespace) -> Any:
 
 def build_family(args: argparse.Namespace) -> Planned:
     from enumerator.model import Part
-    from fixvise.commands.enumerate_cmd import enumerate_part, max_work
+    from fixvise.commands.enumerate_cmd import enumerate_result, max_work
     from fixvise.errors import InputError
     from fixvise.progress import Heartbeat
     from formats.jsonfile import load_kit
@@ -313,7 +313,7 @@ def build_family(args: argparse.Namespace) -> Planned:
         if isinstance(item, Part):
             t0 = time.perf_counter()
             try:
-                res = enumerate_part(item, kit, args.method, show=True, limit=limit)
+                res = enumerate_result(item, kit, args.method, show=True, limit=limit)
             except NotImplementedError as exc:
                 raise InputError(str(exc)) from None
             c = res["counts"]

@@ -7,7 +7,8 @@ is this module's business only: the ranking package takes a result dictionary (o
 for other sources, a :class:`ranking.contacts.ContactSet`).
 
 With ``--db [URL] --part NAME`` the configurations are the stored ones of the part's
-current revision with ``--kit`` (:func:`db.store.load_result`), and the metrics are
+current revision with ``--kit`` (:func:`db.reads.stored_result`, with their row ids),
+and the metrics are
 stored too (:func:`db.store.store_metrics`, one row per configuration and metric).
 """
 
@@ -32,8 +33,6 @@ from ranking.registry import (
 
 # The store and the solvers are imported where they are used (fast ``--help``).
 if TYPE_CHECKING:
-    from sqlalchemy.orm import Session
-
     from db.store import Metric
 
 EXAMPLES = """examples:
@@ -165,24 +164,6 @@ def check_mode(args: argparse.Namespace) -> None:
         raise InputError("--db needs --part NAME")
 
 
-def _configuration_ids(
-    s: Session, revision_id: int, kit_id: int, configs: list[dict[str, Any]]
-) -> list[int]:
-    """The store ids of ``load_result``'s configurations, in their order."""
-    from db.queries import list_fixtures
-
-    ids: dict[tuple[str, float], int] = {}
-    after: str | None = None
-    while True:
-        page = list_fixtures(s, revision_id, kit_id, limit=1000, after=after)
-        for f in page.fixtures:
-            ids.update(((f.key, p.theta), p.configuration_id) for p in f.poses)
-        if page.next_after is None:
-            break
-        after = page.next_after
-    return [ids[(c["key"], c["theta"])] for c in configs]
-
-
 def stored_metrics(ranked: dict[str, Any], ids: list[int], task: Any, mu: float) -> list[Metric]:
     """The metric rows of a ranked result whose configurations carry ``"_index"``, their
     position in ``ids`` (removed here). Unranked entries are not stored. The worst wrench
@@ -217,8 +198,8 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     from sqlalchemy.exc import OperationalError
 
     from db.queries import current_revision_id, manifest_revision
-    from db.reads import stored_worst_cases
-    from db.store import find_completed_run, load_result, open_store
+    from db.reads import stored_result, stored_worst_cases
+    from db.store import find_completed_run, open_store
     from db.store import store_metrics as store_metric_rows
     from enumerator.model import parse_part
     from fixvise.commands.db_cmd import _resolve_kit
@@ -239,9 +220,11 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
                         f"part {args.part!r} (revision {rev}) has no completed run with kit "
                         f"{kit_id}"
                     )
-                result = load_result(s, rev, kit_id)
+                read = stored_result(s, rev, kit_id)
                 shown_rev = revision_text(manifest_revision(s, rev), rev)
-                ids = _configuration_ids(s, rev, kit_id, result["configurations"])
+                result = read.to_spec()
+                assert read.configs.ids is not None
+                ids = read.configs.ids.tolist()
                 # the metrics the jobs store (fast path, no task) are read, not computed
                 stored = None
                 if task is None and args.method == "fast":

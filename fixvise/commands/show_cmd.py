@@ -53,7 +53,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _stored(args: argparse.Namespace) -> dict[str, Any]:
     from db.queries import current_revision_id
-    from db.store import find_kit, load_result, open_store
+    from db.reads import stored_result
+    from db.store import find_kit, open_store
     from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.errors import InputError, StoreError
     from formats.jsonfile import load_kit
@@ -69,14 +70,14 @@ def _stored(args: argparse.Namespace) -> dict[str, Any]:
                     raise InputError(f"--kit {args.kit!r}: nothing was planned with this kit")
             else:  # a kit id, or the only kit the part was planned with
                 kit_id = _resolve_kit(s, args.kit, [rev])
-            return load_result(s, rev, kit_id)
+            return stored_result(s, rev, kit_id).to_spec()
     except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
 
 
 def run(args: argparse.Namespace) -> int:
     from enumerator.model import parse_kit, parse_part
-    from fixvise.commands.enumerate_cmd import check_out_path, enumerate_part, max_work
+    from fixvise.commands.enumerate_cmd import check_out_path, enumerate_result, max_work
     from fixvise.errors import InputError
     from formats.jsonfile import load_json, load_kit
     from ranking.ids import fixture_id
@@ -112,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError("--kit KIT.json is required to enumerate PART.json")
             part = parse_part(data, where=f"part file {args.part!r}")
             kit = load_kit(args.kit)
-            result = enumerate_part(part, kit, method="fast", show=True, limit=max_work(args))
+            result = enumerate_result(part, kit, method="fast", show=True, limit=max_work(args))
     configs = result["configurations"]
     if args.key is not None:
         configs = [c for c in configs if c["key"] == args.key]

@@ -1,0 +1,242 @@
+"""Enumeration results as SPEC 8 JSON dictionaries: the one edge between them and the
+columnar :class:`~enumerator.keys.Canonical` that every layer passes around.
+
+- :func:`to_spec` / :func:`from_spec`: configurations, arrays to dicts and back (the
+  only parser of SPEC 8 configurations);
+- :func:`result_header`, :func:`result_dict`, :func:`build_result`: a whole result.
+
+Configurations may carry two store extensions, ``"u"`` (the four contact parameters)
+and ``"lambda"`` (the force-closure null vector), both in the order of ``"pegs"``, and
+``"id"`` (the store's row id) when read from a store.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from itertools import chain
+from typing import Any
+
+import numpy as np
+
+from enumerator.keys import Canonical
+from enumerator.model import Kit, Part, finite_number
+from enumerator.result import counts
+from fixvise.errors import InputError
+
+_KIND = {"I": 1, "II": 2}
+_TYPE = {1: "I", 2: "II"}
+_JAW = {"L": False, "R": True}
+_NAN4 = (math.nan,) * 4
+
+
+# ----------------------------------------------------------------- arrays to dicts
+
+
+def _optional_rows(a: np.ndarray | None, n: int) -> list[list[float] | None]:
+    if a is None:
+        return [None] * n
+    ok = np.isfinite(a).all(axis=1).tolist()
+    return [r if k else None for r, k in zip(a.tolist(), ok, strict=True)]
+
+
+def to_spec(cc: Canonical, *, ids: bool = False) -> list[dict[str, Any]]:
+    """The SPEC 8 configuration dicts of ``cc``, in its order; ``"u"``/``"lambda"`` where
+    ``cc`` has them, ``"id"`` too when ``ids`` (and ``cc`` has row ids)."""
+    n = len(cc)
+    if n == 0:
+        return []
+    key, kind = cc.key.tolist(), cc.kind.tolist()
+    theta, x, y, gap_x = cc.theta.tolist(), cc.x.tolist(), cc.y.tolist(), cc.gap_x.tolist()
+    jaw = np.where(cc.right, "R", "L").tolist()
+    hi, hj = cc.hole[..., 0].tolist(), cc.hole[..., 1].tolist()
+    radius, edge = cc.radius.tolist(), cc.edge.tolist()
+    u, lam = _optional_rows(cc.u, n), _optional_rows(cc.lam, n)
+    rid = cc.ids.tolist() if ids and cc.ids is not None else None
+    out = []
+    for k in range(n):
+        jk, ik, jjk, rk, ek = jaw[k], hi[k], hj[k], radius[k], edge[k]
+        d: dict[str, Any] = {
+            "key": str(key[k]),
+            "type": _TYPE[kind[k]],
+            "theta": theta[k],
+            "x": x[k],
+            "y": y[k],
+            "gap_x": gap_x[k],
+            "pegs": [
+                {"jaw": jk[p], "i": ik[p], "j": jjk[p], "radius": rk[p], "edge": ek[p]}
+                for p in range(4)
+            ],
+        }
+        if u[k] is not None:
+            d["u"] = u[k]
+        if lam[k] is not None:
+            d["lambda"] = lam[k]
+        if rid is not None:
+            d["id"] = rid[k]
+        out.append(d)
+    return out
+
+
+# ----------------------------------------------------------------- dicts to arrays
+
+
+def _four(value: Any, what: str) -> tuple[float, ...]:
+    if value is None:
+        return _NAN4
+    if not isinstance(value, list | tuple) or len(value) != 4:
+        raise InputError(f"{what} must be a list of 4 numbers or null, got {value!r}")
+    return tuple(finite_number(v, f"{what}[{q}]") for q, v in enumerate(value))
+
+
+Four = tuple[Any, Any, Any, Any]
+#: a parsed configuration: key, kind, (theta, x, y, gap_x), and per peg: right, i, j,
+#: radius, edge; then u and lambda (NaN when absent)
+_Row = tuple[str, int, Four, Four, Four, Four, Four, Four, Four, Four]
+
+
+def _row_fast(c: Any) -> _Row | None:
+    """The common case in few operations; ``None`` sends it to :func:`_row_checked`,
+    which accepts exactly what this accepts and names the fault of anything else."""
+    try:
+        key, kind = c["key"], _KIND[c["type"]]
+        pose = (c["theta"], c["x"], c["y"], c["gap_x"])
+        q0, q1, q2, q3 = c["pegs"]
+        right = (_JAW[q0["jaw"]], _JAW[q1["jaw"]], _JAW[q2["jaw"]], _JAW[q3["jaw"]])
+        ii = (q0["i"], q1["i"], q2["i"], q3["i"])
+        jj = (q0["j"], q1["j"], q2["j"], q3["j"])
+        rr = (q0["radius"], q1["radius"], q2["radius"], q3["radius"])
+        ee = (q0["edge"], q1["edge"], q2["edge"], q3["edge"])
+        u, lam = c.get("u"), c.get("lambda")
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return None
+    if type(key) is not str:
+        return None
+    for v in (*ii, *jj, *ee):
+        if type(v) is not int:
+            return None
+    nums = [*pose, *rr]
+    for extra in (u, lam):
+        if extra is not None:
+            if type(extra) is not list or len(extra) != 4:
+                return None
+            nums += extra
+    for v in nums:
+        if type(v) is not float and type(v) is not int:
+            return None
+    try:
+        if not math.isfinite(math.fsum(nums)):
+            return None
+    except OverflowError:
+        return None
+    if min(rr) <= 0 or min(ee) < 0:
+        return None
+    return (
+        key, kind, pose, right, ii, jj, rr, ee,
+        _NAN4 if u is None else tuple(u),
+        _NAN4 if lam is None else tuple(lam),
+    )  # fmt: skip
+
+
+def _row_checked(c: Any, where: str) -> _Row:
+    if not isinstance(c, dict):
+        raise InputError(f"{where}: expected an object, got {type(c).__name__}")
+    key = c.get("key")
+    if not isinstance(key, str):
+        raise InputError(f"{where}: layout key {key!r}: expected 'L:...|R:...'")
+    if c.get("type") not in _KIND:
+        raise InputError(f"{where}: type must be 'I' or 'II', got {c.get('type')!r}")
+    pose = tuple(finite_number(c.get(f), f"{where}: {f}") for f in ("theta", "x", "y", "gap_x"))
+    raw = c.get("pegs")
+    if not isinstance(raw, list) or len(raw) != 4:
+        raise InputError(f"{where}: 'pegs' must list exactly 4 pegs")
+    pegs: list[tuple[bool, int, int, float, int]] = []
+    for q in raw:
+        try:
+            right, i, j, edge = _JAW[q["jaw"]], q["i"], q["j"], q["edge"]
+        except (KeyError, TypeError):
+            raise InputError(
+                f"{where}: each peg needs jaw 'L'|'R', integers i, j, edge and a radius"
+            ) from None
+        for name, v in (("i", i), ("j", j)):
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise InputError(f"{where}: peg {name} must be an integer, got {v!r}")
+        r = finite_number(q.get("radius"), f"{where}: peg radius")
+        if r <= 0:
+            raise InputError(f"{where}: peg radius must be positive, got {r!r}")
+        if isinstance(edge, bool) or not isinstance(edge, int) or edge < 0:
+            raise InputError(f"{where}: peg edge {edge!r} is not an edge index")
+        pegs.append((right, i, j, r, edge))
+    u = _four(c.get("u"), f"{where}: u")
+    lam = _four(c.get("lambda"), f"{where}: lambda")
+    cols = tuple(zip(*pegs, strict=True))
+    return (key, _KIND[c["type"]], pose, *cols, u, lam)  # type: ignore[return-value]
+
+
+def from_spec(configurations: Any, first_index: int = 0) -> Canonical:
+    """Parse SPEC 8 configuration dicts into a :class:`Canonical`, pegs (and ``u``,
+    ``lambda``) in the order given: the key order of SPEC 8 for fixvise's own results,
+    and the order a hand-written file lists them in (so per-peg answers line up).
+
+    Checks the form: types, finite numbers, positive radii, edge indices (>= 0), four
+    pegs. Whether the pegs are their key's, and in what order, is the reader's
+    business (the store checks both and puts pegs in key order).
+    Raises :class:`InputError` naming the configuration (numbered from
+    ``first_index``) and the field.
+    """
+    if not isinstance(configurations, Sequence) or isinstance(configurations, str | bytes):
+        raise InputError("configurations must be a list of configuration objects")
+    n = len(configurations)
+    if n == 0:
+        return Canonical.concat([])
+    rows = [
+        _row_fast(c) or _row_checked(c, f"configuration {first_index + k}")
+        for k, c in enumerate(configurations)
+    ]
+    key, kind, pose, right, ii, jj, rr, ee, u, lam = zip(*rows, strict=True)
+
+    def flat(cols: tuple[Four, ...], dtype: Any) -> np.ndarray:  # (n, 4), fast from tuples
+        return np.fromiter(chain.from_iterable(cols), dtype=dtype, count=4 * n).reshape(n, 4)
+
+    arr, u_arr, lam_arr = flat(pose, float), flat(u, float), flat(lam, float)
+    return Canonical(
+        key=np.array(key, dtype=object),
+        kind=np.array(kind, dtype=np.int8),
+        theta=arr[:, 0].copy(),
+        x=arr[:, 1].copy(),
+        y=arr[:, 2].copy(),
+        gap_x=arr[:, 3].copy(),
+        right=flat(right, bool),
+        hole=np.stack([flat(ii, np.int64), flat(jj, np.int64)], axis=-1),
+        radius=flat(rr, float),
+        edge=flat(ee, np.int64),
+        u=None if np.isnan(u_arr).all() else u_arr,
+        lam=None if np.isnan(lam_arr).all() else lam_arr,
+    )
+
+
+# ----------------------------------------------------------------- whole results
+
+
+def result_header(part: Part, kit: Kit) -> dict[str, Any]:
+    """A result without counts and configurations: part, units, geometry in the kit's
+    units, edge map, kit."""
+    part = part.in_units(kit.units)
+    return {
+        "part": part.name,
+        "units": kit.units,
+        "geometry": part.to_dict(),
+        "edge_map": [list(e) for e in part.edge_map],
+        "kit": kit.to_dict(),
+    }
+
+
+def result_dict(header: dict[str, Any], cc: Canonical, *, ids: bool = False) -> dict[str, Any]:
+    """The SPEC 8 result of a header and its configurations (``"id"`` on each when
+    ``ids``)."""
+    return {**header, "counts": counts(cc), "configurations": to_spec(cc, ids=ids)}
+
+
+def build_result(part: Part, kit: Kit, cc: Canonical) -> dict[str, Any]:
+    """The self-contained result of SPEC 8 for a part planned with a kit."""
+    return result_dict(result_header(part, kit), cc)
