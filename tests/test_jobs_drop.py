@@ -152,8 +152,9 @@ def test_demo_drop_local_runner_end_to_end(
     settings = load_settings()
     assert settings.store.database_url.startswith("sqlite:///" + str(tmp_path / "data"))
     # heartbeat lines in the log, and the first run says which database it wrote to
-    assert re.search(r"^plan: \d+/100 % \(\d+%\), ", cap.err, re.M), cap.err
-    assert re.search(r"^plan: 100/100 % \(100%\)", cap.err, re.M), cap.err
+    assert re.search(r"^plan: \d+%, ", cap.err, re.M), cap.err
+    assert re.search(r"^plan: 100%", cap.err, re.M), cap.err
+    assert "/100 %" not in cap.err  # the percentage is said once
     assert f"job {r1['job']} stored in {settings.store.database_url}" in cap.err
     # the stored counts are the enumerator's
     d = load_drop(drop)
