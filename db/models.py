@@ -382,3 +382,16 @@ class DropClaimRow(Base):
     job_id: Mapped[str | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"))
     error: Mapped[str | None] = mapped_column(Message)
     claimed_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+
+class StoreIdentityRow(Base):
+    """The store's identity: one row, a random id written by migration 0004.
+
+    Celery tasks carry row ids only, so a worker must serve exactly one store: the
+    queue is named after this id (:func:`jobs.celery_app.store_queue`)."""
+
+    __tablename__ = "store_identity"
+    __table_args__ = (CheckConstraint("one = 1", name="one_row"),)
+
+    one: Mapped[int] = mapped_column(Integer, primary_key=True)
+    store_id: Mapped[str] = mapped_column(String(36))

@@ -10,8 +10,11 @@
 # FIXVISE_BROKER_URL=redis://127.0.0.1:6379/0. Script-only variables:
 # FIXVISE_CLUSTER_DIR (pid, log and beat files; default ./.cluster),
 # FIXVISE_WORKER_POOL (celery pool, default solo: one task per worker process),
+# FIXVISE_CLUSTER_WORKERS (how many workers, default 2),
 # FIXVISE_NO_BEAT=1 (start the workers only), FIXVISE_PYTHON (the interpreter).
-# The integration tests (tests/test_jobs_celery.py) use this script.
+# The workers and beat serve this one store (its queue, fixvise.<store id>): a cluster
+# of another store may share the broker. The integration tests
+# (tests/test_jobs_celery.py) use this script.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 PY=${FIXVISE_PYTHON:-$ROOT/.venv/bin/python}
@@ -37,7 +40,7 @@ case "${1:-start}" in
     "$PY" -c "import redis, os; redis.Redis.from_url(os.environ['FIXVISE_BROKER_URL']).ping()" \
       || { echo "Redis at $FIXVISE_BROKER_URL is unreachable" >&2; exit 1; }
     "$PY" -m fixvise.cli db upgrade --db "$FIXVISE_DATABASE_URL"
-    for w in 1 2; do
+    for w in $(seq "${FIXVISE_CLUSTER_WORKERS:-2}"); do
       start_one "worker$w" "$PY" -m fixvise.cli worker -- -n "worker$w@%h" --pool="$POOL" \
         --concurrency=1 --without-gossip --without-mingle
     done
@@ -46,8 +49,9 @@ case "${1:-start}" in
     fi
     ;;
   stop)
-    for name in beat worker1 worker2; do
-      f="$RUN/$name.pid"
+    for f in "$RUN"/*.pid; do
+      [ -e "$f" ] || continue
+      name=$(basename "$f" .pid)
       if alive "$f"; then
         pid=$(cat "$f"); kill -TERM "$pid" 2>/dev/null || true
         for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
@@ -58,7 +62,9 @@ case "${1:-start}" in
     done
     ;;
   status)
-    for name in worker1 worker2 beat; do
+    for f in "$RUN"/*.pid; do
+      [ -e "$f" ] || continue
+      name=$(basename "$f" .pid)
       if alive "$RUN/$name.pid"; then echo "$name: running (pid $(cat "$RUN/$name.pid"))"
       else echo "$name: stopped"; fi
     done

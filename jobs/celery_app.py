@@ -13,6 +13,10 @@ worker process), and sends the steps that follow once the step has committed.
   retried with exponential backoff (and jitter); any other failure marks the part
   (or family) failed and lets the job go on.
 - Beat (``fixvise nightly``) runs :func:`scan_inbox` on ``FIXVISE_SCAN_SCHEDULE``.
+- A worker serves one store. Tasks carry row ids only, so each store's tasks go to a
+  queue of its own, :func:`store_queue` of the store's id (``store_identity``, read
+  once at start-up by :func:`serve_store`), and carry that id; the base task refuses
+  a task of another store (it never runs it on its own store's rows).
 
 Settings come from :func:`fixvise.settings.load_settings`, read once when this module
 is imported (the worker's and beat's environment).
@@ -21,7 +25,7 @@ is imported (the worker's and beat's environment).
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Any
+from typing import Any, ClassVar
 
 from celery import Celery, Task
 from celery.schedules import crontab, schedule
@@ -32,6 +36,7 @@ from sqlalchemy.exc import DisconnectionError, InterfaceError
 from sqlalchemy.exc import OperationalError as SAOperationalError
 from sqlalchemy.exc import TimeoutError as SATimeoutError
 
+from db.identity import store_id
 from db.store import open_store
 from fixvise.settings import Settings, load_settings
 from jobs.pipeline import Context, Step, fail_step, run_step
@@ -48,7 +53,17 @@ TRANSIENT: tuple[type[BaseException], ...] = (
     ConnectionError,
 )
 
+#: the default queue, which no worker serves: every task is sent to its store's queue
 QUEUE = "fixvise"
+
+
+def store_queue(store: str) -> str:
+    """The queue of one store's tasks: ``fixvise.`` and the first 12 hex digits of its id."""
+    return f"{QUEUE}.{store.replace('-', '')[:12]}"
+
+
+class StoreMismatch(Exception):
+    """A task of another store reached this worker: not run here (see PipelineTask)."""
 
 
 def beat_schedule(spec: str) -> Any:
@@ -105,13 +120,16 @@ class PipelineTask(Task):
     """Base task: owns the worker process's store and each step's transactions."""
 
     abstract = True
+    #: no signature check at send: every task takes ``store=`` besides its ids (__call__)
+    typing = False
     acks_late = True
     autoretry_for = TRANSIENT
     retry_backoff = 2
     retry_backoff_max = int(settings.jobs.retry_backoff_max)
     retry_jitter = True
     max_retries = settings.jobs.max_retries
-    _ctx: Context | None = None
+    _ctx: ClassVar[Context | None] = None
+    _store: ClassVar[str | None] = None
 
     @property
     def ctx(self) -> Context:
@@ -121,28 +139,72 @@ class PipelineTask(Task):
             )
         return PipelineTask._ctx
 
+    @property
+    def store(self) -> str:
+        """The id of this worker's store (set by :func:`serve_store`, else read once)."""
+        if PipelineTask._store is None:
+            PipelineTask._store = store_id(self.ctx.store)
+        return PipelineTask._store
+
+    def __call__(self, *args: Any, store: str | None = None, **kwargs: Any) -> Any:
+        if store != self.store:
+            self.refuse(store)
+        return super().__call__(*args, **kwargs)
+
+    def refuse(self, store: str | None) -> None:
+        """A task of store ``store``: its ids are not this store's rows, so it is never
+        run here, nor failed here (that would touch this store's rows of the same ids).
+        It goes to its own store's queue, where that store's worker takes it (or it
+        waits for one); a task without a store id is dropped. Raises StoreMismatch."""
+        mine = store_queue(self.store)
+        theirs = store_queue(store) if store else None
+        if theirs is not None and theirs != mine:
+            self.apply_async(args=self.request.args, kwargs=self.request.kwargs, queue=theirs)
+            fate = f"handed on to queue {theirs}"
+        else:
+            fate = "dropped"
+        raise StoreMismatch(
+            f"{self.name} is a task of store {store or '(none)'}, and this worker serves "
+            f"store {self.store} (queue {mine}): not run here, {fate}"
+        )
+
     def step(self, name: str, *args: Any) -> int:
         """Run a pipeline step; send its follow-ups (after its commit). Their number."""
         nxt = run_step(self.ctx, Step(name, tuple(args)))
-        dispatch(nxt)
+        dispatch(nxt, self.store)
         return len(nxt)
 
     def on_failure(
         self, exc: BaseException, task_id: str, args: Any, kwargs: Any, einfo: Any
     ) -> None:
         name = self.name.removeprefix("fixvise.")
-        if name == "scan_inbox":
+        if name == "scan_inbox" or isinstance(exc, StoreMismatch):
             return
         try:
-            dispatch(fail_step(self.ctx, Step(name, tuple(args)), exc))
+            dispatch(fail_step(self.ctx, Step(name, tuple(args)), exc), self.store)
         except Exception:  # the store is away too: the job stays where it is (resumable)
             pass
 
 
-def dispatch(steps: Iterable[Step]) -> None:
-    """Send steps to the broker as their tasks."""
+def dispatch(steps: Iterable[Step], store: str) -> None:
+    """Send steps of store ``store`` (its id) to the broker as their tasks, on its queue."""
     for st in steps:
-        app.tasks[f"fixvise.{st.name}"].apply_async(args=list(st.args))
+        app.tasks[f"fixvise.{st.name}"].apply_async(
+            args=list(st.args), kwargs={"store": store}, queue=store_queue(store)
+        )
+
+
+def serve_store() -> str:
+    """Bind this process (``fixvise worker`` or ``nightly``, before it starts) to the
+    store of its settings; the store's queue, the one the worker consumes.
+
+    The store's id is read once, here; a worker's pool processes inherit it, and
+    beat sends the inbox scan to that queue."""
+    with open_store(settings.store.database_url, migrate_schema=False) as st:
+        PipelineTask._store = sid = store_id(st)
+    queue = store_queue(sid)
+    app.conf.beat_schedule["scan-inbox"].update(kwargs={"store": sid}, options={"queue": queue})
+    return queue
 
 
 @app.task(base=PipelineTask, bind=True, name="fixvise.start_job")
@@ -183,5 +245,5 @@ def scan_inbox(self: PipelineTask) -> list[str]:
     if not settings.jobs.inbox:
         return []
     started, steps = scan(self.ctx, settings, backend="celery")
-    dispatch(steps)
+    dispatch(steps, self.store)
     return started

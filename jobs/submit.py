@@ -23,6 +23,7 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import InterfaceError, OperationalError
 
 from db.errors import reason, where
+from db.identity import store_id
 from db.models import JobChunkRow, JobPartRow, JobRow
 from db.store import Store, open_store
 from enumerator.budget import check_work, estimate_part, kit_floor
@@ -100,8 +101,9 @@ def _start(s: Settings, job_id: str, backend: str, wait: bool, workers: int | No
     if backend == "celery":
         from jobs.celery_app import dispatch
 
+        store = store_id(_store(s.store.database_url))
         try:
-            dispatch([Step("start_job", (job_id,))])
+            dispatch([Step("start_job", (job_id,))], store)
         except Exception as exc:
             if not _broker_error(exc):
                 raise

@@ -236,6 +236,14 @@ def test_celery_gives_the_local_result_and_skips_a_second_submission(
         )
 
 
+def _assert_counts(report: dict[str, Any], drop: Path) -> None:
+    """Each part's fixture and configuration counts are those of enumerating it here."""
+    d = load_drop(drop)
+    for p in report["parts"]:
+        want = counts(enumerate_part(load_part(d.entries[p["line"] - 2]), d.kit))
+        assert (p["fixtures"], p["configurations"]) == (want["fixtures"], want["configurations"])
+
+
 def _running_chunk(log: str) -> bool:
     """A chunk task received by the worker and not finished yet (solo pool)."""
     import re
@@ -263,14 +271,9 @@ def test_sigkill_mid_chunk_loses_and_duplicates_nothing(cluster: Cluster, tmp_pa
     assert st["status"] == "done", st
     r = st["report"]
     assert r["summary"]["planned"] == 4
-    d = load_drop(drop)
+    _assert_counts(r, drop)
     with open_store(cluster.url) as store, store.session() as s:
         for p in r["parts"]:
-            want = counts(enumerate_part(load_part(d.entries[p["line"] - 2]), d.kit))
-            assert (p["fixtures"], p["configurations"]) == (
-                want["fixtures"],
-                want["configurations"],
-            )
             jp = s.scalar(
                 select(JobPartRow).where(JobPartRow.job_id == job, JobPartRow.line == p["line"])
             )
@@ -320,3 +323,74 @@ def test_racing_scans_claim_a_drop_once(cluster: Cluster, tmp_path: Path) -> Non
     # seen again: nothing changes
     with open_store(cluster.url) as store:
         assert scan(Context(store), settings)[0] == []
+
+
+def test_a_worker_serves_its_own_store_only(cluster: Cluster, tmp_path: Path) -> None:
+    """Two stores on one broker database, workers of store A (the module's) only: a job
+    of store B waits in B's queue, untouched, while A's job completes with the right
+    counts; a worker of B started later runs it. A task of B sent to A's queue by
+    mistake is refused by A's worker (not run on A's rows) and handed on to B's queue."""
+    import redis
+
+    from db.identity import store_id
+    from jobs.celery_app import app, store_queue
+
+    url_b, drop_b = _create_pg_database(pg_url_or_skip())
+    b = Cluster(url_b, tmp_path / "cluster-b", cluster.broker)
+    b.env["FIXVISE_CLUSTER_WORKERS"] = "1"
+    try:
+        upgrade(url_b)
+        with open_store(cluster.url) as st:
+            sid_a = store_id(st)
+        with open_store(url_b) as st:
+            sid_b = store_id(st)
+        assert sid_a != sid_b and store_queue(sid_a) != store_queue(sid_b)
+        queue_b = store_queue(sid_b)
+        broker = redis.Redis.from_url(cluster.broker)
+        drop = write_family_drop(tmp_path / "fam", 2, family="TWO")
+        job_b = submit_drop(url_b, drop, backend="celery", settings=b.settings())
+        app.tasks["fixvise.start_job"].apply_async(
+            args=[job_b], kwargs={"store": sid_b}, queue=store_queue(sid_a)
+        )
+        job_a = submit_drop(cluster.url, drop, backend="celery", settings=cluster.settings())
+        st_a = _wait(cluster.url, job_a)
+        assert st_a["status"] == "done" and st_a["error"] is None, st_a
+        assert st_a["report"]["summary"]["planned"] == 2
+        _assert_counts(st_a["report"], drop)
+
+        def logs() -> str:
+            return cluster.log("worker1") + cluster.log("worker2")
+
+        deadline = time.monotonic() + 60
+        while f"is a task of store {sid_b}" not in logs() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert f"is a task of store {sid_b}" in logs() and f"handed on to queue {queue_b}" in logs()
+        assert "does not exist" not in logs()
+        # B's two start_job tasks (the submitted one, the one handed on) wait for B's worker
+        assert broker.llen(queue_b) == 2
+        assert job_status(url_b, job_b)["status"] == "queued"
+        with open_store(cluster.url) as store, store.session() as s:
+            assert s.get(JobRow, job_b) is None
+
+        b.sh("start")
+        st_b = _wait(url_b, job_b)
+        assert st_b["status"] == "done" and st_b["error"] is None, st_b
+        assert st_b["report"]["summary"]["planned"] == 2
+        _assert_counts(st_b["report"], drop)
+        assert broker.llen(queue_b) == 0
+    finally:
+        try:
+            b.sh("stop")
+        finally:
+            drop_b()
+
+
+def test_fixvise_worker_refuses_other_queues() -> None:
+    import argparse
+
+    from fixvise.commands.plan_cmd import run_worker
+    from fixvise.errors import InputError
+
+    for extra in (["-Q", "fixvise"], ["-Qfixvise"], ["--queues=fixvise"], ["-X", "a"]):
+        with pytest.raises(InputError, match="serves its store's queue only"):
+            run_worker(argparse.Namespace(celery_args=["--", *extra]))

@@ -56,8 +56,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     w = sub.add_parser(
         "worker",
         help="start a Celery worker with the FIXVISE_* settings",
-        description="Start a Celery worker for the planning tasks (arguments after -- go to "
-        "celery worker).",
+        description="Start a Celery worker for the planning tasks of the store "
+        "$FIXVISE_DATABASE_URL: it consumes that store's queue only, fixvise.<the first 12 hex "
+        "digits of the store's id> (arguments after -- go to celery worker; -Q is refused).",
     )
     w.add_argument("celery_args", nargs=argparse.REMAINDER)
     w.set_defaults(func=run_worker)
@@ -162,16 +163,29 @@ def _celery_args(extra: list[str]) -> list[str]:
     return [a for a in extra if a != "--"]
 
 
-def run_worker(args: argparse.Namespace) -> int:
-    from jobs.celery_app import QUEUE, app
+#: celery worker options that would make a worker serve other queues than its store's
+QUEUE_OPTIONS = ("-Q", "--queues", "-X", "--exclude-queues")
 
-    argv = ["worker", "--loglevel=INFO", "-Q", QUEUE, *_celery_args(args.celery_args)]
-    app.worker_main(argv)
+
+def run_worker(args: argparse.Namespace) -> int:
+    from fixvise.errors import InputError
+
+    extra = _celery_args(args.celery_args)
+    if any(a.split("=")[0] in QUEUE_OPTIONS or a[:2] in ("-Q", "-X") for a in extra):
+        raise InputError(
+            "fixvise worker: a worker serves its store's queue only (fixvise.<store id>); "
+            "do not pass -Q/-X, start one worker per store (FIXVISE_DATABASE_URL)"
+        )
+    from jobs.celery_app import app, serve_store
+
+    queue = serve_store()  # the store's id, read once from its database
+    app.worker_main(["worker", "--loglevel=INFO", "-Q", queue, *extra])
     return 0
 
 
 def run_beat(args: argparse.Namespace) -> int:
-    from jobs.celery_app import app
+    from jobs.celery_app import app, serve_store
 
+    serve_store()
     app.start(["beat", "--loglevel=INFO", *_celery_args(args.celery_args)])
     return 0
