@@ -163,6 +163,17 @@ def _celery_args(extra: list[str]) -> list[str]:
     return [a for a in extra if a != "--"]
 
 
+def _serve_store() -> str:
+    """Bind this worker or beat to its store (its id, read once); the store's queue."""
+    from fixvise.errors import InputError, StoreError
+    from jobs.celery_app import serve_store
+
+    try:
+        return serve_store()
+    except StoreError as exc:  # e.g. at an older migration: say so in one line
+        raise InputError(f"FIXVISE_DATABASE_URL: {exc}") from exc
+
+
 #: celery worker options that would make a worker serve other queues than its store's
 QUEUE_OPTIONS = ("-Q", "--queues", "-X", "--exclude-queues")
 
@@ -176,16 +187,16 @@ def run_worker(args: argparse.Namespace) -> int:
             "fixvise worker: a worker serves its store's queue only (fixvise.<store id>); "
             "do not pass -Q/-X, start one worker per store (FIXVISE_DATABASE_URL)"
         )
-    from jobs.celery_app import app, serve_store
+    from jobs.celery_app import app
 
-    queue = serve_store()  # the store's id, read once from its database
+    queue = _serve_store()
     app.worker_main(["worker", "--loglevel=INFO", "-Q", queue, *extra])
     return 0
 
 
 def run_beat(args: argparse.Namespace) -> int:
-    from jobs.celery_app import app, serve_store
+    from jobs.celery_app import app
 
-    serve_store()
+    _serve_store()
     app.start(["beat", "--loglevel=INFO", *_celery_args(args.celery_args)])
     return 0
