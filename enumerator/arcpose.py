@@ -26,37 +26,40 @@ Two root finders use the same residuals:
   ``D = 0`` and the two branches meet: roots beside a tangency),
   a search for dips of ``|F|`` that touch zero without a sign change (tangent
   poses), then bisection.
-* :func:`polynomial_roots` (the fast enumerator): the *norm* ``g = F_+ F_-`` equals
+* :func:`exact_poses` (the fast enumerator): the *norm* ``g = F_+ F_-`` equals
   ``P^2 - Q^2 D`` when ``F = P + sigma Q sqrt(D)``, a trigonometric polynomial of a
-  degree known per pattern (``NORM_DEGREE``); every real root of either branch is
-  a root of ``g``. ``g`` is interpolated exactly from ``2 d + 1`` or more samples
-  (FFT), and all roots of ``z^d g(z)`` (``z = e^{i theta}``) come from its companion
-  matrix; those near the unit circle are polished by Newton steps on ``g`` (smooth
-  through tangencies) and their neighbourhoods scanned on both branches for sign
-  changes (the coefficients carry the rounding of g's largest values, so roots
-  where g is small against them are located only roughly by the eigenvalues).
+  degree known per pattern (``System.degree``); every real root of either branch is
+  a root of ``g``. ``g`` is interpolated exactly from 64 samples (FFT), and all roots
+  of ``z^d g(z)`` (``z = e^{i theta}``) come from its companion matrix; those within
+  the tolerance's ``root_window`` of the unit circle are carried to poses on both
+  branches and polished by Newton on the original contact equations (smooth in the
+  pose, unlike ``F`` next to a tangency, where ``F`` moves like ``sqrt(D)``), and a
+  pose is kept only when its contact residuals are within ``eps``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
+import numba as nb
 import numpy as np
 
 from enumerator.pose import wrap_angle
+from enumerator.tolerance import Tolerance
 
 # Trig degree of the norm g per (kind, driver is circle/circle, passenger pattern);
 # counted with sqrt(D) as degree 1 (D has degree 2): see the module docstring.
 N_FFT = 64  # > 2 * 16 + 1: every norm below is interpolated exactly
 SAMPLES = 2048  # reference: theta samples per full turn
 BISECT = 60
-NEWTON = 8
-ROOT_WINDOW = 0.05  # |z| this far from 1 may still polish onto the unit circle
+NEWTON = 16  # exact: Newton steps on the original equations from each estimate
 END_SAMPLES = 256  # reference: samples between a branch end and its last sample
-LOCAL_HALF = 0.02  # fast: rad scanned on each side of a root estimate of the norm
-LOCAL_SAMPLES = 65
+END_HALF = 0.05  # exact: rad scanned on each side of a root of D
+END_GRID = 64  # exact: samples on each side, crowding towards the root of D
 CHUNK_SAMPLED = 64  # candidates sampled at once (memory: CHUNK x SAMPLES per array)
-CHUNK_POLY = 4096
+CHUNK_EXACT = 4096
 
 # passenger patterns
 P_LL, P_LC, P_CC, P_VERT, P_L, P_C = range(6)
@@ -97,6 +100,13 @@ class System:
     H2: np.ndarray
     H3: np.ndarray
     H4: np.ndarray
+    # the pegs as given (M, P, ...), for the original equations (exact finder)
+    p_arc: np.ndarray
+    p_n: np.ndarray
+    p_h: np.ndarray
+    p_c: np.ndarray
+    p_rho: np.ndarray
+    p_hole: np.ndarray
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -225,6 +235,124 @@ def residual(sy: System, theta: np.ndarray, sigma: float) -> np.ndarray:
         X3 = A3 - W[..., None] * c3
         put(P_C, _dot(X3, X3) - r3**2 * W**2)
     return out
+
+
+@nb.njit(cache=True)
+def _branch(
+    cc: bool, pat: int, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
+    r2: float, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
+    h4: float, c4: np.ndarray, r4: float, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray,
+    H4: np.ndarray, th: float, sigma: float,
+) -> tuple[complex, float]:  # fmt: skip
+    """F_sigma and D of one candidate at one angle: the compiled twin of
+    :func:`residual` and :func:`driver` (same formulas, tested equal)."""
+    c, s = math.cos(th), math.sin(th)
+    dx, dy = H2[0] - H1[0], H2[1] - H1[1]
+    vx, vy = c * dx + s * dy, -s * dx + c * dy
+    if cc:
+        ex_, ey_ = c2[0] - vx - c1[0], c2[1] - vy - c1[1]
+        G = ex_ * ex_ + ey_ * ey_
+        alpha = G + r1 * r1 - r2 * r2
+        D = 4 * r1 * r1 * G - alpha * alpha
+        W = 2 * G
+        Ux, Uy = 2 * G * c1[0] + alpha * ex_, 2 * G * c1[1] + alpha * ey_
+        Yx, Yy = -ey_, ex_
+    else:
+        d2x, d2y = -n2[1], n2[0]
+        p2x, p2y = h2 * n2[0], h2 * n2[1]
+        wx, wy = p2x - vx - c1[0], p2y - vy - c1[1]
+        beta = d2x * wx + d2y * wy
+        D = beta * beta - (wx * wx + wy * wy) + r1 * r1
+        W = 1.0
+        Ux, Uy = p2x - vx - beta * d2x, p2y - vy - beta * d2y
+        Yx, Yy = d2x, d2y
+    root = sigma * (complex(math.sqrt(D)) if D >= 0 else complex(0.0, math.sqrt(-D)))
+    nx, ny = Ux + root * Yx, Uy + root * Yy  # W q1
+    ex, ey = c, -s
+    d3x, d3y = H3[0] - H1[0], H3[1] - H1[1]
+    d4x, d4y = H4[0] - H1[0], H4[1] - H1[1]
+    A3x = nx + W * (c * d3x + s * d3y)
+    A3y = ny + W * (-s * d3x + c * d3y)
+    A4x = nx + W * (c * d4x + s * d4y)
+    A4y = ny + W * (-s * d4x + c * d4y)
+    if pat == 0:  # P_LL
+        ne3 = n3[0] * ex + n3[1] * ey
+        ne4 = n4[0] * ex + n4[1] * ey
+        F = ne3 * (n4[0] * A4x + n4[1] * A4y - h4 * W) - ne4 * (n3[0] * A3x + n3[1] * A3y - h3 * W)
+    elif pat == 1:  # P_LC
+        ne3 = n3[0] * ex + n3[1] * ey
+        X4x, X4y = A4x - W * c4[0], A4y - W * c4[1]
+        k = h3 * W - (n3[0] * A3x + n3[1] * A3y)
+        Vx, Vy = ne3 * X4x + k * ex, ne3 * X4y + k * ey
+        F = Vx * Vx + Vy * Vy - r4 * r4 * (W * ne3) ** 2
+    elif pat == 2 or pat == 3:  # P_CC, P_VERT
+        X3x, X3y = A3x - W * c3[0], A3y - W * c3[1]
+        X4x, X4y = A4x - W * c4[0], A4y - W * c4[1]
+        hx, hy = H3[0] - H4[0], H3[1] - H4[1]
+        g34x = c * hx + s * hy - (c3[0] - c4[0])
+        g34y = -s * hx + c * hy - (c3[1] - c4[1])
+        Np = -(g34x * (X3x + X4x) + g34y * (X3y + X4y)) + (r3 * r3 - r4 * r4) * W
+        if pat == 2:
+            k = ex * g34x + ey * g34y
+            Vx, Vy = 2 * k * X3x + Np * ex, 2 * k * X3y + Np * ey
+            F = Vx * Vx + Vy * Vy - r3 * r3 * (2 * W * k) ** 2
+        else:
+            F = Np
+    elif pat == 4:  # P_L
+        F = n3[0] * A3x + n3[1] * A3y - h3 * W
+    else:  # P_C
+        X3x, X3y = A3x - W * c3[0], A3y - W * c3[1]
+        F = X3x * X3x + X3y * X3y - r3 * r3 * W * W
+    return complex(F), D
+
+
+@nb.njit(cache=True)
+def branch_values(
+    cc: np.ndarray, pat: np.ndarray, c1: np.ndarray, r1: np.ndarray, n2: np.ndarray,
+    h2: np.ndarray, c2: np.ndarray, r2: np.ndarray, n3: np.ndarray, h3: np.ndarray,
+    c3: np.ndarray, r3: np.ndarray, n4: np.ndarray, h4: np.ndarray, c4: np.ndarray,
+    r4: np.ndarray, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray, H4: np.ndarray,
+    rows: np.ndarray, theta: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Both branch residuals and D at angles: rows (K,), theta (K, T) ->
+    F_+ (K, T) complex, F_- (K, T) complex, D (K, T)."""
+    K, T = theta.shape
+    fp = np.empty((K, T), dtype=np.complex128)
+    fm = np.empty((K, T), dtype=np.complex128)
+    D = np.empty((K, T))
+    for i in range(K):
+        m = rows[i]
+        for j in range(T):
+            for sv in (1.0, -1.0):
+                F, d = _branch(
+                    cc[m], pat[m], c1[m], r1[m], n2[m], h2[m], c2[m], r2[m], n3[m], h3[m],
+                    c3[m], r3[m], n4[m], h4[m], c4[m], r4[m], H1[m], H2[m], H3[m], H4[m],
+                    theta[i, j], sv,
+                )  # fmt: skip
+                if sv > 0:
+                    fp[i, j] = F
+                else:
+                    fm[i, j] = F
+            D[i, j] = d
+    return fp, fm, D
+
+
+def branches(
+    sy: System, rows: np.ndarray, theta: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`branch_values` of a system: rows (K,), theta (K, T) -> F_+, F_-, D (K, T)."""
+    f = [np.ascontiguousarray(getattr(sy, k)) for k in _BRANCH_FIELDS]
+    f[0] = f[0].astype(np.bool_)
+    f[1] = f[1].astype(np.int64)
+    return branch_values(  # type: ignore[no-any-return]
+        *f, np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(theta, dtype=float)
+    )
+
+
+_BRANCH_FIELDS = (
+    "cc", "pat", "c1", "r1", "n2", "h2", "c2", "r2", "n3", "h3", "c3", "r3", "n4", "h4",
+    "c4", "r4", "H1", "H2", "H3", "H4",
+)  # fmt: skip
 
 
 def recover(
@@ -497,38 +625,53 @@ def norm_coefficients(sy: System) -> np.ndarray:
     return np.fft.fft(np.real(g), axis=1) / N_FFT
 
 
-def polynomial_roots(sy: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All real roots of both branches from the norm polynomial (the fast root finder).
+def norm_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray]:
+    """Angles of every root of the norm g = F_+ F_- near the unit circle: row (K,), theta (K,).
 
-    Every root of F_+ or F_- is a root of g; all roots of the degree-2d polynomial
-    ``z^d g(z)`` come from its companion matrix (numpy's eigenvalues). Roots with
-    ``| |z| - 1 | < ROOT_WINDOW`` are polished by Newton steps on g and returned
-    with both branches (``D`` clipped at 0: a tangency); the validity check decides.
-    -> row (K,), theta (K,), sigma (K,).
+    Why no real root is missed: every real root of either branch residual is a root of
+    g, and g is a trigonometric polynomial of degree d = ``sy.degree`` <= 16, so
+    ``z^d g(z)`` (``z = e^{i theta}``) is an algebraic polynomial of degree 2d whose
+    coefficients the FFT of 64 samples gives exactly (up to rounding). Its roots are
+    the eigenvalues of its companion matrix, all 2d of them; the QR algorithm is
+    backward stable, so each computed eigenvalue is an exact root of a polynomial
+    whose coefficients differ by rounding, and a real root (``|z| = 1``) moves off the
+    circle by rounding times its condition number, or by its square root at a double
+    root (a tangent pose). Every eigenvalue with ``| |z| - 1 | <= window`` is kept, so
+    near-real (near-double) roots are kept too; spurious ones (complex roots, zeros of
+    the cleared denominators W, n.e, k) are removed later by the residual of the
+    original contact equations, never by a test on g.
     """
     M = len(sy)
     if M == 0:
-        return np.zeros(0, int), np.zeros(0), np.zeros(0)
-    coef = norm_coefficients(sy)
+        return np.zeros(0, int), np.zeros(0)
+    grid = 2 * np.pi * np.arange(N_FFT) / N_FFT
+    fp, fm, _ = branches(sy, np.arange(M), np.broadcast_to(grid, (M, N_FFT)))
+    coef = np.fft.fft(np.real(fp * fm), axis=1) / N_FFT  # = norm_coefficients(sy)
     deg = sy.degree
     rows_o, th_o = [], []
     scale_all = np.abs(coef).max(axis=1)
     for d in np.unique(deg):
-        sel = np.flatnonzero((deg == d) & (scale_all > 0))
+        sel = np.flatnonzero((deg == d) & (scale_all > 0))  # g = 0: a continuum, degenerate
         if not len(sel):
             continue
         # z^d g(z) = sum_{k=-d..d} c_k z^{k+d}; highest power first
         idx = np.arange(d, -d - 1, -1) % N_FFT
         p = coef[sel][:, idx]
         sc = scale_all[sel]
-        # trailing degrees that vanish (the pattern's bound is not always reached)
+        # leading and trailing coefficients that vanish (the pattern's bound is not
+        # always reached): only roots at 0 and infinity go, far from the circle
         top = np.zeros(len(sel), dtype=int)
         for q in range(d):
             small = np.abs(p[np.arange(len(sel)), top]) <= 1e-13 * sc
             top = np.where(small & (top == q), q + 1, top)
-        for lead in np.unique(top):
-            rr = sel[top == lead]
-            pp = p[top == lead][:, lead : 2 * d + 1 - lead]
+        bot = np.zeros(len(sel), dtype=int)
+        for q in range(d):
+            small = np.abs(p[np.arange(len(sel)), 2 * d - bot]) <= 1e-13 * sc
+            bot = np.where(small & (bot == q), q + 1, bot)
+        for lead, tail in set(zip(top.tolist(), bot.tolist(), strict=True)):
+            pick = (top == lead) & (bot == tail)
+            rr = sel[pick]
+            pp = p[pick][:, lead : 2 * d + 1 - tail]
             n = pp.shape[1] - 1
             if n < 1:
                 continue
@@ -537,102 +680,223 @@ def polynomial_roots(sy: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             if n > 1:
                 comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
             z = np.linalg.eigvals(comp)
-            near = np.abs(np.abs(z) - 1.0) < ROOT_WINDOW
+            near = np.abs(np.abs(z) - 1.0) <= window
             r, k = np.nonzero(near)
             rows_o.append(rr[r])
             th_o.append(np.angle(z[r, k]))
     if not rows_o:
-        return np.zeros(0, int), np.zeros(0), np.zeros(0)
-    rows = np.concatenate(rows_o)
-    est = np.concatenate(th_o)
-    th = _newton(sy.take(rows), est)
-    rows2 = np.concatenate([rows, rows])
-    th2 = np.concatenate([th, th])
-    sig = np.concatenate([np.ones(len(th)), -np.ones(len(th))])
-    # the norm's coefficients carry rounding of its largest values, so a root where
-    # g is small against them (two close roots, say) is only located roughly: each
-    # estimate's neighbourhood is scanned on both branches and sign changes bisected
-    lr, lt, ls = _local_roots(sy, rows, est)
-    # roots beside a tangency sit where g is smallest against its coefficients:
-    # the branch ends (roots of D, a well-conditioned quartic) are scanned as in the
-    # reference, over LOCAL_HALF on their inside
-    er, et, es = _end_roots(sy)
-    return (
-        np.concatenate([rows2, lr, er]),
-        wrap_angle(np.concatenate([th2, lt, et])),
-        np.concatenate([sig, ls, es]),
-    )
+        return np.zeros(0, int), np.zeros(0)
+    return np.concatenate(rows_o), np.concatenate(th_o)
 
 
-def _end_roots(sy: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Roots of both branches within LOCAL_HALF inside every end of their domain."""
+def end_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Starts next to the ends of the driver's branches: row (K,), theta (K,), sigma (K,).
+
+    Next to a root of D (where the two branches meet: the driver pair is tangent
+    there) g = F_+ F_- behaves like F^2 and its values are far below its coefficients'
+    rounding, so the norm's eigenvalues locate roots there only roughly or not at all.
+    D itself is a degree-2 trig polynomial (a well-conditioned quartic in z): every
+    root of it within ``window`` of the unit circle (a real end, or a near-tangency
+    where the branches almost meet) is scanned over ``END_HALF`` rad on each side, on
+    both branches with D clipped at 0 (continuous, equal to the branches' mean where D
+    < 0), on a grid that crowds towards the end like the square root that F follows
+    there. Every sign change gives a start; the residual of the original equations
+    rejects those from the clipped region.
+    """
+    M = len(sy)
     grid = 2 * np.pi * np.arange(8) / 8
-    D = driver(sy, np.broadcast_to(grid, (len(sy), 8)))[3]
+    D = driver(sy, np.broadcast_to(grid, (M, 8)))[3]
     c = np.fft.fft(D, axis=1) / 8  # degree 2: exact
     p = c[:, [2, 1, 0, 7, 6]]  # z^2 D(z), highest power first
     sc = np.abs(p).max(axis=1)
     ok = np.abs(p[:, 0]) > 1e-12 * np.where(sc > 0, sc, 1.0)
-    rows_o, th_o, sg_o = [], [], []
     idx = np.flatnonzero(ok)
-    if len(idx):
-        comp = np.zeros((len(idx), 4, 4), dtype=complex)
-        comp[:, 0, :] = -p[idx, 1:] / p[idx, :1]
-        comp[:, [1, 2, 3], [0, 1, 2]] = 1.0
-        z = np.linalg.eigvals(comp)
-        r, k = np.nonzero(np.abs(np.abs(z) - 1.0) < ROOT_WINDOW)
-        rows, th = idx[r], np.angle(z[r, k])
-        probe = 1e-6  # the end sits this close to the estimate: which side is inside
-        for side in (1.0, -1.0):
-            d_in = driver(sy.take(rows), (th + side * probe)[:, None])[3][:, 0]
-            d_out = driver(sy.take(rows), (th - side * probe)[:, None])[3][:, 0]
-            use = (d_in >= 0) & (d_out < 0)
-            ins = th + side * np.where(use, LOCAL_HALF, probe)
-            out_ = th - side * probe
-            for sv in (1.0, -1.0):
-                if use.any():
-                    got = _end_scan(sy, rows[use], ins[use], out_[use], sv)
-                    rows_o.append(got[0])
-                    th_o.append(got[1])
-                    sg_o.append(got[2])
-    if not rows_o:
+    if not len(idx):
         return np.zeros(0, int), np.zeros(0), np.zeros(0)
-    return np.concatenate(rows_o), np.concatenate(th_o), np.concatenate(sg_o)
-
-
-def _local_roots(
-    sy: System, rows: np.ndarray, centre: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sign changes of both branch residuals within LOCAL_HALF of each estimate."""
-    grid = centre[:, None] + np.linspace(-LOCAL_HALF, LOCAL_HALF, LOCAL_SAMPLES)
-    sub = sy.take(rows)
-    inside = driver(sub, grid)[3] >= 0
+    comp = np.zeros((len(idx), 4, 4), dtype=complex)
+    comp[:, 0, :] = -p[idx, 1:] / p[idx, :1]
+    comp[:, [1, 2, 3], [0, 1, 2]] = 1.0
+    z = np.linalg.eigvals(comp)
+    r, k = np.nonzero(np.abs(np.abs(z) - 1.0) <= window)
+    if not len(r):
+        return np.zeros(0, int), np.zeros(0), np.zeros(0)
+    rows, th = idx[r], np.angle(z[r, k])
+    frac = (np.arange(END_GRID + 1) / END_GRID) ** 2
+    offs = np.concatenate([-END_HALF * frac[::-1], END_HALF * frac[1:]])
+    tt = th[:, None] + offs
+    fp, fm, Dg = branches(sy, rows, tt)
     out_r, out_t, out_s = [], [], []
-    for sv in (1.0, -1.0):
-        f = np.where(inside, np.real(residual(sub, grid, sv)), np.nan)
-        ch = inside[:, 1:] & inside[:, :-1] & (np.sign(f[:, 1:]) != np.sign(f[:, :-1]))
-        r, k = np.nonzero(ch)
-        if len(r):
-            out_r.append(rows[r])
-            sig = np.full(len(r), sv)
-            out_t.append(_bisect(sub, r, grid[r, k], grid[r, k + 1], sig, f[r, k]))
-            out_s.append(sig)
-    if not out_r:
-        return np.zeros(0, int), np.zeros(0), np.zeros(0)
+    for sv, fs in ((1.0, fp), (-1.0, fm)):
+        f = np.where(Dg >= 0, np.real(fs), 0.5 * np.real(fp + fm))
+        ch = np.sign(f[:, 1:]) != np.sign(f[:, :-1])
+        rr, kk = np.nonzero(ch)
+        out_r.append(rows[rr])
+        out_t.append(0.5 * (tt[rr, kk] + tt[rr, kk + 1]))
+        out_s.append(np.full(len(rr), sv))
     return np.concatenate(out_r), np.concatenate(out_t), np.concatenate(out_s)
 
 
-def _newton(sy: System, theta: np.ndarray) -> np.ndarray:
-    """Newton steps on the norm g = F_+ F_- (smooth through the branch ends, where a
-    branch residual is not), central differences, steps clipped; theta (M,)."""
-    h = 1e-7
-    for _ in range(NEWTON):
-        tt = theta[:, None] + np.array([0.0, -h, h])
-        g = np.real(residual(sy, tt, 1.0) * residual(sy, tt, -1.0))
-        dg = (g[:, 2] - g[:, 1]) / (2 * h)
-        ok = np.isfinite(g[:, 0]) & np.isfinite(dg) & (dg != 0)
-        step = np.where(ok, g[:, 0] / np.where(ok, dg, 1.0), 0.0)
-        theta = theta - np.clip(step, -0.05, 0.05)
-    return theta
+@nb.njit(cache=True)
+def _contacts(
+    arc: np.ndarray, n: np.ndarray, h: np.ndarray, c0: np.ndarray, rho: np.ndarray,
+    hole: np.ndarray, th: float, tx: float, ty: float, s: float, f: np.ndarray, J: np.ndarray,
+) -> None:  # fmt: skip
+    """The original contact equations of one candidate and their Jacobian.
+
+    arc (P,), n (P, 2), h (P,), c0 (P, 2), rho (P,), hole (P, 2) (world, without the
+    jaw offset); pose theta, t, s -> f (P,) in lengths (``n . q - h`` on a line,
+    ``|q - C| - rho`` on a circle, ``q`` the peg centre in the part frame) and J (P, U)
+    with respect to (theta, t_x, t_y[, s]): U = P = 4 for Type I (pegs 2, 3 right),
+    U = P = 3 for Type II (the three left pegs).
+    """
+    P = arc.shape[0]
+    cs, sn = math.cos(th), math.sin(th)
+    for k in range(P):
+        wx = hole[k, 0] - tx + (s if (P == 4 and k >= 2) else 0.0)
+        wy = hole[k, 1] - ty
+        qx, qy = cs * wx + sn * wy, -sn * wx + cs * wy
+        if arc[k]:
+            vx, vy = qx - c0[k, 0], qy - c0[k, 1]
+            d = math.hypot(vx, vy)
+            gx, gy = (vx / d, vy / d) if d > 0 else (0.0, 0.0)
+            f[k] = d - rho[k]
+        else:
+            gx, gy = n[k, 0], n[k, 1]
+            f[k] = gx * qx + gy * qy - h[k]
+        J[k, 0] = gx * qy - gy * qx  # dq/dtheta = (q_y, -q_x)
+        J[k, 1] = -(gx * cs - gy * sn)  # dq/dt = -R^T
+        J[k, 2] = -(gx * sn + gy * cs)
+        if P == 4:
+            J[k, 3] = (gx * cs - gy * sn) if k >= 2 else 0.0  # dq/ds = R^T e_x (right)
+
+
+@nb.njit(cache=True)
+def _gauss(J: np.ndarray, f: np.ndarray, out: np.ndarray) -> bool:
+    """out <- -J^-1 f by elimination with partial pivoting (J, f overwritten);
+    False when J is singular."""
+    n = f.shape[0]
+    for col in range(n):
+        piv = col
+        for r in range(col + 1, n):
+            if abs(J[r, col]) > abs(J[piv, col]):
+                piv = r
+        if not J[piv, col] != 0.0:
+            return False
+        if piv != col:
+            for k in range(n):
+                J[col, k], J[piv, k] = J[piv, k], J[col, k]
+            f[col], f[piv] = f[piv], f[col]
+        for r in range(col + 1, n):
+            m = J[r, col] / J[col, col]
+            for k in range(col, n):
+                J[r, k] -= m * J[col, k]
+            f[r] -= m * f[col]
+    for r in range(n - 1, -1, -1):
+        acc = f[r]
+        for k in range(r + 1, n):
+            acc -= J[r, k] * out[k]
+        out[r] = acc / J[r, r]
+    for r in range(n):
+        out[r] = -out[r]
+    return True
+
+
+@nb.njit(cache=True)
+def polish_kernel(
+    arc: np.ndarray, n: np.ndarray, h: np.ndarray, c0: np.ndarray, rho: np.ndarray,
+    hole: np.ndarray, rows: np.ndarray, theta: np.ndarray, t: np.ndarray, s: np.ndarray,
+    steps: int, max_turn: float,
+) -> np.ndarray:  # fmt: skip
+    """Newton on the original contact equations (:func:`_contacts`), in place.
+
+    Per-candidate pegs arc (M, P), n (M, P, 2), h (M, P), c0 (M, P, 2), rho (M, P),
+    hole (M, P, 2); starts rows (K,) into them, theta (K,), t (K, 2), s (K,) (updated)
+    -> the final largest |contact residual| (K,) (inf where the Jacobian is singular
+    or the pose not finite). Steps are clipped to ``max_turn`` rad in theta; a row
+    stops once its step no longer changes the pose.
+    """
+    K, P = rows.shape[0], arc.shape[1]
+    res = np.empty(K)
+    f = np.empty(P)
+    J = np.empty((P, P))
+    step = np.empty(P)
+    for i in range(K):
+        m = rows[i]
+        th, tx, ty, sv = theta[i], t[i, 0], t[i, 1], s[i]
+        good = True
+        for _ in range(steps):
+            _contacts(arc[m], n[m], h[m], c0[m], rho[m], hole[m], th, tx, ty, sv, f, J)
+            if not _gauss(J, f, step):
+                good = False
+                break
+            scale = max(abs(step[0]) / max_turn, 1.0)
+            th2 = th + step[0] / scale
+            tx2, ty2 = tx + step[1] / scale, ty + step[2] / scale
+            sv2 = sv + step[3] / scale if P == 4 else sv
+            done = th2 == th and tx2 == tx and ty2 == ty and sv2 == sv
+            th, tx, ty, sv = th2, tx2, ty2, sv2
+            if done:
+                break
+        _contacts(arc[m], n[m], h[m], c0[m], rho[m], hole[m], th, tx, ty, sv, f, J)
+        worst = 0.0
+        for k in range(P):
+            worst = max(worst, abs(f[k]))
+        ok = good and math.isfinite(th) and math.isfinite(worst)
+        res[i] = worst if ok else math.inf
+        theta[i], t[i, 0], t[i, 1], s[i] = th, tx, ty, sv
+    return res
+
+
+def exact_poses(
+    sy: System, window: float, eps: float, pose_theta: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every pose of a system, exactly: -> row (K,), theta (K,), t (K, 2), s (K,).
+
+    The roots of the norm (:func:`norm_estimates`, all of them near the unit circle)
+    give theta; each is carried to a pose on both branches (D clipped at 0 next to a
+    tangency) and with both offsets where one circle gives two, and polished by
+    Newton on the original equations (:func:`polish_kernel`). Unlike a branch
+    residual F_sigma (which moves like sqrt(D) next to a driver tangency), those are
+    smooth in (theta, t, s) and their Jacobian is regular at a generic pose, tangent
+    driver or not, so Newton converges quadratically from the norm's estimate and the
+    pose comes out to rounding. A pose is returned only when
+    every contact residual is within ``eps`` (the V2 bound, so nothing the check would
+    accept is dropped); poses of one row equal within ``pose_theta`` (and 10 eps in
+    t and s) are returned once. Type II rows get ``s = 0`` as in :func:`solve`.
+    """
+    rows, est = norm_estimates(sy, window)
+    er, et, es = end_estimates(sy, window)
+    sig = np.concatenate([np.ones(len(est)), -np.ones(len(est)), es])
+    rows = np.concatenate([rows, rows, er])
+    est = np.concatenate([est, est, et])
+    if not len(rows):
+        return np.zeros(0, int), np.zeros(0), np.zeros((0, 2)), np.zeros(0)
+    sub = sy.take(rows)
+    t, s, ok = recover(sub, est[:, None], sig[:, None])
+    t, s, ok = t[:, 0], s[:, 0], ok[:, 0]
+    ok[:, 1] &= (sub.kind == 1) & (sub.pat == P_VERT)
+    ok[:, 0] = True  # a non-finite start is caught by the residual below
+    r, k = np.nonzero(ok)
+    rows, theta = rows[r], est[r]
+    t = np.nan_to_num(t[r, k])
+    s = np.where(sub.kind[r] == 2, 0.0, np.nan_to_num(s[r, k]))
+    t, s = np.ascontiguousarray(t), np.ascontiguousarray(s, dtype=float)
+    res = polish_kernel(
+        sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON, 0.1
+    )
+    keep = res <= eps
+    rows, theta, t, s = rows[keep], wrap_angle(theta[keep]), t[keep], s[keep]
+    order = np.lexsort((theta, rows))
+    rows, theta, t, s = rows[order], theta[order], t[order], s[order]
+    same = np.zeros(len(rows), dtype=bool)
+    same[1:] = (
+        (rows[1:] == rows[:-1])
+        & (np.abs(theta[1:] - theta[:-1]) <= pose_theta)
+        & (np.abs(t[1:] - t[:-1]).max(axis=1) <= 10 * eps)
+        & (np.abs(s[1:] - s[:-1]) <= 10 * eps)
+    )
+    keep = ~same
+    return rows[keep], theta[keep], t[keep], s[keep]
 
 
 # ----------------------------------------------------------------------------- building
@@ -697,25 +961,41 @@ def build_system(
         n3=g(n, i3), h3=g(h, i3), c3=g(c, i3), r3=g(rho, i3),
         n4=g(n, i4), h4=g(h, i4), c4=c4, r4=g(rho, i4),
         H1=hole[rows, i1], H2=hole[rows, i2], H3=hole[rows, i3], H4=hole[rows, i4],
+        p_arc=arc, p_n=np.nan_to_num(n), p_h=np.nan_to_num(h), p_c=np.nan_to_num(c),
+        p_rho=np.nan_to_num(rho), p_hole=hole.astype(float),
     )  # fmt: skip
 
 
-def solve(sy: System, finder: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def solve(
+    sy: System, finder: str, tol: Tolerance | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every pose of a system: -> row (K,), theta (K,), t (K, 2), s (K,).
 
-    ``finder`` is ``"sampled"`` (the reference) or ``"polynomial"`` (the fast path).
+    ``finder`` is ``"sampled"`` (the reference) or ``"exact"`` (the fast path,
+    :func:`exact_poses`, which needs the part's tolerance ``tol``).
     Type II rows get ``s = 0``: the right peg's offset comes from :func:`arc_offset`
     or :func:`enumerator.pose.type2_offset`.
     """
-    find = sampled_roots if finder == "sampled" else polynomial_roots
-    step = CHUNK_SAMPLED if finder == "sampled" else CHUNK_POLY
+    if finder == "exact":
+        assert tol is not None
+        found_e = []
+        group = sy.pat.astype(np.int64) * 2 + sy.cc
+        for gv in np.unique(group):
+            members = np.flatnonzero(group == gv)
+            for lo in range(0, len(members), CHUNK_EXACT):
+                idx = members[lo : lo + CHUNK_EXACT]
+                r, th, t, s = exact_poses(sy.take(idx), tol.root_window, tol.eps, tol.pose_theta)
+                found_e.append((idx[r], th, t, s))
+        if not found_e:
+            return np.zeros(0, int), np.zeros(0), np.zeros((0, 2)), np.zeros(0)
+        return tuple(np.concatenate([f[i] for f in found_e]) for i in range(4))  # type: ignore[return-value]
     found = []
     group = sy.pat.astype(np.int64) * 2 + sy.cc
     for gv in np.unique(group):
         members = np.flatnonzero(group == gv)
-        for lo in range(0, len(members), step):
-            idx = members[lo : lo + step]
-            r, th, sg = find(sy.take(idx))
+        for lo in range(0, len(members), CHUNK_SAMPLED):
+            idx = members[lo : lo + CHUNK_SAMPLED]
+            r, th, sg = sampled_roots(sy.take(idx))
             found.append((idx[r], th, sg))
     if not found:
         return np.zeros(0, int), np.zeros(0), np.zeros((0, 2)), np.zeros(0)

@@ -106,10 +106,9 @@ from enumerator.quartets import build_items, edge_wrenches
 from enumerator.reference import Slots, edges_ok, make_slots, run_reference_item
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
-# Root finder of quartets with an arc (rule 6). The norm polynomial of
-# enumerator.arcpose ("polynomial", about 5x faster) loses some poses next to a driver
-# tangency (tests/test_arcpose.py), so the fast enumerator uses the reference's.
-ARC_FINDER = "sampled"
+# Root finder of quartets with an arc (rule 6): enumerator.arcpose's exact poses (norm
+# polynomial roots polished on the original equations); the reference samples.
+ARC_FINDER = "exact"
 PIECE_FRACTION = 0.125  # enclosure error per piece, as a fraction of the hole spacing
 MAX_PIECE = 0.025  # rad
 REFINE_DEPTH = 2  # halvings of a piece before a candidate is pose-solved

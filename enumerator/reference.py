@@ -205,7 +205,7 @@ def _type1_candidates(
     keep &= np.abs((hole[:, 3, 1] - hole[:, 1, 1]) * ly) <= d[s2, s4]
     hole = hole[keep]
     if slots.arc[list(combo)].any():
-        return _solve_arcs(kit, slots, 1, combo, hole, finder)
+        return _solve_arcs(part, kit, slots, 1, combo, hole, finder)
     return _solve1(part, kit, slots, combo, hole)
 
 
@@ -218,7 +218,13 @@ def _curves(slots: Slots, sl: np.ndarray, m: int) -> tuple[np.ndarray, ...]:
 
 
 def _solve_arcs(
-    kit: Kit, slots: Slots, kind: int, combo: tuple[int, ...], hole: np.ndarray, finder: str
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    kind: int,
+    combo: tuple[int, ...],
+    hole: np.ndarray,
+    finder: str,
 ) -> Candidates:
     """Poses of candidates of one quartet (Type I) or left triple (Type II, with
     ``s`` left 0) that has an arc among the pegs that fix theta."""
@@ -229,7 +235,7 @@ def _solve_arcs(
     arc, n, h, c, rho = _curves(slots, sl, m)
     scale = np.array([kit.lx, kit.ly])
     sy = build_system(kind, arc, n, h, c, rho, hole[:, : len(sl)] * scale)
-    rows, theta, t, s = solve(sy, finder)
+    rows, theta, t, s = solve(sy, finder, part.tol)
     k = len(rows)
     edge = np.zeros((k, 4), dtype=np.int64)
     radius = np.zeros((k, 4))
@@ -295,7 +301,7 @@ def _type2_candidates(
     sl = np.array(left)
     m = len(hole)
     if slots.arc[sl].any():
-        found = _solve_arcs(kit, slots, 2, left, hole, finder)
+        found = _solve_arcs(part, kit, slots, 2, left, hole, finder)
         hole, theta, t = found.hole, found.theta, found.t
     else:
         c0 = hole[:, :3] * np.array([kit.lx, kit.ly])
@@ -380,7 +386,7 @@ def run_reference_item(
     """Valid (not yet canonical) configurations of one work item.
 
     ``finder`` picks the root finder of quartets with arcs (:func:`arcpose.solve`);
-    the fast enumerator runs its arc quartets through here with ``"polynomial"``.
+    the fast enumerator runs its arc quartets through here with ``"exact"``.
     """
     slots = slots or make_slots(part, kit)
     kind, combo = item[:2]

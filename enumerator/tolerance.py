@@ -21,6 +21,9 @@ POSE_POS_REL = 1e-7  # ... and this fraction of D for the reference point
 # and a vertex's floating-point spacing (its magnitude times FLOAT_REL) is below eps.
 COORD_MAX = 1e100
 FLOAT_REL = 2.0**-52
+# exact arc poses: companion eigenvalues this close to the unit circle (in |z|) are kept
+# as near-real roots (double roots move off it by the square root of rounding)
+ARC_ROOT_WINDOW = 0.05
 ARC_APPROX_REL = 0.25  # chords standing in for arcs deviate by at most this fraction of eps
 
 
@@ -40,6 +43,7 @@ class Tolerance:
     collinear: float = COLLINEAR
     preload_rel: float = PRELOAD_REL
     pose_theta: float = POSE_THETA
+    root_window: float = ARC_ROOT_WINDOW
 
     @property
     def pose_pos(self) -> float:

@@ -2,7 +2,7 @@
 
 A pose (theta, t, s) and a contact point on each peg's curve (an offset line or an
 offset circle) are drawn first; the holes follow from them. Both root finders of
-:mod:`enumerator.arcpose` (the reference's sampling and the fast norm polynomial)
+:mod:`enumerator.arcpose` (the reference's sampling and the fast exact finder)
 must return that pose, for every mix of lines and circles in Type I and Type II,
 including driver pairs that meet nearly tangentially (the two branches join next to
 the pose).
@@ -18,9 +18,65 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from enumerator import arcpose
-from enumerator.arcpose import arc_offset, build_system, solve
+from enumerator.arcpose import _contacts, arc_offset, build_system
+from enumerator.arcpose import solve as solve_with
+from enumerator.tolerance import Tolerance
 
-FINDERS = ["sampled", "polynomial"]
+FINDERS = ["sampled", "exact"]
+TOL = Tolerance(diameter=60.0)  # the constructed parts' size
+
+
+def solve(sy, finder: str):
+    return solve_with(sy, finder, TOL)
+
+
+def contact_residuals(sy, rows, theta, t, s):
+    """The SPEC statement of contact (V2 without the range test), numpy: f (K, P) is
+    ``|q - C| - rho`` on a circle and ``n . q - h`` on a line, ``q = R^T(W - t)``."""
+    out = []
+    for m, th, tt, ss in zip(rows, theta, t, s, strict=True):
+        R = rot(th)
+        P = sy.p_arc.shape[1]
+        f = []
+        for k in range(P):
+            w = sy.p_hole[m, k] + (np.array([ss, 0.0]) if P == 4 and k >= 2 else 0.0)
+            q = R.T @ (w - tt)
+            if sy.p_arc[m, k]:
+                f.append(np.linalg.norm(q - sy.p_c[m, k]) - sy.p_rho[m, k])
+            else:
+                f.append(sy.p_n[m, k] @ q - sy.p_h[m, k])
+        out.append(f)
+    return np.array(out).reshape(len(rows), -1), None
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), kind=st.sampled_from([1, 2]), pat=st.integers(0, 6))
+def test_contact_kernel_matches_its_statement_and_derivative(seed: int, kind: int, pat: int) -> None:
+    """The compiled contact equations against the numpy statement, and their Jacobian
+    against central differences."""
+    pats = PATTERNS_I if kind == 1 else PATTERNS_II
+    rng = np.random.default_rng(seed)
+    *_, arc, n, h, c, rho, hole = construct(rng, kind, pats[pat % len(pats)], None)
+    sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    P = sy.p_arc.shape[1]
+    x = np.array([rng.uniform(-3, 3), *rng.uniform(-20, 20, 2), rng.uniform(20, 60)])
+    x = x[:P]
+
+    def ev(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, J = np.empty(P), np.empty((P, P))
+        sv = x[3] if P == 4 else 0.0
+        _contacts(sy.p_arc[0], sy.p_n[0], sy.p_h[0], sy.p_c[0], sy.p_rho[0], sy.p_hole[0],
+                  x[0], x[1], x[2], sv, f, J)  # fmt: skip
+        return f, J
+
+    f, J = ev(x)
+    want, _ = contact_residuals(sy, [0], [x[0]], [x[1:3]], [x[3] if P == 4 else 0.0])
+    assert np.allclose(f, want[0], atol=1e-10)
+    for u in range(P):
+        dx = np.zeros(P)
+        dx[u] = 1e-6
+        fd = (ev(x + dx)[0] - ev(x - dx)[0]) / 2e-6
+        assert np.allclose(J[:, u], fd, atol=1e-5)
 
 
 def rot(th: float) -> np.ndarray:
@@ -132,25 +188,71 @@ def test_type2_constructed_pose_is_found(finder: str, seed: int, pat: int) -> No
     assert matches(solve(sy, finder), theta, t, 0.0, 2, 1e-7)
 
 
-@pytest.mark.parametrize("finder", ["sampled"])
+@pytest.mark.parametrize("finder", FINDERS)
 @settings(max_examples=30, deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
     second_arc=st.booleans(),
-    off=st.sampled_from([1e-4, -1e-4, 1e-3, -1e-3, 1e-2]),
+    off=st.sampled_from([0.0, 1e-9, -1e-7, 1e-4, -1e-4, 1e-3, -1e-3, 1e-2]),
 )
 def test_tangent_driver_pose_is_found(finder: str, seed: int, second_arc: bool, off: float) -> None:
-    # near-tangent drivers (the two branches meet within 1e-4 .. 1e-2 rad of the
-    # pose's normal direction). Only the sampled finder is claimed here: the norm
-    # polynomial loses some of these poses (g is tiny there against its rounding),
-    # which is why the fast enumerator does not use it yet (enumerator.fast rule 6).
-    # An exactly tangent driver is not generic and neither finder is claimed for it.
+    # tangent and near-tangent drivers (the two branches meet at, or within 1e-9 ..
+    # 1e-2 rad of, the pose's normal direction). The exact finder polishes on the
+    # original equations, which are regular there, so it returns the pose to rounding;
+    # the sampled finder bisects a branch residual that moves like the square root of
+    # an angle error there, and is claimed only off exact tangency, to 1e-6.
+    assume(finder == "exact" or abs(off) >= 1e-4)
     rng = np.random.default_rng(seed)
     arcs = [True, second_arc, False, True]
     theta, t, s, arc, n, h, c, rho, hole = construct(rng, 1, arcs, off)
     sy = build_system(1, arc[None], n[None], h[None], c[None], rho[None], hole[None])
-    # at a tangency the pose moves with the square root of an angle error
-    assert matches(solve(sy, finder), theta, t, s, 1, 1e-6)
+    assert matches(solve(sy, finder), theta, t, s, 1, 1e-9 if finder == "exact" else 1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    kind=st.sampled_from([1, 2]),
+    pat=st.integers(0, 6),
+    tangent=st.sampled_from([None, 0.0, 1e-6, -1e-3]),
+)
+def test_exact_poses_satisfy_the_contact_equations(seed: int, kind: int, pat: int, tangent) -> None:
+    """Every pose the exact finder returns solves the original equations within eps
+    (it is verified by residual), and none is returned twice."""
+    pats = PATTERNS_I if kind == 1 else PATTERNS_II
+    arcs = pats[pat % len(pats)]
+    assume(tangent is None or arcs[0])
+    rng = np.random.default_rng(seed)
+    theta, t, s, arc, n, h, c, rho, hole = construct(rng, kind, arcs, tangent)
+    sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    rows, th, tt, ss = solve(sy, "exact")
+    f, _ = contact_residuals(sy, rows, th, tt, ss)
+    assert (np.abs(f) <= TOL.eps).all()
+    for a in range(len(th)):
+        for b in range(a):
+            assert abs(th[a] - th[b]) > TOL.pose_theta or np.abs(tt[a] - tt[b]).max() > 1e-6
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), kind=st.sampled_from([1, 2]), pat=st.integers(0, 6))
+def test_exact_finds_what_sampling_finds(seed: int, kind: int, pat: int) -> None:
+    """Differential: on generic systems (all sampled roots simple) the exact finder
+    returns every pose the sampled reference finder returns, and no other."""
+    pats = PATTERNS_I if kind == 1 else PATTERNS_II
+    rng = np.random.default_rng(seed)
+    *_, arc, n, h, c, rho, hole = construct(rng, kind, pats[pat % len(pats)], None)
+    sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    ref = solve(sy, "sampled")
+    for th in ref[1]:
+        assume(simple_root(sy, float(th)))
+    got = solve(sy, "exact")
+    # the sampled poses, polished to the same precision, are the exact ones
+    f, _ = contact_residuals(sy, ref[0], ref[1], ref[2], ref[3])
+    sure = np.abs(f).max(axis=1) <= 1e-3  # a pose, not a rounding artefact near a tangency
+    for k in np.flatnonzero(sure):
+        assert matches(got, ref[1][k], ref[2][k], ref[3][k], kind, 1e-6)
+    for k in range(len(got[0])):
+        assert matches(ref, got[1][k], got[2][k], got[3][k], kind, 1e-6)
 
 
 def test_two_pegs_on_one_circle_in_one_column() -> None:
