@@ -135,7 +135,7 @@ def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkIte
     of V2 are left out here, so the generator never sees them.
     """
     slots = slots or make_slots(part, kit)
-    arc_items = _arc_items(slots)
+    arc_items = _arc_items(part, slots)
     slots = slots.lines()
     m, tlo, thi = edge_wrenches(part)
     drivers, pairs, pair_off, thirds, third_off = build_items(
@@ -158,21 +158,80 @@ def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkIte
     ] + arc_items
 
 
-def _arc_items(slots: Slots) -> list[WorkItem]:
+def normal_ranges(part: Part, slots: Slots) -> tuple[np.ndarray, np.ndarray]:
+    """Outward contact normals a slot can have, as ccw angle ranges: start, length (S,).
+
+    A line has one normal (length 0). On an arc (c, R, s) the normal at p is
+    ``s (p - c)/R``: its angle runs with p's from the arc's start over |phi|, turned
+    by pi on a concave arc (SPEC 9), so the range is the arc's angular range, exact.
+    """
+    e = slots.edge
+    n = part.edge_normal[e]
+    start = np.arctan2(n[:, 1], n[:, 0])
+    length = np.zeros(len(e))
+    phi = part.arc_phi[e]
+    for k in np.flatnonzero(slots.arc):
+        c = part.arc_centre[e[k]]
+        a0 = math.atan2(part.edge_a[e[k], 1] - c[1], part.edge_a[e[k], 0] - c[0])
+        lo = a0 if phi[k] > 0 else a0 + math.pi + phi[k]
+        start[k], length[k] = lo, abs(phi[k])
+    return np.mod(start, 2 * math.pi), length
+
+
+def normals_in_half_plane(
+    start: np.ndarray, length: np.ndarray, combo: Sequence[int], margin: float
+) -> bool:
+    """Rule 6a: the normal ranges of a quartet leave a gap wider than pi + margin.
+
+    Soundness: then some unit d has ``d . m_k >= sin(margin / 2) > 0`` for every
+    contact force ``m_k = -n_k`` the four slots allow, wherever the contacts sit and
+    whatever the pose (a rotation turns all normals alike). Cramer's rule gives
+    ``sum_k lambda_k w_k = 0`` for the alternating minors of V5; its force rows dotted
+    with d give ``sum_k lambda_k (d . m_k) = 0``, impossible when all lambda_k share
+    a sign and are non-zero. So V5 fails for every configuration of the quartet.
+    """
+    ranges = sorted({(float(start[k]), float(length[k])) for k in combo})
+    st, ln = [r[0] for r in ranges], [r[1] for r in ranges]
+    if max(ln) >= math.pi:
+        return False
+    best = 0.0
+    for i in range(len(st)):
+        x = st[i] + ln[i]  # the gap after range i
+        gap = 2 * math.pi
+        for j in range(len(st)):
+            d = (st[j] - x) % (2 * math.pi)
+            if (x - st[j]) % (2 * math.pi) < ln[j] and j != i:
+                gap = 0.0  # x lies inside range j
+            gap = min(gap, d if j != i else 2 * math.pi - ln[i])
+        best = max(best, gap)
+    return best > math.pi + margin
+
+
+def _arc_items(part: Part, slots: Slots) -> list[WorkItem]:
     """Work items of every quartet with an arc slot, grouped by their first slot.
 
-    Rule 6 (arcs). These quartets are not pruned: rules 0-5 rest on fixed edge
-    normals and on offset segments, which an arc does not have. Each is searched
-    like the reference does (its distance-bound lattice search, complete by the
-    lattice argument of :mod:`enumerator.reference`) and pose-solved by the root
-    finder ``ARC_FINDER`` of :mod:`enumerator.arcpose`, so nothing the reference
-    finds is lost. Type II
-    left triples of lines take only arc slots as their fourth here; line fourths
-    are the line path's.
+    Rule 6 (arcs). Rules 0-5 rest on fixed edge normals and on offset segments,
+    which an arc does not have; of them only this sound edge-level rule is kept:
+
+    6a. A quartet whose contact normals all lie in one open half-plane (by the
+        margin ``tol.closure_margin``) cannot be in force closure
+        (:func:`normals_in_half_plane`); it is not searched.
+
+    The other quartets are searched like the reference does (its distance-bound
+    lattice search, complete by the lattice argument of :mod:`enumerator.reference`)
+    and pose-solved by the root finder ``ARC_FINDER`` of :mod:`enumerator.arcpose`,
+    so nothing the reference finds is lost. Type II left triples of lines take only
+    arc slots as their fourth here; line fourths are the line path's.
     """
     S, arc = len(slots), slots.arc
     if not arc.any():
         return []
+    start, length = normal_ranges(part, slots)
+    margin = part.tol.closure_margin
+
+    def closes(combo: tuple[int, ...]) -> bool:
+        return edges_ok(slots, combo) and not normals_in_half_plane(start, length, combo, margin)
+
     groups: dict[int, list[tuple]] = {}
     pairs = list(itertools.combinations_with_replacement(range(S), 2))
     pair_arc = [bool(arc[a] or arc[b]) for a, b in pairs]
@@ -181,16 +240,18 @@ def _arc_items(slots: Slots) -> list[WorkItem]:
             if not (pair_arc[li] or pair_arc[ri]):
                 continue
             combo = (*left, *rgt)
-            if edges_ok(slots, combo):
+            if closes(combo):
                 groups.setdefault(combo[0], []).append(("I", combo))
-    arc_slots = tuple(int(k) for k in np.flatnonzero(arc))
+    arc_slots = [int(k) for k in np.flatnonzero(arc)]
     for left3 in itertools.combinations_with_replacement(range(S), 3):
         if not edges_ok(slots, left3):
             continue
         if arc[list(left3)].any():
-            groups.setdefault(left3[0], []).append(("II", left3))
+            fourths = tuple(k for k in range(S) if closes((*left3, k)))
         else:
-            groups.setdefault(left3[0], []).append(("II", left3, arc_slots))
+            fourths = tuple(k for k in arc_slots if closes((*left3, k)))
+        if fourths:
+            groups.setdefault(left3[0], []).append(("II", left3, fourths))
     empty2, empty1 = np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
     return [WorkItem(-1, -1, empty2, empty1, tuple(g)) for _, g in sorted(groups.items())]
 

@@ -24,6 +24,8 @@ FLOAT_REL = 2.0**-52
 # exact arc poses: companion eigenvalues this close to the unit circle (in |z|) are kept
 # as near-real roots (double roots move off it by the square root of rounding)
 ARC_ROOT_WINDOW = 0.05
+# pruning (never a validity test): normals this far (rad) inside a half-plane rule out V5
+CLOSURE_MARGIN = 1e-6
 ARC_APPROX_REL = 0.25  # chords standing in for arcs deviate by at most this fraction of eps
 
 
@@ -44,6 +46,7 @@ class Tolerance:
     preload_rel: float = PRELOAD_REL
     pose_theta: float = POSE_THETA
     root_window: float = ARC_ROOT_WINDOW
+    closure_margin: float = CLOSURE_MARGIN
 
     @property
     def pose_pos(self) -> float:

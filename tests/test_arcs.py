@@ -215,4 +215,41 @@ def test_arc_result_contacts_and_picture() -> None:
     assert np.allclose(cs.normals[on_arc], -(radial / r[..., None])[on_arc], atol=1e-9)
     scene = configuration_scene(result, result["configurations"][0])
     part_shape = next(s for s in scene.shapes if s.css == "part")
-    assert len(part_shape.points) > 50  # the arc, not its chord
+    assert len(part_shape.points) == 2 and part_shape.bulges[1] > 0  # the arc, not chords
+    assert len(part_shape.extent) > 50  # its extent: chords within 1e-4 D
+
+
+def test_pictures_draw_arcs_as_arcs() -> None:
+    """SVG draws an arc edge with an ``A`` command of the arc's radius (a round hole as
+    two half circles); PNG renders through matplotlib arc paths."""
+    import re
+
+    from enumerator.fast import enumerate_fast
+    from enumerator.model import parse_kit
+    from enumerator.result import build_result, collect
+    from viz.render import _mpl_arc_path, to_png, to_svg
+    from viz.scene import configuration_scene
+
+    part = parse_part(
+        {"name": "ring", "outer": [[0, 0], [24, 0], [24, 18], [0, 18]],
+         "holes": [[[6, 9, 1], [18, 9, 1]]]}
+    )  # fmt: skip
+    kit = parse_kit({"lx": 10.0, "ly": 10.0, "radii": [2.0]})
+    result = build_result(part, kit, collect(part, kit, enumerate_fast(part, kit)))
+    scene = configuration_scene(result, result["configurations"][0])
+    svg = to_svg(scene)
+    hole = re.search(r'<path d="([^"]*)"[^>]*class="hole-cut"', svg)
+    assert hole is not None
+    arcs = re.findall(r"A ([0-9.]+) ([0-9.]+) 0 (\d) (\d)", hole.group(1))
+    assert len(arcs) == 2
+    shape = next(s for s in scene.shapes if s.css == "hole-cut")
+    # both radii equal the hole's (6 mm) at the picture's scale; half circles: not large
+    r_px = {float(a[0]) for a in arcs}
+    assert len(r_px) == 1 and all(a[2] == "0" for a in arcs)
+    (cx, cy), (dx, dy) = shape.points
+    assert math.isclose(math.hypot(dx - cx, dy - cy), 12.0)
+    path = _mpl_arc_path(shape.points, shape.bulges)
+    pts = np.array([bez(u) for bez, _ in path.iter_bezier() for u in (0.25, 0.5)])
+    centre = np.mean(np.array(shape.points), axis=0)
+    assert np.allclose(np.linalg.norm(pts - centre, axis=1), 6.0, atol=1e-2)
+    assert to_png(scene)[:4] == b"\x89PNG"

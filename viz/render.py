@@ -5,8 +5,12 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Callable
+from typing import Any
 from html import escape
 
+import numpy as np
+
+from enumerator.arcs import bulge_arcs
 from viz.scene import Scene, Shape
 
 MAX_W, MAX_H, MARGIN, TITLE_H = 960.0, 720.0, 24.0, 28.0
@@ -60,6 +64,10 @@ def _attrs(sh: Shape) -> str:
 def _svg_shape(
     sh: Shape, px: Callable[[tuple[float, float]], tuple[float, float]], s: float
 ) -> str:
+    if sh.kind == "polygon" and sh.bulges:
+        title = f"<title>{escape(sh.text)}</title>" if sh.text else ""
+        d = _svg_arc_path(sh.points, sh.bulges, px, s)
+        return f'<path d="{d}" fill="{sh.fill}" {_attrs(sh)}>{title}</path>'
     if sh.kind == "polygon":
         pts = " ".join(f"{_f(x)},{_f(y)}" for x, y in (px(p) for p in sh.points))
         title = f"<title>{escape(sh.text)}</title>" if sh.text else ""
@@ -92,6 +100,69 @@ def _svg_shape(
     raise ValueError(f"unknown shape kind {sh.kind!r}")
 
 
+def _arc(
+    a: tuple[float, float], b: tuple[float, float], bulge: float
+) -> tuple[np.ndarray, float, float]:
+    """Centre, radius and signed angle of one edge with a bulge (SPEC 9)."""
+    c, r, phi = bulge_arcs(np.array([a], float), np.array([b], float), np.array([bulge]))
+    return c[0], float(r[0]), float(phi[0])
+
+
+def _svg_arc_path(
+    points: tuple[tuple[float, float], ...],
+    bulges: tuple[float, ...],
+    px: Callable[[tuple[float, float]], tuple[float, float]],
+    s: float,
+) -> str:
+    """A closed loop with bulges (SPEC 9) as SVG path data: ``L`` for straight edges,
+    ``A`` (elliptical arc with equal radii) for arcs. The picture flips y, so a
+    counter-clockwise arc (bulge > 0) is drawn clockwise on the canvas: sweep flag 1;
+    the large-arc flag is set when |phi| > pi, i.e. |bulge| > 1."""
+    n = len(points)
+    x0, y0 = px(points[0])
+    out = [f"M {_f(x0)} {_f(y0)}"]
+    for k in range(n):
+        a, b = points[k], points[(k + 1) % n]
+        xb, yb = px(b)
+        bulge = bulges[k]
+        if bulge == 0:
+            out.append(f"L {_f(xb)} {_f(yb)}")
+            continue
+        r = float(_arc(a, b, bulge)[1]) * s
+        large = 1 if abs(bulge) > 1 else 0
+        sweep = 1 if bulge > 0 else 0
+        out.append(f"A {_f(r)} {_f(r)} 0 {large} {sweep} {_f(xb)} {_f(yb)}")
+    out.append("Z")
+    return " ".join(out)
+
+
+def _mpl_arc_path(points: tuple[tuple[float, float], ...], bulges: tuple[float, ...]) -> Any:
+    """A closed loop with bulges as a matplotlib Path: arcs as cubic Bezier pieces
+    (``Path.arc``), straight edges as line segments."""
+    from matplotlib.path import Path
+
+    verts: list = [points[0]]
+    codes: list = [Path.MOVETO]
+    n = len(points)
+    for k in range(n):
+        a, b = np.asarray(points[k]), np.asarray(points[(k + 1) % n])
+        bulge = bulges[k]
+        if bulge == 0:
+            verts.append(tuple(b))
+            codes.append(Path.LINETO)
+            continue
+        centre, r, phi = _arc(tuple(a), tuple(b), bulge)
+        a0 = math.degrees(math.atan2(a[1] - centre[1], a[0] - centre[0]))
+        a1 = a0 + math.degrees(phi)
+        unit = Path.arc(min(a0, a1), max(a0, a1))
+        v = unit.vertices if phi > 0 else unit.vertices[::-1]
+        verts += [tuple(centre + r * p) for p in v[1:]]
+        codes += list(unit.codes[1:])
+    verts.append(points[0])
+    codes.append(Path.CLOSEPOLY)
+    return Path(verts, codes)
+
+
 def _head(xa: float, ya: float, xb: float, yb: float) -> list[tuple[float, float]]:
     dx, dy = xb - xa, yb - ya
     n = math.hypot(dx, dy) or 1.0
@@ -109,7 +180,7 @@ def to_png(scene: Scene, dpi: int = 100) -> bytes:
     """The scene as a PNG through matplotlib (Agg canvas; safe in threads, no pyplot)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from matplotlib.patches import Circle, FancyArrowPatch, Polygon
+    from matplotlib.patches import Circle, FancyArrowPatch, PathPatch, Polygon
 
     s, _x0, _y1, width, height = _fit(scene)
     fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
@@ -126,7 +197,21 @@ def to_png(scene: Scene, dpi: int = 100) -> bytes:
     for sh in scene.shapes:
         z += 1
         ls = "--" if sh.dash else "-"
-        if sh.kind == "polygon":
+        if sh.kind == "polygon" and sh.bulges:
+            fc = "none" if sh.fill == "none" else sh.fill
+            ax.add_patch(
+                PathPatch(
+                    _mpl_arc_path(sh.points, sh.bulges),
+                    facecolor=fc,
+                    edgecolor=sh.stroke,
+                    linewidth=sh.width * pt,
+                    linestyle=ls,
+                    zorder=z,
+                )
+            )
+            if sh.opacity != 1.0 and fc != "none":
+                ax.patches[-1].set_facecolor((*_rgb(fc), sh.opacity))
+        elif sh.kind == "polygon":
             fc = "none" if sh.fill == "none" else sh.fill
             ax.add_patch(
                 Polygon(

@@ -47,6 +47,10 @@ class Shape:
     size: float = 11.0  # text size in pixels
     anchor: str = "middle"  # start, middle, end
     css: str = ""  # class name in SVG (tests and the viewer find things by it)
+    # polygons: per vertex the bulge of the edge to the next vertex (SPEC 9; empty: all
+    # straight), drawn as exact arcs; ``extent`` (chords of those arcs) sizes the box
+    bulges: tuple[float, ...] = ()
+    extent: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass
@@ -64,7 +68,7 @@ class Scene:
         xs: list[float] = []
         ys: list[float] = []
         for s in self.shapes:
-            for x, y in s.points:
+            for x, y in s.extent or s.points:
                 xs += [x - s.radius, x + s.radius]
                 ys += [y - s.radius, y + s.radius]
         if not xs:
@@ -115,7 +119,8 @@ def config_metrics(
 class _Placed:
     """A configuration in the world: part loops, peg centres, contacts."""
 
-    loops: list[np.ndarray]
+    loops: list[np.ndarray]  # as chords (ARC_DRAW_REL), for extents
+    outlines: list[tuple[np.ndarray, np.ndarray]]  # exact: vertices and their bulges
     keepouts: list[np.ndarray]
     centres: np.ndarray  # (4, 2)
     radii: np.ndarray  # (4,)
@@ -135,6 +140,10 @@ def _place(part: Part, kit: Kit, cfg: Mapping[str, Any]) -> _Placed:
         raise InputError("configuration: 'pegs' must list 4 pegs")
     rot, t = _rot(theta), np.array([x, y])
     loops = [lp @ rot.T + t for lp in part.dense_loops(ARC_DRAW_REL * part.diameter)]
+    outlines, first = [], 0
+    for lp in part.loops:  # a rigid motion keeps every bulge
+        outlines.append((lp @ rot.T + t, part.edge_bulge[first : first + len(lp)]))
+        first += len(lp)
     keepouts = [k @ rot.T + t for k in part.keepouts]
     centres = np.zeros((4, 2))
     radii = np.zeros(4)
@@ -162,8 +171,9 @@ def _place(part: Part, kit: Kit, cfg: Mapping[str, Any]) -> _Placed:
     right = [centres[k, 0] for k in range(4) if jaws[k] == "R"]
     gap = min(right) - max(left) if left and right else float("nan")
     return _Placed(
-        loops, keepouts, centres, radii, jaws, holes, contacts, inward, rot @ part.centroid + t, gap
-    )
+        loops, outlines, keepouts, centres, radii, jaws, holes, contacts, inward,
+        rot @ part.centroid + t, gap,
+    )  # fmt: skip
 
 
 def _plates(
@@ -224,7 +234,8 @@ def _plates(
 
 
 def _part_shapes(scene: Scene, placed: _Placed, colour: str, label: str, alpha: float) -> None:
-    outer, *holes = placed.loops
+    (outer, outer_b), *holes = placed.outlines
+    outer_d, *holes_d = placed.loops
     scene.add(
         Shape(
             "polygon",
@@ -235,12 +246,20 @@ def _part_shapes(scene: Scene, placed: _Placed, colour: str, label: str, alpha: 
             opacity=alpha,
             text=label,
             css="part",
+            bulges=tuple(float(b) for b in outer_b) if outer_b.any() else (),
+            extent=tuple(_pt(p) for p in outer_d),
         )
     )
-    for h in holes:
+    for (h, hb), hd in zip(holes, holes_d, strict=True):
         scene.add(
             Shape(
-                "polygon", tuple(_pt(p) for p in h), fill="#ffffff", stroke=colour, css="hole-cut"
+                "polygon",
+                tuple(_pt(p) for p in h),
+                fill="#ffffff",
+                stroke=colour,
+                css="hole-cut",
+                bulges=tuple(float(b) for b in hb) if hb.any() else (),
+                extent=tuple(_pt(p) for p in hd),
             )
         )
     for ko in placed.keepouts:

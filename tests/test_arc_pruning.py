@@ -1,0 +1,60 @@
+"""Rule 6a of the fast enumerator (arc quartets whose normals lie in a half-plane)
+against a dense scan of directions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from enumerator.fast import normal_ranges, normals_in_half_plane
+from enumerator.model import parse_kit, parse_part
+from enumerator.reference import make_slots
+
+ranges = st.lists(
+    st.tuples(st.floats(0, 2 * math.pi - 1e-9), st.sampled_from([0.0, 0.3, 1.0, 2.0, 3.0])),
+    min_size=4,
+    max_size=4,
+)
+
+
+def best_margin(rs: list[tuple[float, float]]) -> float:
+    """max over directions d of min over the ranges' normals of d . m, densely."""
+    m = np.concatenate([a + np.linspace(0, ln, 60) for a, ln in rs])
+    d = np.linspace(0, 2 * math.pi, 4000, endpoint=False)
+    return float(np.cos(d[:, None] - m[None]).min(axis=1).max())
+
+
+@settings(max_examples=100, deadline=None)
+@given(rs=ranges)
+def test_half_plane_rule_agrees_with_a_scan(rs: list[tuple[float, float]]) -> None:
+    start = np.array([a for a, _ in rs])
+    length = np.array([ln for _, ln in rs])
+    got = normals_in_half_plane(start, length, (0, 1, 2, 3), 1e-6)
+    best = best_margin(rs)
+    if got:
+        assert best > 0  # sound: some direction has every normal strictly on one side
+    if best > 1e-3:
+        assert got  # and it prunes what clearly lies in a half-plane
+
+
+def test_normal_ranges_of_convex_and_concave_arcs() -> None:
+    t8 = math.tan(math.pi / 8)
+    part = parse_part(
+        {"name": "p", "outer": [[0, 0], [16, 0, t8], [20, 4], [20, 8, -t8], [24, 12], [0, 12]]}
+    )
+    slots = make_slots(part, parse_kit({"units": "mm", "lx": 9, "ly": 9, "radii": [1.0]}))
+    start, length = normal_ranges(part, slots)
+    for k in np.flatnonzero(slots.arc):
+        e = slots.edge[k]
+        # the normal at the arc's start and end lie at the range's ends
+        c, R = part.arc_centre[e], part.arc_radius[e]
+        sgn = np.sign(part.arc_phi[e])
+        na = sgn * (part.edge_a[e] - c) / R
+        nb = sgn * (part.edge_b[e] - c) / R
+        ends = {round(math.atan2(v[1], v[0]) % (2 * math.pi), 9) for v in (na, nb)}
+        got = {round(start[k] % (2 * math.pi), 9), round((start[k] + length[k]) % (2 * math.pi), 9)}
+        assert ends == got
+        assert math.isclose(length[k], math.pi / 2)
