@@ -39,9 +39,8 @@ Two root finders use the same residuals:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -344,7 +343,7 @@ def branches(
     f = [np.ascontiguousarray(getattr(sy, k)) for k in _BRANCH_FIELDS]
     f[0] = f[0].astype(np.bool_)
     f[1] = f[1].astype(np.int64)
-    return branch_values(  # type: ignore[no-any-return]
+    return branch_values(  # type: ignore[call-arg]
         *f, np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(theta, dtype=float)
     )
 

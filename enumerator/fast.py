@@ -103,7 +103,7 @@ from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
 from enumerator.prefilter import loose_mask
 from enumerator.quartets import build_items, edge_wrenches
-from enumerator.reference import Slots, edges_ok, make_slots, run_reference_item
+from enumerator.reference import ItemStats, Slots, edges_ok, make_slots, run_reference_item
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
 # Root finder of quartets with an arc (rule 6): enumerator.arcpose's exact poses (norm
@@ -211,11 +211,16 @@ def _arc_items(part: Part, slots: Slots) -> list[WorkItem]:
     """Work items of every quartet with an arc slot, grouped by their first slot.
 
     Rule 6 (arcs). Rules 0-5 rest on fixed edge normals and on offset segments,
-    which an arc does not have; of them only this sound edge-level rule is kept:
+    which an arc does not have; of them only these sound quartet-level rules are kept:
 
     6a. A quartet whose contact normals all lie in one open half-plane (by the
         margin ``tol.closure_margin``) cannot be in force closure
         (:func:`normals_in_half_plane`); it is not searched.
+    6b. Type I quartets are searched with the left pair not after the right pair
+        (in the order of slot pairs). The 180-degree turn of a valid configuration
+        swaps its jaw pairs and is valid with the same canonical key and pose
+        (SPEC 3), as in rule 1; so a configuration whose left pair comes later is
+        found as its image, and canonicalisation makes the two one.
 
     The other quartets are searched like the reference does (its distance-bound
     lattice search, complete by the lattice argument of :mod:`enumerator.reference`)
@@ -236,7 +241,8 @@ def _arc_items(part: Part, slots: Slots) -> list[WorkItem]:
     pairs = list(itertools.combinations_with_replacement(range(S), 2))
     pair_arc = [bool(arc[a] or arc[b]) for a, b in pairs]
     for li, left in enumerate(pairs):
-        for ri, rgt in enumerate(pairs):
+        for ri in range(li, len(pairs)):  # 6b: one of each 180-degree image pair
+            rgt = pairs[ri]
             if not (pair_arc[li] or pair_arc[ri]):
                 continue
             combo = (*left, *rgt)
@@ -846,11 +852,6 @@ def _second_holes(kit: Kit, slots: Slots, s1: int, s2: int) -> np.ndarray:
     )
 
 
-@dataclass
-class ItemStats:
-    candidates: int = 0  # full four-peg candidates pose-solved
-
-
 BATCH = 20_000  # pending candidates that trigger a pose solve and check
 
 
@@ -879,7 +880,7 @@ def run_items(
     for item in items:
         if item.arc:
             for it in item.arc:
-                found = run_reference_item(part, kit, it, full, ARC_FINDER)
+                found = run_reference_item(part, kit, it, full, ARC_FINDER, stats)
                 if len(found):
                     yield found
             continue

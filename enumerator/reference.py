@@ -98,6 +98,13 @@ class Slots:
         )  # fmt: skip
 
 
+@dataclass
+class ItemStats:
+    """Work counters (benchmarks): candidates = full four-peg candidates pose-solved."""
+
+    candidates: int = 0
+
+
 ARC_CHORDS = 16  # chords per offset arc in the slot distance bounds (any number is sound)
 
 
@@ -182,7 +189,12 @@ def _rows(kit: Kit, bound: float) -> np.ndarray:
 
 
 def _type1_candidates(
-    part: Part, kit: Kit, slots: Slots, combo: tuple[int, ...], finder: str = "sampled"
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    combo: tuple[int, ...],
+    finder: str = "sampled",
+    stats: ItemStats | None = None,
 ) -> Candidates:
     s1, s2, s3, s4 = combo
     d = slots.dmax
@@ -204,6 +216,8 @@ def _type1_candidates(
     keep &= np.abs(hole[:, 3, 1] * ly) <= d[s1, s4]
     keep &= np.abs((hole[:, 3, 1] - hole[:, 1, 1]) * ly) <= d[s2, s4]
     hole = hole[keep]
+    if stats is not None:
+        stats.candidates += len(hole)
     if slots.arc[list(combo)].any():
         return _solve_arcs(part, kit, slots, 1, combo, hole, finder)
     return _solve1(part, kit, slots, combo, hole)
@@ -280,6 +294,7 @@ def _type2_candidates(
     left: tuple[int, int, int],
     finder: str = "sampled",
     fourths: tuple[int, ...] | None = None,
+    stats: ItemStats | None = None,
 ) -> Iterator[Candidates]:
     s1, s2, s3 = left
     p2 = _annulus(kit, slots, s1, s2)
@@ -328,6 +343,8 @@ def _type2_candidates(
             hh = hh[near]
             th, tt = theta[near], t[near]
             m4 = len(hh)
+            if stats is not None:
+                stats.candidates += m4
             hole4 = hh[:, 3] * np.array([kit.lx, kit.ly])
             if slots.arc[s4]:
                 s_two, ok_two = arc_offset(
@@ -381,7 +398,12 @@ def reference_work(part: Part, kit: Kit) -> list[tuple]:
 
 
 def run_reference_item(
-    part: Part, kit: Kit, item: tuple, slots: Slots | None = None, finder: str = "sampled"
+    part: Part,
+    kit: Kit,
+    item: tuple,
+    slots: Slots | None = None,
+    finder: str = "sampled",
+    stats: ItemStats | None = None,
 ) -> Candidates:
     """Valid (not yet canonical) configurations of one work item.
 
@@ -391,10 +413,10 @@ def run_reference_item(
     slots = slots or make_slots(part, kit)
     kind, combo = item[:2]
     if kind == "I":
-        batches = [_type1_candidates(part, kit, slots, combo, finder)]
+        batches = [_type1_candidates(part, kit, slots, combo, finder, stats)]
     else:  # an optional third entry restricts the right peg's slots
         fourths = item[2] if len(item) > 2 else None
-        batches = list(_type2_candidates(part, kit, slots, combo, finder, fourths))
+        batches = list(_type2_candidates(part, kit, slots, combo, finder, fourths, stats))
     out = []
     for cand in batches:
         if len(cand):

@@ -51,7 +51,9 @@ def contact_residuals(sy, rows, theta, t, s):
 
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), kind=st.sampled_from([1, 2]), pat=st.integers(0, 6))
-def test_contact_kernel_matches_its_statement_and_derivative(seed: int, kind: int, pat: int) -> None:
+def test_contact_kernel_matches_its_statement_and_derivative(
+    seed: int, kind: int, pat: int
+) -> None:
     """The compiled contact equations against the numpy statement, and their Jacobian
     against central differences."""
     pats = PATTERNS_I if kind == 1 else PATTERNS_II
@@ -225,9 +227,11 @@ def test_exact_poses_satisfy_the_contact_equations(seed: int, kind: int, pat: in
     rng = np.random.default_rng(seed)
     theta, t, s, arc, n, h, c, rho, hole = construct(rng, kind, arcs, tangent)
     sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
-    rows, th, tt, ss = solve(sy, "exact")
+    rows, th, tt, ss = got = solve(sy, "exact")
     f, _ = contact_residuals(sy, rows, th, tt, ss)
     assert (np.abs(f) <= TOL.eps).all()
+    if tangent is not None or simple_root(sy, theta):
+        assert matches(got, theta, t, s, kind, 1e-9)
     for a in range(len(th)):
         for b in range(a):
             assert abs(th[a] - th[b]) > TOL.pose_theta or np.abs(tt[a] - tt[b]).max() > 1e-6

@@ -5,8 +5,8 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Callable
-from typing import Any
 from html import escape
+from typing import Any
 
 import numpy as np
 
@@ -155,9 +155,10 @@ def _mpl_arc_path(points: tuple[tuple[float, float], ...], bulges: tuple[float, 
         a0 = math.degrees(math.atan2(a[1] - centre[1], a[0] - centre[0]))
         a1 = a0 + math.degrees(phi)
         unit = Path.arc(min(a0, a1), max(a0, a1))
-        v = unit.vertices if phi > 0 else unit.vertices[::-1]
+        uv = np.asarray(unit.vertices)
+        v = uv if phi > 0 else uv[::-1]
         verts += [tuple(centre + r * p) for p in v[1:]]
-        codes += list(unit.codes[1:])
+        codes += [int(c) for c in np.asarray(unit.codes)[1:]]
     verts.append(points[0])
     codes.append(Path.CLOSEPOLY)
     return Path(verts, codes)
