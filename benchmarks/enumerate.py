@@ -11,10 +11,12 @@ Prints three tables (figures, not assertions):
 2. one part as the hole spacing shrinks with the radius fixed (the paper
    predicts counts growing about as spacing^-5);
 3. random star-shaped parts with 6 to 48 edges (time per configuration);
-4. (``--tables arcs``) the arc examples of ``examples/arcs`` with exact arcs and
-   with their arcs as inaccessible chords (the behaviour before SPEC 9), fast and
-   reference. Candidates count the line path only: quartets with an arc are
-   searched like the reference does and not counted.
+4. (``--tables arcs``) the arc examples of ``examples/arcs`` with exact arcs, with
+   their arcs as inaccessible chords (the behaviour before SPEC 9) and as a polygon
+   twin of the same outline (arcs as a few accessible chords): fixtures,
+   configurations, candidates pose-solved (both paths), CPU and wall seconds,
+   configurations per CPU second, microseconds per configuration against the
+   polygon twin's, and the reference's CPU seconds and ratio.
 
 Each fast run is timed after a warm-up run of the same input, so numba's
 compilation is not counted, and the fastest of --repeat timed runs is reported (on a
@@ -85,9 +87,9 @@ def run_fast(part: Part, kit: Kit) -> tuple[dict, int, float]:
 def _ref_worker(part_d: dict, kit_d: dict, q: mp.Queue) -> None:
     part, kit = parse_part(part_d), parse_kit(kit_d)
     part = part.in_units(kit.units)
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU seconds: the machine may be shared
     cc = collect(part, kit, enumerate_reference(part, kit))
-    q.put((counts(cc), time.perf_counter() - t0, sorted({str(k) for k in cc.key})))
+    q.put((counts(cc), time.process_time() - t0, sorted({str(k) for k in cc.key})))
 
 
 def run_reference(part_d: dict, kit_d: dict, timeout: float) -> tuple[dict, float, list] | None:
@@ -221,25 +223,84 @@ def _as_chords(part: Part) -> Part:
     return build_part(part.name + " (chords)", part.units, loops[0], loops[1:], accessible=acc)
 
 
+POLY_TOL = 1.0  # mm: the polygon twin (same outline, arcs as accessible chords within this)
+
+
+def _as_polygon(part: Part) -> Part | None:
+    """The same outline as a plain polygon of about the same size: each arc as a few
+    accessible chords (POLY_TOL), every edge accessible as in the part; None when the
+    chords do not make a valid polygon."""
+    from enumerator.arcs import densify
+
+    loops = []
+    for lp, bl in _loops_with_bulges(part):
+        pts, _ = densify(lp, np.roll(lp, -1, axis=0), bl, POLY_TOL)
+        loops.append(pts)
+    try:
+        return build_part(part.name + " (polygon)", part.units, loops[0], loops[1:])
+    except ValueError:
+        return None
+
+
+def _loops_with_bulges(part: Part) -> list[tuple[np.ndarray, np.ndarray]]:
+    out, first = [], 0
+    for lp in part.loops:
+        out.append((lp, part.edge_bulge[first : first + len(lp)]))
+        first += len(lp)
+    return out
+
+
+def _timed_fast(part: Part, kit: Kit) -> tuple[dict, int, float, float]:
+    """counts, candidates, CPU seconds and wall seconds (fastest of REPEAT each)."""
+    part = part.in_units(kit.units)
+    collect(part, kit, enumerate_fast(part, kit))  # warm-up
+    cpu = wall = math.inf
+    for _ in range(REPEAT):
+        stats = ItemStats()
+        c0, w0 = time.process_time(), time.perf_counter()
+        cc = collect(part, kit, enumerate_fast(part, kit, stats))
+        cpu = min(cpu, time.process_time() - c0)
+        wall = min(wall, time.perf_counter() - w0)
+    return counts(cc), stats.candidates, cpu, wall
+
+
 def table_arcs(ref_timeout: float, quick: bool) -> None:
-    print("\n## Arc parts: exact arcs against arcs as inaccessible chords\n")
-    print(f"kit: {json.dumps(ARC_KIT)}\n")
-    print("| part | geometry | fixtures | configs | candidates (lines) | fast s | configs/s "
-          "| reference s | speed-up | same keys |")  # fmt: skip
-    print("|" + "---|" * 10)
+    print("\n## Arc parts: exact arcs, arcs as inaccessible chords, and a polygon twin\n")
+    print(f"kit: {json.dumps(ARC_KIT)}; polygon twin: arcs as accessible chords within "
+          f"{POLY_TOL} mm. CPU and wall seconds are the fastest of {REPEAT} runs; the "
+          "reference runs once (CPU seconds, in its own process).\n")  # fmt: skip
+    print("| part | geometry | fixtures | configs | candidates | cand/config | fast CPU s "
+          "| fast wall s | configs/CPU s | us/config | vs polygon twin | reference CPU s "
+          "| reference / fast | same result |")  # fmt: skip
+    print("|" + "---|" * 14)
     kit_d = dict(ARC_KIT)
     kit = parse_kit(kit_d)
     for pp in sorted((ROOT / "examples" / "arcs").glob("*.json")):
         exact = parse_part(_load(pp, "part"))
-        for label, part in (("exact arcs", exact), ("chords", _as_chords(exact))):
-            c, cand, secs = run_fast(part, kit)
+        twin = _as_polygon(exact)
+        per_poly = None
+        rows = [("exact arcs", exact), ("chords", _as_chords(exact))]
+        if twin is not None:
+            rows.append(("polygon twin", twin))
+        results = []
+        for label, part in rows:
+            c, cand, cpu, wall = _timed_fast(part, kit)
+            n = c["configurations"]
+            per = 1e6 * cpu / n if n else math.nan
+            if label == "polygon twin":
+                per_poly = per
+            results.append((label, part, c, cand, cpu, wall, n, per))
+        for label, part, c, cand, cpu, wall, n, per in results:
             ref = None if quick else run_reference(part.to_dict(), kit_d, ref_timeout)
             rs, ratio, same = ("-", "-", "-") if ref is None else (
-                f"{ref[1]:.1f}", f"{ref[1] / secs:.1f}x", "yes" if ref[0] == c else "NO"
+                f"{ref[1]:.1f}", f"{ref[1] / cpu:.1f}x", "yes" if ref[0] == c else "NO"
             )  # fmt: skip
-            n = c["configurations"]
-            print(f"| {exact.name} | {label} | {c['fixtures']} | {n} | {cand} | {secs:.2f} "
-                  f"| {n / secs:,.1f} | {rs} | {ratio} | {same} |", flush=True)  # fmt: skip
+            if ref is None and not quick:
+                rs = f"> {ref_timeout:.0f}"
+            vs = f"{per / per_poly:.1f}x" if per_poly and n else "-"
+            print(f"| {exact.name} | {label} | {c['fixtures']} | {n} | {cand} "
+                  f"| {cand / max(n, 1):.0f} | {cpu:.2f} | {wall:.2f} | {n / cpu:,.1f} "
+                  f"| {per:,.0f} | {vs} | {rs} | {ratio} | {same} |", flush=True)  # fmt: skip
 
 
 def main() -> None:
