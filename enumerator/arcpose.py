@@ -965,6 +965,16 @@ def build_system(
     )  # fmt: skip
 
 
+def _chunks(sy: System, step: int) -> list[np.ndarray]:
+    """Row indices by pattern (one residual form per batch), at most ``step`` at once."""
+    out = []
+    group = sy.pat.astype(np.int64) * 2 + sy.cc
+    for gv in np.unique(group):
+        members = np.flatnonzero(group == gv)
+        out += [members[lo : lo + step] for lo in range(0, len(members), step)]
+    return out
+
+
 def solve(
     sy: System, finder: str, tol: Tolerance | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -978,24 +988,16 @@ def solve(
     if finder == "exact":
         assert tol is not None
         found_e = []
-        group = sy.pat.astype(np.int64) * 2 + sy.cc
-        for gv in np.unique(group):
-            members = np.flatnonzero(group == gv)
-            for lo in range(0, len(members), CHUNK_EXACT):
-                idx = members[lo : lo + CHUNK_EXACT]
-                r, th, t, s = exact_poses(sy.take(idx), tol.root_window, tol.eps, tol.pose_theta)
-                found_e.append((idx[r], th, t, s))
+        for idx in _chunks(sy, CHUNK_EXACT):
+            r, th, t, s = exact_poses(sy.take(idx), tol.root_window, tol.eps, tol.pose_theta)
+            found_e.append((idx[r], th, t, s))
         if not found_e:
             return np.zeros(0, int), np.zeros(0), np.zeros((0, 2)), np.zeros(0)
         return tuple(np.concatenate([f[i] for f in found_e]) for i in range(4))  # type: ignore[return-value]
     found = []
-    group = sy.pat.astype(np.int64) * 2 + sy.cc
-    for gv in np.unique(group):
-        members = np.flatnonzero(group == gv)
-        for lo in range(0, len(members), CHUNK_SAMPLED):
-            idx = members[lo : lo + CHUNK_SAMPLED]
-            r, th, sg = sampled_roots(sy.take(idx))
-            found.append((idx[r], th, sg))
+    for idx in _chunks(sy, CHUNK_SAMPLED):
+        r, th, sg = sampled_roots(sy.take(idx))
+        found.append((idx[r], th, sg))
     if not found:
         return np.zeros(0, int), np.zeros(0), np.zeros((0, 2)), np.zeros(0)
     rows, theta, sig = (np.concatenate([f[i] for f in found]) for i in range(3))
