@@ -1,11 +1,12 @@
 """Differential tests with exact arcs (SPEC 9): the fast enumerator against the
 reference, key sets and configuration sets equal.
 
-The fast enumerator leaves quartets with an arc unpruned and runs them through the
-reference's search with ``enumerator.fast.ARC_FINDER``; its pruned line path, the
-split of the work between the two paths (Type II line triples take arc fourths on
-the arc path only) and chunking are what these tests check; with
-``ARC_FINDER = "polynomial"`` they compare the two root finders as well. Parts are
+The fast enumerator searches quartets with an arc like the reference (after rules 6a
+and 6b of ``enumerator.fast``) and solves them with the exact finder
+(``enumerator.arcpose.exact_poses``) where the reference samples; so these tests
+compare the two root finders, the arc pruning rules, the split of the work between
+the two paths (Type II line triples take arc fourths on the arc path only) and the
+pruned line path. Parts are
 small and kits coarse, but the sampling reference still takes minutes per case: all but
 the smallest are the arc sweep (marked ``sweep``, which the test command leaves out:
 ``pytest -m sweep tests/test_arc_differential.py`` runs it, 20 minutes and more).
@@ -104,8 +105,16 @@ def test_random_arc_outlines(seed: int) -> None:
     assert_same(part, _kit())
 
 
+def test_random_arc_outline_quick() -> None:
+    """A seeded random arc outline small enough for the default run (about a minute of
+    CPU, nearly all of it the sampling reference); it holds an arc configuration."""
+    part = random_arc_part(3)
+    fast, _ = assert_same(part, _kit())
+    assert _has_arc_configs(part, fast)
+
+
 @SWEEP
-@pytest.mark.parametrize("seed", range(3, 9))
+@pytest.mark.parametrize("seed", [4, 5, 6, 7, 8])
 def test_random_arc_outlines_more(seed: int) -> None:
     try:
         part = random_arc_part(seed)
