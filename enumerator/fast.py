@@ -75,10 +75,12 @@ Rules, and why each is sound:
    jaw, V6 for a single right peg).
 
 6. Arcs (SPEC 9). Rules 0-5 rest on fixed edge normals and offset segments, which
-   an arc does not have, so quartets with an arc slot are not pruned at all: they
-   are searched and solved as the reference does (:func:`_arc_items`). Leaving
-   them unpruned only costs time. Line slots come first in the slots, so the line
-   path sees exactly the slots it had before.
+   an arc does not have; quartets with an arc slot keep only two quartet-level
+   rules (:func:`_arc_items`): 6a, normals in one open half-plane cannot close,
+   and 6b, one of each pair of 180-degree images. The rest are searched as the
+   reference does and solved exactly (:func:`enumerator.arcpose.exact_poses`);
+   leaving them otherwise unpruned only costs time. Line slots come first in the
+   slots, so the line path sees exactly the slots it had before.
 
 Every surviving candidate is pose-solved (all roots), passed through a compiled
 and deliberately loose V2/V5 test (:mod:`enumerator.prefilter`, which never
