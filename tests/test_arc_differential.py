@@ -72,7 +72,7 @@ def _has_arc_configs(part: Part, fast) -> bool:
         (FILLET, _kit()),
         (NOTCH, _kit(radii=[1.5])),
         (DISC, _kit(lx=7.0, ly=7.0)),
-        (HOLE, _kit(lx=10.0, ly=10.0, radii=[2.5])),
+        (HOLE, _kit(lx=8.0, ly=8.0, radii=[2.0])),  # 10 mm, r 2.5: no configuration at all
         (DISC, _kit(lx=7.0, ly=7.0, radii=[1.5, 2.0])),
         (FILLET, _kit(nx=3, ny=2, sigma_max=30.0)),
     ],
