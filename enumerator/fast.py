@@ -99,7 +99,7 @@ import numba as nb
 import numpy as np
 
 from enumerator.fastpose import solve_type1_fast
-from enumerator.kernels import cross2, unrotate
+from enumerator.kernels import unrotate
 from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
@@ -1033,7 +1033,7 @@ def _type2(
         np.ascontiguousarray(slots.a), np.ascontiguousarray(slots.b),
         np.ascontiguousarray(part.edge_a), np.ascontiguousarray(part.edge_b),
         np.ascontiguousarray(part.edge_normal), np.ascontiguousarray(part.centroid, dtype=float),
-        kit.ly, part.tol.search_slack,
+        kit.ly, part.tol.search_slack, part.tol.range_margin,
     )  # fmt: skip
     if not len(idx):
         return
@@ -1079,14 +1079,15 @@ def _fourth_candidates(
     o: np.ndarray,
     ly: float,
     slack: float,
+    margin: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(pose, fourth slot, row) candidates of Type II poses (rule 5).
 
     theta (M,), t (M, 2) poses of three left contacts on slots left (M, 3) with
     world centres cw (M, 3, 2). For each slot the right contact's parameter must
-    lie where closure and preload are possible (:func:`_fourth_contact_range`, the
-    numpy statement of the same rule, tested equal); the rows crossed by that part
-    of the slot's world segment are the candidates. -> idx, s4, j4 (K,) each.
+    lie where closure and preload are possible, widened by ``margin`` (the tests hold a
+    numpy statement of the same rule and check the two equal); the rows crossed by
+    that part of the slot's world segment are the candidates. -> idx, s4, j4 (K,) each.
     """
     M, S = theta.shape[0], slot_edge.shape[0]
     cap = max(16, 4 * M)
@@ -1095,7 +1096,6 @@ def _fourth_candidates(
     out_j = np.empty(cap, dtype=np.int64)
     k = 0
     w = np.empty((3, 3))
-    margin = 1e-9
     for i in range(M):
         c, sn = math.cos(theta[i]), math.sin(theta[i])
         for q in range(3):
@@ -1179,66 +1179,6 @@ def _fourth_candidates(
                 out_i[k], out_s[k], out_j[k] = i, s4, j
                 k += 1
     return out_i[:k].copy(), out_s[:k].copy(), out_j[:k].copy()
-
-
-def _left_wrenches(
-    part: Part,
-    kit: Kit,
-    slots: Slots,
-    left: np.ndarray,
-    hole3: np.ndarray,
-    theta: np.ndarray,
-    t: np.ndarray,
-) -> np.ndarray:
-    """Part-frame wrenches of the three left contacts; -> (M, 3, 3), w[:, :, k] = w_k."""
-    cw = hole3 * np.array([kit.lx, kit.ly])
-    c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
-    cp = unrotate(cw - t[:, None, :], c, s)
-    n = slots.n[left]
-    p = cp - slots.radius[left][..., None] * n
-    m = -n
-    tau = cross2(p - part.centroid, m)
-    return np.stack([m[..., 0], m[..., 1], tau], axis=1)
-
-
-def _fourth_contact_range(
-    part: Part, slots: Slots, w_left: np.ndarray, cos: np.ndarray, sin: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Contact parameters of a right peg on each slot that allow closure and preload.
-
-    With ``W = [w1 w2 w3 w4]`` the minors are ``lambda_4 = w1 . (w2 x w3)`` and, for
-    k < 4, ``+-w4 . (wi x wj)``: linear in w4, whose torque is linear in the contact
-    parameter u. Force closure needs all four of one sign, so u lies where the
-    three linear functions share lambda_4's sign (an interval, widened by a
-    margin). Preload needs the right contact to push towards the left jaw (world
-    x of its inward normal < 0). w_left (M, 3, 3), cos/sin (M,) -> u_lo, u_hi
-    (M, S); an empty range has u_lo > u_hi.
-    """
-    w1, w2, w3 = w_left[:, :, 0], w_left[:, :, 1], w_left[:, :, 2]
-    c23, c13, c12 = np.cross(w2, w3), np.cross(w1, w3), np.cross(w1, w2)
-    lam4 = np.einsum("ij,ij->i", w1, c23)
-    sgn = np.sign(lam4)[:, None]
-    e = slots.edge
-    m = -part.edge_normal[e]  # (S, 2)
-    ea, eb = part.edge_a[e], part.edge_b[e]
-    tau0 = cross2(ea - part.centroid, m)
-    tau1 = cross2(eb - ea, m)
-    u_lo = np.zeros((len(cos), len(e)))
-    u_hi = np.ones((len(cos), len(e)))
-    margin = 1e-9
-    for cvec, sign in ((c23, -1.0), (c13, 1.0), (c12, -1.0)):
-        a = sign * (np.outer(cvec[:, 0], m[:, 0]) + np.outer(cvec[:, 1], m[:, 1]))
-        a += sign * np.outer(cvec[:, 2], tau0)
-        slope = sign * np.outer(cvec[:, 2], tau1)
-        a, slope = a * sgn, slope * sgn  # need a + u slope >= 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            root = -a / slope
-        u_lo = np.where(slope > 0, np.maximum(u_lo, root - margin), u_lo)
-        u_hi = np.where(slope < 0, np.minimum(u_hi, root + margin), u_hi)
-        u_hi = np.where((slope == 0) & (a < 0), -1.0, u_hi)
-    m_wx = np.outer(cos, m[:, 0]) - np.outer(sin, m[:, 1])
-    u_hi = np.where((sgn == 0) | (m_wx >= 0), -1.0, u_hi)
-    return np.clip(u_lo - margin, 0.0, 1.0), np.where(u_hi < 0, -1.0, np.clip(u_hi, 0.0, 1.0))
 
 
 def enumerate_fast(part: Part, kit: Kit, stats: ItemStats | None = None) -> Iterator[Candidates]:

@@ -26,6 +26,8 @@ FLOAT_REL = 2.0**-52
 ARC_ROOT_WINDOW = 0.05
 # pruning (never a validity test): normals this far (rad) inside a half-plane rule out V5
 CLOSURE_MARGIN = 1e-6
+# pruning: the fourth contact's closure/preload parameter range is widened by this
+RANGE_MARGIN = 1e-9
 ARC_APPROX_REL = 0.25  # chords standing in for arcs deviate by at most this fraction of eps
 
 
@@ -47,6 +49,7 @@ class Tolerance:
     pose_theta: float = POSE_THETA
     root_window: float = ARC_ROOT_WINDOW
     closure_margin: float = CLOSURE_MARGIN
+    range_margin: float = RANGE_MARGIN
 
     @property
     def pose_pos(self) -> float:
