@@ -44,6 +44,7 @@ from sqlalchemy.orm import Session
 
 from db.engine import writer
 from db.keys import theta_code
+from enumerator.fixture_types import TYPE_OF_KIND
 from enumerator.keys import Canonical
 from enumerator.layout import LayoutKeyError, parse_key, radius_codes
 from fixvise.errors import IngestError, InputError
@@ -205,7 +206,7 @@ def prepare_chunk(configurations: Canonical | Sequence[Any], first_index: int = 
         (
             ok_key & (cc.kind != want_kind),
             lambda q: (
-                f"type {'I' if cc.kind[q] == 1 else 'II'!r} does not match key "
+                f"type {TYPE_OF_KIND[int(cc.kind[q])]!r} does not match key "
                 f"{keys[q]!r} ({layouts[keys[q]][0][1]})"
             ),
         ),

@@ -42,6 +42,7 @@ from db.models import (
 )
 from db.queries import completed_run, current_revision, raw_rows
 from db.store import PreparedMetrics, _insert_ignore, kit_of, prepare_metric_arrays
+from enumerator.fixture_types import KIND_OF_TYPE, RIGHT_OF_TYPE
 from enumerator.keys import Canonical
 from enumerator.layout import RADIUS_SCALE, v7_gap
 from enumerator.model import parse_part
@@ -194,8 +195,6 @@ def members_hash(members: Sequence[Member], metric: str) -> str:
 
 
 _PEG_COLUMNS = [getattr(LayoutRow, f"p{k}_{c}") for k in range(1, 5) for c in "ijr"]
-_KIND = {"I": 1, "II": 2}
-_RIGHT = {"I": (False, False, True, True), "II": (False, False, False, True)}
 
 
 def _canonical(s: Session, *where: Any) -> Canonical:
@@ -218,12 +217,12 @@ def _canonical(s: Session, *where: Any) -> Canonical:
     lam = np.array(cols[15:19], dtype=float).T
     return Canonical(
         key=np.array(cols[1], dtype=object),
-        kind=np.array([_KIND[t] for t in cols[2]], dtype=np.int8),
+        kind=np.array([KIND_OF_TYPE[t] for t in cols[2]], dtype=np.int8),
         theta=np.array(cols[3], dtype=float),
         x=np.array(cols[4], dtype=float),
         y=np.array(cols[5], dtype=float),
         gap_x=np.array(cols[6], dtype=float),
-        right=np.array([_RIGHT[t] for t in cols[2]], dtype=bool).reshape(n, 4),
+        right=np.array([RIGHT_OF_TYPE[t] for t in cols[2]], dtype=bool).reshape(n, 4),
         hole=pegs[:, :2].transpose(2, 0, 1).copy(),
         radius=pegs[:, 2].T / RADIUS_SCALE,
         edge=np.array(cols[7:11], dtype=np.int64).T.copy(),

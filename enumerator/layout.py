@@ -16,6 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from enumerator.fixture_types import RIGHT_OF_TYPE
 from enumerator.model import Kit
 from fixvise.errors import InputError
 
@@ -142,7 +143,7 @@ class Layout(NamedTuple):
 
     @property
     def type(self) -> str:
-        return "I" if len(self.left) == 2 else "II"
+        return next(t for t, right in RIGHT_OF_TYPE.items() if sum(right) == len(self.right))
 
     @property
     def slots(self) -> tuple[Peg, ...]:

@@ -19,13 +19,12 @@ from typing import Any
 
 import numpy as np
 
+from enumerator.fixture_types import KIND_OF_TYPE, TYPE_OF_KIND
 from enumerator.keys import Canonical
 from enumerator.model import Kit, Part, finite_number
 from enumerator.result import counts
 from fixvise.errors import InputError
 
-_KIND = {"I": 1, "II": 2}
-_TYPE = {1: "I", 2: "II"}
 _JAW = {"L": False, "R": True}
 _NAN4 = (math.nan,) * 4
 
@@ -58,7 +57,7 @@ def to_spec(cc: Canonical, *, ids: bool = False) -> list[dict[str, Any]]:
         jk, ik, jjk, rk, ek = jaw[k], hi[k], hj[k], radius[k], edge[k]
         d: dict[str, Any] = {
             "key": str(key[k]),
-            "type": _TYPE[kind[k]],
+            "type": TYPE_OF_KIND[kind[k]],
             "theta": theta[k],
             "x": x[k],
             "y": y[k],
@@ -99,7 +98,7 @@ def _row_fast(c: Any) -> _Row | None:
     """The common case in few operations; ``None`` sends it to :func:`_row_checked`,
     which accepts exactly what this accepts and names the fault of anything else."""
     try:
-        key, kind = c["key"], _KIND[c["type"]]
+        key, kind = c["key"], KIND_OF_TYPE[c["type"]]
         pose = (c["theta"], c["x"], c["y"], c["gap_x"])
         q0, q1, q2, q3 = c["pegs"]
         right = (_JAW[q0["jaw"]], _JAW[q1["jaw"]], _JAW[q2["jaw"]], _JAW[q3["jaw"]])
@@ -144,8 +143,9 @@ def _row_checked(c: Any, where: str) -> _Row:
     key = c.get("key")
     if not isinstance(key, str):
         raise InputError(f"{where}: layout key {key!r}: expected 'L:...|R:...'")
-    if c.get("type") not in _KIND:
-        raise InputError(f"{where}: type must be 'I' or 'II', got {c.get('type')!r}")
+    if c.get("type") not in KIND_OF_TYPE:
+        names = " or ".join(map(repr, KIND_OF_TYPE))
+        raise InputError(f"{where}: type must be {names}, got {c.get('type')!r}")
     pose = tuple(finite_number(c.get(f), f"{where}: {f}") for f in ("theta", "x", "y", "gap_x"))
     raw = c.get("pegs")
     if not isinstance(raw, list) or len(raw) != 4:
@@ -170,7 +170,7 @@ def _row_checked(c: Any, where: str) -> _Row:
     u = _four(c.get("u"), f"{where}: u")
     lam = _four(c.get("lambda"), f"{where}: lambda")
     cols = tuple(zip(*pegs, strict=True))
-    return (key, _KIND[c["type"]], pose, *cols, u, lam)  # type: ignore[return-value]
+    return (key, KIND_OF_TYPE[c["type"]], pose, *cols, u, lam)  # type: ignore[return-value]
 
 
 def from_spec(configurations: Any, first_index: int = 0) -> Canonical:

@@ -13,6 +13,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from enumerator.fixture_types import FIXTURE_TYPES
 from fixvise.commands.options import add_db_option
 from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
@@ -51,7 +52,7 @@ def register(subparsers: Any) -> None:
     fx = sub.add_parser("fixtures", help="a part's fixtures (layouts) with their poses")
     fx.add_argument("part", help="part name (its current revision)")
     _kit_argument(fx)
-    fx.add_argument("--type", choices=["I", "II"], dest="type_", help="only this type")
+    fx.add_argument("--type", choices=list(FIXTURE_TYPES), dest="type_", help="only this type")
     fx.add_argument("--limit", type=int, default=50, help="fixtures per page (default 50)")
     fx.add_argument("--after", metavar="KEY", help="start after this key (the previous page's)")
     fx.add_argument(
