@@ -226,7 +226,8 @@ def test_pictures_draw_arcs_as_arcs() -> None:
 
     from enumerator.fast import enumerate_fast
     from enumerator.model import parse_kit
-    from enumerator.result import build_result, collect
+    from enumerator.result import collect
+    from formats.spec8 import build_result
     from viz.render import _mpl_arc_path, to_png, to_svg
     from viz.scene import configuration_scene
 
