@@ -54,6 +54,7 @@ HOLE = {
 }
 
 
+@pytest.mark.slow  # the full suite runs it; the per-edit tier leaves it out
 def test_small_disc_with_a_flat() -> None:
     """The quick case of the default run: a small disc with one flat, a coarse kit."""
     part = parse_part(DISC)
@@ -105,6 +106,7 @@ def test_random_arc_outlines(seed: int) -> None:
     assert_same(part, _kit())
 
 
+@pytest.mark.slow  # the full suite runs it; the per-edit tier leaves it out
 def test_random_arc_outline_quick() -> None:
     """A seeded random arc outline small enough for the default run (about a minute of
     CPU, nearly all of it the sampling reference); it holds an arc configuration."""

@@ -507,6 +507,7 @@ def _alive(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
+@pytest.mark.slow  # the full suite runs it; the per-edit tier leaves it out
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc")
 def test_sigterm_marks_a_local_job_interrupted_and_the_next_plan_resumes_it(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -253,6 +253,7 @@ def _running_chunk(log: str) -> bool:
     return any(t not in done for t in got)
 
 
+@pytest.mark.slow  # the full suite runs it; the per-edit tier leaves it out
 def test_sigkill_mid_chunk_loses_and_duplicates_nothing(cluster: Cluster, tmp_path: Path) -> None:
     drop = write_family_drop(tmp_path / "fam", 4, family="KILL")
     settings = cluster.settings(chunk_items=1)
