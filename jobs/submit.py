@@ -66,7 +66,8 @@ def _settings(db_url: str | None, settings: Settings | None) -> Settings:
 
 def _check_backend(backend: str) -> None:
     if backend not in BACKENDS:
-        raise InputError(f"unknown backend {backend!r} (use 'local' or 'celery')")
+        use = " or ".join(map(repr, BACKENDS))
+        raise InputError(f"unknown backend {backend!r} (use {use})")
 
 
 def _kit_arg(kit: Kit | str | Path | dict[str, Any] | None) -> Kit | str | Path | None:

@@ -60,7 +60,9 @@ def _stored_plan_sheet(args: argparse.Namespace) -> Sheet | None:
     """With ``--db --family``: the sheet of the family's stored plan (the one its jobs
     or the API stored for its current members), read as stored; ``None`` when there is
     none (it is planned here, from the members' stored metrics)."""
-    if args.db is None or args.metric not in ("com", "ball") or args.task:
+    from ranking.registry import DEFAULT_METRICS  # the metrics every planned part stores
+
+    if args.db is None or args.metric not in DEFAULT_METRICS or args.task:
         return None
     from db import reads
     from db.store import kit_of, open_store
