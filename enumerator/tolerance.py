@@ -1,7 +1,10 @@
 """The one tolerance object (SPEC section 5).
 
 Every comparison in the enumerator, the validator and the keys goes through an
-instance of :class:`Tolerance`; no other module carries numeric tolerances.
+instance of :class:`Tolerance`; no other module carries numeric tolerances. The
+few thresholds needed before a part (and so its tolerance) exists, while reading
+input or computing the diameter itself, are the module constants at the end; they
+are dimensionless, like every field but ``eps``.
 """
 
 from __future__ import annotations
@@ -29,6 +32,60 @@ CLOSURE_MARGIN = 1e-6
 # pruning: the fourth contact's closure/preload parameter range is widened by this
 RANGE_MARGIN = 1e-9
 ARC_APPROX_REL = 0.25  # chords standing in for arcs deviate by at most this fraction of eps
+# pruning: search bounds grow by this fraction of D (plus 10 eps); only ever enlarges sets
+SEARCH_SLACK_REL = 1e-6
+# pruning: a loose force-closure minor of the wrong sign below this fraction of the
+# largest is let through (the prefilter works on unpolished poses)
+FC_LOOSE = 1e-6
+# edge quartets: null-vector entries below this fraction of their sum count as zero
+SIGN_REL = 1e-12
+# edge quartets: three unit normals whose summed cross products are below this are too
+# nearly parallel to decide (the null vector is rounding); the quartet is kept
+TRIPLE_DEGENERATE = 1e-9
+
+# Pose solvers (pose.py, fastpose.py, arcpose.py). Each only decides what a root finder
+# tries or returns; every pose is then checked against eps (SPEC V2) on its own.
+# Companion eigenvalues of the Type I quartic this close to |z| = 1 are polished
+# (Newton brings a near-circle root onto it; farther ones are complex pairs)
+QUARTIC_WINDOW = 1e-2
+# existence tests (|c0| <= 2|c1| + 2|c2|, a circle's discriminant) are widened by this
+# fraction of their scale, so rounding never removes a real root
+REAL_SLACK = 1e-9
+# the quartic's leading coefficient must exceed this fraction of the coefficient scale
+# to use the companion matrix; below it the degree drops to 2
+QUARTIC_LEAD_REL = 1e-9
+# a coefficient (or amplitude) below this fraction of its polynomial's scale is zero
+COEF_ZERO_REL = 1e-12
+# the norm's (arcpose) leading and trailing Fourier coefficients below this fraction of
+# its scale vanish; tighter than COEF_ZERO_REL: g = F_+ F_- squares the scale
+NORM_COEF_ZERO_REL = 1e-13
+# a polished root's residual must be within this fraction of the polynomial's scale
+ROOT_RESIDUAL_REL = 1e-9
+# two polished roots closer than this (rad) are one (a double root polishes twice)
+ROOT_SAME = 1e-9
+# Type II: the two roots phi +- delta are distinct only when delta exceeds this (rad)
+ROOT_SPLIT = 1e-12
+# Type II: |C| up to (1 + TANGENT_SLACK) times the amplitude sqrt(A^2 + B^2) is a
+# tangency (delta = 0), not a miss
+TANGENT_SLACK = 1e-12
+# a translation system of unit normals (2x2 or 3x3) with |det| at most this is singular
+DET_MIN = 1e-12
+# Type II: a right edge whose world normal has |N_x| at most this fixes no offset (and
+# cannot preload, SPEC V6)
+OFFSET_NORMAL_MIN = 1e-9
+# fastpose: |P| at a critical point below this fraction of the coefficient scale is a
+# (double) root
+CRIT_ZERO_REL = 1e-12
+# fastpose: a safeguarded Newton step below this (relative, |t| <= 1) is rounding: stop
+NEWTON_STOP = 1e-16
+# fastpose: a root on a breakpoint this close to the previous root is that root
+BREAK_SAME = 1e-15
+# fastpose: the final polish on the trig form takes a Newton step only below this (rad);
+# a larger one (F flat next to a double root) could jump to another root
+POLISH_STEP_MAX = 1e-3
+# arcpose (reference): a local minimum of |F| below this fraction of its scale is
+# searched for a tangent root
+DIP_REL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -50,6 +107,25 @@ class Tolerance:
     root_window: float = ARC_ROOT_WINDOW
     closure_margin: float = CLOSURE_MARGIN
     range_margin: float = RANGE_MARGIN
+    fc_loose: float = FC_LOOSE
+    sign_rel: float = SIGN_REL
+    triple_degenerate: float = TRIPLE_DEGENERATE
+    quartic_window: float = QUARTIC_WINDOW
+    real_slack: float = REAL_SLACK
+    quartic_lead_rel: float = QUARTIC_LEAD_REL
+    coef_zero_rel: float = COEF_ZERO_REL
+    norm_coef_zero_rel: float = NORM_COEF_ZERO_REL
+    root_residual_rel: float = ROOT_RESIDUAL_REL
+    root_same: float = ROOT_SAME
+    root_split: float = ROOT_SPLIT
+    tangent_slack: float = TANGENT_SLACK
+    det_min: float = DET_MIN
+    offset_normal_min: float = OFFSET_NORMAL_MIN
+    crit_zero_rel: float = CRIT_ZERO_REL
+    newton_stop: float = NEWTON_STOP
+    break_same: float = BREAK_SAME
+    polish_step_max: float = POLISH_STEP_MAX
+    dip_rel: float = DIP_REL
 
     @property
     def pose_pos(self) -> float:
@@ -58,4 +134,25 @@ class Tolerance:
     @property
     def search_slack(self) -> float:
         """Extra room on search bounds; only makes candidate sets larger, never smaller."""
-        return 1e-6 * self.diameter + 10 * self.eps
+        return SEARCH_SLACK_REL * self.diameter + 10 * self.eps
+
+
+# Before a part exists (no Tolerance yet): the diameter's own arc geometry and input.
+# arcs: two circle centres closer than this fraction of their size coincide
+SAME_CENTRE_REL = 1e-12
+# arcs: radii of coinciding circles agree within this fraction: one circle
+SAME_RADIUS_REL = 1e-9
+# a positive floor for scales and divisors, far below any value a comparison sees: it
+# only turns 0 / 0 into 0 (not a tolerance; no comparison depends on its value)
+TINY = 1e-300
+# kit input: a radius is on the 1e-6 grid (SPEC 3) when within this many grid steps
+QUANTUM_SLACK = 1e-6
+# stored results: |theta| up to pi + THETA_SLACK is in (-pi, pi] (written rounded)
+THETA_SLACK = 1e-9
+# DXF: an open polyline whose ends meet within this fraction of its size is closed
+DXF_CLOSE_REL = 1e-9
+# DXF: LINE / ARC end points this close (mm) are joined into one vertex
+DXF_JOIN_MM = 1e-3
+# DXF: splines and ellipses become chords within this (mm) of the curve, the default
+# of the FIXVISE_CHORD_TOL setting (such chords are not accessible unless named)
+DXF_CHORD_MM = 0.05

@@ -11,6 +11,8 @@ from enumerator.tolerance import FC_REL, LENGTH_REL
 __all__ = [
     "AGREE_REL",
     "CONTACT_REL",
+    "COVER_BOUND_SLACK",
+    "COVER_ROUND_SLACK",
     "FC_REL",
     "GAP_REL",
     "LAMBDA_MIN",
@@ -51,3 +53,12 @@ LAMBDA_MIN = 1e-12
 # A facet support value below SUPPORT_MIN (relative to the generators' scale) means
 # the origin is on the zonotope's boundary: not force closure.
 SUPPORT_MIN = 1e-12
+
+# Family cover (ranking.family.cover): a solver's lower bound on the number of plans
+# (HiGHS's MILP dual bound, the LP optimum) may overshoot the true one by the solver's own
+# feasibility tolerances, so it is lowered by this before rounding up.
+COVER_BOUND_SLACK = 1e-6
+
+# ... and the greedy bound (greedy size / harmonic number) by this, for the rounding of
+# one float division that is exact in reals.
+COVER_ROUND_SLACK = 1e-9
