@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from enumerator.planar import cross2
+from enumerator.tolerance import SAME_CENTRE_REL, SAME_RADIUS_REL, TINY
 
 TWO_PI = 2.0 * math.pi
 
@@ -128,7 +129,7 @@ def antipodal_on_both(
     c1, c2 = centre[:, None], centre[None]
     w = c1 - c2
     dist = np.linalg.norm(w, axis=-1)
-    concentric = dist <= 1e-12 * np.maximum(radius[:, None], radius[None])
+    concentric = dist <= SAME_CENTRE_REL * np.maximum(radius[:, None], radius[None])
     unit = w / np.where(concentric, 1.0, dist)[..., None]
     p1 = c1 + radius[:, None, None] * unit
     p2 = c2 - radius[None, :, None] * unit
@@ -139,7 +140,7 @@ def antipodal_on_both(
     # concentric (same circle within rounding): antipodes of either arc's end points
     ends = _arc_ends(centre, radius, start, phi)  # (A, 2, 2)
     for i, j in zip(*np.nonzero(concentric), strict=True):
-        if abs(radius[i] - radius[j]) > 1e-9 * radius[i]:
+        if abs(radius[i] - radius[j]) > SAME_RADIUS_REL * radius[i]:
             continue
         best = -np.inf
         for src, dst in ((i, j), (j, i)):
@@ -171,7 +172,7 @@ def chord_count(radius: np.ndarray, phi: np.ndarray, sagitta: float) -> np.ndarr
     r = np.where(arc, radius, 1.0)
     ratio = np.clip(1.0 - sagitta / r, -1.0, 1.0)
     delta = 2.0 * np.arccos(ratio)
-    n = np.ceil(np.abs(phi) / np.where(delta > 0, delta, 1e-300))
+    n = np.ceil(np.abs(phi) / np.where(delta > 0, delta, TINY))
     return np.where(arc, np.maximum(n, 2), 1).astype(np.int64)
 
 

@@ -8,19 +8,37 @@ hides at infinity (theta = pi is an ordinary point of the second chart). Real
 roots in [-1, 1] are isolated by the real roots of the derivative (recursively
 down to degree 1), so each monotone piece holds at most one root, found by
 safeguarded Newton steps; a critical point where the polynomial vanishes to
-rounding is a double root.
+rounding is a double root. The kernels' thresholds come from the part's tolerance
+as :class:`KernelTols`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
 from enumerator.pose import type1_coefficients
+from enumerator.tolerance import Tolerance
 
-_ZERO_REL = 1e-12  # |P| below this fraction of its coefficient scale is zero
+ROOT_ITER = 100  # safeguarded Newton / bisection steps per root (bisection alone: < 64)
+
+
+class KernelTols(NamedTuple):
+    """The kernels' thresholds (fields of :class:`enumerator.tolerance.Tolerance`)."""
+
+    crit_zero_rel: float
+    newton_stop: float
+    break_same: float
+    polish_step_max: float
+    root_same: float
+    det_min: float
+
+    @classmethod
+    def of(cls, tol: Tolerance) -> KernelTols:
+        return cls(*(float(getattr(tol, f)) for f in cls._fields))
 
 
 @nb.njit(cache=True)
@@ -39,10 +57,15 @@ def _horner(p: np.ndarray, deg: int, t: float) -> float:
 
 
 @nb.njit(cache=True)
-def _root_on(p: np.ndarray, dp: np.ndarray, deg: int, lo: float, hi: float, flo: float) -> float:
-    """The root of a polynomial monotone on [lo, hi] with a sign change; dp = p'."""
+def _root_on(
+    p: np.ndarray, dp: np.ndarray, deg: int, lo: float, hi: float, flo: float, stop: float
+) -> float:
+    """The root of a polynomial monotone on [lo, hi] with a sign change; dp = p'.
+
+    Stops once a step (relative to max(1, |x|)) or the bracket is at most ``stop``.
+    """
     x = 0.5 * (lo + hi)
-    for _ in range(100):
+    for _ in range(ROOT_ITER):
         fx = _horner(p, deg, x)
         if fx == 0.0:
             return x
@@ -54,7 +77,7 @@ def _root_on(p: np.ndarray, dp: np.ndarray, deg: int, lo: float, hi: float, flo:
         nx = x - fx / d if d != 0.0 else 0.5 * (lo + hi)
         if not (lo < nx < hi):
             nx = 0.5 * (lo + hi)
-        if abs(nx - x) <= 1e-16 * max(1.0, abs(x)) or hi - lo <= 1e-16:
+        if abs(nx - x) <= stop * max(1.0, abs(x)) or hi - lo <= stop:
             return nx
         x = nx
     return x
@@ -62,15 +85,24 @@ def _root_on(p: np.ndarray, dp: np.ndarray, deg: int, lo: float, hi: float, flo:
 
 @nb.njit(cache=True)
 def _roots_between(
-    p: np.ndarray, dp: np.ndarray, deg: int, br: np.ndarray, nbr: int, out: np.ndarray
+    p: np.ndarray,
+    dp: np.ndarray,
+    deg: int,
+    br: np.ndarray,
+    nbr: int,
+    out: np.ndarray,
+    tols: KernelTols,
 ) -> int:
-    """Roots of a polynomial monotone between consecutive sorted breakpoints."""
+    """Roots of a polynomial monotone between consecutive sorted breakpoints.
+
+    ``tols.crit_zero_rel`` decides a zero at a breakpoint.
+    """
     scale = 0.0
     for i in range(deg + 1):
         scale += abs(p[i])
     if scale == 0.0:
         return 0
-    tiny = _ZERO_REL * scale
+    tiny = tols.crit_zero_rel * scale
     n = 0
     fprev = _horner(p, deg, br[0])
     if abs(fprev) <= tiny:
@@ -79,11 +111,11 @@ def _roots_between(
     for k in range(1, nbr):
         fk = _horner(p, deg, br[k])
         if abs(fk) <= tiny:
-            if n == 0 or abs(out[n - 1] - br[k]) > 1e-15:
+            if n == 0 or abs(out[n - 1] - br[k]) > tols.break_same:
                 out[n] = br[k]
                 n += 1
         elif abs(fprev) > tiny and (fprev < 0.0) != (fk < 0.0):
-            out[n] = _root_on(p, dp, deg, br[k - 1], br[k], fprev)
+            out[n] = _root_on(p, dp, deg, br[k - 1], br[k], fprev, tols.newton_stop)
             n += 1
         fprev = fk
     return n
@@ -91,7 +123,13 @@ def _roots_between(
 
 @nb.njit(cache=True)
 def _real_roots(
-    p: np.ndarray, deg: int, lo: float, hi: float, out: np.ndarray, work: np.ndarray
+    p: np.ndarray,
+    deg: int,
+    lo: float,
+    hi: float,
+    out: np.ndarray,
+    work: np.ndarray,
+    tols: KernelTols,
 ) -> int:
     """Real roots in [lo, hi] of sum p[i] t^i (formal degree ``deg`` <= 4).
 
@@ -120,17 +158,17 @@ def _real_roots(
                 nbr += 1
         br[nbr] = hi
         nbr += 1
-        nroots = _roots_between(ders[j], ders[j + 1], deg - j, br, nbr, roots)
+        nroots = _roots_between(ders[j], ders[j + 1], deg - j, br, nbr, roots, tols)
     for a in range(nroots):
         out[a] = roots[a]
     return nroots
 
 
 @nb.njit(cache=True)
-def trig2_roots(k: np.ndarray, out: np.ndarray, work: np.ndarray) -> int:
+def trig2_roots(k: np.ndarray, out: np.ndarray, work: np.ndarray, tols: KernelTols) -> int:
     """Real roots in (-pi, pi] of k0 + k1c cos + k1s sin + k2c cos2 + k2s sin2.
 
-    k (5,), out (>= 8,) -> number of roots written (an identically zero
+    k (5,), out (>= 8,), tols -> number of roots written (an identically zero
     polynomial has none: its poses are a continuum, a degenerate case).
     """
     p = work[8]
@@ -145,7 +183,7 @@ def trig2_roots(k: np.ndarray, out: np.ndarray, work: np.ndarray) -> int:
         p[2] = 2 * k0 - 6 * k2c
         p[1] = 2 * k1s + 4 * k2s
         p[0] = k0 + k1c + k2c
-        nr = _real_roots(p, 4, -1.0, 1.0, t, work)
+        nr = _real_roots(p, 4, -1.0, 1.0, t, work, tols)
         for r in range(nr):
             th = 2.0 * math.atan(t[r]) + (0.0 if chart == 0 else math.pi)
             found[nf] = th
@@ -161,12 +199,12 @@ def trig2_roots(k: np.ndarray, out: np.ndarray, work: np.ndarray) -> int:
             df = -k[1] * s + k[2] * c - 2 * k[3] * s2 + 2 * k[4] * c2
             if df != 0.0:
                 step = f / df
-                if abs(step) < 1e-3:
+                if abs(step) < tols.polish_step_max:
                     th -= step
         th = _wrap(th)
         dup = False
         for q in range(n):
-            if abs(_wrap(th - out[q])) < 1e-9:
+            if abs(_wrap(th - out[q])) < tols.root_same:
                 dup = True
         if not dup:
             out[n] = th
@@ -184,8 +222,10 @@ def _solve_rows(
     res: np.ndarray,
     a: np.ndarray,
     b: np.ndarray,
+    det_min: float,
 ) -> bool:
-    """(t_x, t_y, s) at angle ``th`` from the best-conditioned three of four rows."""
+    """(t_x, t_y, s) at angle ``th`` from the best-conditioned three of four rows;
+    False when their |det| is at most ``det_min``."""
     c, s = math.cos(th), math.sin(th)
     for k in range(4):
         nwx = c * n[k, 0] - s * n[k, 1]
@@ -212,7 +252,7 @@ def _solve_rows(
         if abs(det) > abs(best):
             best = det
             drop_best = drop
-    if drop_best < 0 or abs(best) <= 1e-12:
+    if drop_best < 0 or abs(best) <= det_min:
         return False
     drop = drop_best
     r0, r1, r2 = (
@@ -248,7 +288,12 @@ def _solve_rows(
 
 @nb.njit(cache=True)
 def _solve_all(
-    k: np.ndarray, n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray
+    k: np.ndarray,
+    n: np.ndarray,
+    h: np.ndarray,
+    c0: np.ndarray,
+    right: np.ndarray,
+    tols: KernelTols,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     N = k.shape[0]
     theta = np.zeros((N, 4))
@@ -261,12 +306,12 @@ def _solve_all(
     a = np.empty((4, 3))
     b = np.empty(4)
     for i in range(N):
-        nr = trig2_roots(k[i], roots, work)
+        nr = trig2_roots(k[i], roots, work, tols)
         m = 0
         for r in range(nr):
             if m >= 4:
                 break
-            if _solve_rows(n[i], h[i], c0[i], right, roots[r], res, a, b):
+            if _solve_rows(n[i], h[i], c0[i], right, roots[r], res, a, b, tols.det_min):
                 theta[i, m] = roots[r]
                 t[i, m, 0] = res[0]
                 t[i, m, 1] = res[1]
@@ -277,11 +322,11 @@ def _solve_all(
 
 
 def solve_type1_fast(
-    n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray
+    n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray, tol: Tolerance
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """All poses of Type I candidates; shapes as :func:`enumerator.pose.solve_type1`."""
     n = np.ascontiguousarray(n, dtype=np.float64)
     h = np.ascontiguousarray(h, dtype=np.float64)
     c0 = np.ascontiguousarray(c0, dtype=np.float64)
     k = np.ascontiguousarray(type1_coefficients(n, h, c0, right))
-    return _solve_all(k, n, h, c0, np.asarray(right, dtype=np.float64))
+    return _solve_all(k, n, h, c0, np.asarray(right, dtype=np.float64), KernelTols.of(tol))

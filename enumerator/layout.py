@@ -17,10 +17,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from enumerator.fixture_types import RIGHT_OF_TYPE
+from enumerator.model import RADIUS_SCALE as RADIUS_SCALE  # re-exported: its home is model
 from enumerator.model import Kit
 from fixvise.errors import InputError
 
-RADIUS_SCALE = 1_000_000  # R = round(r * 10^6): radii in millionths of the length unit
 KEY_FORM = "'L:i,j,R;...|R:i,j,R;...'"
 
 

@@ -31,13 +31,16 @@ from enumerator.tolerance import (
     COORD_MAX,
     FLOAT_REL,
     LENGTH_REL,
+    QUANTUM_SLACK,
     Tolerance,
 )
 from fixvise.errors import InputError
 
 UNITS = ("mm", "in")
 MM_PER_UNIT = {"mm": 1.0, "in": 25.4}
-RADIUS_QUANTUM = 1e-6  # radii carry at most 6 decimals (SPEC 3)
+# radii carry at most 6 decimals (SPEC 3): layout keys store R = round(r * 10^6)
+RADIUS_SCALE = 1_000_000
+RADIUS_QUANTUM = 1 / RADIUS_SCALE
 # Kit sizes beyond any workshop's, refused before any work grows with them: the
 # enumeration grows as radii^4, plate pictures and placements as nx and ny.
 MAX_RADII = 64
@@ -141,7 +144,7 @@ def parse_kit(data: Any, where: str = "kit") -> Kit:
         v = finite_number(r, f"{where}: radii[{k}]")
         if v <= 0:
             raise InputError(f"{where}: radii[{k}] must be positive, got {v:g}")
-        if abs(v / RADIUS_QUANTUM - round(v / RADIUS_QUANTUM)) > 1e-6:
+        if abs(v / RADIUS_QUANTUM - round(v / RADIUS_QUANTUM)) > QUANTUM_SLACK:
             raise InputError(f"{where}: radii[{k}] = {v!r} has more than 6 decimals")
         if all(round(v / RADIUS_QUANTUM) != round(q / RADIUS_QUANTUM) for q in radii):
             radii.append(v)

@@ -18,7 +18,8 @@ right-jaw peg. So only the last column(s) depend on theta, linearly in
   ``A cos + B sin + C``; the right peg's offset ``s`` then follows from its row.
 
 Every root is polished by Newton steps and returned with a mask; the caller checks
-the contact residuals (SPEC V2) independently.
+the contact residuals (SPEC V2) independently. The solvers' thresholds are fields of
+the part's tolerance (``tol``, :class:`enumerator.tolerance.Tolerance`).
 """
 
 from __future__ import annotations
@@ -26,9 +27,9 @@ from __future__ import annotations
 import numpy as np
 
 from enumerator.kernels import cross2
+from enumerator.tolerance import TINY, Tolerance
 
 NEWTON_STEPS = 6
-ROOT_RADIUS_WINDOW = 1e-2  # |z| this far from 1 may still polish onto the circle
 
 
 def _trig_terms(n: np.ndarray, h: np.ndarray, c0: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -87,7 +88,7 @@ def trig_eval(k: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return f, df
 
 
-def trig_roots(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def trig_roots(k: np.ndarray, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     """Real roots of ``k0 + k1c cos + k1s sin + k2c cos2 + k2s sin2`` in (-pi, pi].
 
     k (N, 5) -> theta (N, 4), ok (N, 4). Identically-zero polynomials get no roots
@@ -103,9 +104,9 @@ def trig_roots(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ok = np.zeros((n, 4), dtype=bool)
     live = scale > 0
     # necessary for a real root: |c0| <= 2|c1| + 2|c2|
-    live &= np.abs(k[:, 0]) <= 2 * (np.abs(c1) + np.abs(c2)) * (1 + 1e-9)
-    quartic = live & (np.abs(c2) > 1e-9 * scale)
-    quad = live & ~quartic & (np.abs(c1) > 1e-12 * scale)
+    live &= np.abs(k[:, 0]) <= 2 * (np.abs(c1) + np.abs(c2)) * (1 + tol.real_slack)
+    quartic = live & (np.abs(c2) > tol.quartic_lead_rel * scale)
+    quad = live & ~quartic & (np.abs(c1) > tol.coef_zero_rel * scale)
     if quartic.any():
         q = np.flatnonzero(quartic)
         lead = c2[q]
@@ -117,25 +118,29 @@ def trig_roots(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         comp[:, 1, 0] = comp[:, 2, 1] = comp[:, 3, 2] = 1.0
         z = np.linalg.eigvals(comp)
         theta[q] = np.angle(z)
-        ok[q] = np.abs(np.abs(z) - 1.0) < ROOT_RADIUS_WINDOW
+        ok[q] = np.abs(np.abs(z) - 1.0) < tol.quartic_window
     if quad.any():
         q = np.flatnonzero(quad)
         a, b, c = c1[q], c0[q], np.conj(c1[q])
         disc = np.sqrt(b * b - 4 * a * c)
         z = np.stack([(-b + disc) / (2 * a), (-b - disc) / (2 * a)], axis=1)
         theta[q, :2] = np.angle(z)
-        ok[q, :2] = np.abs(np.abs(z) - 1.0) < ROOT_RADIUS_WINDOW
+        ok[q, :2] = np.abs(np.abs(z) - 1.0) < tol.quartic_window
     for _ in range(NEWTON_STEPS):
         f, df = trig_eval(k, theta)
         step = np.where(np.abs(df) > 0, f / np.where(df == 0, 1.0, df), 0.0)
         theta = theta - np.where(ok, np.clip(step, -0.5, 0.5), 0.0)
     f, _ = trig_eval(k, theta)
-    ok &= np.abs(f) <= 1e-9 * np.maximum(scale, 1e-300)[:, None]
+    ok &= np.abs(f) <= tol.root_residual_rel * np.maximum(scale, TINY)[:, None]
     theta = wrap_angle(theta)
     # a double root polishes onto one angle twice: keep the first copy
     for r1 in range(4):
         for r0 in range(r1):
-            same = ok[:, r1] & ok[:, r0] & (np.abs(wrap_angle(theta[:, r1] - theta[:, r0])) < 1e-9)
+            same = (
+                ok[:, r1]
+                & ok[:, r0]
+                & (np.abs(wrap_angle(theta[:, r1] - theta[:, r0])) < tol.root_same)
+            )
             ok[:, r1] &= ~same
     return theta, ok
 
@@ -147,7 +152,12 @@ def wrap_angle(theta: np.ndarray) -> np.ndarray:
 
 
 def _solve_us(
-    n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray, theta: np.ndarray
+    n: np.ndarray,
+    h: np.ndarray,
+    c0: np.ndarray,
+    right: np.ndarray,
+    theta: np.ndarray,
+    tol: Tolerance,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Translation and offset for given angles (Type I): the best-conditioned 3 rows.
 
@@ -171,7 +181,7 @@ def _solve_us(
             sol = np.linalg.solve(safe, np.where(better[:, None], rhs[:, keep], 0.0)[..., None])
             x[better] = sol[better, :, 0]
             best_det = np.where(better, det, best_det)
-    ok = np.abs(best_det) > 1e-12
+    ok = np.abs(best_det) > tol.det_min
     u = x[:, :2]
     t = np.stack(
         [c[:, 0] * u[:, 0] - s_[:, 0] * u[:, 1], s_[:, 0] * u[:, 0] + c[:, 0] * u[:, 1]], 1
@@ -180,7 +190,7 @@ def _solve_us(
 
 
 def solve_type1(
-    n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray
+    n: np.ndarray, h: np.ndarray, c0: np.ndarray, right: np.ndarray, tol: Tolerance
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """All poses of Type I candidates (two pegs per jaw).
 
@@ -188,13 +198,13 @@ def solve_type1(
     s (N, 4), ok (N, 4): up to four solutions per candidate.
     """
     k = type1_coefficients(n, h, c0, right)
-    theta, ok = trig_roots(k)
+    theta, ok = trig_roots(k, tol)
     N = n.shape[0]
     t = np.zeros((N, 4, 2))
     s = np.zeros((N, 4))
     rows, cols = np.nonzero(ok)
     if len(rows):
-        tt, ss, good = _solve_us(n[rows], h[rows], c0[rows], right, theta[rows, cols])
+        tt, ss, good = _solve_us(n[rows], h[rows], c0[rows], right, theta[rows, cols], tol)
         t[rows, cols] = tt
         s[rows, cols] = ss
         ok[rows, cols] &= good
@@ -217,7 +227,7 @@ def type2_coefficients(n: np.ndarray, h: np.ndarray, c0: np.ndarray) -> np.ndarr
 
 
 def solve_type2_left(
-    n: np.ndarray, h: np.ndarray, c0: np.ndarray
+    n: np.ndarray, h: np.ndarray, c0: np.ndarray, tol: Tolerance
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Poses putting three left pegs in contact with their edges.
 
@@ -227,13 +237,13 @@ def solve_type2_left(
     a, b, c = abc[:, 0], abc[:, 1], abc[:, 2]
     amp = np.hypot(a, b)
     scale = amp + np.abs(c)
-    live = amp > 1e-12 * np.maximum(scale, 1e-300)
+    live = amp > tol.coef_zero_rel * np.maximum(scale, TINY)
     ratio = np.where(live, -c / np.where(live, amp, 1.0), 2.0)
-    tangent = np.abs(ratio) <= 1.0 + 1e-12
+    tangent = np.abs(ratio) <= 1.0 + tol.tangent_slack
     phi = np.arctan2(b, a)
     delta = np.arccos(np.clip(ratio, -1.0, 1.0))
     theta = np.stack([phi + delta, phi - delta], axis=1)
-    ok = np.stack([live & tangent, live & tangent & (delta > 1e-12)], axis=1)
+    ok = np.stack([live & tangent, live & tangent & (delta > tol.root_split)], axis=1)
     for _ in range(2):  # polish
         f = a[:, None] * np.cos(theta) + b[:, None] * np.sin(theta) + c[:, None]
         df = -a[:, None] * np.sin(theta) + b[:, None] * np.cos(theta)
@@ -243,7 +253,7 @@ def solve_type2_left(
     pairs = [(0, 1), (0, 2), (1, 2)]
     crosses = np.stack([np.abs(cross2(n[:, p], n[:, q])) for p, q in pairs], axis=1)
     best = crosses.argmax(axis=1)
-    ok &= (crosses.max(axis=1) > 1e-12)[:, None]
+    ok &= (crosses.max(axis=1) > tol.det_min)[:, None]
     pq = np.array(pairs)[best]  # (N, 2)
     idx = np.arange(len(best))
     n_p, n_q = n[idx, pq[:, 0]], n[idx, pq[:, 1]]
@@ -268,17 +278,23 @@ def solve_type2_left(
 
 
 def type2_offset(
-    n4: np.ndarray, h4: np.ndarray, c04: np.ndarray, theta: np.ndarray, t: np.ndarray
+    n4: np.ndarray,
+    h4: np.ndarray,
+    c04: np.ndarray,
+    theta: np.ndarray,
+    t: np.ndarray,
+    tol: Tolerance,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Jaw offset that brings the right peg into contact (Type II).
 
     n4 (N, 2), h4 (N,), c04 (N, 2) hole without offset, theta (N,), t (N, 2) ->
-    s (N,), ok (N,). A right edge with a vertical-free normal (|N_x| <= 1e-9) fixes
-    no offset; such a peg can never preload the part (SPEC V6), so it is masked.
+    s (N,), ok (N,). A right edge with a vertical-free normal (|N_x| at most
+    ``tol.offset_normal_min``) fixes no offset; such a peg can never preload the part
+    (SPEC V6), so it is masked.
     """
     cs, sn = np.cos(theta), np.sin(theta)
     nwx = cs * n4[:, 0] - sn * n4[:, 1]
     nwy = sn * n4[:, 0] + cs * n4[:, 1]
-    ok = np.abs(nwx) > 1e-9
+    ok = np.abs(nwx) > tol.offset_normal_min
     num = h4 - (nwx * (c04[:, 0] - t[:, 0]) + nwy * (c04[:, 1] - t[:, 1]))
     return num / np.where(ok, nwx, 1.0), ok

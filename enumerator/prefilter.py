@@ -6,7 +6,7 @@ check still decides. It is looser than the SPEC on purpose: the contact offset m
 miss by ``slack`` (far above ``eps``), the contact parameter may leave [0, 1] by
 ``slack`` in length, the jaw gap may fall short of ``sigma_min`` by ``slack``, and
 force closure is refused only when a signed minor has the wrong sign by more than
-``FC_LOOSE`` of the largest, or all minors vanish.
+``Tolerance.fc_loose`` of the largest, or all minors vanish.
 """
 
 from __future__ import annotations
@@ -18,8 +18,6 @@ import numpy as np
 
 from enumerator.model import Kit, Part
 from enumerator.validity import Candidates
-
-FC_LOOSE = 1e-6  # a minor of the wrong sign below this fraction of the largest is let through
 
 
 @nb.njit(cache=True)
@@ -48,6 +46,7 @@ def _loose(
     ly: float,
     sigma_min: float,
     slack: float,
+    fc_loose: float,
 ) -> np.ndarray:
     N = kind.shape[0]
     out = np.zeros(N, dtype=np.bool_)
@@ -96,7 +95,7 @@ def _loose(
             continue
         lo = min(min(l0, l1), min(l2, l3))
         hi = max(max(l0, l1), max(l2, l3))
-        out[i] = lo >= -FC_LOOSE * amax or hi <= FC_LOOSE * amax
+        out[i] = lo >= -fc_loose * amax or hi <= fc_loose * amax
     return out
 
 
@@ -121,5 +120,6 @@ def loose_mask(part: Part, kit: Kit, c: Candidates) -> np.ndarray:
             kit.ly,
             kit.sigma_min,
             part.tol.search_slack,
+            part.tol.fc_loose,
         )
     )

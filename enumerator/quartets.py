@@ -38,9 +38,6 @@ import numpy as np
 from enumerator.kernels import cross2
 from enumerator.model import Part
 
-_SIGN_REL = 1e-12  # null-vector entries below this fraction of their sum count as zero
-_DEGENERATE = 1e-9  # a triple of unit normals this close to parallel is not decided
-
 
 def edge_wrenches(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Inward normals (E, 2) and torque ranges tlo, thi (E,) of contacts on each edge."""
@@ -57,20 +54,30 @@ def edge_wrenches(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @nb.njit(cache=True)
 def _triple_fg(
-    C: np.ndarray, tlo: np.ndarray, thi: np.ndarray, a: int, b: int, c: int
+    C: np.ndarray,
+    tlo: np.ndarray,
+    thi: np.ndarray,
+    a: int,
+    b: int,
+    c: int,
+    sign_rel: float,
+    degenerate: float,
 ) -> tuple[float, float]:
     """f and g at the vertex of P on edges (a, b, c): (inf, -inf) when they give none
     (three parallel normals: P's vertices then lie on other triples), (-inf, inf) when
-    they are too nearly parallel to decide (the null vector is rounding)."""
+    they are too nearly parallel to decide (the null vector is rounding).
+
+    ``sign_rel`` and ``degenerate`` are ``Tolerance.sign_rel`` and
+    ``Tolerance.triple_degenerate``."""
     la, lb, lc = C[b, c], C[c, a], C[a, b]
     tot = abs(la) + abs(lb) + abs(lc)
     if tot == 0.0:
         return np.inf, -np.inf
-    if tot <= _DEGENERATE:
+    if tot <= degenerate:
         return -np.inf, np.inf
     if la + lb + lc < 0.0:
         la, lb, lc = -la, -lb, -lc
-    tiny = _SIGN_REL * tot
+    tiny = sign_rel * tot
     if la < -tiny or lb < -tiny or lc < -tiny:
         return np.inf, -np.inf
     la, lb, lc = max(la, 0.0), max(lb, 0.0), max(lc, 0.0)
@@ -90,6 +97,8 @@ def _fc(
     e2: int,
     e3: int,
     margin: float,
+    sign_rel: float,
+    degenerate: float,
 ) -> bool:
     """fc_possible with the normals' cross products C (E, E) precomputed."""
     fmin = np.inf
@@ -103,7 +112,7 @@ def _fc(
             a, b, c = e0, e1, e3
         else:
             a, b, c = e0, e1, e2
-        f, g = _triple_fg(C, tlo, thi, a, b, c)
+        f, g = _triple_fg(C, tlo, thi, a, b, c, sign_rel, degenerate)
         fmin = min(fmin, f)
         gmax = max(gmax, g)
     return fmin <= margin and gmax >= -margin
@@ -121,7 +130,7 @@ def _crosses(m: np.ndarray) -> np.ndarray:
 
 @nb.njit(cache=True)
 def _triple_tables(
-    C: np.ndarray, tlo: np.ndarray, thi: np.ndarray
+    C: np.ndarray, tlo: np.ndarray, thi: np.ndarray, sign_rel: float, degenerate: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """f and g (module docstring) at the vertex of each edge triple, (E, E, E) each:
     +inf / -inf where the triple gives no vertex, -inf / +inf where it is too
@@ -132,7 +141,7 @@ def _triple_tables(
     for a in range(E):
         for b in range(E):
             for c in range(E):
-                F[a, b, c], G[a, b, c] = _triple_fg(C, tlo, thi, a, b, c)
+                F[a, b, c], G[a, b, c] = _triple_fg(C, tlo, thi, a, b, c, sign_rel, degenerate)
     return F, G
 
 
@@ -146,13 +155,20 @@ def _fc4(F: np.ndarray, G: np.ndarray, e0: int, e1: int, e2: int, e3: int, margi
 
 @nb.njit(cache=True)
 def fc_possible(
-    m: np.ndarray, tlo: np.ndarray, thi: np.ndarray, e: np.ndarray, margin: float
+    m: np.ndarray,
+    tlo: np.ndarray,
+    thi: np.ndarray,
+    e: np.ndarray,
+    margin: float,
+    sign_rel: float,
+    degenerate: float,
 ) -> bool:
     """Whether contacts on edges e (4,) can be in force closure (module docstring).
 
-    m (E, 2) inward normals, tlo/thi (E,) torque ranges, margin >= 0 a torque slack.
+    m (E, 2) inward normals, tlo/thi (E,) torque ranges, margin >= 0 a torque slack;
+    sign_rel, degenerate: ``Tolerance.sign_rel``, ``Tolerance.triple_degenerate``.
     """
-    return _fc(_crosses(m), tlo, thi, e[0], e[1], e[2], e[3], margin)
+    return _fc(_crosses(m), tlo, thi, e[0], e[1], e[2], e[3], margin, sign_rel, degenerate)
 
 
 @nb.njit(cache=True)
@@ -202,16 +218,19 @@ def build_items(
     thi: np.ndarray,
     parallel: float,
     margin: float,
+    sign_rel: float,
+    degenerate: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Driver pairs with their Type I right pairs and Type II third slots.
 
-    slot_edge (S,), n (S, 2) slot normals; m, tlo, thi per edge (see fc_possible).
+    slot_edge (S,), n (S, 2) slot normals; m, tlo, thi, sign_rel, degenerate as in
+    fc_possible.
     -> drivers (I, 2), pairs (P, 2), pair_off (I + 1,), thirds (T,), third_off (I + 1,)
     in ascending slot order.
     """
     S = slot_edge.shape[0]
     C = _crosses(m)
-    F, G = _triple_tables(C, tlo, thi)
+    F, G = _triple_tables(C, tlo, thi, sign_rel, degenerate)
     X = np.empty((S, S))
     for a in range(S):
         for b in range(S):

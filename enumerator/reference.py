@@ -274,7 +274,7 @@ def _solve1(
     n = np.broadcast_to(slots.n[sl], (m, 4, 2))
     h = np.broadcast_to(slots.h[sl], (m, 4))
     c0 = hole * np.array([kit.lx, kit.ly])
-    theta, t, s, ok = solve_type1(n, h, c0, RIGHT_TYPE1.astype(float))
+    theta, t, s, ok = solve_type1(n, h, c0, RIGHT_TYPE1.astype(float), part.tol)
     rows, cols = np.nonzero(ok)
     return Candidates(
         kind=np.ones(len(rows), dtype=np.int8),
@@ -321,7 +321,10 @@ def _type2_candidates(
     else:
         c0 = hole[:, :3] * np.array([kit.lx, kit.ly])
         theta, t, ok = solve_type2_left(
-            np.broadcast_to(slots.n[sl], (m, 3, 2)), np.broadcast_to(slots.h[sl], (m, 3)), c0
+            np.broadcast_to(slots.n[sl], (m, 3, 2)),
+            np.broadcast_to(slots.h[sl], (m, 3)),
+            c0,
+            part.tol,
         )
         rows, cols = np.nonzero(ok)
         hole, theta, t = hole[rows], theta[rows, cols], t[rows, cols]
@@ -363,6 +366,7 @@ def _type2_candidates(
                     hole4,
                     th,
                     tt,
+                    part.tol,
                 )
             sl4 = np.array(combo)
             yield Candidates(

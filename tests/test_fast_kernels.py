@@ -118,7 +118,7 @@ def test_fourth_candidates_match_the_numpy_rule() -> None:
         if not len(k2):
             continue
         left, hole3 = fast._decode2(item, holes, k2)
-        theta, t, ok = solve_type2_left(slots.n[left], slots.h[left], hole3 * scale)
+        theta, t, ok = solve_type2_left(slots.n[left], slots.h[left], hole3 * scale, part.tol)
         r, c = np.nonzero(ok)
         left, hole3, theta, t = left[r], hole3[r], theta[r, c], t[r, c]
         got = fast._fourth_candidates(

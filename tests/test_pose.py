@@ -24,9 +24,11 @@ from enumerator.pose import (
     type2_offset,
     wrap_angle,
 )
+from enumerator.tolerance import Tolerance
 
 LX, LY = 10.0, 10.0
 RIGHT1 = np.array([0.0, 0.0, 1.0, 1.0])
+TOL = Tolerance(diameter=1.0)  # the solvers' thresholds are relative: any size will do
 SPECIAL_THETAS = [
     math.pi,
     math.pi - 1e-9,
@@ -124,7 +126,7 @@ def test_type1_recovers_constructed_pose(seed: int, theta: float) -> None:
     rng = np.random.default_rng(seed)
     n, h, c0, t, s = random_type1(rng, theta)
     assume(well_posed_type1(n, h, c0, theta))
-    th, tt, ss, ok = solve_type1(n[None], h[None], c0[None], RIGHT1)
+    th, tt, ss, ok = solve_type1(n[None], h[None], c0[None], RIGHT1, TOL)
     assert ok[0].any()
     hit = ok[0] & (angle_diff(th[0], theta) <= 1e-9)
     assert hit.any(), (theta, th[0][ok[0]])
@@ -141,7 +143,7 @@ def test_type1_roots_satisfy_every_contact(seed: int, theta: float) -> None:
     rng = np.random.default_rng(seed)
     n, h, c0, _, _ = random_type1(rng, theta)
     assume(well_posed_type1(n, h, c0, theta))
-    th, tt, ss, ok = solve_type1(n[None], h[None], c0[None], RIGHT1)
+    th, tt, ss, ok = solve_type1(n[None], h[None], c0[None], RIGHT1, TOL)
     for k in np.flatnonzero(ok[0]):
         world = c0 + np.outer(RIGHT1, [ss[0, k], 0.0])
         resid = np.einsum("kj,kj->k", n @ rot(th[0, k]).T, world - tt[0, k]) - h
@@ -155,7 +157,7 @@ def test_type1_exactly_pi_batch() -> None:
     sets = [x for x in sets if well_posed_type1(x[0], x[1], x[2], math.pi)]
     assert len(sets) > 200
     n, h, c0 = (np.stack([x[i] for x in sets]) for i in range(3))
-    th, _, _, ok = solve_type1(n, h, c0, RIGHT1)
+    th, _, _, ok = solve_type1(n, h, c0, RIGHT1, TOL)
     hit = ok & (angle_diff(th, math.pi) <= 1e-9)
     assert hit.any(axis=1).all()
     assert ((th > -math.pi) & (th <= math.pi)).all()
@@ -222,7 +224,7 @@ def test_type1_root_completeness_against_determinant_scan(seed: int, posed: bool
         h = h + rng.normal(0, 10, 4)  # a random system: zero, two or four roots
     roots, trusted, scale = scan_roots(lambda th: det4(n, h, c0, RIGHT1, th))
     assume(trusted)
-    th, _, _, ok = solve_type1(n[None], h[None], c0[None], RIGHT1)
+    th, _, _, ok = solve_type1(n[None], h[None], c0[None], RIGHT1, TOL)
     found = th[0][ok[0]]
     # no root lost
     for r in roots:
@@ -243,7 +245,7 @@ def test_trig_roots_against_scan(seed: int) -> None:
         k[3:] = 0.0  # degree 1
     roots, trusted, _ = scan_roots(lambda th: trig_eval(k, th)[0])
     assume(trusted)
-    th, ok = trig_roots(k[None])
+    th, ok = trig_roots(k[None], TOL)
     found = th[0][ok[0]]
     assert len(found) == len(roots), (roots, found)
     for r in roots:
@@ -260,7 +262,7 @@ def test_trig_roots_at_pi() -> None:
         ([0.5, 1, 0, 0.5, 0], [math.pi / 2, -math.pi / 2, math.pi]),  # cos (1 + cos)
     ]
     for k, expected in cases:
-        th, ok = trig_roots(np.array([k], dtype=float))
+        th, ok = trig_roots(np.array([k], dtype=float), TOL)
         found = th[0][ok[0]]
         # a double root may come back twice, a few 1e-8 apart (the poses dedupe)
         distinct = [f for q, f in enumerate(found) if (angle_diff(found[:q], f) > 1e-7).all()]
@@ -268,9 +270,9 @@ def test_trig_roots_at_pi() -> None:
         for e in expected:
             assert (angle_diff(found, e) <= 1e-7).any(), (k, found)
         assert (found > -math.pi).all() and (found <= math.pi).all()
-    th, ok = trig_roots(np.zeros((1, 5)))
+    th, ok = trig_roots(np.zeros((1, 5)), TOL)
     assert not ok.any()  # identically zero: a continuum, no roots reported
-    th, ok = trig_roots(np.array([[3.0, 1, 0, 0.5, 0.2]]))
+    th, ok = trig_roots(np.array([[3.0, 1, 0, 0.5, 0.2]]), TOL)
     assert not ok.any()  # 3 + ... > 0 everywhere
 
 
@@ -323,13 +325,15 @@ def test_type2_recovers_constructed_pose(seed: int, theta: float) -> None:
     rng = np.random.default_rng(seed)
     n, h, c0, t, s = random_type2(rng, theta)
     assume(well_posed_type2(n, h, c0, theta))
-    th, tt, ok = solve_type2_left(n[None, :3], h[None, :3], c0[None, :3])
+    th, tt, ok = solve_type2_left(n[None, :3], h[None, :3], c0[None, :3], TOL)
     hit = ok[0] & (angle_diff(th[0], theta) <= 1e-9)
     assert hit.any(), (theta, th[0], ok[0])
     k = int(np.flatnonzero(hit)[0])
     np.testing.assert_allclose(tt[0, k], t, rtol=0, atol=1e-8)
     assert -math.pi < th[0, k] <= math.pi
-    ss, ok4 = type2_offset(n[None, 3], h[None, 3], c0[None, 3], th[0, k : k + 1], tt[0, k : k + 1])
+    ss, ok4 = type2_offset(
+        n[None, 3], h[None, 3], c0[None, 3], th[0, k : k + 1], tt[0, k : k + 1], TOL
+    )
     assert ok4[0]
     assert abs(ss[0] - s) <= 1e-8
     # every returned root satisfies the three left contacts
@@ -345,7 +349,7 @@ def test_type2_exactly_pi_and_near_pi() -> None:
         sets = [x for x in sets if well_posed_type2(x[0], x[1], x[2], theta)]
         assert len(sets) > 100
         n, h, c0 = (np.stack([x[i][:3] for x in sets]) for i in range(3))
-        th, _, ok = solve_type2_left(n, h, c0)
+        th, _, ok = solve_type2_left(n, h, c0, TOL)
         hit = ok & (angle_diff(th, theta) <= 1e-9)
         assert hit.any(axis=1).all(), theta
 
@@ -358,5 +362,6 @@ def test_type2_offset_masks_vertical_right_normal() -> None:
         np.array([[0.0, 0.0]]),
         np.zeros(1),
         np.zeros((1, 2)),
+        TOL,
     )
     assert not ok[0]

@@ -7,7 +7,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from enumerator.quartets import fc_possible
+from enumerator.quartets import fc_possible as _fc_possible
+from enumerator.tolerance import Tolerance
+
+TOL = Tolerance(diameter=1.0)  # the quartet thresholds are relative
+
+
+def fc_possible(
+    m: np.ndarray, tlo: np.ndarray, thi: np.ndarray, e: np.ndarray, margin: float
+) -> bool:
+    return _fc_possible(m, tlo, thi, e, margin, TOL.sign_rel, TOL.triple_degenerate)
 
 
 def _lp_feasible(m: np.ndarray, tlo: np.ndarray, thi: np.ndarray) -> bool:
@@ -103,7 +112,7 @@ def test_triple_tables_give_the_same_answers() -> None:
     m = np.column_stack([np.cos(ang), np.sin(ang)])
     tlo = rng.uniform(-5, 5, 9)
     thi = tlo + rng.uniform(0, 4, 9)
-    F, G = _triple_tables(_crosses(m), tlo, thi)
+    F, G = _triple_tables(_crosses(m), tlo, thi, TOL.sign_rel, TOL.triple_degenerate)
     seen = set()
     for e in rng.integers(0, 9, (3000, 4)):
         a = fc_possible(m, tlo, thi, e, 1e-9)
