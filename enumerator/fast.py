@@ -106,6 +106,7 @@ from enumerator.pose import solve_type2_left, type2_offset
 from enumerator.prefilter import loose_mask
 from enumerator.quartets import build_items, edge_wrenches
 from enumerator.reference import ItemStats, Slots, edges_ok, make_slots, run_reference_item
+from enumerator.tolerance import TINY
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
 # Root finder of quartets with an arc (rule 6): enumerator.arcpose's exact poses (norm
@@ -148,6 +149,8 @@ def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkIte
         thi,
         part.tol.parallel,
         part.tol.search_slack,
+        part.tol.sign_rel,
+        part.tol.triple_degenerate,
     )
     return [
         WorkItem(
@@ -660,7 +663,7 @@ def _generate(
             t_lo = ang - psi[iv, 1]
             t_hi = ang - psi[iv, 0]
             # piece width from the largest Lipschitz constant of the used slots
-            lip = 1e-300
+            lip = TINY
             for s in range(S):
                 if not used[s]:
                     continue
@@ -960,7 +963,7 @@ def _flush(
     if pend1:
         combo = np.concatenate([c for c, _ in pend1])
         hole = np.concatenate([h for _, h in pend1])
-        cand = _solve1(kit, slots, combo, hole)
+        cand = _solve1(part, kit, slots, combo, hole)
         if stats is not None:
             stats.candidates += len(combo)
         out.append(_checked(part, kit, cand))
@@ -980,11 +983,11 @@ def _checked(part: Part, kit: Kit, cand: Candidates) -> Candidates:
     return cand.take(np.flatnonzero(check(part, kit, cand)))
 
 
-def _solve1(kit: Kit, slots: Slots, combo: np.ndarray, hole: np.ndarray) -> Candidates:
+def _solve1(part: Part, kit: Kit, slots: Slots, combo: np.ndarray, hole: np.ndarray) -> Candidates:
     n = slots.n[combo]
     h = slots.h[combo]
     c0 = hole * np.array([kit.lx, kit.ly])
-    theta, t, s, ok = solve_type1_fast(n, h, c0, RIGHT_TYPE1.astype(float))
+    theta, t, s, ok = solve_type1_fast(n, h, c0, RIGHT_TYPE1.astype(float), part.tol)
     rows, cols = np.nonzero(ok)
     return Candidates(
         kind=np.ones(len(rows), dtype=np.int8),
@@ -1007,7 +1010,7 @@ def _type2(
     """Type II candidates from left triples (M, 3) in holes (M, 3, 2): the pose of
     the three left contacts, then every fourth slot's rows at that pose."""
     scale = np.array([kit.lx, kit.ly])
-    theta, t, ok = solve_type2_left(slots.n[left], slots.h[left], hole3 * scale)
+    theta, t, ok = solve_type2_left(slots.n[left], slots.h[left], hole3 * scale, part.tol)
     rows, cols = np.nonzero(ok)
     if not len(rows):
         return
@@ -1046,7 +1049,7 @@ def _type2(
     n4 = len(idx)
     if not n4:
         return
-    s, ok4 = type2_offset(slots.n[s4], slots.h[s4], hh[:, 3] * scale, theta[idx], t[idx])
+    s, ok4 = type2_offset(slots.n[s4], slots.h[s4], hh[:, 3] * scale, theta[idx], t[idx], part.tol)
     combo = np.column_stack([left[idx], s4])[ok4]
     yield (
         Candidates(
