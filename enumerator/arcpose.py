@@ -46,7 +46,7 @@ import numba as nb
 import numpy as np
 
 from enumerator.pose import wrap_angle
-from enumerator.tolerance import Tolerance
+from enumerator.tolerance import SAME_CENTRE_REL, TINY, Tolerance
 
 # Trig degree of the norm g per (kind, driver is circle/circle, passenger pattern);
 # counted with sqrt(D) as degree 1 (D has degree 2): see the module docstring.
@@ -355,10 +355,11 @@ _BRANCH_FIELDS = (
 
 
 def recover(
-    sy: System, theta: np.ndarray, sigma: np.ndarray
+    sy: System, theta: np.ndarray, sigma: np.ndarray, tol: Tolerance
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Translation and offset at roots: theta, sigma (M, K) ->
-    t (M, K, 2, 2), s (M, K, 2), ok (M, K, 2) (two offsets where a circle gives them).
+    t (M, K, 2, 2), s (M, K, 2), ok (M, K, 2) (two offsets where a circle gives them;
+    a discriminant short of zero by ``tol.real_slack`` of its scale still gives them).
     """
     c, s = np.cos(theta), np.sin(theta)
     W, U, Y, D = driver(sy, theta)
@@ -385,7 +386,7 @@ def recover(
         disc = b_**2 - _dot(circ_X, circ_X) + circ_r**2
         two = np.array([1.0, -1.0])
         s_circ = -b_ + two * np.sqrt(np.maximum(disc, 0.0))
-        circ_ok = disc >= -1e-9 * np.maximum(circ_r**2, 1.0)
+        circ_ok = disc >= -tol.real_slack * np.maximum(circ_r**2, 1.0)
         s_line4 = (h4 - _dot(n4, A4)) / _dot(n4, e)
     one = np.stack([np.ones_like(theta, dtype=bool), np.zeros_like(theta, dtype=bool)], -1)
     s_rel = np.where(
@@ -422,7 +423,7 @@ def _real_branch(sy: System, theta: np.ndarray, sigma: float) -> np.ndarray:
 def _scale(sy: System, theta: np.ndarray) -> np.ndarray:
     """(M,) a magnitude of F for relative tests (its largest sampled value)."""
     f = np.abs(residual(sy, theta, 1.0))
-    return np.maximum(np.nanmax(np.where(np.isfinite(f), f, 0.0), axis=1), 1e-300)
+    return np.maximum(np.nanmax(np.where(np.isfinite(f), f, 0.0), axis=1), TINY)
 
 
 def _bisect(sy: System, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, sig: np.ndarray,
@@ -456,7 +457,9 @@ def _domain_end(
     return inside
 
 
-def sampled_roots(sy: System, samples: int = SAMPLES) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sampled_roots(
+    sy: System, tol: Tolerance, samples: int = SAMPLES
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All roots of both branches by dense sampling (the reference's root finder).
 
     Returns flat arrays row (K,), theta (K,), sigma (K,). A root is missed only when
@@ -529,13 +532,13 @@ def sampled_roots(sy: System, samples: int = SAMPLES) -> tuple[np.ndarray, np.nd
         dip = both & inside[:, prv] & (fa <= fa[:, prv]) & (fa < fa[:, nxt])
         dip &= np.sign(f[:, prv]) == np.sign(f)
         dip &= np.sign(f1) == np.sign(f)
-        dip &= fa < 1e-3 * scale[:, None]
+        dip &= fa < tol.dip_rel * scale[:, None]
         r, k = np.nonzero(dip)
         if len(r):
             th_d = _golden_min(sy, r, theta[r, k] - 2 * np.pi / samples,
                                theta[r, k] + 2 * np.pi / samples, sv, np.sign(f[r, k]))  # fmt: skip
             fd = np.real(residual(sy.take(r), th_d[:, None], sv))[:, 0]
-            hit = np.abs(fd) <= 1e-9 * scale[r]
+            hit = np.abs(fd) <= tol.root_residual_rel * scale[r]
             rows_o.append(r[hit])
             th_o.append(th_d[hit])
             sg_o.append(np.full(int(hit.sum()), sv))
@@ -624,7 +627,7 @@ def norm_coefficients(sy: System) -> np.ndarray:
     return np.fft.fft(np.real(g), axis=1) / N_FFT
 
 
-def norm_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray]:
+def norm_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     """Angles of every root of the norm g = F_+ F_- near the unit circle: row (K,), theta (K,).
 
     Why no real root is missed: every real root of either branch residual is a root of
@@ -635,7 +638,7 @@ def norm_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray]:
     backward stable, so each computed eigenvalue is an exact root of a polynomial
     whose coefficients differ by rounding, and a real root (``|z| = 1``) moves off the
     circle by rounding times its condition number, or by its square root at a double
-    root (a tangent pose). Every eigenvalue with ``| |z| - 1 | <= window`` is kept, so
+    root (a tangent pose). Every eigenvalue with ``| |z| - 1 | <= tol.root_window`` is kept, so
     near-real (near-double) roots are kept too; spurious ones (complex roots, zeros of
     the cleared denominators W, n.e, k) are removed later by the residual of the
     original contact equations, never by a test on g.
@@ -661,11 +664,11 @@ def norm_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray]:
         # always reached): only roots at 0 and infinity go, far from the circle
         top = np.zeros(len(sel), dtype=int)
         for q in range(d):
-            small = np.abs(p[np.arange(len(sel)), top]) <= 1e-13 * sc
+            small = np.abs(p[np.arange(len(sel)), top]) <= tol.norm_coef_zero_rel * sc
             top = np.where(small & (top == q), q + 1, top)
         bot = np.zeros(len(sel), dtype=int)
         for q in range(d):
-            small = np.abs(p[np.arange(len(sel)), 2 * d - bot]) <= 1e-13 * sc
+            small = np.abs(p[np.arange(len(sel)), 2 * d - bot]) <= tol.norm_coef_zero_rel * sc
             bot = np.where(small & (bot == q), q + 1, bot)
         for lead, tail in set(zip(top.tolist(), bot.tolist(), strict=True)):
             pick = (top == lead) & (bot == tail)
@@ -679,7 +682,7 @@ def norm_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray]:
             if n > 1:
                 comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
             z = np.linalg.eigvals(comp)
-            near = np.abs(np.abs(z) - 1.0) <= window
+            near = np.abs(np.abs(z) - 1.0) <= tol.root_window
             r, k = np.nonzero(near)
             rows_o.append(rr[r])
             th_o.append(np.angle(z[r, k]))
@@ -688,14 +691,14 @@ def norm_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(rows_o), np.concatenate(th_o)
 
 
-def end_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Starts next to the ends of the driver's branches: row (K,), theta (K,), sigma (K,).
 
     Next to a root of D (where the two branches meet: the driver pair is tangent
     there) g = F_+ F_- behaves like F^2 and its values are far below its coefficients'
     rounding, so the norm's eigenvalues locate roots there only roughly or not at all.
     D itself is a degree-2 trig polynomial (a well-conditioned quartic in z): every
-    root of it within ``window`` of the unit circle (a real end, or a near-tangency
+    root of it within ``tol.root_window`` of the unit circle (a real end, or a near-tangency
     where the branches almost meet) is scanned over ``END_HALF`` rad on each side, on
     both branches with D clipped at 0 (continuous, equal to the branches' mean where D
     < 0), on a grid that crowds towards the end like the square root that F follows
@@ -708,7 +711,7 @@ def end_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray, np
     c = np.fft.fft(D, axis=1) / 8  # degree 2: exact
     p = c[:, [2, 1, 0, 7, 6]]  # z^2 D(z), highest power first
     sc = np.abs(p).max(axis=1)
-    ok = np.abs(p[:, 0]) > 1e-12 * np.where(sc > 0, sc, 1.0)
+    ok = np.abs(p[:, 0]) > tol.coef_zero_rel * np.where(sc > 0, sc, 1.0)
     idx = np.flatnonzero(ok)
     if not len(idx):
         return np.zeros(0, int), np.zeros(0), np.zeros(0)
@@ -716,7 +719,7 @@ def end_estimates(sy: System, window: float) -> tuple[np.ndarray, np.ndarray, np
     comp[:, 0, :] = -p[idx, 1:] / p[idx, :1]
     comp[:, [1, 2, 3], [0, 1, 2]] = 1.0
     z = np.linalg.eigvals(comp)
-    r, k = np.nonzero(np.abs(np.abs(z) - 1.0) <= window)
+    r, k = np.nonzero(np.abs(np.abs(z) - 1.0) <= tol.root_window)
     if not len(r):
         return np.zeros(0, int), np.zeros(0), np.zeros(0)
     rows, th = idx[r], np.angle(z[r, k])
@@ -847,7 +850,7 @@ def polish_kernel(
 
 
 def exact_poses(
-    sy: System, window: float, eps: float, pose_theta: float
+    sy: System, tol: Tolerance
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every pose of a system, exactly: -> row (K,), theta (K,), t (K, 2), s (K,).
 
@@ -863,15 +866,16 @@ def exact_poses(
     accept is dropped); poses of one row equal within ``pose_theta`` (and 10 eps in
     t and s) are returned once. Type II rows get ``s = 0`` as in :func:`solve`.
     """
-    rows, est = norm_estimates(sy, window)
-    er, et, es = end_estimates(sy, window)
+    eps, pose_theta = tol.eps, tol.pose_theta
+    rows, est = norm_estimates(sy, tol)
+    er, et, es = end_estimates(sy, tol)
     sig = np.concatenate([np.ones(len(est)), -np.ones(len(est)), es])
     rows = np.concatenate([rows, rows, er])
     est = np.concatenate([est, est, et])
     if not len(rows):
         return np.zeros(0, int), np.zeros(0), np.zeros((0, 2)), np.zeros(0)
     sub = sy.take(rows)
-    t, s, ok = recover(sub, est[:, None], sig[:, None])
+    t, s, ok = recover(sub, est[:, None], sig[:, None], tol)
     t, s, ok = t[:, 0], s[:, 0], ok[:, 0]
     ok[:, 1] &= (sub.kind == 1) & (sub.pat == P_VERT)
     ok[:, 0] = True  # a non-finite start is caught by the residual below
@@ -935,7 +939,7 @@ def build_system(
     i1, i2, i3, i4 = dr[:, 0], dr[:, 1], ps[:, 0], ps[:, 1]
     a3, a4 = arc[rows, i3], arc[rows, i4]
     if kind == 1:
-        same_circle = np.linalg.norm(c[rows, i3] - c[rows, i4], axis=1) <= 1e-12 * (
+        same_circle = np.linalg.norm(c[rows, i3] - c[rows, i4], axis=1) <= SAME_CENTRE_REL * (
             np.abs(c[rows, i3]).sum(1) + rho[rows, i3]
         )
         vertical = hole[rows, i3, 0] == hole[rows, i4, 0]
@@ -976,27 +980,26 @@ def _chunks(sy: System, step: int) -> list[np.ndarray]:
 
 
 def solve(
-    sy: System, finder: str, tol: Tolerance | None = None
+    sy: System, finder: str, tol: Tolerance
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every pose of a system: -> row (K,), theta (K,), t (K, 2), s (K,).
 
     ``finder`` is ``"sampled"`` (the reference) or ``"exact"`` (the fast path,
-    :func:`exact_poses`, which needs the part's tolerance ``tol``).
+    :func:`exact_poses`); ``tol`` is the part's tolerance.
     Type II rows get ``s = 0``: the right peg's offset comes from :func:`arc_offset`
     or :func:`enumerator.pose.type2_offset`.
     """
     if finder == "exact":
-        assert tol is not None
         found_e = []
         for idx in _chunks(sy, CHUNK_EXACT):
-            r, th, t, s = exact_poses(sy.take(idx), tol.root_window, tol.eps, tol.pose_theta)
+            r, th, t, s = exact_poses(sy.take(idx), tol)
             found_e.append((idx[r], th, t, s))
         if not found_e:
             return np.zeros(0, int), np.zeros(0), np.zeros((0, 2)), np.zeros(0)
         return tuple(np.concatenate([f[i] for f in found_e]) for i in range(4))  # type: ignore[return-value]
     found = []
     for idx in _chunks(sy, CHUNK_SAMPLED):
-        r, th, sg = sampled_roots(sy.take(idx))
+        r, th, sg = sampled_roots(sy.take(idx), tol)
         found.append((idx[r], th, sg))
     if not found:
         return np.zeros(0, int), np.zeros(0), np.zeros((0, 2)), np.zeros(0)
@@ -1004,7 +1007,7 @@ def solve(
     if not len(rows):
         return rows, theta, np.zeros((0, 2)), np.zeros(0)
     sub = sy.take(rows)
-    t, s, ok = recover(sub, theta[:, None], sig[:, None])
+    t, s, ok = recover(sub, theta[:, None], sig[:, None], tol)
     t, s, ok = t[:, 0], s[:, 0], ok[:, 0]  # (K, 2, 2), (K, 2), (K, 2)
     ok[:, 1] &= (sub.kind == 1) & (sub.pat == P_VERT)  # one circle: two offsets per pose
     ok[:, 0] |= sub.kind == 2
