@@ -12,6 +12,7 @@ from scipy.optimize import Bounds, LinearConstraint, linprog, milp
 from scipy.sparse import coo_matrix, csr_matrix
 
 from ranking.options import DEFAULT_TIME_LIMIT
+from ranking.tolerance import COVER_BOUND_SLACK, COVER_ROUND_SLACK
 
 
 @dataclass(frozen=True)
@@ -131,11 +132,14 @@ def solve_cover(
         else:
             dual = getattr(res, "mip_dual_bound", None)
             if dual is not None and math.isfinite(dual):
-                bound = max(bound, math.ceil(dual - 1e-6))
+                bound = max(bound, math.ceil(dual - COVER_BOUND_SLACK))
             method += " (time limit)" if method != "greedy" else ""
     if not optimal:
-        bound = max(bound, math.ceil(_lp_bound(a, n_rows) - 1e-6))
-        bound = max(bound, math.ceil(len(greedy) / _harmonic(int(held.sum(axis=1).max())) - 1e-9))
+        bound = max(bound, math.ceil(_lp_bound(a, n_rows) - COVER_BOUND_SLACK))
+        bound = max(
+            bound,
+            math.ceil(len(greedy) / _harmonic(int(held.sum(axis=1).max())) - COVER_ROUND_SLACK),
+        )
         if bound >= len(best):
             optimal, bound = True, len(best)
     k = len(best)

@@ -16,8 +16,7 @@ from ranking.contacts import contacts_from_result
 from ranking.metrics import compute_metrics
 from ranking.registry import METRICS
 from ranking.task import parse_task
-
-LENGTH_REL = 1e-9  # SPEC 5: eps = 1e-9 * D
+from ranking.tolerance import LENGTH_REL
 
 
 @dataclass(frozen=True)
