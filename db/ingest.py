@@ -47,10 +47,11 @@ from db.keys import theta_code
 from enumerator.fixture_types import TYPE_OF_KIND
 from enumerator.keys import Canonical
 from enumerator.layout import LayoutKeyError, parse_key, radius_codes
+from enumerator.tolerance import THETA_SLACK
 from fixvise.errors import IngestError, InputError
 from formats.spec8 import from_spec, to_spec
 
-_THETA_MAX = math.pi + 1e-9
+_THETA_MAX = math.pi + THETA_SLACK
 _RETRY_SQLSTATES = {"40P01", "40001"}  # deadlock detected, serialization failure
 _MAX_ATTEMPTS = 5
 

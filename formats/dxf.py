@@ -44,6 +44,7 @@ from shapely.geometry import Polygon
 
 from enumerator.arcs import densify
 from enumerator.model import MM_PER_UNIT, Part, build_part
+from enumerator.tolerance import DXF_CHORD_MM, DXF_CLOSE_REL, DXF_JOIN_MM
 from fixvise.errors import InputError
 
 INSUNITS = {1: "in", 4: "mm"}
@@ -64,8 +65,6 @@ INSUNITS_NAMES = {
     13: "microns",
     14: "decimeters",
 }
-CLOSE_REL = 1e-9  # an open polyline whose ends meet within this (times its size) is closed
-JOIN_TOL_MM = 1e-3  # LINE / ARC end points this close (mm) are joined into one vertex
 
 
 @dataclass
@@ -136,7 +135,7 @@ def _polyline_loop(e: Any, tol: float, where: str) -> Loop | str:
     xy = np.array([(x, y) for x, y, _ in verts])
     size = float(np.ptp(xy, axis=0).max()) or 1.0
     if not closed:
-        if len(verts) >= 4 and float(np.hypot(*(xy[0] - xy[-1]))) <= CLOSE_REL * size:
+        if len(verts) >= 4 and float(np.hypot(*(xy[0] - xy[-1]))) <= DXF_CLOSE_REL * size:
             verts = verts[:-1]  # the drawing closes it by repeating the first vertex
         else:
             x0, y0 = xy[0]
@@ -254,7 +253,7 @@ def _chain(pieces: list[_Piece], join: float) -> tuple[list[Loop], list[str]]:
 def _curve_loop(e: Any, tol: float) -> Loop | None:
     """A closed spline or a full ellipse, polygonised (inaccessible chords)."""
     p = _piece(e, tol)
-    if p is None or np.linalg.norm(p.points[0] - p.points[-1]) > CLOSE_REL * (
+    if p is None or np.linalg.norm(p.points[0] - p.points[-1]) > DXF_CLOSE_REL * (
         float(np.ptp(p.points, axis=0).max()) or 1.0
     ):
         return None
@@ -371,8 +370,8 @@ def read_dxf(
     units: str | None = None,
     accessible: Sequence[int] | None = None,
     profile_layer: str = "PROFILE",
-    chord_tol_mm: float = 0.05,
-    join_tol_mm: float = JOIN_TOL_MM,
+    chord_tol_mm: float = DXF_CHORD_MM,
+    join_tol_mm: float = DXF_JOIN_MM,
     where: str | None = None,
 ) -> Part:
     """The part drawn in the DXF file ``path`` (see the module's docstring).
