@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from enumerator.tolerance import DXF_CHORD_MM
 from fixvise.errors import SettingsError
 from ranking.options import DEFAULT_TIME_LIMIT
 
@@ -94,7 +95,7 @@ class JobSettings:
     kit: str | None = None  # path of the default kit JSON
     inbox: str | None = None  # folder of PLM drops (nightly scan)
     profile_layer: str = "PROFILE"
-    chord_tol_mm: float = 0.05
+    chord_tol_mm: float = DXF_CHORD_MM
     chunk_items: int = 8  # work items of the fast enumerator per chunk task
     workers: int = 0  # local runner processes (0: the number of CPUs)
     # broker: seconds before an unacked task (its worker died) is redelivered; by default

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from enumerator.model import Kit, Part, parse_part
+from enumerator.tolerance import DXF_CHORD_MM
 from fixvise.errors import InputError
 from formats.dxf import read_dxf
 from formats.jsonfile import load_kit, read_json
@@ -85,7 +86,9 @@ def load_drop(
     return Drop(f.resolve(), the_kit, source, resolved, drop_content_key(f))
 
 
-def load_part(entry: Entry, *, profile_layer: str = "PROFILE", chord_tol_mm: float = 0.05) -> Part:
+def load_part(
+    entry: Entry, *, profile_layer: str = "PROFILE", chord_tol_mm: float = DXF_CHORD_MM
+) -> Part:
     """The part of a manifest row (its geometry file read and validated); InputError
     names the line and the file."""
     if entry.error is not None:

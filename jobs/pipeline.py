@@ -90,6 +90,7 @@ from db.store import (
 from enumerator.budget import check_work, estimate_part
 from enumerator.fast import WorkItem, enumerate_chunks, run_chunk
 from enumerator.model import Kit, Part, parse_part
+from enumerator.tolerance import DXF_CHORD_MM
 from fixvise.errors import InputError
 from fixvise.settings import Limits, Settings
 from formats.manifest import Entry
@@ -450,7 +451,7 @@ def _load_job_part(jp: JobPartRow, options: dict[str, Any]) -> Part:
     return load_part(
         _entry(jp),
         profile_layer=options.get("profile_layer", "PROFILE"),
-        chord_tol_mm=float(options.get("chord_tol_mm", 0.05)),
+        chord_tol_mm=float(options.get("chord_tol_mm", DXF_CHORD_MM)),
     )
 
 
