@@ -34,8 +34,8 @@ RANGE_MARGIN = 1e-9
 ARC_APPROX_REL = 0.25  # chords standing in for arcs deviate by at most this fraction of eps
 # pruning: search bounds grow by this fraction of D (plus 10 eps); only ever enlarges sets
 SEARCH_SLACK_REL = 1e-6
-# pruning: a loose force-closure minor of the wrong sign below this fraction of the
-# largest is let through (the prefilter works on unpolished poses)
+# pruning: a force-closure minor of the wrong sign below this fraction of the largest is
+# let through (the prefilter is looser than V5's FC_REL on purpose: the check decides)
 FC_LOOSE = 1e-6
 # edge quartets: null-vector entries below this fraction of their sum count as zero
 SIGN_REL = 1e-12
@@ -45,8 +45,8 @@ TRIPLE_DEGENERATE = 1e-9
 
 # Pose solvers (pose.py, fastpose.py, arcpose.py). Each only decides what a root finder
 # tries or returns; every pose is then checked against eps (SPEC V2) on its own.
-# Companion eigenvalues of the Type I quartic this close to |z| = 1 are polished
-# (Newton brings a near-circle root onto it; farther ones are complex pairs)
+# Type I quartic: a companion eigenvalue this far from |z| = 1 may still polish onto the
+# circle, so it is polished (and kept only if its residual passes)
 QUARTIC_WINDOW = 1e-2
 # existence tests (|c0| <= 2|c1| + 2|c2|, a circle's discriminant) are widened by this
 # fraction of their scale, so rounding never removes a real root
@@ -56,8 +56,9 @@ REAL_SLACK = 1e-9
 QUARTIC_LEAD_REL = 1e-9
 # a coefficient (or amplitude) below this fraction of its polynomial's scale is zero
 COEF_ZERO_REL = 1e-12
-# the norm's (arcpose) leading and trailing Fourier coefficients below this fraction of
-# its scale vanish; tighter than COEF_ZERO_REL: g = F_+ F_- squares the scale
+# arcpose: the norm's leading and trailing Fourier coefficients below this fraction of
+# its scale vanish (dropping them only removes roots at 0 and infinity, far from the
+# unit circle)
 NORM_COEF_ZERO_REL = 1e-13
 # a polished root's residual must be within this fraction of the polynomial's scale
 ROOT_RESIDUAL_REL = 1e-9
@@ -76,15 +77,18 @@ OFFSET_NORMAL_MIN = 1e-9
 # fastpose: |P| at a critical point below this fraction of the coefficient scale is a
 # (double) root
 CRIT_ZERO_REL = 1e-12
-# fastpose: a safeguarded Newton step below this (relative, |t| <= 1) is rounding: stop
+# fastpose: a safeguarded Newton step below this (relative, |t| <= 1) is under one ulp
+# of 1 (2.2e-16): the iterate no longer moves, stop
 NEWTON_STOP = 1e-16
-# fastpose: a root on a breakpoint this close to the previous root is that root
+# fastpose: a root on a breakpoint this close to the previous root (a few ulps of
+# |t| <= 1) is that root
 BREAK_SAME = 1e-15
-# fastpose: the final polish on the trig form takes a Newton step only below this (rad);
-# a larger one (F flat next to a double root) could jump to another root
+# fastpose: the final polish on the trig form takes a Newton step only below this (rad),
+# so it refines the isolated root and never moves it to another one
 POLISH_STEP_MAX = 1e-3
 # arcpose (reference): a local minimum of |F| below this fraction of its scale is
-# searched for a tangent root
+# searched for a tangent root (a cheap pre-filter: the search's result must then pass
+# ROOT_RESIDUAL_REL)
 DIP_REL = 1e-3
 
 
