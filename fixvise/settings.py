@@ -27,6 +27,7 @@ from typing import Any
 
 from enumerator.tolerance import DXF_CHORD_MM
 from fixvise.errors import SettingsError
+from formats import PROFILE_LAYER
 from ranking.options import DEFAULT_TIME_LIMIT
 
 APP_NAME = "fixvise"
@@ -94,7 +95,7 @@ class JobSettings:
     broker_url: str = DEFAULT_BROKER
     kit: str | None = None  # path of the default kit JSON
     inbox: str | None = None  # folder of PLM drops (nightly scan)
-    profile_layer: str = "PROFILE"
+    profile_layer: str = PROFILE_LAYER
     chord_tol_mm: float = DXF_CHORD_MM
     chunk_items: int = 8  # work items of the fast enumerator per chunk task
     workers: int = 0  # local runner processes (0: the number of CPUs)

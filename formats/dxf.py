@@ -46,6 +46,7 @@ from enumerator.arcs import densify
 from enumerator.model import MM_PER_UNIT, Part, build_part
 from enumerator.tolerance import DXF_CHORD_MM, DXF_CLOSE_REL, DXF_JOIN_MM
 from fixvise.errors import InputError
+from formats import PROFILE_LAYER
 
 INSUNITS = {1: "in", 4: "mm"}
 INSUNITS_NAMES = {
@@ -369,7 +370,7 @@ def read_dxf(
     *,
     units: str | None = None,
     accessible: Sequence[int] | None = None,
-    profile_layer: str = "PROFILE",
+    profile_layer: str = PROFILE_LAYER,
     chord_tol_mm: float = DXF_CHORD_MM,
     join_tol_mm: float = DXF_JOIN_MM,
     where: str | None = None,
@@ -493,7 +494,7 @@ def write_profile(
     holes: Iterable[Iterable[Sequence[float]]] = (),
     closed: bool = True,
     insunits: int = 4,
-    profile_layer: str = "PROFILE",
+    profile_layer: str = PROFILE_LAYER,
 ) -> None:
     """Write a DXF profile: ``outline`` vertices ``(x, y)`` or ``(x, y, bulge)`` as an
     LWPOLYLINE on the profile layer, ``circles`` ``(x, y, r)`` and polyline ``holes`` on

@@ -23,6 +23,7 @@ from typing import Any
 from enumerator.model import Kit, Part, parse_part
 from enumerator.tolerance import DXF_CHORD_MM
 from fixvise.errors import InputError
+from formats import PROFILE_LAYER
 from formats.dxf import read_dxf
 from formats.jsonfile import load_kit, read_json
 from formats.manifest import Entry, read_manifest, resolve_geometry
@@ -87,7 +88,7 @@ def load_drop(
 
 
 def load_part(
-    entry: Entry, *, profile_layer: str = "PROFILE", chord_tol_mm: float = DXF_CHORD_MM
+    entry: Entry, *, profile_layer: str = PROFILE_LAYER, chord_tol_mm: float = DXF_CHORD_MM
 ) -> Part:
     """The part of a manifest row (its geometry file read and validated); InputError
     names the line and the file."""

@@ -93,6 +93,7 @@ from enumerator.model import Kit, Part, parse_part
 from enumerator.tolerance import DXF_CHORD_MM
 from fixvise.errors import InputError
 from fixvise.settings import Limits, Settings
+from formats import PROFILE_LAYER
 from formats.manifest import Entry
 from jobs.drop import Drop, load_part
 
@@ -450,7 +451,7 @@ def _load_job_part(jp: JobPartRow, options: dict[str, Any]) -> Part:
         return parse_part(data, where=f"part {jp.part_number!r}")
     return load_part(
         _entry(jp),
-        profile_layer=options.get("profile_layer", "PROFILE"),
+        profile_layer=options.get("profile_layer", PROFILE_LAYER),
         chord_tol_mm=float(options.get("chord_tol_mm", DXF_CHORD_MM)),
     )
 
