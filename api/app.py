@@ -8,7 +8,6 @@ viewer is at ``/viewer``. Every request that touches the store gets one session
 from __future__ import annotations
 
 import hmac
-import importlib
 import json
 import math
 import re
@@ -18,7 +17,7 @@ from contextlib import asynccontextmanager
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Protocol, cast
 
 import anyio
 import numpy as np
@@ -59,7 +58,9 @@ from db.store import (
     store_metrics,
 )
 from enumerator.budget import WorkEstimate, check_work, estimate_part, kit_floor
+from enumerator.fixture_types import FIXTURE_TYPES, TYPE_OF_KIND
 from enumerator.model import Kit, Part, parse_kit, parse_part
+from enumerator.result import counts
 from fixvise import sheets
 from fixvise.errors import InputError, StoreError
 from fixvise.settings import Settings as AppSettings
@@ -68,7 +69,7 @@ from formats.dxf import read_dxf
 from ranking.family import Family, PartConfigs, family_from_configs, part_configs
 from ranking.ids import fixture_id
 from ranking.metrics import rank_result, ranked_result
-from ranking.registry import DEFAULT_METRICS
+from ranking.registry import BY_NAME, DEFAULT_METRICS, PRIMARY
 from viz import configuration_scene, family_scene, to_png, to_svg
 
 STATIC = Path(__file__).with_name("static")
@@ -77,8 +78,10 @@ KitQuery = Annotated[int | None, Query(ge=0, le=ID_MAX, description="kit id")]
 READ_METRICS = DEFAULT_METRICS  # the stored metrics, read (or computed and stored)
 if TYPE_CHECKING:
     Metric = str
+    FixtureType = str
 else:
     Metric = Literal[READ_METRICS]  # the API's choices, from the metric registry
+    FixtureType = Literal[tuple(FIXTURE_TYPES)]  # SPEC 2, from their one statement
 
 
 # ----------------------------------------------------------------- dependencies
@@ -249,15 +252,7 @@ class _PartView:
     @cached_property
     def counts(self) -> dict[str, int]:
         """SPEC 3 counts: distinct keys (by type) and configurations."""
-        sc = self.configs
-        kinds = dict(zip(sc.key, sc.type, strict=True))
-        n1 = sum(1 for t in kinds.values() if t == "I")
-        return {
-            "fixtures": len(kinds),
-            "type_i": n1,
-            "type_ii": len(kinds) - n1,
-            "configurations": len(sc),
-        }
+        return counts(self.configs.configs)
 
 
 def _gone(request: Request) -> Callable[[], bool]:
@@ -299,7 +294,8 @@ def _stored_part(request: Request, s: Session, rev: int, kit_id: int, run: int) 
 
     def load() -> tuple[reads.StoredConfigs, Kit]:
         with store.session() as own:  # on the read pool: a short session of its own
-            return reads.stored_configs(own, rev, kit_id, READ_METRICS), kit_of(own, kit_id)
+            sc = reads.stored_configurations(own, rev, kit_id, READ_METRICS)
+            return sc, kit_of(own, kit_id)
 
     def work(loaded: tuple[reads.StoredConfigs, Kit]) -> _PartView:
         sc, kit = loaded
@@ -310,8 +306,9 @@ def _stored_part(request: Request, s: Session, rev: int, kit_id: int, run: int) 
         computed = compute_part_metrics(cs, ids, READ_METRICS)
         with store.unit_of_work() as w:
             store_metrics(w, computed.prepared)
-        by_id = np.argsort(computed.ids)
-        at = by_id[np.searchsorted(computed.ids, sc.ids, sorter=by_id)]
+        by_id, have = np.argsort(computed.ids), sc.configs.ids
+        assert have is not None
+        at = by_id[np.searchsorted(computed.ids, have, sorter=by_id)]
         return _PartView(
             replace(sc, metrics={m: computed.values[m][at] for m in READ_METRICS}), kit
         )
@@ -334,12 +331,15 @@ def _fixture_list(
     rank = np.zeros(len(sc), dtype=np.int64)
     rank[idx[ranked[idx]]] = np.arange(1, int(ranked.sum()) + 1)
     by_key: dict[str, dict[str, Any]] = {}
-    ids = sc.ids.tolist()
+    cc = sc.configs
+    assert cc.ids is not None
+    ids, keys = cc.ids.tolist(), cc.key.tolist()
+    types = [TYPE_OF_KIND[k] for k in cc.kind.tolist()]
     for q in idx.tolist():
-        typ = sc.type[q]
+        typ = types[q]
         if type_ is not None and typ != type_:
             continue
-        key = sc.key[q]
+        key = keys[q]
         f = by_key.get(key)
         if f is None:
             vals = {m: None if math.isnan(v[q]) else float(v[q]) for m, v in values.items()}
@@ -461,15 +461,28 @@ def _check_work(est: WorkEstimate, kit: Kit, settings: AppSettings, where: str) 
     check_work(est, kit, settings.limits.max_work, where, option=None)
 
 
-def _jobs() -> Any:
-    # looked up by name when planning is asked for (sys.modules first): the job machinery
-    # loads only then, and a server (or a test) without it answers 503
-    try:
-        return importlib.import_module("jobs.submit")
-    except ImportError as exc:
-        raise HTTPException(
-            503, f"planning jobs are not available on this server ({exc})"
-        ) from None
+class Submitter(Protocol):
+    """What the API asks of the job machinery (:mod:`jobs.submit`)."""
+
+    def submit_part(self, db_url: str, part: Part, kit: Kit, **kw: Any) -> str: ...
+    def submit_drop(self, db_url: str, drop_dir: str, **kw: Any) -> str: ...
+    def job_status(self, db_url: str, job_id: str) -> Any: ...
+
+
+def _jobs(request: Request) -> Submitter:
+    """The app's submitter (``create_app(submitter=...)``), else :mod:`jobs.submit`,
+    imported when planning is first asked for (the job machinery loads only then); a
+    server without it answers 503."""
+    got: Submitter | None = request.app.state.submitter
+    if got is None:
+        try:
+            import jobs.submit
+        except ImportError as exc:
+            raise HTTPException(
+                503, f"planning jobs are not available on this server ({exc})"
+            ) from None
+        got = request.app.state.submitter = cast(Submitter, jobs.submit)
+    return got
 
 
 def _job_response(job_id: str, request: Request, **extra: Any) -> JSONResponse:
@@ -514,6 +527,16 @@ def _read_routes(r: APIRouter) -> None:
     def health(s: ReadSession) -> dict[str, Any]:
         s.execute(select(1))
         return {"status": "ok"}
+
+    @r.get("/metrics", summary="the metrics the API reads and sorts by, and its default")
+    async def metrics() -> dict[str, Any]:
+        return {
+            "default": PRIMARY,
+            "metrics": [
+                {"name": m, "stored": BY_NAME[m].stored, "summary": BY_NAME[m].summary}
+                for m in READ_METRICS
+            ],
+        }
 
     @r.get("/kits", summary="stored kits")
     def kits(s: ReadSession) -> dict[str, Any]:
@@ -569,10 +592,10 @@ def _read_routes(r: APIRouter) -> None:
         kit: Annotated[
             int | None, Query(ge=0, le=ID_MAX, description="kit id (default: the only one)")
         ] = None,
-        metric: Annotated[Metric, Query(description="sort key, lower is better")] = "com",
+        metric: Annotated[Metric, Query(description="sort key, lower is better")] = PRIMARY,
         offset: Annotated[int, Query(ge=0)] = 0,
         limit: Annotated[int, Query(ge=1)] = 20,
-        type: Annotated[Literal["I", "II"] | None, Query()] = None,
+        type: Annotated[FixtureType | None, Query()] = None,
     ) -> Response:
         if limit > settings.api.max_page:
             raise HTTPException(422, f"limit must be at most {settings.api.max_page}, got {limit}")
@@ -645,7 +668,7 @@ def _read_routes(r: APIRouter) -> None:
         configuration_id: Annotated[int, PathParam(ge=0, le=ID_MAX)],
         fmt: Literal["svg", "png"],
         s: ReadSession,
-        metric: Metric = "com",
+        metric: Metric = PRIMARY,
         m: Annotated[int, Query(ge=0, le=10_000)] = 0,
     ) -> Response:
         sc = data.configuration(s, configuration_id)
@@ -681,7 +704,7 @@ def _read_routes(r: APIRouter) -> None:
         request: Request,
         s: ReadSession,
         settings: Settings,
-        metric: Metric = "com",
+        metric: Metric = PRIMARY,
         kit: KitQuery = None,
         offset: Annotated[int, Query(ge=0)] = 0,
         limit: Annotated[int, Query(ge=1)] = 20,
@@ -704,7 +727,7 @@ def _read_routes(r: APIRouter) -> None:
 
     @r.get("/families/{name}/plan", summary="minimum changeover plan of a family")
     def family_plan(
-        name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: KitQuery = None
+        name: str, request: Request, s: ReadSession, metric: Metric = PRIMARY, kit: KitQuery = None
     ) -> dict[str, Any]:
         fr, doc = _family_doc(request, s, name, metric, kit)
         body: dict[str, Any] = {
@@ -729,7 +752,7 @@ def _read_routes(r: APIRouter) -> None:
         kit: KitQuery = None,
         include_unplanned: bool = False,
     ) -> dict[str, Any]:
-        fr, doc = _family_doc(request, s, name, "com", kit)
+        fr, doc = _family_doc(request, s, name, PRIMARY, kit)
         out: dict[str, dict[str, Any]] = {}
         for p in parts_without_fixtures(s, name, fr.kit_id, include_unplanned=include_unplanned):
             out[p.part] = {
@@ -755,7 +778,7 @@ def _read_routes(r: APIRouter) -> None:
         s: ReadSession,
         key: Annotated[str, Query(min_length=5, max_length=2000)],
         m: Annotated[int, Query(ge=0, le=10_000)] = 0,
-        metric: Metric = "com",
+        metric: Metric = PRIMARY,
         kit: KitQuery = None,
     ) -> Response:
         _, doc = _family_doc(request, s, name, metric, kit)
@@ -790,7 +813,7 @@ def _read_routes(r: APIRouter) -> None:
         s: ReadSession,
         key: Annotated[str | None, Query(min_length=5, max_length=2000)] = None,
         m: Annotated[int, Query(ge=0, le=10_000)] = 0,
-        metric: Metric = "com",
+        metric: Metric = PRIMARY,
         kit: int | None = None,
     ) -> Response:
         fr, doc = _family_doc(request, s, name, metric, kit)
@@ -819,7 +842,7 @@ def _read_routes(r: APIRouter) -> None:
         request: Request,
         s: ReadSession,
         key: Annotated[str | None, Query(min_length=5, max_length=2000)] = None,
-        metric: Metric = "com",
+        metric: Metric = PRIMARY,
         kit: int | None = None,
     ) -> Response:
         rev, kit_id, run = _part_run(s, name, kit)
@@ -839,7 +862,11 @@ def _read_routes(r: APIRouter) -> None:
         response_class=Response,
     )
     def part_csv(
-        name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: int | None = None
+        name: str,
+        request: Request,
+        s: ReadSession,
+        metric: Metric = PRIMARY,
+        kit: int | None = None,
     ) -> Response:
         from fixvise.tables import configurations_frame, for_people
 
@@ -855,7 +882,11 @@ def _read_routes(r: APIRouter) -> None:
         response_class=Response,
     )
     def family_plan_csv(
-        name: str, request: Request, s: ReadSession, metric: Metric = "com", kit: int | None = None
+        name: str,
+        request: Request,
+        s: ReadSession,
+        metric: Metric = PRIMARY,
+        kit: int | None = None,
     ) -> Response:
         from fixvise.tables import for_people, plan_document_frame
 
@@ -866,8 +897,8 @@ def _read_routes(r: APIRouter) -> None:
         return _csv(for_people(frame, fr.kit), f"{name}-plan.csv")
 
     @r.get("/jobs/{job_id}", name="job", summary="a planning job's status and progress")
-    def job(job_id: str, settings: Settings) -> dict[str, Any]:
-        jobs = _jobs()
+    def job(job_id: str, request: Request, settings: Settings) -> dict[str, Any]:
+        jobs = _jobs(request)
         try:
             st = jobs.job_status(settings.store.database_url, job_id)
         except (KeyError, LookupError) as exc:
@@ -902,7 +933,7 @@ def _write_routes(r: APIRouter) -> None:
 
     @r.post("/plan/part", status_code=202, summary="plan one part with a kit: a job")
     def plan_part(body: PlanPart, request: Request, s: WriteSession, settings: Settings) -> Any:
-        jobs = _jobs()
+        jobs = _jobs(request)
         part: Part
         if isinstance(body.part, str):
             rev = data.revision_of(s, body.part)
@@ -925,7 +956,7 @@ def _write_routes(r: APIRouter) -> None:
 
     @r.post("/plan/family", status_code=202, summary="plan every member of a family: jobs")
     def plan_family(body: PlanFamily, request: Request, s: WriteSession, settings: Settings) -> Any:
-        jobs = _jobs()
+        jobs = _jobs(request)
         info = data.family_info(s, body.family)
         kit = _kit_from(s, body.kit, register=False)
         if kit is None:
@@ -963,7 +994,7 @@ def _write_routes(r: APIRouter) -> None:
 
     @r.post("/plan/drop", status_code=202, summary="plan a drop folder on the server: a job")
     def plan_drop(body: PlanDrop, request: Request, s: WriteSession, settings: Settings) -> Any:
-        jobs = _jobs()
+        jobs = _jobs(request)
         if settings.api.drop_root is None:
             raise HTTPException(403, "planning drop folders over HTTP is off (FIXVISE_DROP_ROOT)")
         folder = (settings.api.drop_root / body.drop_dir).resolve()
@@ -1030,8 +1061,11 @@ def open_api_store(settings: AppSettings) -> Store:
     return open_store(url, migrate_schema=settings.api.migrate_schema, **options)
 
 
-def create_app(settings: AppSettings, store: Store | None = None) -> FastAPI:
-    """The application for ``settings``; ``store`` (tests) replaces opening one."""
+def create_app(
+    settings: AppSettings, store: Store | None = None, submitter: Submitter | None = None
+) -> FastAPI:
+    """The application for ``settings``; ``store`` replaces opening one and
+    ``submitter`` the job machinery (:mod:`jobs.submit`) (tests)."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -1056,6 +1090,7 @@ def create_app(settings: AppSettings, store: Store | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.store = store
+    app.state.submitter = submitter
     app.state.cache = data.Cache(
         workers=settings.api.read_workers,
         timeout=settings.api.read_timeout,

@@ -31,6 +31,7 @@ from sqlalchemy import (
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 from db.errors import clean_message
+from enumerator.fixture_types import FIXTURE_TYPES
 
 NAMING = {
     "ix": "ix_%(table_name)s_%(column_0_N_name)s",
@@ -58,6 +59,16 @@ class Message(TypeDecorator[str]):
 
 
 RUN_STATUSES = ("running", "completed", "failed")
+
+
+def one_of(column: str, values: Any) -> str:
+    """A check constraint's text: ``column`` holds one of ``values`` (strings)."""
+    return f"{column} IN ({', '.join(repr(str(v)) for v in values)})"
+
+
+#: layouts.type: the fixture types of SPEC 2, from their one statement
+TYPE_CHECK = one_of("type", FIXTURE_TYPES)
+TYPE_LENGTH = max(len(t) for t in FIXTURE_TYPES)
 
 
 class Base(DeclarativeBase):
@@ -146,7 +157,7 @@ class RunRow(Base):
 
     __tablename__ = "enumeration_runs"
     __table_args__ = (
-        CheckConstraint("status IN ('running', 'completed', 'failed')", name="status"),
+        CheckConstraint(one_of("status", RUN_STATUSES), name="status"),
         Index(None, "part_revision_id", "kit_id", "status"),
     )
 
@@ -178,13 +189,13 @@ class LayoutRow(Base):
     __tablename__ = "layouts"
     __table_args__ = (
         UniqueConstraint("kit_id", "key"),
-        CheckConstraint("type IN ('I', 'II')", name="type"),
+        CheckConstraint(TYPE_CHECK, name="type"),
     )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     kit_id: Mapped[int] = mapped_column(ForeignKey("kits.id"))
     key: Mapped[str] = mapped_column(KeyText)
-    type: Mapped[str] = mapped_column(String(2))
+    type: Mapped[str] = mapped_column(String(TYPE_LENGTH))
     p1_i: Mapped[int] = mapped_column(Integer)
     p1_j: Mapped[int] = mapped_column(Integer)
     p1_r: Mapped[int] = mapped_column(Integer)
@@ -273,11 +284,7 @@ class JobRow(Base):
     """A planning job: a PLM drop or one part, run by the local runner or by Celery."""
 
     __tablename__ = "jobs"
-    __table_args__ = (
-        CheckConstraint(
-            "status IN ('queued', 'running', 'interrupted', 'done', 'failed')", name="status"
-        ),
-    )
+    __table_args__ = (CheckConstraint(one_of("status", JOB_STATUSES), name="status"),)
 
     id: Mapped[str] = mapped_column(String(36), primary_key=True)
     kind: Mapped[str] = mapped_column(String(8))  # "drop" or "part"
@@ -300,11 +307,7 @@ class JobPartRow(Base):
     __tablename__ = "job_parts"
     __table_args__ = (
         UniqueConstraint("job_id", "line"),
-        CheckConstraint(
-            "status IN ('pending', 'enumerating', 'ranking', 'done', 'skipped', 'rejected', "
-            "'failed')",
-            name="status",
-        ),
+        CheckConstraint(one_of("status", JOB_PART_STATUSES), name="status"),
     )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)

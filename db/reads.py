@@ -1,9 +1,9 @@
 """The store's read model: what the API, the viewer, the CLI and the jobs read.
 
 - a stored part's configurations as the columnar :class:`~enumerator.keys.Canonical`
-  with their row ids (:func:`stored_configurations`, one query; with the result's header
+  with their row ids and the stored values of the metrics asked for
+  (:func:`stored_configurations`, one query; with the result's header
   :func:`stored_result`): every reader of stored configurations starts here;
-- the lean listing of them with stored metrics (:func:`stored_configs`, one query);
 - family members by the one rule "current revision, latest completed run"
   (:func:`family_members`; the rule itself is :func:`db.queries.current_revision` and
   :func:`db.queries.completed_run`);
@@ -197,25 +197,51 @@ def members_hash(members: Sequence[Member], metric: str) -> str:
 _PEG_COLUMNS = [getattr(LayoutRow, f"p{k}_{c}") for k in range(1, 5) for c in "ijr"]
 
 
-def _canonical(s: Session, *where: Any) -> Canonical:
+@dataclass(frozen=True)
+class StoredConfigs:
+    """Stored configurations (with row ids, by key, then theta, then id: the order of a
+    result) and the stored values of some metrics: ``metrics`` name -> (N,), NaN where
+    none is stored."""
+
+    configs: Canonical
+    metrics: dict[str, np.ndarray]
+
+    def __len__(self) -> int:
+        return len(self.configs)
+
+    def has(self, name: str) -> bool:
+        """Every configuration has a stored value of metric ``name``."""
+        v = self.metrics.get(name)
+        return v is not None and not bool(np.isnan(v).any())
+
+
+def _read(s: Session, metrics: Sequence[str], *where: Any) -> StoredConfigs:
+    """The one query of stored configurations: layout pegs, pose, edges, ``u`` and
+    ``lambda`` and the values of ``metrics`` (API names), sorted as a result."""
+    names = [STORED_METRICS[m] for m in metrics]
+    joined = [aliased(MetricRow, name=f"m_{k}") for k in range(len(names))]
     c = ConfigurationRow
-    rows = raw_rows(
-        s,
-        select(
-            c.id, LayoutRow.key, LayoutRow.type, c.theta, c.x, c.y, c.gap_x,
-            c.e1, c.e2, c.e3, c.e4, c.u1, c.u2, c.u3, c.u4,
-            c.lambda1, c.lambda2, c.lambda3, c.lambda4, *_PEG_COLUMNS,
-        ).join(LayoutRow, LayoutRow.id == c.layout_id).where(*where),
-    )  # fmt: skip
+    q = select(
+        c.id, LayoutRow.key, LayoutRow.type, c.theta, c.x, c.y, c.gap_x,
+        c.e1, c.e2, c.e3, c.e4, c.u1, c.u2, c.u3, c.u4,
+        c.lambda1, c.lambda2, c.lambda3, c.lambda4, *_PEG_COLUMNS,
+        *(m.value for m in joined),
+    ).join(LayoutRow, LayoutRow.id == c.layout_id)  # fmt: skip
+    for m, name in zip(joined, names, strict=True):
+        q = q.outerjoin(
+            m, (m.configuration_id == c.id) & (m.name == name) & (m.params_hash == NO_PARAMS)
+        )
+    rows = raw_rows(s, q.where(*where))
     rows.sort(key=lambda r: (r[1], r[3], r[0]))  # byte-wise key order, as the store's
     n = len(rows)
     if not n:
-        return replace(Canonical.concat([]), ids=np.zeros(0, dtype=np.int64))
+        empty = replace(Canonical.concat([]), ids=np.zeros(0, dtype=np.int64))
+        return StoredConfigs(empty, {m: np.zeros(0) for m in metrics})
     cols: list[tuple[Any, ...]] = list(zip(*rows, strict=True))
-    pegs = np.array(cols[19:], dtype=np.int64).reshape(4, 3, n)  # slot, (i, j, R), config
+    pegs = np.array(cols[19:31], dtype=np.int64).reshape(4, 3, n)  # slot, (i, j, R), config
     u = np.array(cols[11:15], dtype=float).T  # NULL -> NaN
     lam = np.array(cols[15:19], dtype=float).T
-    return Canonical(
+    cc = Canonical(
         key=np.array(cols[1], dtype=object),
         kind=np.array([KIND_OF_TYPE[t] for t in cols[2]], dtype=np.int8),
         theta=np.array(cols[3], dtype=float),
@@ -230,14 +256,20 @@ def _canonical(s: Session, *where: Any) -> Canonical:
         u=None if np.isnan(u).all() else u.copy(),
         lam=None if np.isnan(lam).all() else lam.copy(),
     )
+    # a missing value (NULL) becomes NaN
+    values = {m: np.array(cols[31 + k], dtype=float) for k, m in enumerate(metrics)}
+    return StoredConfigs(cc, values)
 
 
-def stored_configurations(s: Session, revision_id: int, kit_id: int) -> Canonical:
+def stored_configurations(
+    s: Session, revision_id: int, kit_id: int, metrics: Sequence[str] = ()
+) -> StoredConfigs:
     """Every stored configuration of a revision with a kit, with its row id (and ``u``,
-    ``lambda`` where stored), by key, then theta, then id: the order of a result. Pegs
+    ``lambda`` where stored) and the stored values of ``metrics`` (API names, keys of
+    :data:`STORED_METRICS`), by key, then theta, then id: the order of a result. Pegs
     come from the layout's slots (key order), in one query."""
     c = ConfigurationRow
-    return _canonical(s, c.part_revision_id == revision_id, c.kit_id == kit_id)
+    return _read(s, metrics, c.part_revision_id == revision_id, c.kit_id == kit_id)
 
 
 @dataclass(frozen=True)
@@ -270,68 +302,7 @@ def stored_header(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
 def stored_result(s: Session, revision_id: int, kit_id: int) -> StoredResult:
     """:func:`stored_configurations` with their result's header."""
     return StoredResult(
-        stored_header(s, revision_id, kit_id), stored_configurations(s, revision_id, kit_id)
-    )
-
-
-@dataclass(frozen=True)
-class StoredConfigs:
-    """A revision's configurations with a kit as arrays, by key, then theta, then id
-    (the order of a stored result): ``ids`` (N,), ``key`` and ``type`` (N,) tuples,
-    ``theta``, ``x``, ``y``, ``gap_x`` (N,), ``width_left`` (N,) the left pattern's
-    columns, and ``metrics`` name -> (N,) stored value, NaN where none is stored."""
-
-    ids: np.ndarray
-    key: tuple[str, ...]
-    type: tuple[str, ...]
-    theta: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    gap_x: np.ndarray
-    width_left: np.ndarray
-    metrics: dict[str, np.ndarray]
-
-    def __len__(self) -> int:
-        return len(self.ids)
-
-    def has(self, name: str) -> bool:
-        """Every configuration has a stored value of metric ``name``."""
-        v = self.metrics.get(name)
-        return v is not None and not bool(np.isnan(v).any())
-
-
-def stored_configs(
-    s: Session, revision_id: int, kit_id: int, metrics: Sequence[str] = tuple(STORED_METRICS)
-) -> StoredConfigs:
-    """The :class:`StoredConfigs` of a revision with a kit, with the stored values of
-    ``metrics`` (API names, keys of :data:`STORED_METRICS`), in one query."""
-    names = [STORED_METRICS[m] for m in metrics]
-    joined = [aliased(MetricRow, name=f"m_{k}") for k in range(len(names))]
-    c = ConfigurationRow
-    q = select(
-        c.id, LayoutRow.key, LayoutRow.type, c.theta, c.x, c.y, c.gap_x, LayoutRow.width_left,
-        *(m.value for m in joined),
-    ).join(LayoutRow, LayoutRow.id == c.layout_id)  # fmt: skip
-    for m, name in zip(joined, names, strict=True):
-        q = q.outerjoin(
-            m, (m.configuration_id == c.id) & (m.name == name) & (m.params_hash == NO_PARAMS)
-        )
-    q = q.where(c.part_revision_id == revision_id, c.kit_id == kit_id)
-    rows = raw_rows(s, q)
-    rows.sort(key=lambda r: (r[1], r[3], r[0]))  # byte-wise key order, as the store's
-    n = len(rows)
-    cols: list[tuple[Any, ...]] = list(zip(*rows, strict=True)) if rows else [()] * (8 + len(names))
-    return StoredConfigs(
-        ids=np.array(cols[0], dtype=np.int64),
-        key=tuple(cols[1]),
-        type=tuple(cols[2]),
-        theta=np.array(cols[3], dtype=float).reshape(n),
-        x=np.array(cols[4], dtype=float).reshape(n),
-        y=np.array(cols[5], dtype=float).reshape(n),
-        gap_x=np.array(cols[6], dtype=float).reshape(n),
-        width_left=np.array(cols[7], dtype=np.int64).reshape(n),
-        # a missing value (NULL) becomes NaN
-        metrics={m: np.array(cols[8 + k], dtype=float).reshape(n) for k, m in enumerate(metrics)},
+        stored_header(s, revision_id, kit_id), stored_configurations(s, revision_id, kit_id).configs
     )
 
 
@@ -365,7 +336,7 @@ def members_configs(
     kit = kit_of(s, kit_id)
     out: dict[int, PartConfigs | None] = {}
     for rid in dict.fromkeys(revision_ids):
-        sc = stored_configs(s, rid, kit_id, [metric])
+        sc = stored_configurations(s, rid, kit_id, [metric])
         try:
             name, geometry = part_geometry(s, rid, kit.units)
         except NotStored:
@@ -374,19 +345,11 @@ def members_configs(
         if not sc.has(metric):
             out[rid] = None
             continue
+        cc = sc.configs
         out[rid] = configs_from_arrays(
-            name,
-            kit,
-            geometry,
-            sc.key,
-            sc.theta,
-            sc.x,
-            sc.y,
-            sc.gap_x,
-            v7_gap(sc.gap_x, sc.width_left, kit.lx),
-            sc.metrics[metric],
-            sc.ids,
-        )
+            name, kit, geometry, cc.key.tolist(), cc.theta, cc.x, cc.y, cc.gap_x,
+            v7_gap(cc.gap_x, cc.width_left(), kit.lx), sc.metrics[metric], cc.ids,
+        )  # fmt: skip
     return [out[r] for r in revision_ids]
 
 
@@ -406,7 +369,9 @@ def stored_configuration(s: Session, configuration_id: int) -> StoredConfigurati
     if found is None:
         raise NotStored(f"configuration {configuration_id} is not in the store")
     rev, kit_id = int(found[0]), int(found[1])
-    one = StoredResult(stored_header(s, rev, kit_id), _canonical(s, c.id == configuration_id))
+    one = StoredResult(
+        stored_header(s, rev, kit_id), _read(s, (), c.id == configuration_id).configs
+    )
     return StoredConfiguration(configuration_id, rev, kit_id, one.to_spec(ids=True))
 
 
@@ -448,7 +413,7 @@ def stored_contacts(s: Session, revision_id: int, kit_id: int) -> tuple[ContactS
     kit = kit_of(s, kit_id)
     where = f"stored revision {revision_id}"
     part = parse_part(dict(rev.geometry), where=where).in_units(kit.units)
-    cc = stored_configurations(s, revision_id, kit_id)
+    cc = stored_configurations(s, revision_id, kit_id).configs
     assert cc.ids is not None
     cc = cc.take(np.argsort(cc.ids, kind="stable"))  # metrics are stored in id order
     ids = cc.ids.tolist() if cc.ids is not None else []

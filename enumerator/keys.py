@@ -56,6 +56,10 @@ class Canonical:
     def __len__(self) -> int:
         return len(self.key)
 
+    def width_left(self) -> np.ndarray:
+        """(N,) the left pattern's column span ``wL`` (its columns start at 0)."""
+        return np.where(self.right, -1, self.hole[..., 0]).max(axis=1) + 1
+
     def take(self, idx: np.ndarray | slice) -> Canonical:
         cols: dict[str, Any] = {f: getattr(self, f)[idx] for f in _CFIELDS}
         for f in _OPTIONAL:

@@ -281,6 +281,21 @@ VARIABLES: tuple[Var, ...] = (
 )
 
 
+_HANDED: list[Settings] = []
+
+
+def hand_over(settings: Settings) -> None:
+    """An entry point that has read its settings hands them to a module that would
+    otherwise read them at import (:mod:`jobs.celery_app`, for ``fixvise worker`` and
+    ``fixvise nightly``): the environment is read once on that path too."""
+    _HANDED[:] = [settings]
+
+
+def handed_over() -> Settings | None:
+    """The settings an entry point handed over (:func:`hand_over`), if any."""
+    return _HANDED[0] if _HANDED else None
+
+
 def load_settings(environ: Mapping[str, str] | None = None, **overrides: Any) -> Settings:
     """The settings from ``environ`` (default: the process environment), then
     ``overrides`` by field name (a ``None`` override is no override: an unset option)."""

@@ -18,8 +18,9 @@ worker process), and sends the steps that follow once the step has committed.
   once at start-up by :func:`serve_store`), and carry that id; the base task refuses
   a task of another store (it never runs it on its own store's rows).
 
-Settings come from :func:`fixvise.settings.load_settings`, read once when this module
-is imported (the worker's and beat's environment).
+Settings are those ``fixvise worker`` / ``nightly`` read and hand over
+(:func:`fixvise.settings.hand_over`) before importing this module; imported otherwise,
+it reads them once (:func:`fixvise.settings.load_settings`).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from sqlalchemy.exc import TimeoutError as SATimeoutError
 
 from db.identity import store_id
 from db.store import open_store
-from fixvise.settings import Settings, load_settings
+from fixvise.settings import Settings, handed_over, load_settings
 from jobs.pipeline import Context, Step, fail_step, run_step
 
 #: errors worth retrying: the database or the broker is briefly away or busy
@@ -112,7 +113,7 @@ def make_app(settings: Settings) -> Celery:
     return app
 
 
-settings = load_settings()
+settings = handed_over() or load_settings()
 app = make_app(settings)
 
 

@@ -96,9 +96,9 @@ from fixvise.settings import Limits, Settings
 from formats import PROFILE_LAYER
 from formats.manifest import Entry
 from jobs.drop import Drop, load_part
+from ranking.registry import PRIMARY
 
 TERMINAL = ("done", "skipped", "rejected", "failed")
-METRIC = "com"
 if TYPE_CHECKING:  # ranking is imported where it is used (workers start light)
     from ranking.family import PartConfigs
 
@@ -155,7 +155,7 @@ def job_options(settings: Settings) -> dict[str, Any]:
         "chord_tol_mm": jobs.chord_tol_mm,
         "chunk_items": jobs.chunk_items,
         "family_time_limit": limits.family_time_limit,
-        "metric": METRIC,
+        "metric": PRIMARY,
         "max_work": limits.max_work,
     }
 
@@ -552,7 +552,7 @@ def ingest_part(ctx: Context, jp_id: int) -> Steps:
                 .where(
                     ConfigurationRow.part_revision_id == rev.id,
                     ConfigurationRow.kit_id == kit_id,
-                    MetricRow.name == STORED_METRICS[METRIC],
+                    MetricRow.name == STORED_METRICS[PRIMARY],
                 )
             )
             _set_part(
@@ -663,7 +663,7 @@ def rank_part(ctx: Context, jp_id: int) -> Steps:
         assert run is not None
         cs, ids = stored_contacts(s, jp.revision_id, run.kit_id)
     computed = compute_part_metrics(cs, ids)
-    vals = computed.values["com"]
+    vals = computed.values[PRIMARY]
     vals = vals[~np.isnan(vals)]
     best = float(vals.min()) if len(vals) else None
     with ctx.write() as s:
@@ -684,7 +684,7 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
         if jf is None or jf.status in ("done", "failed"):
             return []
         options = dict(job.options)
-        metric = str(options.get("metric", METRIC))
+        metric = str(options.get("metric", PRIMARY))
         kit_id = job.kit_id
         kit = kit_of(s, kit_id)
         fam_id = family_id(s, family)

@@ -39,6 +39,9 @@ class Metric:
     # computed when no metric is asked for, stored for every configuration by planning,
     # read by the API and shown on the sheets (parameter-free metrics only)
     default: bool = True
+    # orders when no metric is named (the API's, the viewer's and planning's default);
+    # one entry, a default one
+    primary: bool = False
 
     def function(self, method: str) -> MetricFunction:
         """The fast or the conic function (``method`` ``"fast"`` or ``"conic"``)."""
@@ -76,6 +79,7 @@ REGISTRY: tuple[Metric, ...] = (
         "F_com",
         _com,
         "the worst unit force through the centroid",
+        primary=True,
     ),
     Metric(
         "ball",
@@ -107,3 +111,5 @@ DEFAULT_METRICS = tuple(m.name for m in REGISTRY if m.default)
 TASK_METRICS = tuple(m.name for m in REGISTRY if m.needs_task)
 FRICTION_METRICS = tuple(m.name for m in REGISTRY if m.friction)
 STORED_NAMES = {m.name: m.stored for m in REGISTRY}
+(PRIMARY,) = (m.name for m in REGISTRY if m.primary)
+assert PRIMARY in DEFAULT_METRICS, "the primary metric is stored for every configuration"

@@ -6,7 +6,8 @@
 - ``populate(url)``: stores them, with the family ``examples`` (all four parts, the kit)
   and the family ``unplanned`` (one part never planned).
 - ``sqlite_api_url`` / ``pg_api_url`` (module scope): a populated store each.
-- ``make_client(url, **settings)``: a TestClient (lifespan run) on ``create_app``.
+- ``make_client(url, submitter=None, **settings)``: a TestClient (lifespan run) on
+  ``create_app`` (``submitter`` stands in for ``jobs.submit``).
 """
 
 from __future__ import annotations
@@ -108,8 +109,8 @@ def settings_for(url: str, **overrides: Any) -> Settings:
 def make_client() -> Iterator[Callable[..., TestClient]]:
     clients: list[TestClient] = []
 
-    def make(url: str, **overrides: Any) -> TestClient:
-        c = TestClient(create_app(settings_for(url, **overrides)))
+    def make(url: str, submitter: Any = None, **overrides: Any) -> TestClient:
+        c = TestClient(create_app(settings_for(url, **overrides), submitter=submitter))
         c.__enter__()
         clients.append(c)
         return c

@@ -334,11 +334,17 @@ def test_family_shared_and_overlay(
 # ----------------------------------------------------------------- planning jobs
 
 
+class FakeJobs(list[tuple[Any, ...]]):
+    """The calls a stand-in submitter recorded; ``submitter`` goes to ``create_app``."""
+
+    submitter: Any
+
+
 @pytest.fixture
-def fake_jobs(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Any, ...]]:
-    """A stand-in ``jobs.submit`` with the agreed names, recording its calls."""
-    calls: list[tuple[Any, ...]] = []
-    mod = types.ModuleType("jobs.submit")
+def fake_jobs() -> FakeJobs:
+    """A stand-in for ``jobs.submit`` with the agreed names, recording its calls."""
+    calls = FakeJobs()
+    mod = types.SimpleNamespace()
 
     def submit_part(
         db_url: str,
@@ -363,21 +369,23 @@ def fake_jobs(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Any, ...]]:
             raise KeyError(job_id)
         return {"status": "running", "progress": 0.5, "error": None, "report": None}
 
-    mod.submit_part = submit_part  # type: ignore[attr-defined]
-    mod.submit_drop = submit_drop  # type: ignore[attr-defined]
-    mod.job_status = job_status  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "jobs.submit", mod)
+    mod.submit_part = submit_part
+    mod.submit_drop = submit_drop
+    mod.job_status = job_status
+    calls.submitter = mod
     return calls
 
 
 def test_trigger_planning_with_the_jobs_contract(
     sqlite_api_url: str,
     make_client: MakeClient,
-    fake_jobs: list[tuple[Any, ...]],
+    fake_jobs: FakeJobs,
     tmp_path: Path,
 ) -> None:
     (tmp_path / "drop1").mkdir()
-    client = make_client(sqlite_api_url, drop_root=tmp_path.resolve())
+    client = make_client(
+        sqlite_api_url, submitter=fake_jobs.submitter, drop_root=tmp_path.resolve()
+    )
     kit = example_kit()
     kid = kit_id(client)
     r = client.post("/api/plan/part", json={"part": "wedge", "kit": kid}, headers=WRITE)
@@ -424,7 +432,7 @@ def test_trigger_planning_with_the_jobs_contract(
         assert r.status_code == code, (path, body2, r.text)
         assert reason in json.dumps(r.json()["detail"]), r.text
     assert len(fake_jobs) == n
-    off = make_client(sqlite_api_url)  # no drop root configured
+    off = make_client(sqlite_api_url, submitter=fake_jobs.submitter)  # no drop root
     r = off.post("/api/plan/drop", json={"drop_dir": "drop1"}, headers=WRITE)
     assert r.status_code == 403
 

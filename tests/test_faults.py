@@ -766,14 +766,14 @@ def test_a_queued_read_whose_client_disconnects_is_cancelled(
     populate(url, planned)
     release = threading.Event()
     loads: list[int] = []
-    real = app_module.reads.stored_configs
+    real = app_module.reads.stored_configurations
 
     def blocking(s: Any, rev: int, *args: Any) -> Any:
         loads.append(rev)
         assert release.wait(120)
         return real(s, rev, *args)
 
-    monkeypatch.setattr(app_module.reads, "stored_configs", blocking)
+    monkeypatch.setattr(app_module.reads, "stored_configurations", blocking)
     app = create_app(settings_for(url, read_workers=1, read_timeout=120.0))
     port = _closed_port()
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="error"))

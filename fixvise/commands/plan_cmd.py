@@ -187,6 +187,9 @@ def run_worker(args: argparse.Namespace) -> int:
             "fixvise worker: a worker serves its store's queue only (fixvise.<store id>); "
             "do not pass -Q/-X, start one worker per store (FIXVISE_DATABASE_URL)"
         )
+    from fixvise.settings import hand_over
+
+    hand_over(args.settings)  # read once, by fixvise.cli.main
     from jobs.celery_app import app
 
     queue = _serve_store()
@@ -195,6 +198,9 @@ def run_worker(args: argparse.Namespace) -> int:
 
 
 def run_beat(args: argparse.Namespace) -> int:
+    from fixvise.settings import hand_over
+
+    hand_over(args.settings)
     from jobs.celery_app import app
 
     _serve_store()

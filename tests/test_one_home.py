@@ -1,0 +1,95 @@
+"""Each concept has one home (issue 14): the fixture types, the primary metric and the
+settings are stated once, and what restated them derives from that statement.
+
+Each check changes the statement in a fresh interpreter (a new fixture type, another
+primary metric, a counted settings read) and looks at what follows from it, so a copy
+that stayed behind fails here.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from ranking.registry import DEFAULT_METRICS, METRICS, PRIMARY, STORED_NAMES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+DERIVED = """
+import json
+import enumerator.fixture_types as ft
+import ranking.registry as reg
+
+ft.FIXTURE_TYPES["III"] = (3, (False, False, False, False))  # a new type, stated once
+reg.PRIMARY = "ball"  # another primary metric
+
+from db.models import LayoutRow
+from fixvise.settings import Settings
+from jobs.pipeline import job_options
+from api.app import create_app
+
+check = [str(c.sqltext) for c in LayoutRow.__table__.constraints if c.name == "ck_layouts_type"]
+schema = create_app(Settings()).openapi()
+params = schema["paths"]["/api/parts/{name}/fixtures"]["get"]["parameters"]
+by = {p["name"]: p["schema"] for p in params}
+types = [s.get("enum") for s in by["type"]["anyOf"] if "enum" in s]
+print(json.dumps({
+    "check": check,
+    "api_types": types,
+    "api_metric": by["metric"].get("default"),
+    "job_metric": job_options(Settings())["metric"],
+}))
+"""
+
+
+def _run(code: str, *args: str) -> str:
+    out = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip().splitlines()[-1]
+
+
+def test_fixture_types_and_primary_metric_are_derived_from_their_statement() -> None:
+    got = json.loads(_run(DERIVED))
+    assert got["check"] == ["type IN ('I', 'II', 'III')"]
+    assert got["api_types"] == [["I", "II", "III"]]
+    assert got["api_metric"] == "ball"
+    assert got["job_metric"] == "ball"
+
+
+def test_the_primary_metric_is_one_default_metric() -> None:
+    assert PRIMARY in DEFAULT_METRICS
+
+
+def test_the_viewer_names_no_metric_of_its_own() -> None:
+    """The viewer takes its metric list and default from GET /api/metrics."""
+    html = (ROOT / "api" / "static" / "viewer.html").read_text(encoding="utf-8")
+    assert "/api/metrics" in html
+    for m in METRICS:
+        for text in (f'"{m}"', f"metrics.{m}", f"forces.{m}", STORED_NAMES[m]):
+            assert text not in html, text
+
+
+WORKER = """
+import celery
+import fixvise.settings as fs
+
+calls = []
+real = fs.load_settings
+fs.load_settings = lambda *a, **k: calls.append(1) or real(*a, **k)
+celery.Celery.worker_main = lambda self, argv=None: None  # not started here
+import fixvise.commands.plan_cmd as plan_cmd
+
+plan_cmd._serve_store = lambda: "fixvise.test"  # no store is bound here
+from fixvise.cli import main
+
+assert main(["worker"]) == 0
+print(len(calls))
+"""
+
+
+def test_fixvise_worker_reads_the_settings_once() -> None:
+    assert _run(WORKER) == "1"
