@@ -68,7 +68,6 @@ from fixvise.settings import hash_key
 from formats.dxf import read_dxf
 from ranking.family import Family, PartConfigs, family_from_configs, part_configs
 from ranking.ids import fixture_id
-from ranking.metrics import rank_result, ranked_result
 from ranking.registry import BY_NAME, DEFAULT_METRICS, PRIMARY
 from viz import configuration_scene, family_scene, to_png, to_svg
 
@@ -187,37 +186,7 @@ class PlanDrop(BaseModel):
 # ----------------------------------------------------------------- helpers
 
 
-def _ranked(request: Request, s: Session, rev: int, kit_id: int, metric: str) -> dict[str, Any]:
-    """A part's stored configurations as :func:`ranking.metrics.rank_result` gives them,
-    from the stored metrics (those not stored are computed and stored first, by
-    :func:`_stored_part`)."""
-    run = data.last_run(s, rev, kit_id)
-    if run is None:
-        raise data.NotFound(f"part revision {rev} has no completed run with kit {kit_id}")
-    metrics = (metric, *(m for m in READ_METRICS if m != metric))
-    _stored_part(request, s, rev, kit_id, run)
-    store = get_store(request)
-
-    def load() -> tuple[dict[str, Any], dict[str, Any] | None]:
-        with store.session() as own:  # on the read pool: a short session of its own
-            result = data.stored_result(own, rev, kit_id)
-            ids = [c["id"] for c in result["configurations"]]
-            return result, reads.stored_worst_cases(own, rev, kit_id, ids, metrics)
-
-    def work(loaded: tuple[dict[str, Any], dict[str, Any] | None]) -> dict[str, Any]:
-        result, stored = loaded
-        if stored is None:  # a configuration no metric could rank is not stored
-            return rank_result(result, metrics=metrics)
-        part = parse_part(dict(result["geometry"]), where=f"stored revision {rev}")
-        return ranked_result(result, stored, part.centroid, part.rho)
-
-    cache: data.Cache = request.app.state.cache
-    return cache.compute(
-        ("ranked", rev, kit_id, run, metric), load, work, release=s.close, gone=_gone(request)
-    )
-
-
-def _stored_by_id(s: Session, ids: Sequence[int]) -> dict[int, dict[str, Any]]:
+def _stored_by_id(s: Session, ids: Sequence[int]) -> dict[int, reads.StoredConfiguration]:
     """:func:`db.reads.configurations_with_metrics`, with the API's 404."""
     try:
         return reads.configurations_with_metrics(s, ids)
@@ -319,6 +288,18 @@ def _stored_part(request: Request, s: Session, rev: int, kit_id: int, run: int) 
     )
 
 
+def _best_first(values: dict[str, np.ndarray], metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """The order of :func:`ranking.metrics.rank_result` from stored values (name -> (N,),
+    NaN where a metric could not rank one): configurations with every metric first, by
+    ``metric`` (stable), the rest after them; ``idx`` (N,) and ``rank`` (N,) object,
+    1.. in that order, ``None`` for an unranked one."""
+    ranked = np.logical_and.reduce([~np.isnan(v) for v in values.values()])
+    idx = np.argsort(np.where(ranked, values[metric], np.inf), kind="stable")
+    rank = np.full(len(ranked), None, dtype=object)
+    rank[idx[ranked[idx]]] = range(1, int(ranked.sum()) + 1)
+    return idx, rank
+
+
 def _fixture_list(
     sc: reads.StoredConfigs, kit: Kit, metric: str, type_: str | None
 ) -> list[dict[str, Any]]:
@@ -326,10 +307,7 @@ def _fixture_list(
     order of :func:`ranking.metrics.rank_result`: configurations with every metric
     first, stable, the rest after them)."""
     values = {m: sc.metrics[m] for m in READ_METRICS}
-    ranked = np.logical_and.reduce([~np.isnan(v) for v in values.values()])
-    idx = np.argsort(np.where(ranked, values[metric], np.inf), kind="stable")
-    rank = np.zeros(len(sc), dtype=np.int64)
-    rank[idx[ranked[idx]]] = np.arange(1, int(ranked.sum()) + 1)
+    idx, rank = _best_first(values, metric)
     by_key: dict[str, dict[str, Any]] = {}
     cc = sc.configs
     assert cc.ids is not None
@@ -347,7 +325,7 @@ def _fixture_list(
                 "key": key,
                 "fixture_id": fixture_id(kit, key),
                 "type": typ,
-                "rank": int(rank[q]) if ranked[q] else None,
+                "rank": rank[q],
                 "metric": metric,
                 "value": vals[metric],
                 "metrics": vals,
@@ -625,8 +603,9 @@ def _read_routes(r: APIRouter) -> None:
         configuration_id: Annotated[int, PathParam(ge=0, le=ID_MAX)], s: ReadSession
     ) -> dict[str, Any]:
         sc = data.configuration(s, configuration_id)
-        cfg = sc.result["configurations"][0]
-        scene = configuration_scene(sc.result, cfg)
+        result = sc.result  # the HTTP answer's JSON
+        cfg = result["configurations"][0]
+        scene = configuration_scene(sc.part, sc.kit, sc.configs)
         info = scene.info
         contacts = []
         for k in range(4):
@@ -644,10 +623,10 @@ def _read_routes(r: APIRouter) -> None:
             )
         return {
             "id": sc.id,
-            "part": sc.result["part"],
+            "part": result["part"],
             "revision_id": sc.revision_id,
             "kit_id": sc.kit_id,
-            "units": sc.result["units"],
+            "units": result["units"],
             "configuration": cfg,
             "gap": info["gap"],
             "sigma": info["sigma"],
@@ -672,7 +651,7 @@ def _read_routes(r: APIRouter) -> None:
         m: Annotated[int, Query(ge=0, le=10_000)] = 0,
     ) -> Response:
         sc = data.configuration(s, configuration_id)
-        scene = configuration_scene(sc.result, sc.result["configurations"][0], metric=metric, m=m)
+        scene = configuration_scene(sc.part, sc.kit, sc.configs, metric=metric, m=m)
         return _picture(scene, fmt)
 
     @r.get("/families", summary="families with their members and kit")
@@ -790,16 +769,16 @@ def _read_routes(r: APIRouter) -> None:
         )
         ids = [] if held is None else [h["configuration_id"] for h in held["parts"].values()]
         if ids and None not in ids:  # a shared fixture: its stored configurations
-            stored = [data.configuration(s, int(c)).result for c in ids]
-            scene = family_scene([(r, r["configurations"][0]) for r in stored], m=m, title=title)
-            return _picture(scene, fmt)
+            stored = [data.configuration(s, int(c)) for c in ids]
+            members = [(sc.part, sc.configs, 0) for sc in stored]
+            return _picture(family_scene(stored[0].kit, members, m=m, title=title), fmt)
         # another fixture (not stored with the plan): from the family's table
         fr = data.family_results(s, name, kit)
         fam = _configs_family(request, s, fr.planned, fr.kit_id, fr.kit, metric)
         _, ids = _fixture_doc(fam, _fixture_at(fam, name, key, m))
         configs = _stored_by_id(s, ids)
-        members = [(configs[c], configs[c]["configurations"][0]) for c in ids]
-        return _picture(family_scene(members, m=m, title=title), fmt)
+        members = [(configs[c].part, configs[c].configs, 0) for c in ids]
+        return _picture(family_scene(configs[ids[0]].kit, members, m=m, title=title), fmt)
 
     @r.get(
         "/families/{name}/sheet.{fmt}",
@@ -870,10 +849,16 @@ def _read_routes(r: APIRouter) -> None:
     ) -> Response:
         from fixvise.tables import configurations_frame, for_people
 
-        rev = data.revision_of(s, name)
-        kit_id = data.resolve_kit(s, rev, kit, name)
-        ranked = _ranked(request, s, rev, kit_id, metric)
-        frame = for_people(configurations_frame(ranked), ranked["kit"])
+        rev, kit_id, run = _part_run(s, name, kit)
+        view = _stored_part(request, s, rev, kit_id, run)
+        names = (metric, *(m for m in READ_METRICS if m != metric))  # the first orders
+        values = {m: view.configs.metrics[m] for m in names}
+        idx, rank = _best_first(values, metric)
+        frame = configurations_frame(
+            view.configs.configs.take(idx), view.kit.units, name,
+            {m: v[idx] for m, v in values.items()}, rank[idx].tolist(),
+        )  # fmt: skip
+        frame = for_people(frame, view.kit)
         return _csv(frame, f"{name}-configurations.csv")
 
     @r.get(

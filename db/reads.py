@@ -45,7 +45,7 @@ from db.store import PreparedMetrics, _insert_ignore, kit_of, prepare_metric_arr
 from enumerator.fixture_types import KIND_OF_TYPE, RIGHT_OF_TYPE
 from enumerator.keys import Canonical
 from enumerator.layout import RADIUS_SCALE, v7_gap
-from enumerator.model import parse_part
+from enumerator.model import Kit, Part, parse_part
 from formats.spec8 import result_dict
 from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
@@ -355,47 +355,55 @@ def members_configs(
 
 @dataclass(frozen=True)
 class StoredConfiguration:
+    """One stored configuration: its part (in the kit's units), kit, the configuration
+    (``configs``, one row, with its id), its result's header, and its stored metrics of
+    :data:`STORED_METRICS` (arrays of one) when every one of them is stored."""
+
     id: int
     revision_id: int
     kit_id: int
-    result: dict[str, Any]  # header with this one configuration
+    part: Part
+    kit: Kit
+    configs: Canonical
+    header: dict[str, Any]
+    worst: dict[str, WorstCase] | None = None
+
+    @property
+    def result(self) -> dict[str, Any]:
+        """Its SPEC 8 result (the header with this one configuration, with its id)."""
+        return result_dict(self.header, self.configs, ids=True)
 
 
 def stored_configuration(s: Session, configuration_id: int) -> StoredConfiguration:
-    """One stored configuration (with its ``id``) as its part's result header with it
-    (:func:`stored_result`'s read, of one row)."""
+    """One stored configuration (:func:`stored_result`'s read, of one row)."""
     c = ConfigurationRow
     found = s.execute(select(c.part_revision_id, c.kit_id).where(c.id == configuration_id)).first()
     if found is None:
         raise NotStored(f"configuration {configuration_id} is not in the store")
     rev, kit_id = int(found[0]), int(found[1])
-    one = StoredResult(
-        stored_header(s, rev, kit_id), _read(s, (), c.id == configuration_id).configs
-    )
-    return StoredConfiguration(configuration_id, rev, kit_id, one.to_spec(ids=True))
+    header = stored_header(s, rev, kit_id)
+    part = parse_part(dict(header["geometry"]), where=f"stored revision {rev}")
+    cc = _read(s, (), c.id == configuration_id).configs
+    return StoredConfiguration(configuration_id, rev, kit_id, part, kit_of(s, kit_id), cc, header)
 
 
-def configurations_with_metrics(s: Session, ids: Sequence[int]) -> dict[int, dict[str, Any]]:
-    """Stored configurations by row id (:func:`stored_configuration`'s results), each
-    carrying its stored metric entries of :data:`STORED_METRICS` in the ranked result's
-    form where every one of them is stored (none is computed here)."""
-    from ranking.metrics import metric_json
-
-    out: dict[int, dict[str, Any]] = {}
+def configurations_with_metrics(s: Session, ids: Sequence[int]) -> dict[int, StoredConfiguration]:
+    """Stored configurations by row id (:func:`stored_configuration`), each with its
+    stored metrics of :data:`STORED_METRICS` where every one of them is stored (none
+    is computed here)."""
+    out: dict[int, StoredConfiguration] = {}
     groups: dict[tuple[int, int], list[int]] = {}
     for c in dict.fromkeys(int(c) for c in ids):
         sc = stored_configuration(s, c)
-        out[c] = sc.result
+        out[c] = sc
         groups.setdefault((sc.revision_id, sc.kit_id), []).append(c)
     for (rev, kit_id), cids in groups.items():
         stored = stored_worst_cases(s, rev, kit_id, cids, tuple(STORED_METRICS))
         if stored is None:  # not stored: whoever draws it computes them
             continue
-        geometry = dict(out[cids[0]]["geometry"])
-        rho = parse_part(geometry, where=f"stored revision {rev}").rho
         for q, cid in enumerate(cids):
-            entries = {m: metric_json(w, q, rho, m, 0.0) for m, w in stored.items()}
-            out[cid]["configurations"][0]["metrics"] = entries
+            one = {m: w.take(slice(q, q + 1)) for m, w in stored.items()}
+            out[cid] = replace(out[cid], worst=one)
     return out
 
 
@@ -405,7 +413,7 @@ def configurations_with_metrics(s: Session, ids: Sequence[int]) -> dict[int, dic
 def stored_contacts(s: Session, revision_id: int, kit_id: int) -> tuple[ContactSet, list[int]]:
     """The contacts of a revision's stored configurations with a kit, and their ids, by
     id (straight from :func:`stored_configurations`, no result dictionaries)."""
-    from ranking.contacts import contacts_from_pegs
+    from ranking.contacts import contacts_of
 
     rev = s.get(PartRevisionRow, revision_id)
     if rev is None:
@@ -415,13 +423,10 @@ def stored_contacts(s: Session, revision_id: int, kit_id: int) -> tuple[ContactS
     part = parse_part(dict(rev.geometry), where=where).in_units(kit.units)
     cc = stored_configurations(s, revision_id, kit_id).configs
     assert cc.ids is not None
-    cc = cc.take(np.argsort(cc.ids, kind="stable"))  # metrics are stored in id order
-    ids = cc.ids.tolist() if cc.ids is not None else []
-    pose = np.stack([cc.theta, cc.x, cc.y], axis=-1).reshape(len(cc), 3)
-    cs = contacts_from_pegs(
-        part, kit, pose, cc.gap_x, cc.right, cc.hole[..., 0], cc.hole[..., 1], cc.radius,
-        cc.edge, where, ids,
-    )  # fmt: skip
+    by_id = np.argsort(cc.ids, kind="stable")  # metrics are stored in id order
+    ids = cc.ids[by_id].tolist()
+    cc = cc.take(by_id)
+    cs = contacts_of(part, kit, cc, where, ids)
     return cs, ids
 
 

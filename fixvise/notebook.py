@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ranking.registry import DEFAULT_METRICS, STORED_NAMES
+from ranking.registry import DEFAULT_METRICS, PRIMARY, STORED_NAMES
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -87,10 +87,10 @@ class Result:
         """One row per configuration: key, type, theta, x, y, gap_x, pegs, and rank and
         ``F_*`` once ranked; ``for_people`` adds the fixture id and degrees and puts the
         units in the column names."""
-        from fixvise.tables import configurations_frame
         from fixvise.tables import for_people as people
+        from fixvise.tables import result_frame
 
-        frame = configurations_frame(self.data)
+        frame = result_frame(self.data)
         return people(frame, self.data["kit"]) if for_people else frame
 
     def to_json(self, path: str | Path, indent: int | None = None) -> None:
@@ -99,7 +99,7 @@ class Result:
 
         write_json_atomic(path, self.data, indent)
 
-    def sheet(self, path: str | Path, key: str | None = None, metric: str = "com") -> None:
+    def sheet(self, path: str | Path, key: str | None = None, metric: str = PRIMARY) -> None:
         """A setup sheet (``.html`` or ``.pdf``) of the best fixture, or of ``key``."""
         family([self], metric=metric).sheet(path, key=key)
 
@@ -197,8 +197,9 @@ class FamilyView:
         p = Path(path)
         if p.suffix.lower() not in (".html", ".pdf"):
             raise InputError(f"sheet {str(p)!r}: the file must end in .html or .pdf")
+        members = [sheets.member_of(r) for r in self.results]
         if key is None and len(self.results) > 1:
-            sheet = sheets.plan_sheet(self.model, self.results, self.plan())
+            sheet = sheets.plan_sheet(self.model, members, self.plan())
         else:
             pool = (
                 self.model.shared()
@@ -209,7 +210,7 @@ class FamilyView:
                 raise InputError(
                     "no fixture" + (f" with key {key!r}" if key else " holds the part")
                 )
-            sheet = sheets.fixture_sheet(self.model, self.results, pool[0])
+            sheet = sheets.fixture_sheet(self.model, members, pool[0])
         if p.suffix.lower() == ".pdf":
             p.write_bytes(sheets.to_pdf(sheet))
         else:
@@ -221,7 +222,7 @@ def family(
     name: str | None = None,
     *,
     kit: Kit | Mapping[str, Any] | str | Path | None = None,
-    metric: str = "com",
+    metric: str = PRIMARY,
     task: Any = None,
     time_limit: float | None = None,
 ) -> FamilyView:
@@ -352,7 +353,7 @@ class StoreHandle:
         name: str,
         *,
         kit: Any = None,
-        metric: str = "com",
+        metric: str = PRIMARY,
         task: Any = None,
         time_limit: float | None = None,
     ) -> FamilyView:

@@ -26,9 +26,11 @@ from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from enumerator.model import Kit
+    from db.reads import StoredConfiguration
+    from enumerator.keys import Canonical
+    from enumerator.model import Kit, Part
     from ranking.family import Family, Fixture, Held, Move, Plan
-    from viz.scene import Scene
+    from viz.scene import Scene, Worst
 
 #: Metrics every sheet lists for each part (lower is better).
 SHEET_METRICS = DEFAULT_METRICS
@@ -128,23 +130,47 @@ def _holes(key: str, kit: Kit) -> list[Hole]:
     return out
 
 
+@dataclass(frozen=True)
+class Member:
+    """A part's configurations as its family indexes them (``Held.config``), with their
+    metric arrays (:class:`~ranking.worst.WorstCase` by name, in that order) where at
+    hand: stored, or read from a ranked result."""
+
+    part: Part  # in the kit's units
+    configs: Canonical
+    worst: Worst | None = None
+
+
+def member_of(result: Mapping[str, Any]) -> Member:
+    """The :class:`Member` of a SPEC 8 result (ranked or not): the edge for files."""
+    from formats.spec8 import parse_result
+    from ranking.metrics import worst_from_json
+
+    part, _kit, cc = parse_result(result)
+    names = list(result.get("ranking", {}).get("metrics", []))
+    worst = worst_from_json(result["configurations"], names, part.rho) if names else None
+    return Member(part, cc, worst)
+
+
 def _page(
     number: int,
     f: Fixture,
     names: Sequence[str] | None,
-    results: Mapping[str, Mapping[str, Any]],
+    members: Mapping[str, Member],
     kit: Kit,
     metric: str,
 ) -> FixturePage:
     from ranking.ids import fixture_id
-    from viz.scene import config_metrics, configuration_scene, family_scene
+    from ranking.metrics import entries
+    from viz.scene import config_worst, configuration_scene, family_scene
 
     held = [h for h in f.parts if names is None or h.part in names]
-    lines, members = [], []
+    lines, drawn = [], []
     for h in held:
-        result = results[h.part]
-        cfg = result["configurations"][h.config]
-        mets = config_metrics(result, cfg, tuple(dict.fromkeys((metric, *SHEET_METRICS))))
+        mem = members[h.part]
+        wanted = tuple(dict.fromkeys((metric, *SHEET_METRICS)))
+        worst = config_worst(mem.part, kit, mem.configs, h.config, wanted, mem.worst)
+        mets = entries(worst, 0, mem.part.rho)
         lines.append(
             PartLine(
                 h.part,
@@ -155,50 +181,50 @@ def _page(
                 {n: mets[n].get("value") for n in mets},
             )
         )
-        members.append((result, {**cfg, "metrics": mets}))
+        drawn.append((mem.part, mem.configs.take(slice(h.config, h.config + 1)), worst))
     fid = fixture_id(kit, f.key)
     title = f"{fid}  m={f.m}"
-    if len(members) == 1:
-        scene = configuration_scene(*members[0], metric=metric, m=f.m, title=title)
+    if len(drawn) == 1:
+        part, one, worst = drawn[0]
+        scene = configuration_scene(part, kit, one, worst=worst, metric=metric, m=f.m, title=title)
     else:
-        scene = family_scene(members, m=f.m, title=title)
-    worst = max((h.metric for h in held), default=math.inf)
+        scene = family_scene(kit, [(p, one, 0) for p, one, _ in drawn], m=f.m, title=title)
+    worst_value = max((h.metric for h in held), default=math.inf)
     return FixturePage(
         number,
         fid,
         f.key,
         f.m,
-        worst if math.isfinite(worst) else None,
+        worst_value if math.isfinite(worst_value) else None,
         _holes(f.key, kit),
         lines,
         scene,
     )
 
 
-def _by_name(results: Sequence[Mapping[str, Any]]) -> dict[str, Mapping[str, Any]]:
-    return {str(r["part"]): r for r in results}
+def _by_name(members: Sequence[Member]) -> dict[str, Member]:
+    return {m.part.name: m for m in members}
 
 
-def fixture_sheet(family: Family, results: Sequence[Mapping[str, Any]], fixture: Fixture) -> Sheet:
-    """The sheet of one fixture with every part of ``family`` that it holds."""
-    return _fixture_sheet(fixture, _by_name(results), family.kit, family.metric)
+def fixture_sheet(family: Family, members: Sequence[Member], fixture: Fixture) -> Sheet:
+    """The sheet of one fixture with every part of ``family`` that it holds
+    (``members``: the parts' configurations as the family indexes them)."""
+    return _fixture_sheet(fixture, _by_name(members), family.kit, family.metric)
 
 
-def _fixture_sheet(
-    fixture: Fixture, by: Mapping[str, Mapping[str, Any]], kit: Kit, metric: str
-) -> Sheet:
+def _fixture_sheet(fixture: Fixture, by: Mapping[str, Member], kit: Kit, metric: str) -> Sheet:
     page = _page(1, fixture, None, by, kit, metric)
     parts = ", ".join(p.part for p in page.parts)
     return Sheet("fixture", f"Setup sheet: fixture {page.fixture_id} ({parts})", kit, metric,
                  [page])  # fmt: skip
 
 
-def plan_sheet(family: Family, results: Sequence[Mapping[str, Any]], plan: Plan) -> Sheet:
+def plan_sheet(family: Family, members: Sequence[Member], plan: Plan) -> Sheet:
     """The sheet of a changeover plan: overview, moves, then one page per fixture."""
     parts_of = [plan.parts_of(k) for k in range(len(plan.fixtures))]
     return _plan_sheet(
         list(plan.fixtures), parts_of, list(plan.moves), list(plan.unfixturable),
-        _by_name(results), family.kit, family.metric, len(family.parts),
+        _by_name(members), family.kit, family.metric, len(family.parts),
     )  # fmt: skip
 
 
@@ -207,7 +233,7 @@ def _plan_sheet(
     parts_of: Sequence[Sequence[str]],
     moves: Sequence[Move],
     unfixturable: Sequence[tuple[str, str]],
-    by: Mapping[str, Mapping[str, Any]],
+    by: Mapping[str, Member],
     kit: Kit,
     metric: str,
     n_parts: int,
@@ -229,29 +255,27 @@ def _plan_sheet(
 
 # ------------------------------------------------------------- from a stored plan
 
-#: a stored configuration by its row id: its part's result header with that one
-#: configuration (``"configurations": [cfg]``, metrics entries on it where stored)
-StoredConfigs = Mapping[int, Mapping[str, Any]]
+#: stored configurations by row id (:func:`db.reads.configurations_with_metrics`)
+StoredConfigs = Mapping[int, "StoredConfiguration"]
 
 
 class _Members:
-    """The members' results of a stored document: per part the configurations the
-    document names, in the order they are first asked for."""
+    """The members of a stored document: per part the configurations the document
+    names, in the order they are first asked for."""
 
     def __init__(self, configs: StoredConfigs) -> None:
         self.configs = configs
-        self.by: dict[str, dict[str, Any]] = {}
+        self.named: dict[str, list[int]] = {}
         self.index: dict[int, int] = {}
 
     def held(self, part: str, entry: Mapping[str, Any]) -> Held:
         from ranking.family import Held
 
         cid = int(entry["configuration_id"])
-        one = self.configs[cid]
-        result = self.by.setdefault(part, {**one, "configurations": []})
+        ids = self.named.setdefault(part, [])
         if cid not in self.index:
-            self.index[cid] = len(result["configurations"])
-            result["configurations"].append(one["configurations"][0])
+            self.index[cid] = len(ids)
+            ids.append(cid)
         metric = entry.get("metric")
         return Held(part, self.index[cid], float(entry["theta"]), float(entry["x"]),
                     float(entry["y"]), float(entry["gap_x"]), math.nan, float(entry["sigma"]),
@@ -262,6 +286,22 @@ class _Members:
 
         held = tuple(self.held(p, e) for p, e in doc["parts"].items())
         return Fixture(doc["key"], int(doc["m"]), int(doc.get("m_max", doc["m"])), held)
+
+    @property
+    def by(self) -> dict[str, Member]:
+        from enumerator.keys import Canonical
+        from ranking.worst import WorstCase
+
+        out = {}
+        for part, ids in self.named.items():
+            rows = [self.configs[c] for c in ids]
+            worst = None
+            if all(r.worst is not None for r in rows):
+                names = list(rows[0].worst or {})
+                worst = {n: WorstCase.concat([(r.worst or {})[n] for r in rows]) for n in names}
+            cc = Canonical.concat([r.configs for r in rows])
+            out[part] = Member(rows[0].part, cc, worst)
+        return out
 
 
 def document_ids(doc: Mapping[str, Any]) -> list[int]:

@@ -1,7 +1,8 @@
 """Tables of configurations, fixtures and plans as pandas DataFrames, and their export.
 
 The frames of :mod:`ranking.family` (fixtures, plan, moves) and
-:func:`configurations_frame` (one row per configuration of a result) carry plain
+:func:`configurations_frame` (one row per configuration, of the columnar
+:class:`~enumerator.keys.Canonical`; :func:`result_frame` of a SPEC 8 result) carry plain
 column names in the kit's units and radians, as a notebook wants them. For people,
 :func:`for_people` adds the short fixture id and the angle in degrees and puts the units
 into the column names; :func:`write_tables` writes CSV or XLSX (one sheet per table).
@@ -10,13 +11,18 @@ into the column names; :func:`write_tables` writes CSV or XLSX (one sheet per ta
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from enumerator.fixture_types import TYPE_OF_KIND
 
 if TYPE_CHECKING:
     import pandas as pd
 
+    from enumerator.keys import Canonical
     from enumerator.model import Kit
 
 #: Columns that are lengths in the kit's units.
@@ -24,42 +30,68 @@ LENGTHS = ("x", "y", "gap_x", "gap", "sigma", "radius")
 TABLE_SUFFIXES = (".csv", ".xlsx")
 
 
-def configurations_frame(result: Mapping[str, Any]) -> pd.DataFrame:
-    """One row per configuration of a result (SPEC 8), ranked or not.
+def configurations_frame(
+    cc: Canonical,
+    units: str,
+    part: str | None = None,
+    values: Mapping[str, np.ndarray] | None = None,
+    rank: Sequence[int | None] | None = None,
+) -> pd.DataFrame:
+    """One row per configuration of ``cc`` (N,), in its order (best first for ranked
+    ones), ranked or not.
 
     Columns: ``key, type, theta, x, y, gap_x, pegs`` (the pegs as ``jaw(i,j) r`` text),
-    and for a ranked result ``rank`` and ``F_<metric>`` per metric; in the result's
-    order (best first for a ranked one).
+    and for ranked configurations ``rank`` (N,) (``None`` for an unranked one) and
+    ``F_<metric>`` per metric of ``values`` (name -> (N,) values, NaN where none).
     """
     import pandas as pd
 
+    metrics = list(values or {})
+    n = len(cc)
+    cols: dict[str, Any] = {}
+    if metrics:
+        cols["rank"] = list(rank) if rank is not None else [None] * n
+    cols["key"] = [str(k) for k in cc.key]
+    cols["type"] = [TYPE_OF_KIND[int(k)] for k in cc.kind]
+    for f in ("theta", "x", "y", "gap_x"):
+        cols[f] = getattr(cc, f).tolist()
+    for name in metrics:
+        assert values is not None
+        cols[f"F_{name}"] = np.asarray(values[name], dtype=float).tolist()
+    jaw = np.where(cc.right, "R", "L").tolist()
+    hole, radius, edge = cc.hole.tolist(), cc.radius.tolist(), cc.edge.tolist()
+    cols["pegs"] = [
+        " ".join(
+            f"{jaw[q][k]}({hole[q][k][0]},{hole[q][k][1]}) r={radius[q][k]:g} e{edge[q][k]}"
+            for k in range(4)
+        )
+        for q in range(n)
+    ]
+    order = (["rank"] if metrics else []) + ["key", "type", "theta", "x", "y", "gap_x"]
+    order += [f"F_{m}" for m in metrics] + ["pegs"]
+    frame = pd.DataFrame(
+        [dict(zip(cols, row, strict=True)) for row in zip(*cols.values(), strict=True)],
+        columns=order,
+    )
+    frame.attrs["units"] = units
+    frame.attrs["part"] = part
+    return frame
+
+
+def result_frame(result: Mapping[str, Any]) -> pd.DataFrame:
+    """:func:`configurations_frame` of a SPEC 8 result, ranked or not: the edge for
+    result files and the command line's output."""
+    from formats.spec8 import from_spec
+
     configs = result["configurations"]
     metrics = list(result.get("ranking", {}).get("metrics", []))
-    rows = []
-    for c in configs:
-        row: dict[str, Any] = {}
-        if metrics:
-            row["rank"] = c.get("rank")
-        row.update(
-            key=c["key"],
-            type=c["type"],
-            theta=c["theta"],
-            x=c["x"],
-            y=c["y"],
-            gap_x=c["gap_x"],
-        )
-        for name in metrics:
-            row[f"F_{name}"] = c["metrics"][name].get("value", math.nan)
-        row["pegs"] = " ".join(
-            f"{p['jaw']}({p['i']},{p['j']}) r={p['radius']:g} e{p['edge']}" for p in c["pegs"]
-        )
-        rows.append(row)
-    cols = (["rank"] if metrics else []) + ["key", "type", "theta", "x", "y", "gap_x"]
-    cols += [f"F_{n}" for n in metrics] + ["pegs"]
-    frame = pd.DataFrame(rows, columns=cols)
-    frame.attrs["units"] = result.get("units") or result["kit"]["units"]
-    frame.attrs["part"] = result.get("part")
-    return frame
+    values = {
+        m: np.array([c["metrics"][m].get("value", math.nan) for c in configs], dtype=float)
+        for m in metrics
+    }
+    rank = [c.get("rank") for c in configs] if metrics else None
+    units = result.get("units") or result["kit"]["units"]
+    return configurations_frame(from_spec(configs), units, result.get("part"), values, rank)
 
 
 def plan_document_frame(plan: Mapping[str, Any]) -> pd.DataFrame:
@@ -92,8 +124,6 @@ def plan_document_frame(plan: Mapping[str, Any]) -> pd.DataFrame:
 def for_people(frame: pd.DataFrame, kit: Kit | Mapping[str, Any]) -> pd.DataFrame:
     """A copy with the fixture id beside each key, theta in degrees beside radians and
     the units in the length columns' names (``x [mm]``)."""
-    import numpy as np
-
     from ranking.ids import fixture_id
 
     units = kit.units if hasattr(kit, "units") else kit["units"]

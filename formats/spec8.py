@@ -3,7 +3,8 @@ columnar :class:`~enumerator.keys.Canonical` that every layer passes around.
 
 - :func:`to_spec` / :func:`from_spec`: configurations, arrays to dicts and back (the
   only parser of SPEC 8 configurations);
-- :func:`result_header`, :func:`result_dict`, :func:`build_result`: a whole result.
+- :func:`result_header`, :func:`result_dict`, :func:`build_result`: a whole result;
+  :func:`parse_result` the other way (part, kit and configurations of a result).
 
 Configurations may carry two store extensions, ``"u"`` (the four contact parameters)
 and ``"lambda"`` (the force-closure null vector), both in the order of ``"pegs"``, and
@@ -13,7 +14,8 @@ and ``"lambda"`` (the force-closure null vector), both in the order of ``"pegs"`
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from itertools import chain
 from typing import Any
 
@@ -21,7 +23,7 @@ import numpy as np
 
 from enumerator.fixture_types import KIND_OF_TYPE, TYPE_OF_KIND
 from enumerator.keys import Canonical
-from enumerator.model import Kit, Part, finite_number
+from enumerator.model import Kit, Part, finite_number, parse_kit, parse_part
 from enumerator.result import counts
 from fixvise.errors import InputError
 
@@ -240,3 +242,52 @@ def result_dict(header: dict[str, Any], cc: Canonical, *, ids: bool = False) -> 
 def build_result(part: Part, kit: Kit, cc: Canonical) -> dict[str, Any]:
     """The self-contained result of SPEC 8 for a part planned with a kit."""
     return result_dict(result_header(part, kit), cc)
+
+
+def _check_geometry(part: Part, geometry: Any) -> None:
+    """Parsing a cleaned part must keep its vertices, hence its edge numbering."""
+    raw = [geometry["outer"], *(geometry.get("holes") or [])]
+    if len(raw) != len(part.loops):
+        raise InputError("result geometry: loops changed when parsed; it is not a cleaned part")
+    for k, (given, loop) in enumerate(zip(raw, part.loops, strict=True)):
+        name = "outer loop" if k == 0 else f"hole {k - 1}"
+        # vertices may carry a bulge (SPEC 9); the coordinates fix the numbering
+        arr = np.asarray([v[:2] for v in given], dtype=float).reshape(-1, 2)
+        if arr.shape != loop.shape or not np.array_equal(arr, loop):
+            raise InputError(
+                f"result geometry: {name} is not cleaned (parsing it renumbers its edges)"
+            )
+
+
+def parse_result(result: Any) -> tuple[Part, Kit, Canonical]:
+    """The part (in the kit's units, named as the result names it), the kit and the
+    configurations (:func:`from_spec`, in the result's order) of a SPEC 8 result.
+
+    Raises :class:`InputError` for a result that is not one: fields missing, a
+    geometry that is not a cleaned part's, a geometry in other units than the kit."""
+    if not isinstance(result, Mapping):
+        raise InputError(f"result: expected a JSON object, got {type(result).__name__}")
+    for name in ("geometry", "kit", "configurations"):
+        if name not in result:
+            raise InputError(f"result: missing {name!r}")
+    if not isinstance(result["geometry"], Mapping) or "outer" not in result["geometry"]:
+        raise InputError("result: 'geometry' must be a part object with an 'outer' loop")
+    part = parse_part(dict(result["geometry"]), where="result geometry")
+    _check_geometry(part, result["geometry"])
+    kit = parse_kit(result["kit"], where="result kit")
+    if kit.units != part.units:
+        raise InputError(
+            f"result: geometry is in {part.units!r} but the kit in {kit.units!r}; "
+            "a result's geometry is in the kit's units"
+        )
+    configs = result["configurations"]
+    if not isinstance(configs, list):
+        raise InputError("result: 'configurations' must be a list")
+    try:
+        cc = from_spec(configs)
+    except InputError as exc:
+        raise InputError(f"result: {exc}") from None
+    named = result.get("part")
+    if isinstance(named, str) and named and named != part.name:
+        part = replace(part, name=named)
+    return part, kit, cc

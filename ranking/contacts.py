@@ -2,24 +2,25 @@
 
 Kernels here are pure: arrays in, arrays out, shapes in the docstrings, validity as
 masks. :func:`contacts_from_result` is the one entry point that reads a result
-dictionary (SPEC 8, its configurations through :func:`formats.spec8.from_spec`); it
-validates it and raises :class:`InputError` on bad input.
+dictionary (SPEC 8, through :func:`formats.spec8.parse_result`); it validates it and
+raises :class:`InputError` on bad input. :func:`contacts_of` takes the columnar form.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from enumerator.kernels import cross2, unrotate
-from enumerator.model import Kit, Part, parse_kit, parse_part
+from enumerator.keys import Canonical
+from enumerator.model import Kit, Part
 from enumerator.validity import peg_contacts
 from fixvise.errors import InputError
-from formats.spec8 import from_spec
+from formats.spec8 import parse_result
 from ranking.tolerance import CONTACT_REL, FC_REL, LAMBDA_MIN
 
 N_CONTACTS = 4
@@ -123,21 +124,6 @@ def null_vector(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------- results
 
 
-def _check_geometry(part: Part, geometry: Mapping[str, Any]) -> None:
-    """Parsing a cleaned part must keep its vertices, hence its edge numbering."""
-    raw = [geometry["outer"], *(geometry.get("holes") or [])]
-    if len(raw) != len(part.loops):
-        raise InputError("result geometry: loops changed when parsed; it is not a cleaned part")
-    for k, (given, loop) in enumerate(zip(raw, part.loops, strict=True)):
-        name = "outer loop" if k == 0 else f"hole {k - 1}"
-        # vertices may carry a bulge (SPEC 9); the coordinates fix the numbering
-        arr = np.asarray([v[:2] for v in given], dtype=float).reshape(-1, 2)
-        if arr.shape != loop.shape or not np.array_equal(arr, loop):
-            raise InputError(
-                f"result geometry: {name} is not cleaned (parsing it renumbers its edges)"
-            )
-
-
 def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
     """Contacts of every configuration of an enumeration result (SPEC 8).
 
@@ -145,32 +131,20 @@ def contacts_from_result(result: Any) -> tuple[ContactSet, Part]:
     Raises :class:`InputError` naming the configuration and peg for bad input,
     including pegs that do not touch their edges.
     """
-    if not isinstance(result, Mapping):
-        raise InputError(f"result: expected a JSON object, got {type(result).__name__}")
-    for name in ("geometry", "kit", "configurations"):
-        if name not in result:
-            raise InputError(f"result: missing {name!r}")
-    if not isinstance(result["geometry"], Mapping) or "outer" not in result["geometry"]:
-        raise InputError("result: 'geometry' must be a part object with an 'outer' loop")
-    part = parse_part(dict(result["geometry"]), where="result geometry")
-    _check_geometry(part, result["geometry"])
-    kit = parse_kit(result["kit"], where="result kit")
-    if kit.units != part.units:
-        raise InputError(
-            f"result: geometry is in {part.units!r} but the kit in {kit.units!r}; "
-            "a result's geometry is in the kit's units"
-        )
-    configs = result["configurations"]
-    if not isinstance(configs, list):
-        raise InputError("result: 'configurations' must be a list")
-    try:
-        cc = from_spec(configs)
-    except InputError as exc:
-        raise InputError(f"result: {exc}") from None
+    part, kit, cc = parse_result(result)
+    return contacts_of(part, kit, cc), part
+
+
+def contacts_of(
+    part: Part, kit: Kit, cc: Canonical, where: str = "result", ids: Sequence[int] | None = None
+) -> ContactSet:
+    """:func:`contacts_from_pegs` of configurations ``cc`` (N,) of ``part`` (in the kit's
+    units) with ``kit``."""
     pose = np.stack([cc.theta, cc.x, cc.y], axis=-1).reshape(len(cc), 3)
-    right, col, row = cc.right, cc.hole[..., 0], cc.hole[..., 1]
-    radii, edges, gap_x = cc.radius, cc.edge, cc.gap_x
-    return contacts_from_pegs(part, kit, pose, gap_x, right, col, row, radii, edges), part
+    return contacts_from_pegs(
+        part, kit, pose, cc.gap_x, cc.right, cc.hole[..., 0], cc.hole[..., 1], cc.radius,
+        cc.edge, where, ids,
+    )  # fmt: skip
 
 
 def contacts_from_pegs(

@@ -35,6 +35,26 @@ class WorstCase:
     def __len__(self) -> int:
         return int(self.value.shape[0])
 
+    @staticmethod
+    def concat(items: list[WorstCase]) -> WorstCase:
+        """These one after the other (friction components kept when every one has them)."""
+
+        def cat(f: str) -> np.ndarray:
+            return np.concatenate([getattr(w, f) for w in items])
+
+        tang = [w.tangential for w in items if w.tangential is not None]
+        t = np.concatenate(tang) if len(tang) == len(items) else None
+        return WorstCase(cat("value"), cat("wrench"), cat("forces"), t, cat("index"), cat("ok"),
+                         cat("reason"))  # fmt: skip
+
+    def take(self, idx: np.ndarray | slice) -> WorstCase:
+        """The configurations ``idx`` of these."""
+        t = None if self.tangential is None else self.tangential[idx]
+        return WorstCase(
+            self.value[idx], self.wrench[idx], self.forces[idx], t, self.index[idx],
+            self.ok[idx], self.reason[idx],
+        )  # fmt: skip
+
 
 def empty_reasons(n: int) -> np.ndarray:
     """(n,) object array of empty reasons."""

@@ -14,18 +14,27 @@ from conftest_api import EXAMPLES, WRITE
 from fastapi.testclient import TestClient
 
 from fixvise.cli import main
-from ranking.metrics import rank_result
-from viz import configuration_scene, family_scene, to_png, to_svg
+from formats.spec8 import parse_result
+from ranking.metrics import rank_result, worst_from_json
+from viz import Scene, configuration_scene, family_scene, to_png, to_svg
 
 pytest_plugins = ["conftest_db", "conftest_api"]
 
 MakeClient = Callable[..., TestClient]
 
 
+def scene_of(ranked: dict[str, Any], q: int = 0, **kw: Any) -> Scene:
+    """The picture of a ranked result's configuration ``q`` with the result's metrics
+    (the edge: the result's dicts parsed once)."""
+    part, kit, cc = parse_result(ranked)
+    worst = worst_from_json(ranked["configurations"], ranked["ranking"]["metrics"], part.rho)
+    return configuration_scene(part, kit, cc, q, worst=worst, **kw)
+
+
 def test_configuration_picture(planned: list[tuple[Any, dict[str, Any]]], tmp_path: Path) -> None:
     result = rank_result(planned[0][1])
     best = result["configurations"][0]
-    scene = configuration_scene(result, best)
+    scene = scene_of(result)
     info = scene.info
     assert info["forces"] == best["metrics"]["com"]["forces"]
     assert info["sigma"] == pytest.approx(info["gap"])
@@ -38,7 +47,7 @@ def test_configuration_picture(planned: list[tuple[Any, dict[str, Any]]], tmp_pa
     assert sum(c == "force" for c in classes) == sum(f > 0 for f in info["forces"])
     assert "plate plate-left" in classes and "plate plate-right" in classes
     assert sum(c == "hole" for c in classes) > 8 and "sigma-label" in classes
-    png = to_png(configuration_scene(result, best, metric="ball", m=1))
+    png = to_png(scene_of(result, metric="ball", m=1))
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     (tmp_path / "best.png").write_bytes(png)
 
@@ -49,14 +58,9 @@ def test_family_picture(planned: list[tuple[Any, dict[str, Any]]]) -> None:
     results = [r for _, r in planned[:3]]
     fam = family_from_results(results)
     f = fam.shared()[0]
-    members = [
-        (
-            results[fam.names.index(h.part)],
-            results[fam.names.index(h.part)]["configurations"][h.config],
-        )
-        for h in f.parts
-    ]
-    scene = family_scene(members, m=f.m)
+    parsed = [parse_result(results[fam.names.index(h.part)]) for h in f.parts]
+    members = [(part, cc, h.config) for (part, _, cc), h in zip(parsed, f.parts, strict=True)]
+    scene = family_scene(fam.kit, members, m=f.m)
     assert [p["sigma"] for p in scene.info["parts"]] == pytest.approx([h.sigma for h in f.parts])
     root = ET.fromstring(to_svg(scene))
     assert sum(e.get("class") == "part" for e in root.iter()) == 3
@@ -148,7 +152,7 @@ def test_configuration_picture_has_a_legend_and_a_closing_arrow(
 ) -> None:
     ranked = rank_result(planned[0][1])
     best = ranked["configurations"][0]
-    root = ET.fromstring(to_svg(configuration_scene(ranked, best)))
+    root = ET.fromstring(to_svg(scene_of(ranked)))
     legend = [e.text or "" for e in root.iter() if e.get("class") == "legend"]
     value = best["metrics"]["com"]["value"]
     assert legend[0].startswith(f"F_com = {value:.4g} ")
@@ -166,8 +170,8 @@ def test_peg_numbers_stay_clear_of_the_force_labels(
 
     for _, result in planned[:3]:
         ranked = rank_result(result)
-        for cfg in ranked["configurations"][:20]:
-            scene = configuration_scene(ranked, cfg)
+        for q, cfg in enumerate(ranked["configurations"][:20]):
+            scene = scene_of(ranked, q)
             pegs = [sh.points[0] for sh in scene.shapes if sh.css == "peg-label"]
             forces = [sh.points[0] for sh in scene.shapes if sh.css == "force-label"]
             x0, y0, x1, y1 = scene.bounds()

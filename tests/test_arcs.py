@@ -191,7 +191,7 @@ def test_arc_result_contacts_and_picture() -> None:
     from enumerator.fast import enumerate_fast
     from enumerator.model import parse_kit
     from enumerator.result import collect
-    from formats.spec8 import build_result
+    from formats.spec8 import build_result, parse_result
     from ranking.contacts import contacts_from_result
     from viz.scene import configuration_scene
 
@@ -213,7 +213,7 @@ def test_arc_result_contacts_and_picture() -> None:
     assert np.allclose(r[on_arc], 9.0)
     # the push is -n = -(p - c)/R on a convex arc
     assert np.allclose(cs.normals[on_arc], -(radial / r[..., None])[on_arc], atol=1e-9)
-    scene = configuration_scene(result, result["configurations"][0])
+    scene = configuration_scene(*parse_result(result))
     part_shape = next(s for s in scene.shapes if s.css == "part")
     assert len(part_shape.points) == 2 and part_shape.bulges[1] > 0  # the arc, not chords
     assert len(part_shape.extent) > 50  # its extent: chords within 1e-4 D
@@ -227,7 +227,7 @@ def test_pictures_draw_arcs_as_arcs() -> None:
     from enumerator.fast import enumerate_fast
     from enumerator.model import parse_kit
     from enumerator.result import collect
-    from formats.spec8 import build_result
+    from formats.spec8 import build_result, parse_result
     from viz.render import _mpl_arc_path, to_png, to_svg
     from viz.scene import configuration_scene
 
@@ -237,7 +237,7 @@ def test_pictures_draw_arcs_as_arcs() -> None:
     )  # fmt: skip
     kit = parse_kit({"lx": 10.0, "ly": 10.0, "radii": [2.0]})
     result = build_result(part, kit, collect(part, kit, enumerate_fast(part, kit)))
-    scene = configuration_scene(result, result["configurations"][0])
+    scene = configuration_scene(*parse_result(result))
     svg = to_svg(scene)
     hole = re.search(r'<path d="([^"]*)"[^>]*class="hole-cut"', svg)
     assert hole is not None

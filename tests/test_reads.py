@@ -54,7 +54,6 @@ def _no_computing(monkeypatch: pytest.MonkeyPatch, tables: bool = False) -> None
 
     for mod, name in [
         (api.app, "compute_part_metrics"),
-        (api.app, "rank_result"),
         (api.app, "part_configs"),
         (db.reads, "compute_part_metrics"),
         (ranking.metrics, "compute_metrics"),
@@ -99,6 +98,41 @@ def _counts(url: str) -> tuple[int, int]:
             int(s.scalar(select(func.count()).select_from(MetricRow)) or 0),
             int(s.scalar(select(func.count()).select_from(FamilyPlanRow)) or 0),
         )
+
+
+def test_one_read_gives_configurations_with_their_stored_metrics(
+    fresh_api_url: str, make_client: MakeClient
+) -> None:
+    """db.reads has one read of stored configurations: the columnar configurations with
+    row ids, and in the same query the stored values of the metrics asked for (NaN
+    where none is stored); what the lean listing had (the left width) derives from it."""
+    import numpy as np
+
+    from db import reads
+    from db.models import LayoutRow
+    from db.queries import current_revision_id
+
+    assert not hasattr(reads, "stored_configs")
+    with open_store(fresh_api_url) as store, store.session() as s:
+        rev = current_revision_id(s, "wedge")
+        assert rev is not None
+        (kit_id,) = reads.planned_kits(s, rev)
+        before = reads.stored_configurations(s, rev, kit_id, ("com", "ball"))
+        assert len(before) and np.isnan(before.metrics["com"]).all()  # none stored yet
+    assert make_client(fresh_api_url).get("/api/parts/wedge/fixtures").status_code == 200
+    with open_store(fresh_api_url) as store, store.session() as s:
+        sc = reads.stored_configurations(s, rev, kit_id, ("com", "ball"))
+        cc = sc.configs
+        assert cc.ids is not None and sc.has("com") and sc.has("ball")
+        assert np.array_equal(cc.ids, before.configs.ids)  # the order of a result
+        cs, ids = reads.stored_contacts(s, rev, kit_id)
+        computed = reads.compute_part_metrics(cs, ids)
+        at = np.searchsorted(computed.ids, cc.ids)
+        for m in ("com", "ball"):
+            assert np.allclose(sc.metrics[m], computed.values[m][at], rtol=1e-12)
+        q = select(LayoutRow.key, LayoutRow.width_left).where(LayoutRow.kit_id == kit_id)
+        widths = dict(s.execute(q).tuples().all())
+        assert cc.width_left().tolist() == [widths[k] for k in cc.key]
 
 
 def test_stored_parts_and_families_are_served_without_computing(

@@ -14,7 +14,7 @@ import pytest
 from enumerator.layout import parse_key
 from enumerator.model import parse_kit
 from fixvise.cli import main
-from fixvise.sheets import fixture_sheet, plan_sheet, to_png_pages
+from fixvise.sheets import fixture_sheet, member_of, plan_sheet, to_png_pages
 from ranking.family import family_from_results
 from ranking.ids import fixture_id
 from ranking.registry import DEFAULT_METRICS
@@ -108,7 +108,7 @@ def test_fixture_sheet_pages_render_with_ink_where_the_text_and_picture_are(
 
     fam, results = _family(files)
     wedge = family_from_results(results[:1], "com", kit=fam.kit)
-    sheet = fixture_sheet(wedge, results[:1], wedge.shared()[0])
+    sheet = fixture_sheet(wedge, [member_of(results[0])], wedge.shared()[0])
     (png,) = to_png_pages(sheet, dpi=40)
     img = imread(io.BytesIO(png))
     dark = img[..., :3].mean(axis=2) < 0.5
@@ -126,7 +126,7 @@ def test_fixture_sheet_pages_render_with_ink_where_the_text_and_picture_are(
 def test_plan_sheet_from_the_library(files: dict[str, Path]) -> None:
     fam, results = _family(files)
     plan = fam.plan()
-    sheet = plan_sheet(fam, results, plan)
+    sheet = plan_sheet(fam, [member_of(r) for r in results], plan)
     assert [p.fixture_id for p in sheet.pages] == [
         fixture_id(fam.kit, f.key) for f in plan.fixtures
     ]

@@ -16,13 +16,19 @@ from typing import Any
 
 import numpy as np
 
+from enumerator.fixture_types import TYPE_OF_KIND
+from enumerator.keys import Canonical
 from enumerator.layout import split_placement
-from enumerator.model import Kit, Part, parse_kit, parse_part
+from enumerator.model import Kit, Part
 from enumerator.validity import peg_contacts
 from fixvise.errors import InputError
-from ranking.contacts import contacts_from_result
-from ranking.metrics import compute_metrics, metric_json
-from ranking.registry import DEFAULT_METRICS
+from ranking.contacts import contacts_of
+from ranking.metrics import compute_metrics, entries
+from ranking.registry import DEFAULT_METRICS, PRIMARY
+from ranking.worst import WorstCase
+
+#: metric arrays by name, each (N,) in the order of the configurations they go with
+Worst = Mapping[str, WorstCase]
 
 PALETTE = ("#1f5fa8", "#c8501e", "#2a8a3e", "#8a3ea8", "#a8861e", "#1e8aa8", "#a81e5a")
 FORCE_COLOUR = "#d62728"
@@ -85,34 +91,33 @@ def _rot(theta: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def _num(cfg: Mapping[str, Any], name: str) -> float:
-    v = cfg.get(name)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise InputError(f"configuration: {name!r} must be a finite number, got {v!r}")
-    return float(v)
-
-
-def _part_and_kit(result: Mapping[str, Any]) -> tuple[Part, Kit]:
-    if not isinstance(result, Mapping) or "geometry" not in result or "kit" not in result:
-        raise InputError("picture: expected a result with 'geometry' and 'kit'")
-    part = parse_part(dict(result["geometry"]), where="result geometry")
-    kit = parse_kit(result["kit"], where="result kit")
-    return part, kit
+def config_worst(
+    part: Part,
+    kit: Kit,
+    cc: Canonical,
+    q: int,
+    metrics: Sequence[str] = DEFAULT_METRICS,
+    worst: Worst | None = None,
+) -> dict[str, WorstCase]:
+    """Configuration ``q``'s metrics (arrays of one): from ``worst`` (arrays in the
+    order of ``cc``, stored or computed before) when it has every one, else computed
+    now (the fast closed forms)."""
+    if worst is not None and all(m in worst for m in metrics):
+        return {m: worst[m].take(slice(q, q + 1)) for m in metrics}
+    return compute_metrics(contacts_of(part, kit, cc.take(slice(q, q + 1))), metrics)
 
 
 def config_metrics(
-    result: Mapping[str, Any], cfg: Mapping[str, Any], metrics: Sequence[str] = DEFAULT_METRICS
+    part: Part,
+    kit: Kit,
+    cc: Canonical,
+    q: int,
+    metrics: Sequence[str] = DEFAULT_METRICS,
+    worst: Worst | None = None,
 ) -> dict[str, Any]:
-    """The configuration's metric entries (value, worst wrench, forces): the ranked
-    result's own when present, else computed now."""
-    have = cfg.get("metrics")
-    if isinstance(have, Mapping) and all(m in have for m in metrics):
-        return {m: have[m] for m in metrics}
-    one = {k: v for k, v in result.items() if k != "configurations"}
-    one["configurations"] = [dict(cfg)]
-    cs, _ = contacts_from_result(one)
-    res = compute_metrics(cs, metrics)
-    return {name: metric_json(r, 0, cs.rho, name, 0.0) for name, r in res.items()}
+    """Configuration ``q``'s metric entries (value, worst wrench, forces) of
+    :func:`config_worst`."""
+    return entries(config_worst(part, kit, cc, q, metrics, worst), 0, part.rho)
 
 
 @dataclass(frozen=True)
@@ -132,12 +137,9 @@ class _Placed:
     gap: float  # V7 gap: min right centre x - max left centre x
 
 
-def _place(part: Part, kit: Kit, cfg: Mapping[str, Any]) -> _Placed:
-    theta, x, y = _num(cfg, "theta"), _num(cfg, "x"), _num(cfg, "y")
-    gap_x = _num(cfg, "gap_x")
-    pegs = cfg.get("pegs")
-    if not isinstance(pegs, Sequence) or len(pegs) != 4:
-        raise InputError("configuration: 'pegs' must list 4 pegs")
+def _place(part: Part, kit: Kit, cc: Canonical, q: int) -> _Placed:
+    theta, x, y = float(cc.theta[q]), float(cc.x[q]), float(cc.y[q])
+    gap_x = float(cc.gap_x[q])
     rot, t = _rot(theta), np.array([x, y])
     loops = [lp @ rot.T + t for lp in part.dense_loops(ARC_DRAW_REL * part.diameter)]
     outlines, first = [], 0
@@ -151,17 +153,15 @@ def _place(part: Part, kit: Kit, cfg: Mapping[str, Any]) -> _Placed:
     holes: list[tuple[int, int]] = []
     contacts = np.zeros((4, 2))
     inward = np.zeros((4, 2))
-    for k, peg in enumerate(pegs):
-        jaw = peg.get("jaw")
-        if jaw not in ("L", "R"):
-            raise InputError(f"configuration: peg {k}: jaw must be 'L' or 'R'")
-        i, j, e = int(peg["i"]), int(peg["j"]), int(peg["edge"])
+    for k in range(4):
+        on_right = bool(cc.right[q, k])
+        i, j, e = int(cc.hole[q, k, 0]), int(cc.hole[q, k, 1]), int(cc.edge[q, k])
         if not 0 <= e < part.n_edges:
             raise InputError(f"configuration: peg {k}: edge {e} does not exist")
-        r = float(peg["radius"])
-        centres[k] = ((gap_x if jaw == "R" else 0.0) + i * kit.lx, j * kit.ly)
+        r = float(cc.radius[q, k])
+        centres[k] = ((gap_x if on_right else 0.0) + i * kit.lx, j * kit.ly)
         radii[k] = r
-        jaws.append(jaw)
+        jaws.append("R" if on_right else "L")
         holes.append((i, j))
         local = rot.T @ (centres[k] - t)  # SPEC 9: an arc's normal is at its contact
         _, _, p_k, n_k = peg_contacts(part, np.array([e]), local[None], np.array([r]))
@@ -347,30 +347,34 @@ def _legend(scene: Scene, lines: Sequence[tuple[str, str]]) -> None:
 
 
 def configuration_scene(
-    result: Mapping[str, Any],
-    cfg: Mapping[str, Any],
+    part: Part,
+    kit: Kit,
+    cc: Canonical,
+    q: int = 0,
     *,
-    metric: str = "com",
+    worst: Worst | None = None,
+    metric: str = PRIMARY,
     m: int = 0,
     title: str | None = None,
 ) -> Scene:
-    """One configuration: the part in its pose, both plates and hole lattices, the pegs,
-    the jaw separation, contact normals and the worst-case contact forces of ``metric``
-    (``com`` or ``ball``) as arrows scaled to the largest."""
-    part, kit = _part_and_kit(result)
-    placed = _place(part, kit, cfg)
-    mets = config_metrics(result, cfg, tuple(dict.fromkeys((metric, *DEFAULT_METRICS))))
+    """Configuration ``q`` of ``cc`` (of ``part``, in the kit's units): the part in its
+    pose, both plates and hole lattices, the pegs, the jaw separation, contact normals
+    and the worst-case contact forces of ``metric`` as arrows scaled to the largest.
+    Metrics come from ``worst`` (arrays in the order of ``cc``) where it has them, else
+    they are computed (:func:`config_worst`)."""
+    placed = _place(part, kit, cc, q)
+    mets = config_metrics(part, kit, cc, q, tuple(dict.fromkeys((metric, *DEFAULT_METRICS))), worst)
     chosen = mets[metric]
     forces = [float(f) for f in chosen.get("forces", [])] if "value" in chosen else []
     sigma = placed.gap - m * kit.lx
     d = part.diameter
-    scene = Scene(title=title or f"{result.get('part', part.name)}  {cfg.get('key', '')}")
+    scene = Scene(title=title or f"{part.name}  {cc.key[q]}")
     pts = np.concatenate([*placed.loops, placed.centres])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     extent = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
-    gap_x = _num(cfg, "gap_x")
+    gap_x = float(cc.gap_x[q])
     xl, xr, ytop = _plates(scene, kit, placed, m, extent, gap_x)
-    _part_shapes(scene, placed, PALETTE[0], str(result.get("part", part.name)), 0.35)
+    _part_shapes(scene, placed, PALETTE[0], part.name, 0.35)
     _pegs(scene, placed, range(4), "#222222")
     _separation(scene, xl, xr, ytop, sigma, kit.ly)
     ln = _arrow_len(d)
@@ -446,12 +450,12 @@ def configuration_scene(
         ],
     )
     scene.info = {
-        "part": result.get("part", part.name),
-        "key": cfg.get("key"),
-        "type": cfg.get("type"),
-        "theta": _num(cfg, "theta"),
-        "x": _num(cfg, "x"),
-        "y": _num(cfg, "y"),
+        "part": part.name,
+        "key": str(cc.key[q]),
+        "type": TYPE_OF_KIND[int(cc.kind[q])],
+        "theta": float(cc.theta[q]),
+        "x": float(cc.x[q]),
+        "y": float(cc.y[q]),
         "gap_x": gap_x,
         "gap": placed.gap,
         "m": m,
@@ -471,44 +475,44 @@ def configuration_scene(
 
 
 def family_scene(
-    members: Sequence[tuple[Mapping[str, Any], Mapping[str, Any]]],
+    kit: Kit,
+    members: Sequence[tuple[Part, Canonical, int]],
     *,
     m: int = 0,
     title: str = "",
 ) -> Scene:
     """Every part of a shared fixture drawn on the same pegs.
 
-    ``members`` lists ``(result, configuration)`` per part, all with one key. The left
-    jaw and its pegs do not move; the right jaw (with its pegs) sits at each part's own
-    jaw separation, drawn in the part's colour. The plates are drawn for the first part.
+    ``members`` lists ``(part, configurations, q)`` per part (in the kit's units), each
+    drawn in its configuration ``q``, all with one key. The left jaw and its pegs do not
+    move; the right jaw (with its pegs) sits at each part's own jaw separation, drawn in
+    the part's colour. The plates are drawn for the first part.
     """
     if not members:
         raise InputError("family picture: no parts")
-    keys = {c.get("key") for _, c in members}
+    keys = {str(cc.key[q]) for _, cc, q in members}
     if len(keys) != 1:
         raise InputError("family picture: the parts' configurations must share one key")
     scene = Scene(title=title or f"shared fixture {next(iter(keys))}")
-    placed_all = []
-    for result, cfg in members:
-        part, kit = _part_and_kit(result)
-        placed_all.append((part, kit, _place(part, kit, cfg), cfg))
-    _part0, kit0, p0, cfg0 = placed_all[0]
-    pts = np.concatenate([np.concatenate([*p.loops, p.centres]) for _, _, p, _ in placed_all])
+    placed_all = [(part, _place(part, kit, cc, q)) for part, cc, q in members]
+    p0 = placed_all[0][1]
+    _, cc0, q0 = members[0]
+    pts = np.concatenate([np.concatenate([*p.loops, p.centres]) for _, p in placed_all])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     extent = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
-    xl, xr, ytop = _plates(scene, kit0, p0, m, extent, _num(cfg0, "gap_x"))
+    xl, xr, ytop = _plates(scene, kit, p0, m, extent, float(cc0.gap_x[q0]))
     parts_info: list[dict[str, Any]] = []
     left = [k for k in range(4) if p0.jaws[k] == "L"]
-    for n, (part, kit, placed, _) in enumerate(placed_all):
+    for n, (part, placed) in enumerate(placed_all):
         colour = PALETTE[n % len(PALETTE)]
-        name = str(members[n][0].get("part", part.name))
+        name = part.name
         _part_shapes(scene, placed, colour, name, 0.22)
         right = [k for k in range(4) if placed.jaws[k] == "R"]
         _pegs(scene, placed, right, colour)
         sigma = placed.gap - m * kit.lx
         parts_info.append({"part": name, "colour": colour, "sigma": sigma, "gap": placed.gap})
     _pegs(scene, p0, left, "#222222")
-    _separation(scene, xl, xr, ytop, parts_info[0]["sigma"], kit0.ly)
+    _separation(scene, xl, xr, ytop, parts_info[0]["sigma"], kit.ly)
     bx0, by0, _bx1, by1 = scene.bounds()
     for n, info in enumerate(parts_info):
         scene.add(
@@ -522,5 +526,5 @@ def family_scene(
                 css="legend",
             )
         )
-    scene.info = {"key": next(iter(keys)), "m": m, "parts": parts_info, "units": kit0.units}
+    scene.info = {"key": next(iter(keys)), "m": m, "parts": parts_info, "units": kit.units}
     return scene

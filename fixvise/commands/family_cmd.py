@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from fixvise.commands.options import add_db_option, add_enumerator_option
 from ranking.options import DEFAULT_TIME_LIMIT
-from ranking.registry import BY_NAME, METRICS, TASK_METRICS
+from ranking.registry import BY_NAME, METRICS, PRIMARY, TASK_METRICS
 
 # The store, the enumerator and the solvers are imported where they are used, so
 # that ``--help`` answers at once.
@@ -93,8 +93,8 @@ def add_family_arguments(q: argparse.ArgumentParser) -> None:
     q.add_argument(
         "--metric",
         choices=list(METRICS),
-        default="com",
-        help="quality metric, lower is better (default com)",
+        default=PRIMARY,
+        help=f"quality metric, lower is better (default {PRIMARY})",
     )
     q.add_argument("--task", metavar="T.json", help="task wrenches for --metric task (part frame)")
     add_enumerator_option(q)
@@ -208,7 +208,7 @@ def family_kit(s: Any, name: str, kit: str | None) -> tuple[Any, int]:
 
 
 def family_of_store(
-    store: Any, name: str, kit: str | None = None, metric: str = "com", task: Any = None
+    store: Any, name: str, kit: str | None = None, metric: str = PRIMARY, task: Any = None
 ) -> tuple[Planned, int]:
     """A stored family: each member's current revision's result with the kit (a kit
     JSON path or stored id; default the family's, else the only one its members were

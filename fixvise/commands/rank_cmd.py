@@ -256,7 +256,7 @@ def run(args: argparse.Namespace) -> int:
     from fixvise.errors import InputError
     from fixvise.io import dump_json, to_stdout, write_json_atomic
     from fixvise.progress import ticking
-    from fixvise.tables import check_table_path, configurations_frame, for_people, write_tables
+    from fixvise.tables import check_table_path, for_people, result_frame, write_tables
     from formats.jsonfile import load_json
     from ranking.metrics import rank_result
 
@@ -285,7 +285,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         write_json_atomic(args.out, ranked, args.indent)
     if args.table:
-        frame = for_people(configurations_frame(ranked), ranked["kit"])
+        frame = for_people(result_frame(ranked), ranked["kit"])  # the output's dicts
         write_tables(args.table, {"configurations": frame})
     if args.json:
         shown = ranked

@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     from fixvise.commands.enumerate_cmd import check_out_path
     from fixvise.commands.family_cmd import load_family
     from fixvise.errors import InputError
-    from fixvise.sheets import fixture_sheet, plan_sheet, to_html, to_pdf
+    from fixvise.sheets import fixture_sheet, member_of, plan_sheet, to_html, to_pdf
 
     check_out_path(args.out)
     suffix = Path(args.out).suffix.lower()
@@ -102,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
         sheet = stored
     elif args.sheet_kind == "plan":
         fam = load_family(args)
-        sheet = plan_sheet(fam.family, fam.results, fam.plan(args.time_limit))
+        members = [member_of(r) for r in fam.results]  # the files' dicts, parsed once
+        sheet = plan_sheet(fam.family, members, fam.plan(args.time_limit))
     else:
         fam = load_family(args)
         if args.key is None:
@@ -114,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
             if not candidates:
                 raise InputError(f"--key {args.key!r}: no fixture of this key holds a part")
             candidates.sort(key=lambda f: (-len(f.parts), f.m))
-        sheet = fixture_sheet(fam.family, fam.results, candidates[0])
+        sheet = fixture_sheet(fam.family, [member_of(r) for r in fam.results], candidates[0])
     if suffix == ".pdf":
         Path(args.out).write_bytes(to_pdf(sheet))
     else:

@@ -6,9 +6,13 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
-from ranking.registry import DEFAULT_METRICS
+from ranking.registry import DEFAULT_METRICS, PRIMARY
+
+if TYPE_CHECKING:
+    from enumerator.keys import Canonical
+    from enumerator.model import Kit, Part
 
 EXAMPLES = """examples:
   fixvise show examples/parts/wedge.json --kit examples/kits/metric-10.json --out wedge.svg
@@ -42,7 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--kit", metavar="KIT.json|ID", help="kit file; with --db also a stored kit's id"
     )
     p.add_argument("--key", help="draw the best configuration of this layout key")
-    p.add_argument("--metric", choices=DEFAULT_METRICS, default="com", help="ranking metric")
+    p.add_argument("--metric", choices=DEFAULT_METRICS, default=PRIMARY, help="ranking metric")
     p.add_argument("--m", type=int, default=0, metavar="M", help="plate placement (SPEC 6)")
     p.add_argument("--out", metavar="FILE.svg|.png", help="output file (default: SVG on stdout)")
     p.add_argument("--db", metavar="URL", help="read a stored part from this store")
@@ -51,10 +55,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _stored(args: argparse.Namespace) -> dict[str, Any]:
+def _stored(args: argparse.Namespace) -> tuple[Part, Kit, Canonical]:
     from db.queries import current_revision_id
     from db.reads import stored_result
-    from db.store import find_kit, open_store
+    from db.store import find_kit, kit_of, open_store
+    from enumerator.model import parse_part
     from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.errors import InputError, StoreError
     from formats.jsonfile import load_kit
@@ -70,18 +75,24 @@ def _stored(args: argparse.Namespace) -> dict[str, Any]:
                     raise InputError(f"--kit {args.kit!r}: nothing was planned with this kit")
             else:  # a kit id, or the only kit the part was planned with
                 kit_id = _resolve_kit(s, args.kit, [rev])
-            return stored_result(s, rev, kit_id).to_spec()
+            stored = stored_result(s, rev, kit_id)
+            part = parse_part(dict(stored.header["geometry"]), where=f"stored part {rev}")
+            return part, kit_of(s, kit_id), stored.configs
     except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from enumerator.model import parse_kit, parse_part
-    from fixvise.commands.enumerate_cmd import check_out_path, enumerate_result, max_work
+    from fixvise.commands.enumerate_cmd import check_out_path, enumerate_shown, max_work
     from fixvise.errors import InputError
     from formats.jsonfile import load_json, load_kit
+    from formats.spec8 import parse_result
+    from ranking.contacts import contacts_of
     from ranking.ids import fixture_id
-    from ranking.metrics import rank_result
+    from ranking.metrics import compute_metrics, order
 
     if args.out:
         check_out_path(args.out)
@@ -95,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("give PART.json or --db URL --part NAME, not both")
         if args.stored_part is None:
             raise InputError("--db needs --part NAME")
-        result = _stored(args)
+        part, kit, cc = _stored(args)
     else:
         if args.part is None:
             raise InputError(
@@ -103,31 +114,30 @@ def run(args: argparse.Namespace) -> int:
             )
         data = load_json(args.part, "part")
         if isinstance(data, dict) and "configurations" in data:
-            result = data  # SPEC 8: a result is self-contained, pictures need nothing else
+            # SPEC 8: a result is self-contained, pictures need nothing else
             if args.kit is not None and parse_kit(data.get("kit"), where=args.part) != load_kit(
                 args.kit
             ):
                 raise InputError(f"{args.part!r} was planned with another kit than --kit")
+            part, kit, cc = parse_result(data)
         else:
             if args.kit is None:
                 raise InputError("--kit KIT.json is required to enumerate PART.json")
-            part = parse_part(data, where=f"part file {args.part!r}")
+            given = parse_part(data, where=f"part file {args.part!r}")
             kit = load_kit(args.kit)
-            result = enumerate_result(part, kit, method="fast", show=True, limit=max_work(args))
-    configs = result["configurations"]
+            cc = enumerate_shown(given, kit, "fast", True, max_work(args))
+            part = given.in_units(kit.units)
     if args.key is not None:
-        configs = [c for c in configs if c["key"] == args.key]
-        if not configs:
+        cc = cc.take(np.flatnonzero(cc.key == args.key))
+        if not len(cc):
             raise InputError(f"--key {args.key!r}: the part has no configuration with this key")
-    if not configs:
-        raise InputError(f"part {result['part']!r} has no valid configuration with this kit")
-    ranked = rank_result(
-        {**result, "configurations": configs}, metrics=(args.metric, *DEFAULT_METRICS)
-    )
-    best = ranked["configurations"][0]
+    if not len(cc):
+        raise InputError(f"part {part.name!r} has no valid configuration with this kit")
+    worst = compute_metrics(contacts_of(part, kit, cc), (args.metric, *DEFAULT_METRICS))
+    q = int(order(worst, args.metric)[0][0])  # the best by --metric
     from viz import configuration_scene, to_png, to_svg
 
-    scene = configuration_scene(ranked, best, metric=args.metric, m=args.m)
+    scene = configuration_scene(part, kit, cc, q, worst=worst, metric=args.metric, m=args.m)
     if args.out and args.out.lower().endswith(".png"):
         Path(args.out).write_bytes(to_png(scene))
     elif args.out:
@@ -139,9 +149,9 @@ def run(args: argparse.Namespace) -> int:
         print(file=sys.stdout if args.out else sys.stderr)
     elif args.out:
         v = scene.info["metrics"][args.metric].get("value")
-        fid = fixture_id(result["kit"], best["key"])
+        key = str(cc.key[q])
         print(
-            f"{result['part']}: {fid} {best['key']} F_{args.metric}={v} -> {args.out}",
+            f"{part.name}: {fixture_id(kit, key)} {key} F_{args.metric}={v} -> {args.out}",
             file=sys.stderr,
         )
     return 0

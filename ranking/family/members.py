@@ -14,7 +14,7 @@ from enumerator.model import Kit, finite_number, parse_kit, parse_part
 from fixvise.errors import InputError
 from ranking.contacts import contacts_from_result
 from ranking.metrics import compute_metrics
-from ranking.registry import METRICS
+from ranking.registry import METRICS, PRIMARY
 from ranking.task import parse_task
 from ranking.tolerance import LENGTH_REL
 
@@ -76,7 +76,7 @@ def _is_ranked(result: Mapping[str, Any], metric: str) -> bool:
 
 
 def part_configs(
-    result: Mapping[str, Any], metric: str = "com", task: Any = None, mu: float = 0.0
+    result: Mapping[str, Any], metric: str = PRIMARY, task: Any = None, mu: float = 0.0
 ) -> PartConfigs:
     """Arrays of one enumeration result with the values of ``metric``.
 

@@ -20,6 +20,7 @@ from ranking.family.members import PartConfigs, metrics_of, part_configs
 from ranking.family.order import Order, order_by_moves
 from ranking.family.table import Fixture, FixtureTable, finite, fixture_table, ragged_take
 from ranking.options import DEFAULT_TIME_LIMIT
+from ranking.registry import PRIMARY
 
 DOCUMENT_FORMAT = 2  # of Family.document; a stored plan of another format is planned again
 
@@ -116,7 +117,7 @@ class Family:
 
     parts: tuple[PartConfigs, ...]
     kit: Kit
-    metric: str = "com"
+    metric: str = PRIMARY
     counts: Mapping[str, int] = field(default_factory=dict)
 
     @cached_property
@@ -291,7 +292,7 @@ def _dense_rank(values: np.ndarray, held: np.ndarray) -> np.ndarray:
 
 def family_from_results(
     results: Sequence[Mapping[str, Any]],
-    metric: str = "com",
+    metric: str = PRIMARY,
     task: Any = None,
     mu: float = 0.0,
     kit: Kit | None = None,
@@ -307,7 +308,7 @@ def family_from_results(
 
 
 def family_from_configs(
-    parts: Sequence[PartConfigs], metric: str = "com", kit: Kit | None = None
+    parts: Sequence[PartConfigs], metric: str = PRIMARY, kit: Kit | None = None
 ) -> Family:
     """A :class:`Family` from members' arrays (:func:`part_configs` or
     :func:`configs_from_arrays`); the same checks as :func:`family_from_results`."""
