@@ -263,7 +263,8 @@ def _stored_part(request: Request, s: Session, rev: int, kit_id: int, run: int) 
 
     def load() -> tuple[reads.StoredConfigs, Kit]:
         with store.session() as own:  # on the read pool: a short session of its own
-            sc = reads.stored_configurations(own, rev, kit_id, READ_METRICS)
+            # a listing: neither u nor lambda is read
+            sc = reads.stored_configurations(own, rev, kit_id, READ_METRICS, u_lambda=False)
             return sc, kit_of(own, kit_id)
 
     def work(loaded: tuple[reads.StoredConfigs, Kit]) -> _PartView:

@@ -2,7 +2,7 @@
 
 - a stored part's configurations as the columnar :class:`~enumerator.keys.Canonical`
   with their row ids and the stored values of the metrics asked for
-  (:func:`stored_configurations`, one query; with the result's header
+  (:func:`stored_configurations`; with the result's header
   :func:`stored_result`): every reader of stored configurations starts here;
 - family members by the one rule "current revision, latest completed run"
   (:func:`family_members`; the rule itself is :func:`db.queries.current_revision` and
@@ -215,61 +215,93 @@ class StoredConfigs:
         return v is not None and not bool(np.isnan(v).any())
 
 
-def _read(s: Session, metrics: Sequence[str], *where: Any) -> StoredConfigs:
-    """The one query of stored configurations: layout pegs, pose, edges, ``u`` and
-    ``lambda`` and the values of ``metrics`` (API names), sorted as a result."""
+def _read(s: Session, metrics: Sequence[str], u_lambda: bool, *where: Any) -> StoredConfigs:
+    """The read of stored configurations: pose, edges, ``u``, ``lambda`` and the values
+    of ``metrics`` (API names) per configuration, then key, type and pegs once per
+    layout (far fewer rows: a layout's columns are not repeated for each of its
+    configurations), sorted as a result."""
     names = [STORED_METRICS[m] for m in metrics]
     joined = [aliased(MetricRow, name=f"m_{k}") for k in range(len(names))]
     c = ConfigurationRow
+    extra = [c.u1, c.u2, c.u3, c.u4, c.lambda1, c.lambda2, c.lambda3, c.lambda4]
     q = select(
-        c.id, LayoutRow.key, LayoutRow.type, c.theta, c.x, c.y, c.gap_x,
-        c.e1, c.e2, c.e3, c.e4, c.u1, c.u2, c.u3, c.u4,
-        c.lambda1, c.lambda2, c.lambda3, c.lambda4, *_PEG_COLUMNS,
-        *(m.value for m in joined),
-    ).join(LayoutRow, LayoutRow.id == c.layout_id)  # fmt: skip
+        c.id, c.layout_id, c.theta, c.x, c.y, c.gap_x, c.e1, c.e2, c.e3, c.e4,
+        *(m.value for m in joined), *(extra if u_lambda else ()),
+    )  # fmt: skip
     for m, name in zip(joined, names, strict=True):
         q = q.outerjoin(
             m, (m.configuration_id == c.id) & (m.name == name) & (m.params_hash == NO_PARAMS)
         )
     rows = raw_rows(s, q.where(*where))
-    rows.sort(key=lambda r: (r[1], r[3], r[0]))  # byte-wise key order, as the store's
     n = len(rows)
     if not n:
         empty = replace(Canonical.concat([]), ids=np.zeros(0, dtype=np.int64))
         return StoredConfigs(empty, {m: np.zeros(0) for m in metrics})
-    cols: list[tuple[Any, ...]] = list(zip(*rows, strict=True))
-    pegs = np.array(cols[19:31], dtype=np.int64).reshape(4, 3, n)  # slot, (i, j, R), config
-    u = np.array(cols[11:15], dtype=float).T  # NULL -> NaN
-    lam = np.array(cols[15:19], dtype=float).T
+    used = select(c.layout_id).where(*where).scalar_subquery()
+    lays = raw_rows(
+        s,
+        select(LayoutRow.id, LayoutRow.key, LayoutRow.type, *_PEG_COLUMNS).where(
+            LayoutRow.id.in_(used)
+        ),
+    )
+    lays.sort(key=lambda r: r[1])  # byte-wise key order, as the store's
+    lcols: list[tuple[Any, ...]] = list(zip(*lays, strict=True))
+    lay_id = np.array(lcols[0], dtype=np.int64)
+    # ids, layouts and edges are integers; every other column a float (NULL -> NaN)
+    cols = [
+        np.array(v, dtype=np.int64 if k in (0, 1, 6, 7, 8, 9) else float)
+        for k, v in enumerate(zip(*rows, strict=True))
+    ]
+    ids = cols[0]
+    # each configuration's layout, as its index in key order
+    by_id = np.argsort(lay_id)
+    at = by_id[np.searchsorted(lay_id, cols[1], sorter=by_id)]
+    theta = cols[2]
+    order = np.lexsort((ids, theta, at))  # by key, then theta, then id
+    at = at[order]
+
+    def f(k: int) -> np.ndarray:
+        return cols[k][order]
+
+    pegs = np.array(lcols[3:15], dtype=np.int64).reshape(4, 3, len(lays))[..., at]
+    m0 = 10 + len(metrics)  # u and lambda follow the metrics
+    u = np.stack([f(k) for k in range(m0, m0 + 4)], axis=-1) if u_lambda else None
+    lam = np.stack([f(k) for k in range(m0 + 4, m0 + 8)], axis=-1) if u_lambda else None
+    types = lcols[2]
     cc = Canonical(
-        key=np.array(cols[1], dtype=object),
-        kind=np.array([KIND_OF_TYPE[t] for t in cols[2]], dtype=np.int8),
-        theta=np.array(cols[3], dtype=float),
-        x=np.array(cols[4], dtype=float),
-        y=np.array(cols[5], dtype=float),
-        gap_x=np.array(cols[6], dtype=float),
-        right=np.array([RIGHT_OF_TYPE[t] for t in cols[2]], dtype=bool).reshape(n, 4),
+        key=np.array(lcols[1], dtype=object)[at],
+        kind=np.array([KIND_OF_TYPE[t] for t in types], dtype=np.int8)[at],
+        theta=theta[order],
+        x=f(3),
+        y=f(4),
+        gap_x=f(5),
+        right=np.array([RIGHT_OF_TYPE[t] for t in types], dtype=bool).reshape(-1, 4)[at],
         hole=pegs[:, :2].transpose(2, 0, 1).copy(),
         radius=pegs[:, 2].T / RADIUS_SCALE,
-        edge=np.array(cols[7:11], dtype=np.int64).T.copy(),
-        ids=np.array(cols[0], dtype=np.int64),
-        u=None if np.isnan(u).all() else u.copy(),
-        lam=None if np.isnan(lam).all() else lam.copy(),
+        edge=np.stack([f(k) for k in range(6, 10)], axis=-1),
+        ids=ids[order],
+        u=None if u is None or np.isnan(u).all() else u,
+        lam=None if lam is None or np.isnan(lam).all() else lam,
     )
     # a missing value (NULL) becomes NaN
-    values = {m: np.array(cols[31 + k], dtype=float) for k, m in enumerate(metrics)}
+    values = {m: f(10 + k) for k, m in enumerate(metrics)}
     return StoredConfigs(cc, values)
 
 
 def stored_configurations(
-    s: Session, revision_id: int, kit_id: int, metrics: Sequence[str] = ()
+    s: Session,
+    revision_id: int,
+    kit_id: int,
+    metrics: Sequence[str] = (),
+    u_lambda: bool = True,
 ) -> StoredConfigs:
-    """Every stored configuration of a revision with a kit, with its row id (and ``u``,
-    ``lambda`` where stored) and the stored values of ``metrics`` (API names, keys of
-    :data:`STORED_METRICS`), by key, then theta, then id: the order of a result. Pegs
-    come from the layout's slots (key order), in one query."""
+    """Every stored configuration of a revision with a kit, with its row id, its
+    stored ``u`` and ``lambda`` (unless ``u_lambda`` is false: a listing needs neither)
+    and the stored values of ``metrics`` (API names, keys of :data:`STORED_METRICS`),
+    by key, then theta, then id: the order of a result. Pegs come from the layout's
+    slots (key order); two queries (the configurations, then their layouts)."""
     c = ConfigurationRow
-    return _read(s, metrics, c.part_revision_id == revision_id, c.kit_id == kit_id)
+    return _read(s, metrics, u_lambda, c.part_revision_id == revision_id, c.kit_id == kit_id)
 
 
 @dataclass(frozen=True)
@@ -336,7 +368,7 @@ def members_configs(
     kit = kit_of(s, kit_id)
     out: dict[int, PartConfigs | None] = {}
     for rid in dict.fromkeys(revision_ids):
-        sc = stored_configurations(s, rid, kit_id, [metric])
+        sc = stored_configurations(s, rid, kit_id, [metric], u_lambda=False)
         try:
             name, geometry = part_geometry(s, rid, kit.units)
         except NotStored:
@@ -383,7 +415,7 @@ def stored_configuration(s: Session, configuration_id: int) -> StoredConfigurati
     rev, kit_id = int(found[0]), int(found[1])
     header = stored_header(s, rev, kit_id)
     part = parse_part(dict(header["geometry"]), where=f"stored revision {rev}")
-    cc = _read(s, (), c.id == configuration_id).configs
+    cc = _read(s, (), True, c.id == configuration_id).configs
     return StoredConfiguration(configuration_id, rev, kit_id, part, kit_of(s, kit_id), cc, header)
 
 
