@@ -768,10 +768,10 @@ def test_a_queued_read_whose_client_disconnects_is_cancelled(
     loads: list[int] = []
     real = app_module.reads.stored_configurations
 
-    def blocking(s: Any, rev: int, *args: Any) -> Any:
+    def blocking(s: Any, rev: int, *args: Any, **kw: Any) -> Any:
         loads.append(rev)
         assert release.wait(120)
-        return real(s, rev, *args)
+        return real(s, rev, *args, **kw)
 
     monkeypatch.setattr(app_module.reads, "stored_configurations", blocking)
     app = create_app(settings_for(url, read_workers=1, read_timeout=120.0))
@@ -804,7 +804,9 @@ def test_a_queued_read_whose_client_disconnects_is_cancelled(
         release.set()
         asking.join(120)
         assert first["r"].status_code == 200
-        assert len(loads) == 1  # lbracket's load never ran
+        # wedge's reads only (its listing, then its contacts for the metrics not
+        # stored: the one read both times); lbracket's load never ran
+        assert set(loads) == {loads[0]}
     finally:
         release.set()
         server.should_exit = True
