@@ -93,19 +93,21 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
 
+from enumerator.arcpose import arc_offset, build_system, solve
+from enumerator.arcsweep import CELL_FRACTION, Curves, fourth_rows, generate, make_curves, reach
 from enumerator.fastpose import solve_type1_fast
-from enumerator.kernels import unrotate
+from enumerator.kernels import HALF, PACK, compact, grow, unrotate
 from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
 from enumerator.prefilter import loose_mask
 from enumerator.quartets import build_items, edge_wrenches
-from enumerator.reference import ItemStats, Slots, edges_ok, make_slots, run_reference_item
+from enumerator.reference import ItemStats, Slots, edges_ok, make_slots
 from enumerator.tolerance import TINY
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
@@ -115,20 +117,23 @@ ARC_FINDER = "exact"
 PIECE_FRACTION = 0.125  # enclosure error per piece, as a fraction of the hole spacing
 MAX_PIECE = 0.025  # rad
 REFINE_DEPTH = 2  # halvings of a piece before a candidate is pose-solved
-PACK = 1 << 12  # field width of packed candidate keys
-HALF = PACK // 2
 
 
 @dataclass(frozen=True)
 class WorkItem:
-    """One driver pair with the right pairs (Type I) and third slots (Type II) it owns,
-    or (``arc`` non-empty, s1 = s2 = -1) reference work items of quartets with an arc."""
+    """One driver pair with the right pairs (Type I) and third slots (Type II) it owns.
+
+    ``arc`` items hold the quartets with an arc slot (rule 6), searched on curves by
+    :mod:`enumerator.arcsweep`; their ``fourths`` (T, S) says which right slots each
+    third takes (slot indices of the full slots, lines first).
+    """
 
     s1: int
     s2: int
     right_pairs: np.ndarray  # (R, 2) slot pairs for Type I
     thirds: np.ndarray  # (T,) third left slots for Type II
-    arc: tuple[tuple, ...] = ()
+    arc: bool = False
+    fourths: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
 
 
 def work_items(part: Part, kit: Kit, slots: Slots | None = None) -> list[WorkItem]:
@@ -242,29 +247,36 @@ def _arc_items(part: Part, slots: Slots) -> list[WorkItem]:
     def closes(combo: tuple[int, ...]) -> bool:
         return edges_ok(slots, combo) and not normals_in_half_plane(start, length, combo, margin)
 
-    groups: dict[int, list[tuple]] = {}
+    rights: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    thirds: dict[tuple[int, int], list[tuple[int, np.ndarray]]] = {}
     pairs = list(itertools.combinations_with_replacement(range(S), 2))
     pair_arc = [bool(arc[a] or arc[b]) for a, b in pairs]
     for li, left in enumerate(pairs):
         for ri in range(li, len(pairs)):  # 6b: one of each 180-degree image pair
             rgt = pairs[ri]
-            if not (pair_arc[li] or pair_arc[ri]):
-                continue
-            combo = (*left, *rgt)
-            if closes(combo):
-                groups.setdefault(combo[0], []).append(("I", combo))
-    arc_slots = [int(k) for k in np.flatnonzero(arc)]
+            if (pair_arc[li] or pair_arc[ri]) and closes((*left, *rgt)):
+                rights.setdefault(left, []).append(rgt)
     for left3 in itertools.combinations_with_replacement(range(S), 3):
         if not edges_ok(slots, left3):
             continue
-        if arc[list(left3)].any():
-            fourths = tuple(k for k in range(S) if closes((*left3, k)))
-        else:
-            fourths = tuple(k for k in arc_slots if closes((*left3, k)))
-        if fourths:
-            groups.setdefault(left3[0], []).append(("II", left3, fourths))
-    empty2, empty1 = np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
-    return [WorkItem(-1, -1, empty2, empty1, tuple(g)) for _, g in sorted(groups.items())]
+        line_triple = not arc[list(left3)].any()
+        mask = np.array([(arc[k] or not line_triple) and closes((*left3, k)) for k in range(S)])
+        if mask.any():
+            thirds.setdefault((left3[0], left3[1]), []).append((left3[2], mask))
+    items = []
+    for drv in sorted(set(rights) | set(thirds)):
+        th = thirds.get(drv, [])
+        items.append(
+            WorkItem(
+                drv[0],
+                drv[1],
+                np.array(rights.get(drv, []), dtype=np.int64).reshape(-1, 2),
+                np.array([k for k, _ in th], dtype=np.int64),
+                arc=True,
+                fourths=np.array([m for _, m in th], dtype=bool).reshape(-1, S),
+            )
+        )
+    return items
 
 
 # ----------------------------------------------------------------------------- kernels
@@ -374,29 +386,6 @@ def _moving_point(
     ky[2] = v0x
     ky[3] = 0.5 * (u1[1] - u2[0])
     ky[4] = 0.5 * (u1[0] + u2[1])
-
-
-@nb.njit(cache=True)
-def _grow(buf: np.ndarray, need: int) -> np.ndarray:
-    if need <= buf.shape[0]:
-        return buf
-    new = np.empty(max(need, 2 * buf.shape[0]), dtype=buf.dtype)
-    new[: buf.shape[0]] = buf
-    return new
-
-
-@nb.njit(cache=True)
-def _compact(buf: np.ndarray, start: int, end: int) -> int:
-    """Sort buf[start:end] and drop repeats in place; -> new end."""
-    if end - start <= 1:
-        return end
-    seg = np.sort(buf[start:end])
-    n = start
-    for i in range(seg.shape[0]):
-        if i == 0 or seg[i] != seg[i - 1]:
-            buf[n] = seg[i]
-            n += 1
-    return n
 
 
 @nb.njit(cache=True)
@@ -784,7 +773,7 @@ def _generate(
                                 ):  # fmt: skip
                                     continue
                                 seen1.add(key)
-                                out1 = _grow(out1, m1 + 1)
+                                out1 = grow(out1, m1 + 1)
                                 out1[m1] = key
                                 m1 += 1
                 # rule 5: Type II third left peg, absolute columns
@@ -807,12 +796,12 @@ def _generate(
                             ):  # fmt: skip
                                 continue
                             seen2.add(key)
-                            out2 = _grow(out2, m2 + 1)
+                            out2 = grow(out2, m2 + 1)
                             out2[m2] = key
                             m2 += 1
         # tag with the hole index and drop repeats from overlapping pieces
-        m1 = _compact(out1, start1, m1)
-        m2 = _compact(out2, start2, m2)
+        m1 = compact(out1, start1, m1)
+        m2 = compact(out2, start2, m2)
         for i in range(start1, m1):
             out1[i] = out1[i] * holes.shape[0] + p
         for i in range(start2, m2):
@@ -875,37 +864,84 @@ def run_items(
     """
     full = slots or make_slots(part, kit)
     slots = full.lines()
-    A = np.ascontiguousarray(slots.a)
-    B = np.ascontiguousarray(slots.b)
-    N = np.ascontiguousarray(slots.n)
-    H = np.ascontiguousarray(slots.h)
     pend1: list[tuple[np.ndarray, np.ndarray]] = []
     pend2: list[tuple[np.ndarray, np.ndarray]] = []
+    arc1: list[tuple[np.ndarray, np.ndarray]] = []
+    arc2: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    curves: Curves | None = None
     size = 0
     for item in items:
         if item.arc:
-            for it in item.arc:
-                found = run_reference_item(part, kit, it, full, ARC_FINDER, stats)
-                if len(found):
-                    yield found
-            continue
-        holes = _second_holes(kit, slots, item.s1, item.s2)
-        if not len(holes):
-            continue
-        k1, k2 = _generate(
-            A, B, N, H, item.s1, item.s2, holes, item.right_pairs, item.thirds,
-            kit.lx, kit.ly, kit.sigma_min, kit.nx or 0, kit.ny or 0, part.tol.search_slack,
-        )  # fmt: skip
-        if len(k1):
-            pend1.append(_decode1(item, holes, k1))
-        if len(k2):
-            pend2.append(_decode2(item, holes, k2))
-        size += len(k1) + len(k2)
+            if curves is None:
+                curves = make_curves(full, part.arc_phi[full.edge], min(kit.lx, kit.ly))
+            size += _arc_candidates(part, kit, full, curves, item, arc1, arc2)
+        else:
+            size += _line_candidates(part, kit, slots, item, pend1, pend2)
         if size >= BATCH:
             yield _flush(part, kit, slots, pend1, pend2, stats)
-            pend1, pend2, size = [], [], 0
+            if curves is not None:
+                yield _flush_arcs(part, kit, full, curves, arc1, arc2, stats)
+            pend1, pend2, arc1, arc2, size = [], [], [], [], 0
     if size:
         yield _flush(part, kit, slots, pend1, pend2, stats)
+        if curves is not None:
+            yield _flush_arcs(part, kit, full, curves, arc1, arc2, stats)
+
+
+def _line_candidates(
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    item: WorkItem,
+    pend1: list[tuple[np.ndarray, np.ndarray]],
+    pend2: list[tuple[np.ndarray, np.ndarray]],
+) -> int:
+    """Rules 2-5 on a line item: append its decoded candidates; -> how many."""
+    holes = _second_holes(kit, slots, item.s1, item.s2)
+    if not len(holes):
+        return 0
+    k1, k2 = _generate(
+        np.ascontiguousarray(slots.a), np.ascontiguousarray(slots.b),
+        np.ascontiguousarray(slots.n), np.ascontiguousarray(slots.h),
+        item.s1, item.s2, holes, item.right_pairs, item.thirds,
+        kit.lx, kit.ly, kit.sigma_min, kit.nx or 0, kit.ny or 0, part.tol.search_slack,
+    )  # fmt: skip
+    if len(k1):
+        pend1.append(_decode1(item, holes, k1))
+    if len(k2):
+        pend2.append(_decode2(item, holes, k2))
+    return len(k1) + len(k2)
+
+
+def _arc_candidates(
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    curves: Curves,
+    item: WorkItem,
+    arc1: list[tuple[np.ndarray, np.ndarray]],
+    arc2: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+) -> int:
+    """Rules 2-5 on curves (:mod:`enumerator.arcsweep`) for an item of any slots
+    (``slots`` the full slots): append its decoded candidates; -> how many."""
+    holes = _second_holes(kit, slots, item.s1, item.s2)
+    if not len(holes):
+        return 0
+    used = np.unique(np.concatenate([[item.s1, item.s2], item.right_pairs.ravel(), item.thirds]))
+    spacing = min(kit.lx, kit.ly)
+    k1, k2 = generate(
+        *curves.kernel_args(), curves.chord, curves.nchord, curves.sag,
+        item.s1, item.s2, holes, np.ascontiguousarray(item.right_pairs),
+        np.ascontiguousarray(item.thirds), kit.lx, kit.ly, kit.sigma_min, kit.nx or 0,
+        kit.ny or 0, part.tol.search_slack, CELL_FRACTION * spacing, reach(curves, used),
+    )  # fmt: skip
+    if len(k1):
+        arc1.append(_decode1(item, holes, k1))
+    if len(k2):
+        left, hole3 = _decode2(item, holes, k2)
+        third = _unpack(k2, len(holes), 2)[1]
+        arc2.append((left, hole3, item.fourths[third]))
+    return len(k1) + len(k2)
 
 
 def _unpack(
@@ -975,6 +1011,168 @@ def _flush(
                 stats.candidates += n
             out.append(_checked(part, kit, cand))
     return Candidates.concat(out)
+
+
+def _flush_arcs(
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    curves: Curves,
+    arc1: list[tuple[np.ndarray, np.ndarray]],
+    arc2: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    stats: ItemStats | None,
+) -> Candidates:
+    """Pose-solve and check the candidates of curve items (``slots`` the full slots)."""
+    out = []
+    if arc1:
+        combo = np.concatenate([c for c, _ in arc1])
+        hole = np.concatenate([h for _, h in arc1])
+        if stats is not None:
+            stats.candidates += len(combo)
+        cand = _solve1_curves(part, kit, slots, combo, hole)
+        out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
+    if arc2:
+        left = np.concatenate([c for c, _, _ in arc2])
+        hole3 = np.concatenate([h for _, h, _ in arc2])
+        fourths = np.concatenate([f for _, _, f in arc2])
+        for cand, n in _type2_curves(part, kit, slots, curves, left, hole3, fourths):
+            if stats is not None:
+                stats.candidates += n
+            out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
+    return Candidates.concat(out)
+
+
+def _solve1_curves(
+    part: Part, kit: Kit, slots: Slots, combo: np.ndarray, hole: np.ndarray
+) -> Candidates:
+    """Every pose of Type I candidates (M, 4) of any slots in holes (M, 4, 2): quartets
+    with an arc by the exact arc solver, the others by the line solver."""
+    has_arc = slots.arc[combo].any(axis=1)
+    found = []
+    if not has_arc.all():
+        found.append(_solve1(kit, slots, combo[~has_arc], hole[~has_arc]))
+    if has_arc.any():
+        c, h = combo[has_arc], hole[has_arc]
+        sy = build_system(
+            1, slots.arc[c], slots.n[c], slots.h[c], slots.centre[c], slots.rho[c],
+            h * np.array([kit.lx, kit.ly]),
+        )  # fmt: skip
+        rows, theta, t, s = solve(sy, ARC_FINDER, part.tol)
+        found.append(
+            Candidates(
+                kind=np.ones(len(rows), dtype=np.int8),
+                edge=slots.edge[c[rows]],
+                radius=slots.radius[c[rows]],
+                hole=h[rows],
+                theta=theta,
+                t=t,
+                s=s,
+            )
+        )
+    return Candidates.concat(found)
+
+
+def _on_curves(
+    slots: Slots, curves: Curves, sl: np.ndarray, cw: np.ndarray, theta: np.ndarray,
+    t: np.ndarray, slack: float,
+) -> np.ndarray:  # fmt: skip
+    """Whether peg centres cw (M, P, 2) (world) of slots sl (M, P) lie on their curves'
+    ranges at poses theta (M,), t (M, 2), loosely (by ``slack``); -> (M,) bool."""
+    cos, sin = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    cp = unrotate(cw - t[:, None, :], cos, sin)
+    d = slots.b[sl] - slots.a[sl]
+    ln = np.linalg.norm(d, axis=-1)
+    along = np.einsum("mkj,mkj->mk", cp - slots.a[sl], d) / ln
+    on_line = (along >= -slack) & (along <= ln + slack)
+    v = cp - curves.centre[sl]
+    phi = curves.phi[sl]
+    u = np.mod((np.arctan2(v[..., 1], v[..., 0]) - curves.start[sl]) * np.sign(phi), 2 * np.pi)
+    wide = slack / np.where(curves.rho[sl] > 0, curves.rho[sl], 1.0)
+    on_arc = (u <= np.abs(phi) + wide) | (u >= 2 * np.pi - wide)
+    return np.where(slots.arc[sl], on_arc, on_line).all(axis=1)  # type: ignore[no-any-return]
+
+
+def _type2_curves(
+    part: Part,
+    kit: Kit,
+    slots: Slots,
+    curves: Curves,
+    left: np.ndarray,
+    hole3: np.ndarray,
+    fourths: np.ndarray,
+) -> Iterator[tuple[Candidates, int]]:
+    """Type II candidates of curve items: left triples (M, 3) in holes (M, 3, 2), each
+    with its right slots fourths (M, S); the pose of the three left contacts (exact
+    arc solver when one is an arc), then the fourth curve's rows at that pose."""
+    scale = np.array([kit.lx, kit.ly])
+    has_arc = slots.arc[left].any(axis=1)
+    idx, theta, t = [], [], []
+    li = np.flatnonzero(~has_arc)
+    if len(li):
+        th, tt, ok = solve_type2_left(slots.n[left[li]], slots.h[left[li]], hole3[li] * scale)
+        r, c = np.nonzero(ok)
+        idx.append(li[r])
+        theta.append(th[r, c])
+        t.append(tt[r, c])
+    ai = np.flatnonzero(has_arc)
+    if len(ai):
+        sl = left[ai]
+        sy = build_system(
+            2, slots.arc[sl], slots.n[sl], slots.h[sl], slots.centre[sl], slots.rho[sl],
+            hole3[ai] * scale,
+        )  # fmt: skip
+        rows, th, tt, _ = solve(sy, ARC_FINDER, part.tol)
+        idx.append(ai[rows])
+        theta.append(th)
+        t.append(tt)
+    pose = np.concatenate(idx)
+    th, tt = np.concatenate(theta), np.concatenate(t).reshape(-1, 2)
+    slack = part.tol.search_slack
+    on = _on_curves(slots, curves, left[pose], hole3[pose] * scale, th, tt, slack)
+    pose, th, tt = pose[on], th[on], tt[on]
+    if not len(pose):
+        return
+    i4, s4, j4 = fourth_rows(
+        np.ascontiguousarray(th), np.ascontiguousarray(tt),
+        np.ascontiguousarray(hole3[pose, :, 0].max(axis=1) * kit.lx),
+        np.ascontiguousarray(fourths[pose]), curves.kind, curves.a, curves.b, curves.nrm,
+        curves.centre, curves.rho, curves.start, curves.phi, kit.ly, kit.sigma_min, slack,
+    )  # fmt: skip
+    hh = np.zeros((len(i4), 4, 2), dtype=np.int64)
+    hh[:, :3] = hole3[pose[i4]]
+    hh[:, 3, 1] = j4
+    if kit.ny is not None:
+        keep = np.ptp(hh[..., 1], axis=1) + 1 <= kit.ny
+        i4, s4, hh = i4[keep], s4[keep], hh[keep]
+    n4 = len(i4)
+    if not n4:
+        return
+    combo = np.column_stack([left[pose[i4]], s4])
+    th4, tt4 = th[i4], tt[i4]
+    arc4 = slots.arc[s4]
+    s = np.zeros((n4, 2))
+    ok = np.zeros((n4, 2), dtype=bool)
+    lin = np.flatnonzero(~arc4)
+    s[lin, 0], ok[lin, 0] = type2_offset(
+        slots.n[s4[lin]], slots.h[s4[lin]], hh[lin, 3] * scale, th4[lin], tt4[lin]
+    )
+    arc = np.flatnonzero(arc4)
+    s[arc], ok[arc] = arc_offset(
+        slots.centre[s4[arc]], slots.rho[s4[arc]], hh[arc, 3] * scale, th4[arc], tt4[arc]
+    )
+    r, k = np.nonzero(ok)
+    yield (
+        Candidates(
+            kind=np.full(len(r), 2, dtype=np.int8),
+            edge=slots.edge[combo[r]],
+            radius=slots.radius[combo[r]],
+            hole=hh[r],
+            theta=th4[r],
+            t=tt4[r],
+            s=s[r, k],
+        ),
+        n4,
+    )
 
 
 def _checked(part: Part, kit: Kit, cand: Candidates) -> Candidates:

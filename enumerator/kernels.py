@@ -194,3 +194,32 @@ def lattice_points_in_annulus(lx: float, ly: float, rmin: float, rmax: float) ->
     d = np.hypot(i * lx, j * ly)
     keep = (d <= rmax) & (d >= rmin)
     return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
+
+
+# packed candidate keys of the generators (enumerator.fast, enumerator.arcsweep)
+PACK = 1 << 12  # field width
+HALF = PACK // 2  # offset of signed fields
+
+
+@nb.njit(cache=True)
+def grow(buf: np.ndarray, need: int) -> np.ndarray:
+    """buf, or a copy at least twice as long when it cannot hold ``need`` entries."""
+    if need <= buf.shape[0]:
+        return buf
+    new = np.empty(max(need, 2 * buf.shape[0]), dtype=buf.dtype)
+    new[: buf.shape[0]] = buf
+    return new
+
+
+@nb.njit(cache=True)
+def compact(buf: np.ndarray, start: int, end: int) -> int:
+    """Sort buf[start:end] and drop repeats in place; -> new end."""
+    if end - start <= 1:
+        return end
+    seg = np.sort(buf[start:end])
+    n = start
+    for i in range(seg.shape[0]):
+        if i == 0 or seg[i] != seg[i - 1]:
+            buf[n] = seg[i]
+            n += 1
+    return n

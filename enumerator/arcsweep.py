@@ -1,0 +1,640 @@
+"""Pruned candidates of quartets with arc slots: rules 2-5 of the fast enumerator on curves.
+
+The line rules of :mod:`enumerator.fast` rest on a fixed normal per slot; here every
+slot is a *curve* in the part frame, the offset segment of a line or the offset arc
+(centre ``c``, radius ``rho = R + s r``, the edge's angular range) of an arc, and
+every bound is an inclusion built from two facts:
+
+* A *piece* of a curve (a parameter interval) lies in its bounding disc ``(m, e)``:
+  for a segment piece its midpoint and half its length; for an arc piece of angle
+  ``delta <= pi`` the chord's midpoint and half the chord (a point at angle ``g`` from
+  the piece's mid-direction is at squared distance
+  ``rho^2 (1 - 2 cos g cos(delta/2) + cos^2(delta/2)) <= rho^2 sin^2(delta/2)`` from it,
+  as ``cos g >= cos(delta/2) >= 0``).
+* A curve lies within its *sagitta* of its chord polyline: an arc is cut into chords of
+  angle ``delta`` at most CHORD_ANGLE, each within ``rho (1 - cos(delta/2))`` of its
+  arc; a segment is its own chord (sagitta 0).
+
+The driver pair ``(s1, s2)`` has peg 1 in left hole (0, 0) and peg 2 in hole ``P``,
+pose ``world = R(theta) q + u``, so ``u = -R(theta) q1`` and a part point ``x`` is at
+``R(theta) (x - q1)`` in the world.
+
+2. Second peg, on cells. A *cell* is a piece of C1 with disc ``(m1, e1)`` and a piece of
+   C2 with disc ``(m2, e2)``; ``d = m2 - m1``, ``E = e1 + e2`` (+ the search slack).
+   Contacts ``q1, q2`` in the cell have ``|q2 - q1| = |P|`` and ``q2 - q1 = d + z``
+   with ``|z| <= E``; so the cell is *feasible* only if ``| |d| - |P| | <= E``, and then
+   ``theta = angle(P) - angle(q2 - q1)`` lies within ``w = asin(E / |d|)`` of
+   ``tm = angle(P) - angle(d)`` (the whole circle, ``w = pi``, when ``|d| <= E``).
+   Starting from whole curves (arcs in pieces of TOP_ANGLE), a feasible cell is halved
+   (its larger piece) until its enclosure error ``e1 + w Rmax`` (``Rmax`` bounds
+   ``|x - m1|`` over the slots in use) is at most CELL_FRACTION of the hole spacing;
+   the halves cover the cell, so the feasible leaves cover every pose of hole P, and a
+   hole without a feasible leaf has no pose. Holes outside the annulus of the slots'
+   distance bounds are never generated (as in the reference).
+3. Swept regions. On a cell, ``R(theta)(x - q1) - R(tm)(x - m1) =
+   (R(theta) - R(tm))(x - m1) + R(theta)(m1 - q1)``, of length at most
+   ``w |x - m1| + e1`` (``|R(a) - R(b)| = 2 |sin((a - b)/2)| <= |a - b|``). So a peg
+   centre on chord ``[A, B]`` of a curve (within its sagitta ``g``) is in the world
+   within ``r = e1 + w (max(|A - m1|, |B - m1|) + g) + g`` (+ slack) of the chord
+   ``R(tm)([A, B] - m1)``: its row lies in the chord's y-range widened by ``r``, and on
+   row ``Y`` its x lies in the x-range of the chord's part inside ``|y - Y| <= r``,
+   widened by ``r`` (a disc of radius ``r`` lies in the square of half-side ``r``).
+4. Right pair offsets. Type I right pegs 3, 4 (peg 3 in right column 0) share the jaw
+   offset, so only ``X3 - X4 = k lx`` is fixed: for rows ``j3, j4`` and chords of s3, s4,
+   ``k`` ranges over the integers in the difference of their row x-ranges, both cut
+   at ``x_min`` (V7: right of both left pegs by ``sigma_min``); bounded plates limit row
+   and column spans (V7). A candidate ``(P, pair, j3, j4, k)`` is then tested again on
+   the four sub-cells of its cell, down to REFINE_DEPTH halvings of both pieces; the
+   sub-cells cover the cell and every test is an inclusion, so a candidate dropped
+   there has no pose in the cell; one already found for the same hole is kept.
+5. Type II third peg. With ``q3 = q1 + R(-theta) P3`` for the third left peg at hole
+   ``P3``, on a cell ``|q3 - (m1 + R(-tm) P3)| <= e1 + w |P3|``: the hole is a
+   candidate only if ``m1 + R(-tm) P3`` is within that (+ slack) of the exact curve
+   C3, tested on the cell and on its sub-cells as in rule 4 (the holes tested are those
+   in the swept region of C3's chords, rule 3, which contains every such hole). After
+   the three-contact pose solve the contacts must lie on their curves (V2, loosely),
+   and the right peg's row must be crossed by the part of the fourth curve where its
+   centre is right of ``x_min`` and its contact pushes towards the left jaw (a single
+   right peg preloads only so, V6): for a line that is the sign of the rotated
+   normal's x; for an arc, the directions ``beta`` (from the centre, world) with
+   ``s cos(beta) >= 0`` and ``c_x + rho cos(beta) >= x_min``.
+
+Every candidate is then pose-solved by the exact solvers and checked against V1-V8,
+so pruning only has to be sound: rounding is covered by the search slack
+(``Tolerance.search_slack``, far above rounding), added to every radius above.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from enumerator.kernels import HALF, PACK, grow
+from enumerator.reference import Slots
+
+CELL_FRACTION = 0.125  # enclosure error of a leaf cell, as a fraction of the hole spacing
+CHORD_SAG_FRACTION = 0.05  # chords of an arc slot within this fraction of the hole spacing
+CHORD_ANGLE = math.pi / 4  # ... and spanning at most this angle
+TOP_ANGLE = math.pi / 2  # driver arcs start in pieces of at most this angle (<= pi)
+MAX_CHORDS = 64  # chords per arc slot at most (a larger sagitta is still sound)
+REFINE_DEPTH = 2  # halvings of a cell before a candidate is pose-solved
+MAX_DEPTH = 48  # halvings of a driver piece at most (a coarser leaf is still sound)
+
+
+@dataclass(frozen=True)
+class Curves:
+    """Slots as part-frame curves, for the kernels (S slots, C = MAX_CHORDS).
+
+    kind (S,) 0 line, 1 arc; a, b (S, 2) end points; nrm (S, 2) a line's normal;
+    centre (S, 2), rho (S,), start (S,) angle of ``a`` from the centre, phi (S,)
+    signed sweep (arcs; zeros for lines); chord (S, C, 2, 2) chord end points,
+    nchord (S,), sag (S,) the chords' sagitta bound.
+    """
+
+    kind: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    nrm: np.ndarray
+    centre: np.ndarray
+    rho: np.ndarray
+    start: np.ndarray
+    phi: np.ndarray
+    chord: np.ndarray
+    nchord: np.ndarray
+    sag: np.ndarray
+
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        return (self.kind, self.a, self.b, self.centre, self.rho, self.start, self.phi)
+
+
+def make_curves(slots: Slots, phi_edge: np.ndarray, spacing: float) -> Curves:
+    """Curves of ``slots``; ``phi_edge`` (S,) the signed sweep of each slot's edge (0 for
+    lines), ``spacing`` the smaller hole spacing (chord sagitta target)."""
+    S = len(slots)
+    kind = slots.arc.astype(np.int64)
+    centre = np.where(slots.arc[:, None], np.nan_to_num(slots.centre), 0.0)
+    rho = np.where(slots.arc, np.nan_to_num(slots.rho), 0.0)
+    phi = np.where(slots.arc, phi_edge, 0.0)
+    start = np.where(
+        slots.arc, np.arctan2(slots.a[:, 1] - centre[:, 1], slots.a[:, 0] - centre[:, 0]), 0.0
+    )
+    chord = np.zeros((S, MAX_CHORDS, 2, 2))
+    nchord = np.ones(S, dtype=np.int64)
+    sag = np.zeros(S)
+    target = CHORD_SAG_FRACTION * spacing
+    for k in range(S):
+        if not slots.arc[k]:
+            chord[k, 0, 0], chord[k, 0, 1] = slots.a[k], slots.b[k]
+            continue
+        # chord angle from the sagitta target: rho (1 - cos(delta / 2)) <= target
+        ratio = min(max(1.0 - target / rho[k], -1.0), 1.0)
+        by_sag = 2.0 * math.acos(ratio) if ratio < 1.0 else CHORD_ANGLE
+        delta = min(CHORD_ANGLE, max(by_sag, 1e-300))
+        n = int(min(MAX_CHORDS, max(1, math.ceil(abs(phi[k]) / delta))))
+        ang = start[k] + phi[k] * np.arange(n + 1) / n
+        pts = centre[k] + rho[k] * np.stack([np.cos(ang), np.sin(ang)], 1)
+        chord[k, :n, 0], chord[k, :n, 1] = pts[:-1], pts[1:]
+        nchord[k] = n
+        sag[k] = rho[k] * (1.0 - math.cos(abs(phi[k]) / n / 2.0))
+    return Curves(kind, slots.a.copy(), slots.b.copy(), slots.n.copy(), centre, rho, start,
+                  phi, chord, nchord, sag)  # fmt: skip
+
+
+def reach(curves: Curves, used: np.ndarray) -> float:
+    """Rmax: a bound on ``|x - y|`` over points x, y of the curves ``used`` (indices); it
+    only sets how far cells are halved, never what is sound."""
+    pts = np.concatenate([curves.chord[k, : curves.nchord[k]].reshape(-1, 2) for k in used])
+    lo, hi = pts.min(0), pts.max(0)
+    return float(np.hypot(*(hi - lo))) + 2.0 * float(curves.sag[used].max())
+
+
+# ----------------------------------------------------------------------------- kernels
+
+
+@nb.njit(cache=True)
+def _disc(kind, a, b, centre, rho, start, phi, s, u0, u1):  # type: ignore[no-untyped-def]
+    """Bounding disc (mx, my, e) of the parameter piece [u0, u1] of curve s (an arc
+    piece spans at most pi)."""
+    if kind[s] == 0:
+        dx, dy = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
+        um = 0.5 * (u0 + u1)
+        return a[s, 0] + um * dx, a[s, 1] + um * dy, 0.5 * (u1 - u0) * math.hypot(dx, dy)
+    half = 0.5 * abs(phi[s]) * (u1 - u0)
+    mid = start[s] + phi[s] * 0.5 * (u0 + u1)
+    ch = rho[s] * math.cos(half)
+    return (
+        centre[s, 0] + ch * math.cos(mid),
+        centre[s, 1] + ch * math.sin(mid),
+        rho[s] * math.sin(half),
+    )
+
+
+@nb.njit(cache=True)
+def _cell(kind, a, b, centre, rho, start, phi, s1, s2, pc, L, ang, slack, out):  # type: ignore[no-untyped-def]
+    """Rule 2 on cell pc = (a0, a1, b0, b1): whether it is feasible for a second peg at
+    distance L, angle ang; out (6,) <- tm, w, m1x, m1y, e1, e2."""
+    m1x, m1y, e1 = _disc(kind, a, b, centre, rho, start, phi, s1, pc[0], pc[1])
+    m2x, m2y, e2 = _disc(kind, a, b, centre, rho, start, phi, s2, pc[2], pc[3])
+    dx, dy = m2x - m1x, m2y - m1y
+    dl = math.hypot(dx, dy)
+    E = e1 + e2 + slack
+    if abs(dl - L) > E:
+        return False
+    if dl > E:
+        out[0], out[1] = ang - math.atan2(dy, dx), math.asin(E / dl)
+    else:
+        out[0], out[1] = 0.0, math.pi
+    out[2], out[3], out[4], out[5] = m1x, m1y, e1, e2
+    return True
+
+
+@nb.njit(cache=True)
+def _world_chords(chord, nchord, sag, s, cell, slack, wc):  # type: ignore[no-untyped-def]
+    """Rule 3: world chords of curve s on a cell, wc (C, 5) <- ax, ay, bx, by, r."""
+    tm, w, m1x, m1y, e1 = cell[0], cell[1], cell[2], cell[3], cell[4]
+    c, sn = math.cos(tm), math.sin(tm)
+    g = sag[s]
+    for k in range(nchord[s]):
+        ax, ay = chord[s, k, 0, 0] - m1x, chord[s, k, 0, 1] - m1y
+        bx, by = chord[s, k, 1, 0] - m1x, chord[s, k, 1, 1] - m1y
+        far = max(math.hypot(ax, ay), math.hypot(bx, by)) + g
+        wc[k, 0], wc[k, 1] = c * ax - sn * ay, sn * ax + c * ay
+        wc[k, 2], wc[k, 3] = c * bx - sn * by, sn * bx + c * by
+        wc[k, 4] = e1 + w * far + g + slack
+
+
+@nb.njit(cache=True)
+def _row_span(wc, Y):  # type: ignore[no-untyped-def]
+    """x-range on row Y of the points within r of world chord wc (5,); lo > hi if none."""
+    ax, ay, bx, by, r = wc[0], wc[1], wc[2], wc[3], wc[4]
+    ylo, yhi = Y - r, Y + r
+    if ay == by:
+        if ay < ylo or ay > yhi:
+            return 1.0, -1.0
+        return min(ax, bx) - r, max(ax, bx) + r
+    ta, tb = (ylo - ay) / (by - ay), (yhi - ay) / (by - ay)
+    lo_t, hi_t = max(0.0, min(ta, tb)), min(1.0, max(ta, tb))
+    if lo_t > hi_t:
+        return 1.0, -1.0
+    x1, x2 = ax + lo_t * (bx - ax), ax + hi_t * (bx - ax)
+    return min(x1, x2) - r, max(x1, x2) + r
+
+
+@nb.njit(cache=True)
+def _rows(wc, ly):  # type: ignore[no-untyped-def]
+    """Rows (j_lo, j_hi) a world chord wc (5,) can reach."""
+    r = wc[4]
+    return (
+        int(math.ceil((min(wc[1], wc[3]) - r) / ly)),
+        int(math.floor((max(wc[1], wc[3]) + r) / ly)),
+    )
+
+
+@nb.njit(cache=True)
+def _angle_in(ang, start, phi):  # type: ignore[no-untyped-def]
+    """Whether direction ang lies in the arc from start over signed sweep phi."""
+    u = ((ang - start) * (1.0 if phi > 0 else -1.0)) % (2.0 * math.pi)
+    return u <= abs(phi)
+
+
+@nb.njit(cache=True)
+def _curve_distance(kind, a, b, centre, rho, start, phi, s, x, y):  # type: ignore[no-untyped-def]
+    """Distance from (x, y) to curve s."""
+    if kind[s] == 0:
+        dx, dy = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
+        dd = dx * dx + dy * dy
+        u = ((x - a[s, 0]) * dx + (y - a[s, 1]) * dy) / dd if dd > 0 else 0.0
+        u = min(max(u, 0.0), 1.0)
+        return math.hypot(x - a[s, 0] - u * dx, y - a[s, 1] - u * dy)
+    vx, vy = x - centre[s, 0], y - centre[s, 1]
+    dc = math.hypot(vx, vy)
+    if dc > 0 and _angle_in(math.atan2(vy, vx), start[s], phi[s]):
+        return abs(dc - rho[s])
+    if dc == 0:
+        return rho[s]
+    return min(math.hypot(x - a[s, 0], y - a[s, 1]), math.hypot(x - b[s, 0], y - b[s, 1]))
+
+
+@nb.njit(cache=True)
+def _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):  # type: ignore[no-untyped-def]
+    """Rule 5 on a cell: hole (px, py) may carry a left peg on curve s3."""
+    tm, w, m1x, m1y, e1 = cell[0], cell[1], cell[2], cell[3], cell[4]
+    c, sn = math.cos(tm), math.sin(tm)
+    zx, zy = m1x + c * px + sn * py, m1y - sn * px + c * py
+    d = _curve_distance(kind, a, b, centre, rho, start, phi, s3, zx, zy)
+    return d <= e1 + w * math.hypot(px, py) + slack
+
+
+@nb.njit(cache=True)
+def _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3, w4):  # type: ignore[no-untyped-def]
+    """Rule 4 on a cell: the right pegs may sit on rows Y3, Y4 of curves s3, s4, right
+    of x_min, with X3 - X4 = dx. w3, w4 (C, 5) scratch."""
+    _world_chords(chord, nchord, sag, s3, cell, slack, w3)
+    _world_chords(chord, nchord, sag, s4, cell, slack, w4)
+    for c3 in range(nchord[s3]):
+        x3l, x3h = _row_span(w3[c3], Y3)
+        x3l = max(x3l, x_min)
+        if x3h < x3l:
+            continue
+        for c4 in range(nchord[s4]):
+            x4l, x4h = _row_span(w4[c4], Y4)
+            x4l = max(x4l, x_min)
+            if x4h < x4l:
+                continue
+            if x3l - x4h <= dx <= x3h - x4l:
+                return True
+    return False
+
+
+@nb.njit(cache=True)
+def _split_both(pc, stack, top, depth):  # type: ignore[no-untyped-def]
+    """Push the four sub-cells of cell pc (both pieces halved); -> new top."""
+    am, bm = 0.5 * (pc[0] + pc[1]), 0.5 * (pc[2] + pc[3])
+    for i in range(2):
+        for j in range(2):
+            stack[top, 0] = pc[0] if i == 0 else am
+            stack[top, 1] = am if i == 0 else pc[1]
+            stack[top, 2] = pc[2] if j == 0 else bm
+            stack[top, 3] = bm if j == 0 else pc[3]
+            stack[top, 4] = depth + 1
+            top += 1
+    return top
+
+
+@nb.njit(cache=True)
+def _confirm(kind, a, b, centre, rho, start, phi, chord, nchord, sag, s1, s2, pc, L, ang,
+             slack, which, s3, s4, Y3, Y4, dx, x_min, px, py, stack, cell, w3, w4):  # type: ignore[no-untyped-def]  # fmt: skip
+    """Whether a candidate found on cell pc survives on some chain of sub-cells down to
+    REFINE_DEPTH (which 1: Type I pair rule 4; 2: Type II third rule 5)."""
+    for i in range(4):
+        stack[0, i] = pc[i]
+    stack[0, 4] = 0.0
+    top = 1
+    while top > 0:
+        top -= 1
+        sub = stack[top]
+        depth = sub[4]
+        if depth > 0:
+            if not _cell(kind, a, b, centre, rho, start, phi, s1, s2, sub, L, ang, slack, cell):
+                continue
+            if which == 1:
+                if not _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack,
+                                w3, w4):  # fmt: skip
+                    continue
+            elif not _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):
+                continue
+        if depth >= REFINE_DEPTH:
+            return True
+        pcs = sub[:4].copy()
+        top = _split_both(pcs, stack, top, depth)
+    return False
+
+
+@nb.njit(cache=True)
+def _top_pieces(kind, phi, s):  # type: ignore[no-untyped-def]
+    if kind[s] == 0:
+        return 1
+    return max(1, int(math.ceil(abs(phi[s]) / TOP_ANGLE)))
+
+
+@nb.njit(cache=True)
+def generate(
+    kind: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    centre: np.ndarray,
+    rho: np.ndarray,
+    start: np.ndarray,
+    phi: np.ndarray,
+    chord: np.ndarray,
+    nchord: np.ndarray,
+    sag: np.ndarray,
+    s1: int,
+    s2: int,
+    holes: np.ndarray,
+    pairs: np.ndarray,
+    thirds: np.ndarray,
+    lx: float,
+    ly: float,
+    sigma_min: float,
+    nx: int,
+    ny: int,
+    slack: float,
+    target: float,
+    rmax: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Candidates of one driver pair of curves (rules 2-5 of the module docstring).
+
+    Curves as in :class:`Curves`; holes (K, 2) int second-peg holes; pairs (R, 2) right
+    slot pairs; thirds (T,) third left slots; target the leaf enclosure error, rmax
+    Rmax. -> type1 (M1,) packed (p2, pair, j3, j4, k) and type2 (M2,) packed
+    (p2, third, i3, j3) keys as :func:`enumerator.fast._unpack` reads them, each unique.
+    """
+    C = chord.shape[1]
+    n_top1, n_top2 = _top_pieces(kind, phi, s1), _top_pieces(kind, phi, s2)
+    stack = np.empty((MAX_DEPTH + n_top1 * n_top2 + 4, 5))
+    sub_stack = np.empty((4 * REFINE_DEPTH + 8, 5))
+    cell = np.empty(6)
+    scratch = np.empty(6)
+    used = np.zeros(kind.shape[0], dtype=np.bool_)
+    for r in range(pairs.shape[0]):
+        used[pairs[r, 0]] = True
+        used[pairs[r, 1]] = True
+    for r in range(thirds.shape[0]):
+        used[thirds[r]] = True
+    wch = np.empty((kind.shape[0], C, 5))
+    w3, w4 = np.empty((C, 5)), np.empty((C, 5))
+    out1 = np.empty(1024, dtype=np.int64)
+    out2 = np.empty(1024, dtype=np.int64)
+    m1 = 0
+    m2 = 0
+    seen1 = {np.int64(0)}
+    seen2 = {np.int64(0)}
+    K = holes.shape[0]
+    for p in range(K):
+        hx, hy = holes[p, 0], holes[p, 1]
+        px, py = hx * lx, hy * ly
+        L, ang = math.hypot(px, py), math.atan2(py, px)
+        x_min = max(0.0, px) + sigma_min - slack
+        seen1.clear()
+        seen2.clear()
+        top = 0
+        for i in range(n_top1):
+            for j in range(n_top2):
+                stack[top, 0], stack[top, 1] = i / n_top1, (i + 1) / n_top1
+                stack[top, 2], stack[top, 3] = j / n_top2, (j + 1) / n_top2
+                stack[top, 4] = 0.0
+                top += 1
+        while top > 0:
+            top -= 1
+            pc = stack[top, :4].copy()
+            depth = stack[top, 4]
+            if not _cell(kind, a, b, centre, rho, start, phi, s1, s2, pc, L, ang, slack, cell):
+                continue
+            if cell[4] + cell[1] * rmax > target and depth < MAX_DEPTH:
+                # halve the larger piece
+                if cell[4] >= cell[5]:
+                    mid = 0.5 * (pc[0] + pc[1])
+                    stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3] = (
+                        pc[0], mid, pc[2], pc[3]
+                    )  # fmt: skip
+                    stack[top + 1, 0], stack[top + 1, 1] = mid, pc[1]
+                    stack[top + 1, 2], stack[top + 1, 3] = pc[2], pc[3]
+                else:
+                    mid = 0.5 * (pc[2] + pc[3])
+                    stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3] = (
+                        pc[0], pc[1], pc[2], mid
+                    )  # fmt: skip
+                    stack[top + 1, 0], stack[top + 1, 1] = pc[0], pc[1]
+                    stack[top + 1, 2], stack[top + 1, 3] = mid, pc[3]
+                stack[top, 4] = stack[top + 1, 4] = depth + 1
+                top += 2
+                continue
+            # a leaf: rules 3-5
+            for s in range(kind.shape[0]):
+                if used[s]:
+                    _world_chords(chord, nchord, sag, s, cell, slack, wch[s])
+            for r in range(pairs.shape[0]):
+                s3, s4 = pairs[r, 0], pairs[r, 1]
+                for c3 in range(nchord[s3]):
+                    j3_lo, j3_hi = _rows(wch[s3, c3], ly)
+                    for j3 in range(j3_lo, j3_hi + 1):
+                        x3l, x3h = _row_span(wch[s3, c3], j3 * ly)
+                        x3l = max(x3l, x_min)
+                        if x3h < x3l:
+                            continue
+                        for c4 in range(nchord[s4]):
+                            j4_lo, j4_hi = _rows(wch[s4, c4], ly)
+                            for j4 in range(j4_lo, j4_hi + 1):
+                                if ny > 0:
+                                    jmin = min(min(0, hy), min(j3, j4))
+                                    jmax = max(max(0, hy), max(j3, j4))
+                                    if jmax - jmin + 1 > ny:
+                                        continue
+                                x4l, x4h = _row_span(wch[s4, c4], j4 * ly)
+                                x4l = max(x4l, x_min)
+                                if x4h < x4l:
+                                    continue
+                                k_lo = int(math.ceil((x3l - x4h) / lx))
+                                k_hi = int(math.floor((x3h - x4l) / lx))
+                                for k in range(k_lo, k_hi + 1):
+                                    if nx > 0 and abs(k) + 1 > nx:
+                                        continue
+                                    if s3 == s4 and k == 0 and j3 == j4:
+                                        continue
+                                    key = (r * PACK + (j3 + HALF)) * PACK + (j4 + HALF)
+                                    key = key * PACK + (k + HALF)
+                                    if key in seen1:
+                                        continue
+                                    if not _confirm(
+                                        kind, a, b, centre, rho, start, phi, chord, nchord,
+                                        sag, s1, s2, pc, L, ang, slack, 1, s3, s4, j3 * ly,
+                                        j4 * ly, k * lx, x_min, 0.0, 0.0, sub_stack, scratch,
+                                        w3, w4,
+                                    ):  # fmt: skip
+                                        continue
+                                    seen1.add(key)
+            for r in range(thirds.shape[0]):
+                s3 = thirds[r]
+                for c3 in range(nchord[s3]):
+                    wc = wch[s3, c3]
+                    rr = wc[4]
+                    i_lo = int(math.ceil((min(wc[0], wc[2]) - rr) / lx))
+                    i_hi = int(math.floor((max(wc[0], wc[2]) + rr) / lx))
+                    j_lo, j_hi = _rows(wc, ly)
+                    for i3 in range(i_lo, i_hi + 1):
+                        if nx > 0 and max(max(0, hx), i3) - min(min(0, hx), i3) + 1 > nx:
+                            continue
+                        for j3 in range(j_lo, j_hi + 1):
+                            if (i3 == 0 and j3 == 0) or (i3 == hx and j3 == hy):
+                                continue
+                            if ny > 0 and max(max(0, hy), j3) - min(min(0, hy), j3) + 1 > ny:
+                                continue
+                            key = ((r * PACK + (i3 + HALF)) * PACK) + (j3 + HALF)
+                            if key in seen2:
+                                continue
+                            qx, qy = i3 * lx, j3 * ly
+                            if not _third_ok(kind, a, b, centre, rho, start, phi, s3, qx, qy,
+                                             cell, slack):  # fmt: skip
+                                continue
+                            if not _confirm(
+                                kind, a, b, centre, rho, start, phi, chord, nchord, sag, s1,
+                                s2, pc, L, ang, slack, 2, s3, s3, 0.0, 0.0, 0.0, 0.0, qx, qy,
+                                sub_stack, scratch, w3, w4,
+                            ):  # fmt: skip
+                                continue
+                            seen2.add(key)
+        for key in seen1:
+            out1 = grow(out1, m1 + 1)
+            out1[m1] = key * K + p
+            m1 += 1
+        for key in seen2:
+            out2 = grow(out2, m2 + 1)
+            out2[m2] = key * K + p
+            m2 += 1
+    return np.sort(out1[:m1]), np.sort(out2[:m2])
+
+
+@nb.njit(cache=True)
+def _y_range_of_angles(cy, r, lo, length):  # type: ignore[no-untyped-def]
+    """y-range of cy + r sin(beta) for beta in [lo, lo + length]."""
+    y1, y2 = cy + r * math.sin(lo), cy + r * math.sin(lo + length)
+    ymin, ymax = min(y1, y2), max(y1, y2)
+    if ((0.5 * math.pi - lo) % (2.0 * math.pi)) <= length:
+        ymax = cy + r
+    if ((-0.5 * math.pi - lo) % (2.0 * math.pi)) <= length:
+        ymin = cy - r
+    return ymin, ymax
+
+
+@nb.njit(cache=True)
+def fourth_rows(
+    theta: np.ndarray,
+    t: np.ndarray,
+    x_left: np.ndarray,
+    fourths: np.ndarray,
+    kind: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    nrm: np.ndarray,
+    centre: np.ndarray,
+    rho: np.ndarray,
+    start: np.ndarray,
+    phi: np.ndarray,
+    ly: float,
+    sigma_min: float,
+    slack: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(pose, fourth slot, row) candidates of Type II poses (rule 5, the right peg).
+
+    theta (M,), t (M, 2) poses of three left contacts, x_left (M,) their largest world
+    x, fourths (M, S) bool the right slots each pose may take. A line slot needs its
+    rotated inward normal to point to the left jaw, and its rows are those of the part
+    of its world segment right of x_min; an arc's rows are those of its directions beta
+    with ``s cos(beta) >= 0`` and centre x ``+ rho cos(beta) >= x_min``. -> idx, s4, j4
+    (K,) each.
+    """
+    M, S = theta.shape[0], kind.shape[0]
+    cap = max(16, 4 * M)
+    out_i = np.empty(cap, dtype=np.int64)
+    out_s = np.empty(cap, dtype=np.int64)
+    out_j = np.empty(cap, dtype=np.int64)
+    n = 0
+    ylo = np.empty(2)
+    yhi = np.empty(2)
+    for i in range(M):
+        c, sn = math.cos(theta[i]), math.sin(theta[i])
+        x_min = x_left[i] + sigma_min - slack
+        for s4 in range(S):
+            if not fourths[i, s4]:
+                continue
+            nr = 0
+            if kind[s4] == 0:
+                if c * nrm[s4, 0] - sn * nrm[s4, 1] <= 0.0:
+                    continue  # the contact would pull the part away from the left jaw
+                ax = c * a[s4, 0] - sn * a[s4, 1] + t[i, 0]
+                ay = sn * a[s4, 0] + c * a[s4, 1] + t[i, 1]
+                bx = c * b[s4, 0] - sn * b[s4, 1] + t[i, 0]
+                by = sn * b[s4, 0] + c * b[s4, 1] + t[i, 1]
+                if max(ax, bx) < x_min:
+                    continue
+                if min(ax, bx) < x_min:  # keep the part right of x_min
+                    u = (x_min - ax) / (bx - ax)
+                    cy = ay + u * (by - ay)
+                    if ax < x_min:
+                        ax, ay = x_min, cy
+                    else:
+                        bx, by = x_min, cy
+                ylo[0], yhi[0] = min(ay, by), max(ay, by)
+                nr = 1
+            else:
+                cx = c * centre[s4, 0] - sn * centre[s4, 1] + t[i, 0]
+                cy = sn * centre[s4, 0] + c * centre[s4, 1] + t[i, 1]
+                r = rho[s4]
+                # directions with cos(beta) in [lo_c, hi_c]
+                q = (x_min - cx) / r if r > 0 else -1.0
+                if phi[s4] > 0:
+                    lo_c, hi_c = max(0.0, q), 1.0
+                else:
+                    lo_c, hi_c = max(-1.0, q), 0.0
+                if lo_c > hi_c:
+                    continue
+                g_hi = math.acos(min(max(lo_c, -1.0), 1.0))
+                g_lo = math.acos(min(max(hi_c, -1.0), 1.0))
+                # the arc's world directions [lo, lo + |phi|]
+                lo = start[s4] + theta[i] + (phi[s4] if phi[s4] < 0 else 0.0)
+                length = abs(phi[s4])
+                widen = slack / r if r > 0 else math.pi
+                for side in range(2):  # beta in [g_lo, g_hi] or [-g_hi, -g_lo]
+                    w_lo = (g_lo if side == 0 else -g_hi) - widen
+                    w_len = g_hi - g_lo + 2 * widen
+                    # intersect two circular intervals: shift the window to start >= lo
+                    off = (w_lo - lo) % (2.0 * math.pi)
+                    for shift in range(2):
+                        s_lo = lo + off - (2.0 * math.pi if shift == 1 else 0.0)
+                        i_lo = max(lo, s_lo)
+                        i_hi = min(lo + length, s_lo + w_len)
+                        if i_lo <= i_hi and nr < 2:
+                            y1, y2 = _y_range_of_angles(cy, r, i_lo, i_hi - i_lo)
+                            if nr == 1:  # merge: one hull per arc is enough
+                                ylo[0], yhi[0] = min(ylo[0], y1), max(yhi[0], y2)
+                            else:
+                                ylo[0], yhi[0] = y1, y2
+                                nr = 1
+            for q4 in range(nr):
+                j_lo = int(math.ceil((ylo[q4] - slack) / ly))
+                j_hi = int(math.floor((yhi[q4] + slack) / ly))
+                for j in range(j_lo, j_hi + 1):
+                    if n == cap:
+                        cap *= 2
+                        g_i = np.empty(cap, dtype=np.int64)
+                        g_s = np.empty(cap, dtype=np.int64)
+                        g_j = np.empty(cap, dtype=np.int64)
+                        g_i[:n], g_s[:n], g_j[:n] = out_i[:n], out_s[:n], out_j[:n]
+                        out_i, out_s, out_j = g_i, g_s, g_j
+                    out_i[n], out_s[n], out_j[n] = i, s4, j
+                    n += 1
+    return out_i[:n].copy(), out_s[:n].copy(), out_j[:n].copy()
