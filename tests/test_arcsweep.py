@@ -1,0 +1,220 @@
+"""The curve generator of arc quartets (enumerator.arcsweep): its enclosures contain the
+true positions of constructed poses, and on pure-line quartets it finds what the line
+path finds.
+
+Each property test builds a pose that puts pegs exactly on sampled curve points and
+asserts that the rule's enclosure contains them; the samples include piece end points,
+where the disc and chord bounds are tight, so shrinking an enclosure by a margin makes
+them fail.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_fast_differential import CONVEX, HOLED, _kit, _poses
+
+from enumerator.arcsweep import (
+    MAX_CHORDS,
+    Curves,
+    _cell,
+    _row_span,
+    _third_ok,
+    _world_chords,
+    fourth_rows,
+)
+from enumerator.fast import WorkItem, run_items, work_items
+from enumerator.keys import canonicalise, dedupe
+from enumerator.model import parse_part
+from enumerator.reference import edges_ok, make_slots
+from enumerator.validity import Candidates
+
+SLACK = 1e-9
+# parameters: piece end points (tight) or anywhere
+unit = st.one_of(st.sampled_from([0.0, 1.0, 0.5]), st.floats(0.0, 1.0))
+
+
+def _curves(specs: list[tuple]) -> Curves:
+    """Curves from ("line", ax, ay, bx, by) or ("arc", cx, cy, rho, start, phi) specs,
+    with chords as enumerator.arcsweep.make_curves cuts them (8 per arc here)."""
+    S = len(specs)
+    kind = np.zeros(S, dtype=np.int64)
+    a, b, nrm, centre = (np.zeros((S, 2)) for _ in range(4))
+    rho, start, phi, sag = (np.zeros(S) for _ in range(4))
+    chord = np.zeros((S, MAX_CHORDS, 2, 2))
+    nchord = np.ones(S, dtype=np.int64)
+    for k, sp in enumerate(specs):
+        if sp[0] == "line":
+            a[k], b[k] = sp[1:3], sp[3:5]
+            d = b[k] - a[k]
+            nrm[k] = np.array([d[1], -d[0]]) / np.linalg.norm(d)
+            chord[k, 0] = a[k], b[k]
+            continue
+        _, cx, cy, r, s0, ph = sp
+        kind[k], centre[k], rho[k], start[k], phi[k] = 1, (cx, cy), r, s0, ph
+        n = 8
+        ang = s0 + ph * np.arange(n + 1) / n
+        pts = centre[k] + r * np.stack([np.cos(ang), np.sin(ang)], 1)
+        a[k], b[k] = pts[0], pts[-1]
+        chord[k, :n, 0], chord[k, :n, 1] = pts[:-1], pts[1:]
+        nchord[k] = n
+        sag[k] = r * (1 - math.cos(abs(ph) / n / 2))
+    return Curves(kind, a, b, nrm, centre, rho, start, phi, chord, nchord, sag)
+
+
+def _point(cv: Curves, s: int, u: float) -> np.ndarray:
+    if cv.kind[s] == 0:
+        return cv.a[s] + u * (cv.b[s] - cv.a[s])  # type: ignore[no-any-return]
+    ang = cv.start[s] + u * cv.phi[s]
+    return cv.centre[s] + cv.rho[s] * np.array([math.cos(ang), math.sin(ang)])  # type: ignore[no-any-return]
+
+
+coord = st.floats(-20, 20)
+line = st.tuples(st.just("line"), coord, coord, coord, coord).filter(
+    lambda t: math.hypot(t[3] - t[1], t[4] - t[2]) > 0.5
+)
+arc = st.tuples(
+    st.just("arc"),
+    coord,
+    coord,
+    st.floats(0.5, 15),
+    st.floats(-math.pi, math.pi),
+    st.one_of(st.floats(0.1, 5.5), st.floats(-5.5, -0.1)),
+)
+curve = st.one_of(line, arc)
+
+
+def _rot(t: float, v: np.ndarray) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def _piece(lo: float, hi: float, u: float) -> tuple[float, float, float]:
+    """A piece [p0, p1] of [0, 1] (an arc piece spans at most a quarter of the curve's
+    top pieces, as the generator's do) and a parameter in it at fraction u."""
+    p0, p1 = min(lo, hi), max(lo, hi)
+    return p0, p1, p0 + u * (p1 - p0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(c1=curve, c2=curve, f=st.tuples(unit, unit, unit, unit), u=unit, v=unit, th=st.floats(-4, 4))
+def test_cell_contains_the_pose(c1, c2, f, u, v, th) -> None:  # type: ignore[no-untyped-def]
+    """Rule 2: contacts q1, q2 in the cell's pieces with R(theta)(q2 - q1) = P make the
+    cell feasible for |P|, angle(P), with theta within w of tm."""
+    cv = _curves([c1, c2])
+    # pieces of at most a quarter turn on arcs (the generator's top pieces are pi / 2)
+    top = [1.0 if cv.kind[k] == 0 else min(1.0, (math.pi / 2) / abs(cv.phi[k])) for k in (0, 1)]
+    a0, a1, u1 = _piece(f[0] * (1 - top[0]), f[0] * (1 - top[0]) + f[1] * top[0], u)
+    b0, b1, u2 = _piece(f[2] * (1 - top[1]), f[2] * (1 - top[1]) + f[3] * top[1], v)
+    q1, q2 = _point(cv, 0, u1), _point(cv, 1, u2)
+    P = _rot(th, q2 - q1)
+    L = float(np.hypot(*P))
+    out = np.zeros(6)
+    ok = _cell(*cv.kernel_args(), 0, 1, np.array([a0, a1, b0, b1]), L, math.atan2(P[1], P[0]),
+               SLACK, out)  # fmt: skip
+    assert ok
+    assert abs(math.remainder(th - out[0], 2 * math.pi)) <= out[1] + 1e-12
+    # the discs hold the contacts
+    assert math.hypot(*(q1 - out[2:4])) <= out[4] + 1e-9
+
+
+cell_st = st.tuples(
+    coord, coord, st.floats(0, 3), st.floats(-4, 4), st.floats(0, 0.3), unit, unit, unit
+)
+
+
+def _cell_pose(c: tuple) -> tuple[np.ndarray, np.ndarray, float]:
+    """A cell (tm, w, m1, e1) and a pose inside it: q1 in the disc, theta in the interval."""
+    mx, my, e1, tm, w, fa, fr, ft = c
+    q1 = np.array([mx, my]) + fr * e1 * np.array([math.cos(7 * fa), math.sin(7 * fa)])
+    theta = tm + (2 * ft - 1) * w
+    return np.array([tm, w, mx, my, e1, 0.0]), q1, theta
+
+
+@settings(max_examples=300, deadline=None)
+@given(c3=curve, cl=cell_st, x=unit)
+def test_world_chords_contain_the_peg(c3, cl, x) -> None:  # type: ignore[no-untyped-def]
+    """Rules 3-4: a peg on curve C3 at a pose of the cell lies on its row inside the row
+    span of one of C3's world chords."""
+    cv = _curves([c3])
+    cell, q1, theta = _cell_pose(cl)
+    p = _rot(theta, _point(cv, 0, x) - q1)
+    wc = np.zeros((MAX_CHORDS, 5))
+    _world_chords(cv.chord, cv.nchord, cv.sag, 0, cell, SLACK, wc)
+    spans = [_row_span(wc[k], p[1]) for k in range(cv.nchord[0])]
+    assert any(lo <= p[0] <= hi for lo, hi in spans), (p, spans)
+
+
+@settings(max_examples=300, deadline=None)
+@given(c3=curve, cl=cell_st, x=unit)
+def test_third_peg_test_holds_the_peg(c3, cl, x) -> None:  # type: ignore[no-untyped-def]
+    """Rule 5: the world position of a peg on C3 at a pose of the cell passes the test."""
+    cv = _curves([c3])
+    cell, q1, theta = _cell_pose(cl)
+    P3 = _rot(theta, _point(cv, 0, x) - q1)
+    assert _third_ok(*cv.kernel_args(), 0, P3[0], P3[1], cell, SLACK)
+
+
+@settings(max_examples=300, deadline=None)
+@given(c4=curve, th=st.floats(-4, 4), tx=coord, x=unit, xl=st.floats(-30, 30))
+def test_fourth_rows_hold_the_right_peg(c4, th, tx, x, xl) -> None:  # type: ignore[no-untyped-def]
+    """Rule 5, the right peg: a peg on C4 right of x_min whose contact pushes towards the
+    left jaw sits on one of the rows given."""
+    cv = _curves([c4])
+    q = _point(cv, 0, x)
+    w = _rot(th, q)
+    j = 3
+    t = np.array([tx, j * 2.0 - w[1]])  # the peg exactly on row 3 (ly = 2)
+    if cv.kind[0] == 0:
+        nx = math.cos(th) * cv.nrm[0, 0] - math.sin(th) * cv.nrm[0, 1]
+    else:
+        dirn = _rot(th, q - cv.centre[0])
+        nx = np.sign(cv.phi[0]) * dirn[0]
+    px = w[0] + tx
+    sigma = 1.0
+    if nx <= 1e-9 or px < xl + sigma:
+        return  # no valid configuration puts the peg there
+    _, _, j4 = fourth_rows(
+        np.array([th]), t[None], np.array([xl]), np.ones((1, 1), dtype=bool), cv.kind, cv.a,
+        cv.b, cv.nrm, cv.centre, cv.rho, cv.start, cv.phi, 2.0, sigma, SLACK,
+    )  # fmt: skip
+    assert j in set(j4.tolist())
+
+
+def _as_curve_items(part, kit, slots):  # type: ignore[no-untyped-def]
+    """The line path's work items, run as curve items (every fourth its edges allow)."""
+    S = len(slots)
+    out = []
+    for it in work_items(part, kit, slots):
+        fourths = np.array(
+            [[edges_ok(slots, (it.s1, it.s2, int(t), k)) for k in range(S)] for t in it.thirds],
+            dtype=bool,
+        ).reshape(-1, S)
+        out.append(WorkItem(it.s1, it.s2, it.right_pairs, it.thirds, arc=True, fourths=fourths))
+    return out
+
+
+def _result(part, kit, slots, items):  # type: ignore[no-untyped-def]
+    found = Candidates.concat(list(run_items(part, kit, items, slots)))
+    return dedupe(part, canonicalise(part, kit, found))
+
+
+def test_curve_generator_on_lines_equals_line_path() -> None:
+    """Run on pure-line quartets, the curve generator finds the line path's
+    configurations: equal key sets and equal poses (both are sound and complete)."""
+    for data in (CONVEX, HOLED):
+        part, kit = parse_part(data), _kit()
+        slots = make_slots(part, kit)
+        lines = _result(part, kit, slots, work_items(part, kit, slots))
+        curves = _result(part, kit, slots, _as_curve_items(part, kit, slots))
+        assert len(lines) > 0
+        assert set(curves.key) == set(lines.key)
+        a, b = _poses(part, curves), _poses(part, lines)
+        for key in b:
+            assert len(a[key]) == len(b[key]), key
+            for (t1, x1, y1), (t2, x2, y2) in zip(sorted(a[key]), sorted(b[key]), strict=True):
+                assert abs(math.remainder(t1 - t2, 2 * math.pi)) <= part.tol.pose_theta
+                assert math.hypot(x1 - x2, y1 - y2) <= part.tol.pose_pos
