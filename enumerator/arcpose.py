@@ -321,11 +321,14 @@ def branch_values(
     D = np.empty((K, T))
     for i in range(K):
         m = rows[i]
+        # one row's views, taken once (not per sample: they dominate the cost)
+        c1m, n2m, c2m, n3m, c3m, n4m, c4m = c1[m], n2[m], c2[m], n3[m], c3[m], n4[m], c4[m]
+        H1m, H2m, H3m, H4m = H1[m], H2[m], H3[m], H4[m]
         for j in range(T):
             for sv in (1.0, -1.0):
                 F, d = _branch(
-                    cc[m], pat[m], c1[m], r1[m], n2[m], h2[m], c2[m], r2[m], n3[m], h3[m],
-                    c3[m], r3[m], n4[m], h4[m], c4[m], r4[m], H1[m], H2[m], H3[m], H4[m],
+                    cc[m], pat[m], c1m, r1[m], n2m, h2[m], c2m, r2[m], n3m, h3[m],
+                    c3m, r3[m], n4m, h4[m], c4m, r4[m], H1m, H2m, H3m, H4m,
                     theta[i, j], sv,
                 )  # fmt: skip
                 if sv > 0:

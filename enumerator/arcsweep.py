@@ -51,7 +51,9 @@ pose ``world = R(theta) q + u``, so ``u = -R(theta) q1`` and a part point ``x`` 
    ``P3``, on a cell ``|q3 - (m1 + R(-tm) P3)| <= e1 + w |P3|``: the hole is a
    candidate only if ``m1 + R(-tm) P3`` is within that (+ slack) of the exact curve
    C3, tested on the cell and on its sub-cells as in rule 4 (the holes tested are those
-   in the swept region of C3's chords, rule 3, which contains every such hole). After
+   in the swept region of C3's chords, rule 3, which contains every such hole); and
+   some right slot the triple takes must reach ``sigma_min`` right of all three left
+   pegs in its swept region on the cell (V7), which covers every pose there. After
    the three-contact pose solve the contacts must lie on their curves (V2, loosely),
    and the right peg's row must be crossed by the part of the fourth curve where its
    centre is right of ``x_min`` and its contact pushes towards the left jaw (a single
@@ -80,7 +82,7 @@ CHORD_SAG_FRACTION = 0.05  # chords of an arc slot within this fraction of the h
 CHORD_ANGLE = math.pi / 4  # ... and spanning at most this angle
 TOP_ANGLE = math.pi / 2  # driver arcs start in pieces of at most this angle (<= pi)
 MAX_CHORDS = 64  # chords per arc slot at most (a larger sagitta is still sound)
-REFINE_DEPTH = 2  # halvings of a cell before a candidate is pose-solved
+REFINE_DEPTH = 4  # halvings of a cell before a candidate is pose-solved
 MAX_DEPTH = 48  # halvings of a driver piece at most (a coarser leaf is still sound)
 
 
@@ -357,6 +359,7 @@ def generate(
     holes: np.ndarray,
     pairs: np.ndarray,
     thirds: np.ndarray,
+    fourths: np.ndarray,
     lx: float,
     ly: float,
     sigma_min: float,
@@ -369,9 +372,10 @@ def generate(
     """Candidates of one driver pair of curves (rules 2-5 of the module docstring).
 
     Curves as in :class:`Curves`; holes (K, 2) int second-peg holes; pairs (R, 2) right
-    slot pairs; thirds (T,) third left slots; target the leaf enclosure error, rmax
-    Rmax. -> type1 (M1,) packed (p2, pair, j3, j4, k) and type2 (M2,) packed
-    (p2, third, i3, j3) keys as :func:`enumerator.fast._unpack` reads them, each unique.
+    slot pairs; thirds (T,) third left slots, fourths (T, S) bool their right slots;
+    target the leaf enclosure error, rmax Rmax. -> type1 (M1,) packed
+    (p2, pair, j3, j4, k) and type2 (M2,) packed (p2, third, i3, j3) keys as
+    :func:`enumerator.fast._unpack` reads them, each unique.
     """
     C = chord.shape[1]
     n_top1, n_top2 = _top_pieces(kind, phi, s1), _top_pieces(kind, phi, s2)
@@ -385,6 +389,9 @@ def generate(
         used[pairs[r, 1]] = True
     for r in range(thirds.shape[0]):
         used[thirds[r]] = True
+        for s in range(kind.shape[0]):
+            used[s] = used[s] or fourths[r, s]
+    xmax = np.empty(kind.shape[0])
     wch = np.empty((kind.shape[0], C, 5))
     w3, w4 = np.empty((C, 5)), np.empty((C, 5))
     out1 = np.empty(1024, dtype=np.int64)
@@ -437,6 +444,10 @@ def generate(
             for s in range(kind.shape[0]):
                 if used[s]:
                     _world_chords(chord, nchord, sag, s, cell, slack, wch[s])
+                    xmax[s] = -np.inf
+                    for c in range(nchord[s]):
+                        wc = wch[s, c]
+                        xmax[s] = max(xmax[s], max(wc[0], wc[2]) + wc[4])
             for r in range(pairs.shape[0]):
                 s3, s4 = pairs[r, 0], pairs[r, 1]
                 for c3 in range(nchord[s3]):
@@ -497,6 +508,15 @@ def generate(
                             if key in seen2:
                                 continue
                             qx, qy = i3 * lx, j3 * ly
+                            # V7: some right slot must reach sigma_min right of all three
+                            x4 = max(x_min, qx + sigma_min - slack)
+                            reach4 = False
+                            for s in range(kind.shape[0]):
+                                if fourths[r, s] and xmax[s] >= x4:
+                                    reach4 = True
+                                    break
+                            if not reach4:
+                                continue
                             if not _third_ok(kind, a, b, centre, rho, start, phi, s3, qx, qy,
                                              cell, slack):  # fmt: skip
                                 continue

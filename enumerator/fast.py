@@ -244,8 +244,16 @@ def _arc_items(part: Part, slots: Slots) -> list[WorkItem]:
     start, length = normal_ranges(part, slots)
     margin = part.tol.closure_margin
 
+    memo: dict[tuple[int, ...], bool] = {}
+
     def closes(combo: tuple[int, ...]) -> bool:
-        return edges_ok(slots, combo) and not normals_in_half_plane(start, length, combo, margin)
+        # both tests depend on the multiset of slots only, shared by several splits
+        key = tuple(sorted(combo))
+        if key not in memo:
+            memo[key] = edges_ok(slots, key) and not normals_in_half_plane(
+                start, length, key, margin
+            )
+        return memo[key]
 
     rights: dict[tuple[int, int], list[tuple[int, int]]] = {}
     thirds: dict[tuple[int, int], list[tuple[int, np.ndarray]]] = {}
@@ -932,7 +940,7 @@ def _arc_candidates(
     k1, k2 = generate(
         *curves.kernel_args(), curves.chord, curves.nchord, curves.sag,
         item.s1, item.s2, holes, np.ascontiguousarray(item.right_pairs),
-        np.ascontiguousarray(item.thirds), kit.lx, kit.ly, kit.sigma_min, kit.nx or 0,
+        np.ascontiguousarray(item.thirds), item.fourths, kit.lx, kit.ly, kit.sigma_min, kit.nx or 0,
         kit.ny or 0, part.tol.search_slack, CELL_FRACTION * spacing, reach(curves, used),
     )  # fmt: skip
     if len(k1):
