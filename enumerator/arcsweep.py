@@ -157,7 +157,7 @@ def reach(curves: Curves, used: np.ndarray) -> float:
 
 
 @nb.njit(cache=True)
-def _disc(kind, a, b, centre, rho, start, phi, s, u0, u1):  # type: ignore[no-untyped-def]
+def _disc(kind, a, b, centre, rho, start, phi, s, u0, u1):
     """Bounding disc (mx, my, e) of the parameter piece [u0, u1] of curve s (an arc
     piece spans at most pi)."""
     if kind[s] == 0:
@@ -175,7 +175,7 @@ def _disc(kind, a, b, centre, rho, start, phi, s, u0, u1):  # type: ignore[no-un
 
 
 @nb.njit(cache=True)
-def _cell(kind, a, b, centre, rho, start, phi, s1, s2, pc, L, ang, slack, out):  # type: ignore[no-untyped-def]
+def _cell(kind, a, b, centre, rho, start, phi, s1, s2, pc, L, ang, slack, out):
     """Rule 2 on cell pc = (a0, a1, b0, b1): whether it is feasible for a second peg at
     distance L, angle ang; out (6,) <- tm, w, m1x, m1y, e1, e2."""
     m1x, m1y, e1 = _disc(kind, a, b, centre, rho, start, phi, s1, pc[0], pc[1])
@@ -194,7 +194,7 @@ def _cell(kind, a, b, centre, rho, start, phi, s1, s2, pc, L, ang, slack, out): 
 
 
 @nb.njit(cache=True)
-def _world_chords(chord, nchord, sag, s, cell, slack, wc):  # type: ignore[no-untyped-def]
+def _world_chords(chord, nchord, sag, s, cell, slack, wc):
     """Rule 3: world chords of curve s on a cell, wc (C, 5) <- ax, ay, bx, by, r."""
     tm, w, m1x, m1y, e1 = cell[0], cell[1], cell[2], cell[3], cell[4]
     c, sn = math.cos(tm), math.sin(tm)
@@ -209,7 +209,7 @@ def _world_chords(chord, nchord, sag, s, cell, slack, wc):  # type: ignore[no-un
 
 
 @nb.njit(cache=True)
-def _row_span(wc, Y):  # type: ignore[no-untyped-def]
+def _row_span(wc, Y):
     """x-range on row Y of the points within r of world chord wc (5,); lo > hi if none."""
     ax, ay, bx, by, r = wc[0], wc[1], wc[2], wc[3], wc[4]
     ylo, yhi = Y - r, Y + r
@@ -226,7 +226,7 @@ def _row_span(wc, Y):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _rows(wc, ly):  # type: ignore[no-untyped-def]
+def _rows(wc, ly):
     """Rows (j_lo, j_hi) a world chord wc (5,) can reach."""
     r = wc[4]
     return (
@@ -236,14 +236,14 @@ def _rows(wc, ly):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _angle_in(ang, start, phi):  # type: ignore[no-untyped-def]
+def _angle_in(ang, start, phi):
     """Whether direction ang lies in the arc from start over signed sweep phi."""
     u = ((ang - start) * (1.0 if phi > 0 else -1.0)) % (2.0 * math.pi)
     return u <= abs(phi)
 
 
 @nb.njit(cache=True)
-def _curve_distance(kind, a, b, centre, rho, start, phi, s, x, y):  # type: ignore[no-untyped-def]
+def _curve_distance(kind, a, b, centre, rho, start, phi, s, x, y):
     """Distance from (x, y) to curve s."""
     if kind[s] == 0:
         dx, dy = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
@@ -261,7 +261,7 @@ def _curve_distance(kind, a, b, centre, rho, start, phi, s, x, y):  # type: igno
 
 
 @nb.njit(cache=True)
-def _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):  # type: ignore[no-untyped-def]
+def _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):
     """Rule 5 on a cell: hole (px, py) may carry a left peg on curve s3."""
     tm, w, m1x, m1y, e1 = cell[0], cell[1], cell[2], cell[3], cell[4]
     c, sn = math.cos(tm), math.sin(tm)
@@ -271,7 +271,7 @@ def _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):  # 
 
 
 @nb.njit(cache=True)
-def _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3, w4):  # type: ignore[no-untyped-def]
+def _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3, w4):
     """Rule 4 on a cell: the right pegs may sit on rows Y3, Y4 of curves s3, s4, right
     of x_min, with X3 - X4 = dx. w3, w4 (C, 5) scratch."""
     _world_chords(chord, nchord, sag, s3, cell, slack, w3)
@@ -292,7 +292,7 @@ def _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3, w4)
 
 
 @nb.njit(cache=True)
-def _split_both(pc, stack, top, depth):  # type: ignore[no-untyped-def]
+def _split_both(pc, stack, top, depth):
     """Push the four sub-cells of cell pc (both pieces halved); -> new top."""
     am, bm = 0.5 * (pc[0] + pc[1]), 0.5 * (pc[2] + pc[3])
     for i in range(2):
@@ -308,7 +308,7 @@ def _split_both(pc, stack, top, depth):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True)
 def _confirm(kind, a, b, centre, rho, start, phi, chord, nchord, sag, s1, s2, pc, L, ang,
-             slack, which, s3, s4, Y3, Y4, dx, x_min, px, py, stack, cell, w3, w4):  # type: ignore[no-untyped-def]  # fmt: skip
+             slack, which, s3, s4, Y3, Y4, dx, x_min, px, py, stack, cell, w3, w4):  # fmt: skip
     """Whether a candidate found on cell pc survives on some chain of sub-cells down to
     REFINE_DEPTH (which 1: Type I pair rule 4; 2: Type II third rule 5)."""
     for i in range(4):
@@ -336,7 +336,7 @@ def _confirm(kind, a, b, centre, rho, start, phi, chord, nchord, sag, s1, s2, pc
 
 
 @nb.njit(cache=True)
-def _top_pieces(kind, phi, s):  # type: ignore[no-untyped-def]
+def _top_pieces(kind, phi, s):
     if kind[s] == 0:
         return 1
     return max(1, int(math.ceil(abs(phi[s]) / TOP_ANGLE)))
@@ -487,7 +487,7 @@ def generate(
                                         w3, w4,
                                     ):  # fmt: skip
                                         continue
-                                    seen1.add(key)
+                                    seen1.add(np.int64(key))
             for r in range(thirds.shape[0]):
                 s3 = thirds[r]
                 for c3 in range(nchord[s3]):
@@ -526,20 +526,20 @@ def generate(
                                 sub_stack, scratch, w3, w4,
                             ):  # fmt: skip
                                 continue
-                            seen2.add(key)
-        for key in seen1:
+                            seen2.add(np.int64(key))
+        for found in seen1:
             out1 = grow(out1, m1 + 1)
-            out1[m1] = key * K + p
+            out1[m1] = found * K + p
             m1 += 1
-        for key in seen2:
+        for found in seen2:
             out2 = grow(out2, m2 + 1)
-            out2[m2] = key * K + p
+            out2[m2] = found * K + p
             m2 += 1
     return np.sort(out1[:m1]), np.sort(out2[:m2])
 
 
 @nb.njit(cache=True)
-def _y_range_of_angles(cy, r, lo, length):  # type: ignore[no-untyped-def]
+def _y_range_of_angles(cy, r, lo, length):
     """y-range of cy + r sin(beta) for beta in [lo, lo + length]."""
     y1, y2 = cy + r * math.sin(lo), cy + r * math.sin(lo + length)
     ymin, ymax = min(y1, y2), max(y1, y2)

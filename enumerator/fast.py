@@ -74,13 +74,14 @@ Rules, and why each is sound:
    share the sign of the fourth; a right contact must push towards the left
    jaw, V6 for a single right peg).
 
-6. Arcs (SPEC 9). Rules 0-5 rest on fixed edge normals and offset segments, which
-   an arc does not have; quartets with an arc slot keep only two quartet-level
-   rules (:func:`_arc_items`): 6a, normals in one open half-plane cannot close,
-   and 6b, one of each pair of 180-degree images. The rest are searched as the
-   reference does and solved exactly (:func:`enumerator.arcpose.exact_poses`);
-   leaving them otherwise unpruned only costs time. Line slots come first in the
-   slots, so the line path sees exactly the slots it had before.
+6. Arcs (SPEC 9). Rules 0-5 above rest on fixed edge normals and offset segments,
+   which an arc does not have. Quartets with an arc slot keep two quartet-level rules
+   (:func:`_arc_items`): 6a, normals in one open half-plane cannot close, and 6b, one
+   of each pair of 180-degree images; the rest are grouped by driver pair and searched
+   with rules 2-5 restated for curves (offset segments and offset arcs alike) in
+   :mod:`enumerator.arcsweep`, whose docstring holds their soundness arguments, and
+   pose-solved exactly (:func:`enumerator.arcpose.exact_poses`). Line slots come
+   first in the slots, so the line path sees exactly the slots it had before.
 
 Every surviving candidate is pose-solved (all roots), passed through a compiled
 and deliberately loose V2/V5 test (:mod:`enumerator.prefilter`, which never
@@ -218,10 +219,10 @@ def normals_in_half_plane(
 
 
 def _arc_items(part: Part, slots: Slots) -> list[WorkItem]:
-    """Work items of every quartet with an arc slot, grouped by their first slot.
+    """Work items of every quartet with an arc slot, grouped by their driver pair.
 
     Rule 6 (arcs). Rules 0-5 rest on fixed edge normals and on offset segments,
-    which an arc does not have; of them only these sound quartet-level rules are kept:
+    which an arc does not have; these sound quartet-level rules are kept:
 
     6a. A quartet whose contact normals all lie in one open half-plane (by the
         margin ``tol.closure_margin``) cannot be in force closure
@@ -232,11 +233,11 @@ def _arc_items(part: Part, slots: Slots) -> list[WorkItem]:
         (SPEC 3), as in rule 1; so a configuration whose left pair comes later is
         found as its image, and canonicalisation makes the two one.
 
-    The other quartets are searched like the reference does (its distance-bound
-    lattice search, complete by the lattice argument of :mod:`enumerator.reference`)
-    and pose-solved by the root finder ``ARC_FINDER`` of :mod:`enumerator.arcpose`,
-    so nothing the reference finds is lost. Type II left triples of lines take only
-    arc slots as their fourth here; line fourths are the line path's.
+    The other quartets are grouped by driver pair (the left pair; for Type II the
+    first two left slots, the third in ``thirds`` with the right slots it takes in
+    ``fourths``) and searched on curves by :mod:`enumerator.arcsweep` (rules 2-5 for
+    curves). Type II left triples of lines take only arc slots as their fourth here;
+    line fourths are the line path's.
     """
     S, arc = len(slots), slots.arc
     if not arc.any():
@@ -938,10 +939,11 @@ def _arc_candidates(
     used = np.unique(np.concatenate([[item.s1, item.s2], item.right_pairs.ravel(), item.thirds]))
     spacing = min(kit.lx, kit.ly)
     k1, k2 = generate(
-        *curves.kernel_args(), curves.chord, curves.nchord, curves.sag,
-        item.s1, item.s2, holes, np.ascontiguousarray(item.right_pairs),
-        np.ascontiguousarray(item.thirds), item.fourths, kit.lx, kit.ly, kit.sigma_min, kit.nx or 0,
-        kit.ny or 0, part.tol.search_slack, CELL_FRACTION * spacing, reach(curves, used),
+        curves.kind, curves.a, curves.b, curves.centre, curves.rho, curves.start, curves.phi,
+        curves.chord, curves.nchord, curves.sag, item.s1, item.s2, holes,
+        np.ascontiguousarray(item.right_pairs), np.ascontiguousarray(item.thirds),
+        item.fourths, kit.lx, kit.ly, kit.sigma_min, kit.nx or 0, kit.ny or 0,
+        part.tol.search_slack, CELL_FRACTION * spacing, reach(curves, used),
     )  # fmt: skip
     if len(k1):
         arc1.append(_decode1(item, holes, k1))
@@ -1097,7 +1099,7 @@ def _on_curves(
     u = np.mod((np.arctan2(v[..., 1], v[..., 0]) - curves.start[sl]) * np.sign(phi), 2 * np.pi)
     wide = slack / np.where(curves.rho[sl] > 0, curves.rho[sl], 1.0)
     on_arc = (u <= np.abs(phi) + wide) | (u >= 2 * np.pi - wide)
-    return np.where(slots.arc[sl], on_arc, on_line).all(axis=1)  # type: ignore[no-any-return]
+    return np.where(slots.arc[sl], on_arc, on_line).all(axis=1)
 
 
 def _type2_curves(
