@@ -134,7 +134,7 @@ def make_curves(slots: Slots, phi_edge: np.ndarray, spacing: float) -> Curves:
         # chord angle from the sagitta target: rho (1 - cos(delta / 2)) <= target
         ratio = min(max(1.0 - target / rho[k], -1.0), 1.0)
         by_sag = 2.0 * math.acos(ratio) if ratio < 1.0 else CHORD_ANGLE
-        delta = min(CHORD_ANGLE, max(by_sag, 1e-300))
+        delta = min(CHORD_ANGLE, by_sag)  # > 0: ratio < 1 there
         n = int(min(MAX_CHORDS, max(1, math.ceil(abs(phi[k]) / delta))))
         ang = start[k] + phi[k] * np.arange(n + 1) / n
         pts = centre[k] + rho[k] * np.stack([np.cos(ang), np.sin(ang)], 1)
