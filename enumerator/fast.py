@@ -1060,7 +1060,7 @@ def _solve1_curves(
     has_arc = slots.arc[combo].any(axis=1)
     found = []
     if not has_arc.all():
-        found.append(_solve1(kit, slots, combo[~has_arc], hole[~has_arc]))
+        found.append(_solve1(part, kit, slots, combo[~has_arc], hole[~has_arc]))
     if has_arc.any():
         c, h = combo[has_arc], hole[has_arc]
         sy = build_system(
@@ -1119,7 +1119,9 @@ def _type2_curves(
     idx, theta, t = [], [], []
     li = np.flatnonzero(~has_arc)
     if len(li):
-        th, tt, ok = solve_type2_left(slots.n[left[li]], slots.h[left[li]], hole3[li] * scale)
+        th, tt, ok = solve_type2_left(
+            slots.n[left[li]], slots.h[left[li]], hole3[li] * scale, part.tol
+        )
         r, c = np.nonzero(ok)
         idx.append(li[r])
         theta.append(th[r, c])
@@ -1164,7 +1166,7 @@ def _type2_curves(
     ok = np.zeros((n4, 2), dtype=bool)
     lin = np.flatnonzero(~arc4)
     s[lin, 0], ok[lin, 0] = type2_offset(
-        slots.n[s4[lin]], slots.h[s4[lin]], hh[lin, 3] * scale, th4[lin], tt4[lin]
+        slots.n[s4[lin]], slots.h[s4[lin]], hh[lin, 3] * scale, th4[lin], tt4[lin], part.tol
     )
     arc = np.flatnonzero(arc4)
     s[arc], ok[arc] = arc_offset(
