@@ -77,7 +77,7 @@ import numpy as np
 from enumerator.kernels import HALF, PACK, grow
 from enumerator.reference import Slots
 
-CELL_FRACTION = 0.125  # enclosure error of a leaf cell, as a fraction of the hole spacing
+CELL_FRACTION = 0.25  # enclosure error of a leaf cell, as a fraction of the hole spacing
 CHORD_SAG_FRACTION = 0.05  # chords of an arc slot within this fraction of the hole spacing
 CHORD_ANGLE = math.pi / 4  # ... and spanning at most this angle
 TOP_ANGLE = math.pi / 2  # driver arcs start in pieces of at most this angle (<= pi)
