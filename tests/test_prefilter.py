@@ -20,14 +20,16 @@ PART = {"name": "ell", "outer": OUTER}
 KIT = {"units": "mm", "lx": 11.0, "ly": 11.0, "radii": [2.5]}
 
 
-def _raw_candidates() -> Candidates:
-    """Every pose-solved candidate of the reference search, before any check."""
+def _raw_candidates(every: int = 1) -> Candidates:
+    """Every pose-solved candidate of the reference search, before any check (of its
+    Type I work items each ``every``-th only: they take 97% of the time)."""
     part, kit = parse_part(PART), parse_kit(KIT)
     slots = make_slots(part, kit)
     out = []
-    for kind, combo in reference_work(part, kit):
+    for n, (kind, combo) in enumerate(reference_work(part, kit)):
         if kind == "I":
-            out.append(_type1_candidates(part, kit, slots, combo))
+            if n % every == 0:
+                out.append(_type1_candidates(part, kit, slots, combo))
         else:
             out.extend(_type2_candidates(part, kit, slots, combo))
     return Candidates.concat([c for c in out if len(c)])
@@ -36,6 +38,21 @@ def _raw_candidates() -> Candidates:
 @pytest.fixture(scope="module")
 def raw() -> Candidates:
     return _raw_candidates()
+
+
+# The moves need valid candidates of both types, not all of them: the per-edit tier takes
+# those of each fifth Type I work item (3 s instead of 14 s); the full suite all as well.
+@pytest.fixture(
+    scope="module",
+    params=[
+        pytest.param(5, id="fifth-of-type-I"),
+        pytest.param(1, id="all", marks=pytest.mark.slow),
+    ],
+)
+def some_raw(request: pytest.FixtureRequest) -> Candidates:
+    if request.param == 1:
+        return request.getfixturevalue("raw")  # type: ignore[no-any-return]
+    return _raw_candidates(request.param)
 
 
 @pytest.mark.slow
@@ -49,10 +66,12 @@ def test_keeps_every_valid_candidate(raw: Candidates) -> None:
     assert (~loose).sum() > 0.5 * (~ok).sum()
 
 
-def test_keeps_valid_candidates_after_small_moves(raw: Candidates) -> None:
+def test_keeps_valid_candidates_after_small_moves(some_raw: Candidates) -> None:
     part, kit = parse_part(PART), parse_kit(KIT)
     rng = np.random.default_rng(7)
-    base = raw.take(np.flatnonzero(check(part, kit, raw)))
+    base = some_raw.take(np.flatnonzero(check(part, kit, some_raw)))
+    assert len(base) >= 20  # Type I and Type II poses to move
+    assert set(base.kind) == {1, 2}
     for scale in (1e-12, 1e-9, 1e-7):
         moved = Candidates(
             base.kind,
