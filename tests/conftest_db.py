@@ -2,7 +2,8 @@
 
 - ``sqlite_engine`` / ``pg_engine`` (session scope): a migrated database each; SQLite
   is a temporary file, PostgreSQL the real server (``FIXVISE_TEST_PG_URL``, default
-  ``postgresql+psycopg://postgres@127.0.0.1:5432/test``, user ``root`` tried too).
+  ``postgresql+psycopg://postgres@127.0.0.1:5432/test``, user ``root`` tried too; each
+  pytest-xdist worker gets a database of its own there).
 - ``db_engine``: both of them, by parameter. ``db_session``: a session on it inside a
   connection-level transaction that is rolled back after the test (the session's own
   commits become savepoints), so unit tests leave nothing behind.
@@ -82,10 +83,19 @@ def pg_base_url() -> str:
 
 @pytest.fixture(scope="session")
 def pg_engine(pg_base_url: str) -> Iterator[Engine]:
-    upgrade(pg_base_url)
-    engine = make_engine(pg_base_url)
-    yield engine
-    engine.dispose()
+    """The base database, migrated; under pytest-xdist a database of each worker's own
+    (two sessions migrating one database, and writing into it, would meet)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        url, drop = _create_pg_database(pg_base_url)
+    else:
+        url, drop = pg_base_url, lambda: None
+    try:
+        upgrade(url)
+        engine = make_engine(url)
+        yield engine
+        engine.dispose()
+    finally:
+        drop()
 
 
 @pytest.fixture(scope="session")
