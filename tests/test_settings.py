@@ -75,7 +75,9 @@ def test_each_variable_sets_its_field() -> None:
 
 
 @pytest.mark.parametrize(
-    "var", [v for v in VARIABLES if v.parse.__name__ not in ("_text", "_path")], ids=str
+    "var",
+    [v for v in VARIABLES if v.parse.__name__ not in ("_text", "_path")],
+    ids=lambda v: v.name,
 )
 def test_a_bad_value_is_refused_naming_its_variable(var: Any) -> None:
     with pytest.raises(SettingsError, match=var.name):
