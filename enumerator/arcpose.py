@@ -34,7 +34,11 @@ Two root finders use the same residuals:
   the tolerance's ``root_window`` of the unit circle are carried to poses on both
   branches and polished by Newton on the original contact equations (smooth in the
   pose, unlike ``F`` next to a tangency, where ``F`` moves like ``sqrt(D)``), and a
-  pose is kept only when its contact residuals are within ``eps``.
+  pose is kept only when its contact residuals are within ``eps``. Next to a root of
+  ``D`` (a tangent driver pair), where ``g``'s values can sink below its coefficients'
+  rounding, both branches are also searched by interval subdivision
+  (:func:`end_estimates`): a cell is dropped only when an enclosure of ``F`` over it
+  excludes zero, so every root there gets a start within a cell's width.
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ import numba as nb
 import numpy as np
 
 from enumerator.pose import wrap_angle
-from enumerator.tolerance import SAME_CENTRE_REL, TINY, Tolerance
+from enumerator.tolerance import FLOAT_REL, SAME_CENTRE_REL, TINY, Tolerance
 
 # Trig degree of the norm g per (kind, driver is circle/circle, passenger pattern);
 # counted with sqrt(D) as degree 1 (D has degree 2): see the module docstring.
@@ -55,8 +59,7 @@ SAMPLES = 2048  # reference: theta samples per full turn
 BISECT = 60
 NEWTON = 16  # exact: Newton steps on the original equations from each estimate
 END_SAMPLES = 256  # reference: samples between a branch end and its last sample
-END_HALF = 0.05  # exact: rad scanned on each side of a root of D
-END_GRID = 64  # exact: samples on each side, crowding towards the root of D
+END_CELLS = 256  # exact: most cells per level in a tangency window (bounds the work)
 CHUNK_SAMPLED = 64  # candidates sampled at once (memory: CHUNK x SAMPLES per array)
 CHUNK_EXACT = 4096
 
@@ -236,7 +239,7 @@ def residual(sy: System, theta: np.ndarray, sigma: float) -> np.ndarray:
     return out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _branch(
     cc: bool, pat: int, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
     r2: float, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
@@ -343,12 +346,23 @@ def branches(
     sy: System, rows: np.ndarray, theta: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`branch_values` of a system: rows (K,), theta (K, T) -> F_+, F_-, D (K, T)."""
-    f = [np.ascontiguousarray(getattr(sy, k)) for k in _BRANCH_FIELDS]
-    f[0] = f[0].astype(np.bool_)
-    f[1] = f[1].astype(np.int64)
     return branch_values(  # type: ignore[call-arg]
-        *f, np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(theta, dtype=float)
+        *kernel_fields(sy),
+        np.ascontiguousarray(rows, dtype=np.int64),
+        np.ascontiguousarray(theta, dtype=float),
     )
+
+
+def kernel_fields(sy: System) -> list[np.ndarray]:
+    """The system's arrays as the compiled kernels take them (made once per system:
+    the sampled finder calls the kernels many times on one system)."""
+    got = sy.__dict__.get("_kernel_fields")
+    if got is None:
+        got = [np.ascontiguousarray(getattr(sy, k)) for k in _BRANCH_FIELDS]
+        got[0] = got[0].astype(np.bool_)
+        got[1] = got[1].astype(np.int64)
+        sy.__dict__["_kernel_fields"] = got
+    return got
 
 
 _BRANCH_FIELDS = (
@@ -413,20 +427,231 @@ def recover(
     return t, s_out, ok
 
 
+# ------------------------------------------------------------- interval enclosures
+# Intervals are (lo, hi) pairs of floats. Each operation rounds to nearest, so its
+# error is at most 2^-53 of its result: widening both bounds by IV_ROUND of their
+# magnitude keeps the exact result inside (underflow aside), and the enclosures below
+# contain every real value of the formula over the cell.
+IV_ROUND = 2 * FLOAT_REL  # twice the unit roundoff 2^-53: room for the library's cos and sqrt
+
+
+@nb.njit(cache=True, inline="always")
+def _iw(lo: float, hi: float) -> tuple[float, float]:
+    return lo - abs(lo) * IV_ROUND, hi + abs(hi) * IV_ROUND
+
+
+@nb.njit(cache=True, inline="always")
+def _iadd(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    return _iw(a[0] + b[0], a[1] + b[1])
+
+
+@nb.njit(cache=True, inline="always")
+def _isub(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    return _iw(a[0] - b[1], a[1] - b[0])
+
+
+@nb.njit(cache=True, inline="always")
+def _imul(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    p, q, r, s = a[0] * b[0], a[0] * b[1], a[1] * b[0], a[1] * b[1]
+    return _iw(min(min(p, q), min(r, s)), max(max(p, q), max(r, s)))
+
+
+@nb.njit(cache=True, inline="always")
+def _isq(a: tuple[float, float]) -> tuple[float, float]:
+    lo, hi = a[0] * a[0], a[1] * a[1]
+    if a[0] <= 0.0 <= a[1]:
+        return _iw(0.0, max(lo, hi))
+    return _iw(min(lo, hi), max(lo, hi))
+
+
+@nb.njit(cache=True, inline="always")
+def _ik(k: float, a: tuple[float, float]) -> tuple[float, float]:
+    """k * a for a float k."""
+    return _iw(min(k * a[0], k * a[1]), max(k * a[0], k * a[1]))
+
+
+@nb.njit(cache=True, inline="always")
+def _ip(x: float) -> tuple[float, float]:
+    return (x, x)
+
+
+@nb.njit(cache=True)
+def _icos(a: float, b: float) -> tuple[float, float]:
+    """cos over [a, b]: the end values, and -1 / 1 where a multiple of pi lies inside."""
+    ca, cb = math.cos(a), math.cos(b)
+    lo, hi = min(ca, cb), max(ca, cb)
+    k = math.ceil(a / math.pi)
+    while k * math.pi <= b:
+        if k % 2 == 0:
+            hi = 1.0
+        else:
+            lo = -1.0
+        k += 1
+    return max(lo - 2 * IV_ROUND, -1.0), min(hi + 2 * IV_ROUND, 1.0)
+
+
+@nb.njit(cache=True)
+def _branch_enclosure(
+    cc: bool, pat: int, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
+    r2: float, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
+    h4: float, c4: np.ndarray, r4: float, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray,
+    H4: np.ndarray, lo: float, hi: float, sigma: float,
+) -> tuple[float, float]:  # fmt: skip
+    """An enclosure of the real branch residual F_sigma over theta in [lo, hi].
+
+    The formulas of :func:`_branch` evaluated in interval arithmetic, with D clipped
+    at 0 (where D < 0 the branch has no real point, so clipping only widens): every
+    value F_sigma(theta) with theta in the cell and D(theta) >= 0 lies in the result.
+    """
+    c = _icos(lo, hi)
+    s = _icos(lo - 0.5 * math.pi, hi - 0.5 * math.pi)  # sin x = cos(x - pi/2)
+    ms = (-s[1], -s[0])
+    dx, dy = H2[0] - H1[0], H2[1] - H1[1]
+    vx = _iadd(_ik(dx, c), _ik(dy, s))
+    vy = _iadd(_ik(-dx, s), _ik(dy, c))
+    if cc:
+        ex_ = _isub(_ip(c2[0] - c1[0]), vx)
+        ey_ = _isub(_ip(c2[1] - c1[1]), vy)
+        G = _iadd(_isq(ex_), _isq(ey_))
+        alpha = _iadd(G, _ip(r1 * r1 - r2 * r2))
+        D = _isub(_ik(4 * r1 * r1, G), _isq(alpha))
+        W = _ik(2.0, G)
+        Ux = _iadd(_ik(c1[0], W), _imul(alpha, ex_))
+        Uy = _iadd(_ik(c1[1], W), _imul(alpha, ey_))
+        Yx, Yy = (-ey_[1], -ey_[0]), ex_
+    else:
+        d2x, d2y = -n2[1], n2[0]
+        wx = _isub(_ip(h2 * n2[0] - c1[0]), vx)
+        wy = _isub(_ip(h2 * n2[1] - c1[1]), vy)
+        beta = _iadd(_ik(d2x, wx), _ik(d2y, wy))
+        D = _iadd(_isub(_isq(beta), _iadd(_isq(wx), _isq(wy))), _ip(r1 * r1))
+        W = _ip(1.0)
+        Ux = _isub(_isub(_ip(h2 * n2[0]), vx), _ik(d2x, beta))
+        Uy = _isub(_isub(_ip(h2 * n2[1]), vy), _ik(d2y, beta))
+        Yx, Yy = _ip(d2x), _ip(d2y)
+    rt = _iw(math.sqrt(max(D[0], 0.0)), math.sqrt(max(D[1], 0.0)))
+    rt = rt if sigma > 0 else (-rt[1], -rt[0])
+    nx = _iadd(Ux, _imul(rt, Yx))
+    ny = _iadd(Uy, _imul(rt, Yy))
+    d3x, d3y = H3[0] - H1[0], H3[1] - H1[1]
+    d4x, d4y = H4[0] - H1[0], H4[1] - H1[1]
+    A3x = _iadd(nx, _imul(W, _iadd(_ik(d3x, c), _ik(d3y, s))))
+    A3y = _iadd(ny, _imul(W, _iadd(_ik(-d3x, s), _ik(d3y, c))))
+    A4x = _iadd(nx, _imul(W, _iadd(_ik(d4x, c), _ik(d4y, s))))
+    A4y = _iadd(ny, _imul(W, _iadd(_ik(-d4x, s), _ik(d4y, c))))
+    ex, ey = c, ms
+    if pat == 0:  # P_LL
+        ne3 = _iadd(_ik(n3[0], ex), _ik(n3[1], ey))
+        ne4 = _iadd(_ik(n4[0], ex), _ik(n4[1], ey))
+        l4 = _isub(_iadd(_ik(n4[0], A4x), _ik(n4[1], A4y)), _ik(h4, W))
+        l3 = _isub(_iadd(_ik(n3[0], A3x), _ik(n3[1], A3y)), _ik(h3, W))
+        return _isub(_imul(ne3, l4), _imul(ne4, l3))
+    if pat == 1:  # P_LC
+        ne3 = _iadd(_ik(n3[0], ex), _ik(n3[1], ey))
+        X4x, X4y = _isub(A4x, _ik(c4[0], W)), _isub(A4y, _ik(c4[1], W))
+        k = _isub(_ik(h3, W), _iadd(_ik(n3[0], A3x), _ik(n3[1], A3y)))
+        Vx = _iadd(_imul(ne3, X4x), _imul(k, ex))
+        Vy = _iadd(_imul(ne3, X4y), _imul(k, ey))
+        return _isub(_iadd(_isq(Vx), _isq(Vy)), _ik(r4 * r4, _isq(_imul(W, ne3))))
+    if pat == 2 or pat == 3:  # P_CC, P_VERT
+        X3x, X3y = _isub(A3x, _ik(c3[0], W)), _isub(A3y, _ik(c3[1], W))
+        X4x, X4y = _isub(A4x, _ik(c4[0], W)), _isub(A4y, _ik(c4[1], W))
+        hx, hy = H3[0] - H4[0], H3[1] - H4[1]
+        g34x = _isub(_iadd(_ik(hx, c), _ik(hy, s)), _ip(c3[0] - c4[0]))
+        g34y = _isub(_iadd(_ik(-hx, s), _ik(hy, c)), _ip(c3[1] - c4[1]))
+        dot = _iadd(_imul(g34x, _iadd(X3x, X4x)), _imul(g34y, _iadd(X3y, X4y)))
+        Np = _isub(_ik(r3 * r3 - r4 * r4, W), dot)
+        if pat == 3:
+            return Np
+        k = _iadd(_imul(ex, g34x), _imul(ey, g34y))
+        Vx = _iadd(_ik(2.0, _imul(k, X3x)), _imul(Np, ex))
+        Vy = _iadd(_ik(2.0, _imul(k, X3y)), _imul(Np, ey))
+        return _isub(_iadd(_isq(Vx), _isq(Vy)), _ik(r3 * r3, _isq(_ik(2.0, _imul(W, k)))))
+    if pat == 4:  # P_L
+        return _isub(_iadd(_ik(n3[0], A3x), _ik(n3[1], A3y)), _ik(h3, W))
+    X3x, X3y = _isub(A3x, _ik(c3[0], W)), _isub(A3y, _ik(c3[1], W))  # P_C
+    return _isub(_iadd(_isq(X3x), _isq(X3y)), _ik(r3 * r3, _isq(W)))
+
+
+@nb.njit(cache=True)
+def end_cells(
+    cc: np.ndarray, pat: np.ndarray, c1: np.ndarray, r1: np.ndarray, n2: np.ndarray,
+    h2: np.ndarray, c2: np.ndarray, r2: np.ndarray, n3: np.ndarray, h3: np.ndarray,
+    c3: np.ndarray, r3: np.ndarray, n4: np.ndarray, h4: np.ndarray, c4: np.ndarray,
+    r4: np.ndarray, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray, H4: np.ndarray,
+    rows: np.ndarray, centre: np.ndarray, half: float, cell: float, max_cells: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Interval subdivision of both branches over [centre - half, centre + half].
+
+    rows (K,), centre (K,) -> row (L,), theta (L,), sigma (L,), width (L,): the
+    midpoints and widths of the cells whose enclosure (:func:`_branch_enclosure`)
+    holds 0 when the halving stops. All cells of a level are halved together; a cell
+    is dropped only when its enclosure excludes 0, so at every level the kept cells
+    cover every real root of the branch in the window. Halving stops at width
+    ``cell``, or earlier when the next level would hold more than ``max_cells``
+    cells (F within rounding of 0 over a stretch: the starts are then as far apart as
+    the cells, and still cover every root).
+    """
+    n_out = 0
+    out_r = np.empty(64, dtype=np.int64)
+    out_t = np.empty(64)
+    out_s = np.empty(64)
+    out_w = np.empty(64)
+    lo_c = np.empty(2 * max_cells)
+    keep = np.empty(2 * max_cells, dtype=np.bool_)
+    for i in range(rows.shape[0]):
+        m = rows[i]
+        a1, b2, a2, b3, a3, b4, a4 = c1[m], n2[m], c2[m], n3[m], c3[m], n4[m], c4[m]
+        g1, g2, g3, g4 = H1[m], H2[m], H3[m], H4[m]
+        for sv in (1.0, -1.0):
+            n = 1
+            lo_c[0] = centre[i] - half
+            w = 2 * half
+            while n > 0:
+                kept = 0
+                for q in range(n):
+                    f = _branch_enclosure(
+                        cc[m], pat[m], a1, r1[m], b2, h2[m], a2, r2[m], b3, h3[m], a3, r3[m],
+                        b4, h4[m], a4, r4[m], g1, g2, g3, g4, lo_c[q], lo_c[q] + w, sv,
+                    )  # fmt: skip
+                    keep[q] = f[0] <= 0.0 <= f[1]
+                    kept += keep[q]
+                if w <= cell or 2 * kept > max_cells:
+                    for q in range(n):
+                        if not keep[q]:
+                            continue
+                        if n_out == out_r.shape[0]:
+                            out_r = np.concatenate((out_r, out_r))
+                            out_t = np.concatenate((out_t, out_t))
+                            out_s = np.concatenate((out_s, out_s))
+                            out_w = np.concatenate((out_w, out_w))
+                        out_r[n_out], out_t[n_out] = m, lo_c[q] + 0.5 * w
+                        out_s[n_out], out_w[n_out] = sv, w
+                        n_out += 1
+                    break
+                w = 0.5 * w
+                k = 0
+                for q in range(n):
+                    if keep[q]:
+                        lo_c[k] = lo_c[q]  # k <= q: in place
+                        k += 1
+                for q in range(k - 1, -1, -1):
+                    lo_c[2 * q + 1] = lo_c[q] + w
+                    lo_c[2 * q] = lo_c[q]
+                n = 2 * k
+    return out_r[:n_out], out_t[:n_out], out_s[:n_out], out_w[:n_out]
+
+
 # ----------------------------------------------------------------------------- roots
 
 
-def _real_branch(sy: System, theta: np.ndarray, sigma: float) -> np.ndarray:
-    """F_sigma where the branch exists (D >= 0), NaN elsewhere; (M, T)."""
-    D = driver(sy, theta)[3]
-    f = residual(sy, theta, sigma)
-    return np.where(D >= 0, np.real(f), np.nan)
-
-
-def _scale(sy: System, theta: np.ndarray) -> np.ndarray:
-    """(M,) a magnitude of F for relative tests (its largest sampled value)."""
-    f = np.abs(residual(sy, theta, 1.0))
-    return np.maximum(np.nanmax(np.where(np.isfinite(f), f, 0.0), axis=1), TINY)
+def _branch_at(sy: System, rows: np.ndarray, theta: np.ndarray, sigma: np.ndarray | float
+               ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Real part of F_sigma and D of rows (K,) at angles theta (K, T), compiled
+    (:func:`branches`); sigma (K,) or a scalar -> F (K, T), D (K, T)."""
+    fp, fm, D = branches(sy, rows, theta)
+    sig = np.broadcast_to(np.asarray(sigma, dtype=float), (len(rows),))[:, None]
+    return np.where(sig > 0, np.real(fp), np.real(fm)), D
 
 
 def _bisect(sy: System, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, sig: np.ndarray,
@@ -434,12 +659,8 @@ def _bisect(sy: System, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, sig: n
     """Sign-change bisection on F_sig between lo and hi, per bracket (K,)."""
     for _ in range(BISECT):
         mid = 0.5 * (lo + hi)
-        fm = np.empty(len(rows))
-        for sv in (1.0, -1.0):
-            pick = sig == sv
-            if pick.any():
-                fm[pick] = _real_branch(sy.take(rows[pick]), mid[pick, None], sv)[:, 0]
-        fm = np.where(np.isnan(fm), flo, fm)  # left the domain: keep the lower half
+        f, D = _branch_at(sy, rows, mid[:, None], sig)
+        fm = np.where(D[:, 0] >= 0, f[:, 0], flo)  # left the domain: keep the lower half
         same = np.sign(fm) == np.sign(flo)
         lo = np.where(same, mid, lo)
         flo = np.where(same, fm, flo)
@@ -453,8 +674,7 @@ def _domain_end(
     """theta where D crosses zero between an inside (D >= 0) and an outside sample."""
     for _ in range(BISECT):
         mid = 0.5 * (inside + outside)
-        d = driver(sy.take(rows), mid[:, None])[3][:, 0]
-        ins = d >= 0
+        ins = _branch_at(sy, rows, mid[:, None], 1.0)[1][:, 0] >= 0
         inside = np.where(ins, mid, inside)
         outside = np.where(ins, outside, mid)
     return inside
@@ -468,16 +688,21 @@ def sampled_roots(
     Returns flat arrays row (K,), theta (K,), sigma (K,). A root is missed only when
     two roots of one branch fall between neighbouring samples (2 pi / samples apart)
     without a dip of |F| that the tangent search catches; on a generic part roots
-    are simple and far further apart, so none is missed.
+    are simple and far further apart, so none is missed. A branch's domain (D >= 0)
+    or a gap in it narrower than the sampling is found from the sampled extrema of D
+    that its slope bound puts within reach of zero, and its ends are scanned like the
+    others. The residuals are evaluated by the compiled twin of :func:`residual`
+    (:func:`branches`, tested equal to it).
     """
     M = len(sy)
     if M == 0:
         return np.zeros(0, int), np.zeros(0), np.zeros(0)
     grid = np.linspace(-np.pi, np.pi, samples, endpoint=False) + np.pi / samples
     theta = np.broadcast_to(grid, (M, samples))
-    D = driver(sy, theta)[3]
+    all_rows = np.arange(M)
+    fp_all, fm_all, D = branches(sy, all_rows, theta)
     inside = D >= 0
-    scale = _scale(sy, theta)
+    scale = np.maximum(np.abs(fp_all).max(axis=1), TINY)  # a magnitude of F
     rows_o, th_o, sg_o = [], [], []
     nxt = np.roll(np.arange(samples), -1)
     prv = np.roll(np.arange(samples), 1)
@@ -503,17 +728,35 @@ def sampled_roots(
     by_end = (inside[:, nxt] & ~inside[:, nxt2]) | (~inside[:, prv] & inside[:, nxt])
     # a gap narrower than the sampling: D dips below zero between inside samples
     dmin = inside & inside[:, prv] & inside[:, nxt] & (D <= D[:, prv]) & (D < D[:, nxt])
+    # ... which it can only where D is within its largest slope times the bracket
+    # (one step each side) of zero: D has trig degree 2, so |D'| <= sum |k| |d_k| over its
+    # coefficients d_k (8 samples give them exactly)
+    d_coef = np.fft.fft(driver(sy, np.broadcast_to(2 * np.pi * np.arange(8) / 8, (M, 8)))[3])
+    slope = (np.abs(d_coef[:, [1, 7]]).sum(1) + 2 * np.abs(d_coef[:, [2, 6]]).sum(1)) / 8
+    dmin &= D <= 2 * step * slope[:, None]  # needs < step * slope; 2: room for rounding
     r, k = np.nonzero(dmin)
     if len(r):
         lo, hi = th0[r, k], th1[r, k]
-        at = _golden_min_d(sy, r, lo.copy(), hi.copy())
-        gap = driver(sy.take(r), at[:, None])[3][:, 0] < 0
+        at = _golden_min_d(sy, r, lo.copy(), hi.copy(), 1.0)
+        gap = _branch_at(sy, r, at[:, None], 1.0)[1][:, 0] < 0
         if gap.any():
             r, lo, hi, at = r[gap], lo[gap], hi[gap], at[gap]
             ends += [(r, lo, at), (r, hi, at)]
-    for sv in (1.0, -1.0):
-        f = np.where(inside, np.real(residual(sy, theta, sv)), np.nan)
-        other = np.where(inside, np.real(residual(sy, theta, -sv)), np.nan)
+    # an island narrower than the sampling: D rises above zero between outside samples
+    # (by the same slope bound, only next to a sampled maximum within reach of zero;
+    # the island's top lies within a step of it, as D has at most two maxima a turn)
+    dmax = ~inside & ~inside[:, prv] & ~inside[:, nxt] & (D >= D[:, prv]) & (D > D[:, nxt])
+    dmax &= -D <= 2 * step * slope[:, None]
+    r, k = np.nonzero(dmax)
+    if len(r):
+        lo, hi = th0[r, k], th1[r, k]
+        at = _golden_min_d(sy, r, lo.copy(), hi.copy(), -1.0)
+        island = _branch_at(sy, r, at[:, None], 1.0)[1][:, 0] >= 0
+        if island.any():
+            r, lo, hi, at = r[island], lo[island], hi[island], at[island]
+            ends += [(r, at, lo), (r, at, hi)]
+    for sv, fs in ((1.0, fp_all), (-1.0, fm_all)):
+        f = np.where(inside, np.real(fs), np.nan)
         f1 = f[:, nxt]
         # sign changes inside the branch's domain
         both = inside & inside[:, nxt]
@@ -529,7 +772,6 @@ def sampled_roots(
             rows_o.append(got[0])
             th_o.append(got[1])
             sg_o.append(got[2])
-        del other
         # tangent poses: a local minimum of |F| with no sign change may touch zero
         fa = np.abs(f)
         dip = both & inside[:, prv] & (fa <= fa[:, prv]) & (fa < fa[:, nxt])
@@ -540,20 +782,21 @@ def sampled_roots(
         if len(r):
             th_d = _golden_min(sy, r, theta[r, k] - 2 * np.pi / samples,
                                theta[r, k] + 2 * np.pi / samples, sv, np.sign(f[r, k]))  # fmt: skip
-            fd = np.real(residual(sy.take(r), th_d[:, None], sv))[:, 0]
-            hit = np.abs(fd) <= tol.root_residual_rel * scale[r]
+            fd = _branch_at(sy, r, th_d[:, None], sv)[0][:, 0]
+            # two close roots: the minimum crosses zero, bracket each side (tested
+            # first: a crossing with a small |F| is two roots, not one tangent root)
+            cross = np.sign(fd) != np.sign(f[r, k])
+            hit = ~cross & (np.abs(fd) <= tol.root_residual_rel * scale[r])
             rows_o.append(r[hit])
             th_o.append(th_d[hit])
             sg_o.append(np.full(int(hit.sum()), sv))
-            # two close roots: the minimum crosses zero, bracket each side
-            cross = ~hit & (np.sign(fd) != np.sign(f[r, k]))
             for lo, hi in (
                 (theta[r, k] - 2 * np.pi / samples, th_d),
                 (th_d, theta[r, k] + 2 * np.pi / samples),
             ):
                 rr = r[cross]
                 if len(rr):
-                    flo = np.real(residual(sy.take(rr), lo[cross][:, None], sv))[:, 0]
+                    flo = _branch_at(sy, rr, lo[cross][:, None], sv)[0][:, 0]
                     rows_o.append(rr)
                     th_o.append(_bisect(sy, rr, lo[cross], hi[cross], np.full(len(rr), sv), flo))
                     sg_o.append(np.full(len(rr), sv))
@@ -575,9 +818,9 @@ def _end_scan(
     end = _domain_end(sy, r, ins.copy(), out_.copy())
     frac = (np.arange(END_SAMPLES + 1) / END_SAMPLES) ** 2
     grid = end[:, None] + (ins - end)[:, None] * frac
-    sub = sy.take(r)
-    fs = np.real(residual(sub, grid, sv))
-    fs[:, 0] = 0.5 * (fs[:, 0] + np.real(residual(sub, grid[:, :1], -sv))[:, 0])
+    fp, fm, _ = branches(sy, r, grid)
+    fs = np.real(fp if sv > 0 else fm)
+    fs[:, 0] = 0.5 * np.real(fp[:, 0] + fm[:, 0])
     ch = np.sign(fs[:, 1:]) != np.sign(fs[:, :-1])
     rr, kk = np.nonzero(ch)
     if not len(rr):
@@ -587,14 +830,16 @@ def _end_scan(
     return r[rr], _bisect(sy, r[rr], lo, hi, sig, fs[rr, kk + 1]), sig
 
 
-def _golden_min_d(sy: System, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """theta minimising D on [lo, hi] per row (golden section)."""
+def _golden_min_d(
+    sy: System, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, sign: float
+) -> np.ndarray:
+    """theta minimising ``sign D`` on [lo, hi] per row (golden section)."""
     g = (np.sqrt(5) - 1) / 2
-    sub = sy.take(rows)
     for _ in range(BISECT):
         a = hi - g * (hi - lo)
         b = lo + g * (hi - lo)
-        left = driver(sub, a[:, None])[3][:, 0] < driver(sub, b[:, None])[3][:, 0]
+        d = sign * _branch_at(sy, rows, np.stack([a, b], 1), 1.0)[1]
+        left = d[:, 0] < d[:, 1]
         hi = np.where(left, b, hi)
         lo = np.where(left, lo, a)
     return 0.5 * (lo + hi)
@@ -606,13 +851,11 @@ def _golden_min(
     """theta minimising ``sign F_sv`` on [lo, hi] per row (golden section): the extremum
     towards zero of a residual that keeps ``sign`` at the samples."""
     g = (np.sqrt(5) - 1) / 2
-    sub = sy.take(rows)
     for _ in range(BISECT):
         a = hi - g * (hi - lo)
         b = lo + g * (hi - lo)
-        fa = sign * np.real(residual(sub, a[:, None], sv))[:, 0]
-        fb = sign * np.real(residual(sub, b[:, None], sv))[:, 0]
-        left = fa < fb
+        f = sign[:, None] * _branch_at(sy, rows, np.stack([a, b], 1), sv)[0]
+        left = f[:, 0] < f[:, 1]
         hi = np.where(left, b, hi)
         lo = np.where(left, lo, a)
     return 0.5 * (lo + hi)
@@ -694,19 +937,13 @@ def norm_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(rows_o), np.concatenate(th_o)
 
 
-def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Starts next to the ends of the driver's branches: row (K,), theta (K,), sigma (K,).
+def d_roots(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
+    """Angles of the roots of D within ``tol.root_window`` of the unit circle (in ``|z|``):
+    row (K,), theta (K,), where the driver pair is (nearly) tangent.
 
-    Next to a root of D (where the two branches meet: the driver pair is tangent
-    there) g = F_+ F_- behaves like F^2 and its values are far below its coefficients'
-    rounding, so the norm's eigenvalues locate roots there only roughly or not at all.
-    D itself is a degree-2 trig polynomial (a well-conditioned quartic in z): every
-    root of it within ``tol.root_window`` of the unit circle (a real end, or a near-tangency
-    where the branches almost meet) is scanned over ``END_HALF`` rad on each side, on
-    both branches with D clipped at 0 (continuous, equal to the branches' mean where D
-    < 0), on a grid that crowds towards the end like the square root that F follows
-    there. Every sign change gives a start; the residual of the original equations
-    rejects those from the clipped region.
+    D is a trig polynomial of degree 2 (degree 1 where its top coefficient vanishes,
+    e.g. a line whose normal is parallel to the holes' offset): its 8-sample FFT is
+    exact and ``z^2 D(z)`` (or ``z D(z)``) has all its roots as companion eigenvalues.
     """
     M = len(sy)
     grid = 2 * np.pi * np.arange(8) / 8
@@ -714,31 +951,55 @@ def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, n
     c = np.fft.fft(D, axis=1) / 8  # degree 2: exact
     p = c[:, [2, 1, 0, 7, 6]]  # z^2 D(z), highest power first
     sc = np.abs(p).max(axis=1)
-    ok = np.abs(p[:, 0]) > tol.coef_zero_rel * np.where(sc > 0, sc, 1.0)
-    idx = np.flatnonzero(ok)
-    if not len(idx):
+    big = tol.coef_zero_rel * np.where(sc > 0, sc, 1.0)
+    top = np.abs(p[:, 0]) > big
+    lin = ~top & (np.abs(p[:, 1]) > big)
+    rows_o, th_o = [], []
+    for pick, pp in ((top, p[:, :]), (lin, p[:, 1:4])):
+        idx = np.flatnonzero(pick)
+        if not len(idx):
+            continue
+        n = pp.shape[1] - 1
+        comp = np.zeros((len(idx), n, n), dtype=complex)
+        comp[:, 0, :] = -pp[idx, 1:] / pp[idx, :1]
+        comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+        z = np.linalg.eigvals(comp)
+        r, k = np.nonzero(np.abs(np.abs(z) - 1.0) <= tol.root_window)
+        rows_o.append(idx[r])
+        th_o.append(np.angle(z[r, k]))
+    if not rows_o:
+        return np.zeros(0, int), np.zeros(0)
+    return np.concatenate(rows_o), np.concatenate(th_o)
+
+
+def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Starts next to the ends of the driver's branches: row (K,), theta (K,), sigma (K,).
+
+    Next to a root of D (where the two branches meet: the driver pair is tangent
+    there) g = F_+ F_- can be far below its coefficients' rounding, so the norm's
+    eigenvalues locate roots there only roughly or not at all. So within ``tol.end_half`` rad
+    of every root of D near the unit circle (:func:`d_roots`: a real end, or a
+    near-tangency where the branches almost meet), both branches are searched by
+    interval subdivision (:func:`end_cells`): a cell is dropped only when an interval
+    enclosure of F_sigma over it (its formulas in interval arithmetic, every operation
+    widened by its rounding bound, D clipped at 0) excludes zero, else halved down to
+    width ``tol.end_cell``. This needs no regular parametrisation (F moves like sqrt(D) at
+    the tangency: an enclosure holds whatever the slope), and it is complete: every
+    real root of either branch in the window lies in a cell that is never dropped, so
+    a start is returned within half a final cell of it (``end_cell``, or wider where
+    more than END_CELLS cells would survive: F within the enclosures' overestimate of
+    0 over a stretch). The residual of the original equations rejects starts from the
+    clipped region (D < 0) and from cells that held no root.
+    """
+    rows, th = d_roots(sy, tol)
+    half, cell = tol.end_half, tol.end_cell
+    if not len(rows):
         return np.zeros(0, int), np.zeros(0), np.zeros(0)
-    comp = np.zeros((len(idx), 4, 4), dtype=complex)
-    comp[:, 0, :] = -p[idx, 1:] / p[idx, :1]
-    comp[:, [1, 2, 3], [0, 1, 2]] = 1.0
-    z = np.linalg.eigvals(comp)
-    r, k = np.nonzero(np.abs(np.abs(z) - 1.0) <= tol.root_window)
-    if not len(r):
-        return np.zeros(0, int), np.zeros(0), np.zeros(0)
-    rows, th = idx[r], np.angle(z[r, k])
-    frac = (np.arange(END_GRID + 1) / END_GRID) ** 2
-    offs = np.concatenate([-END_HALF * frac[::-1], END_HALF * frac[1:]])
-    tt = th[:, None] + offs
-    fp, fm, Dg = branches(sy, rows, tt)
-    out_r, out_t, out_s = [], [], []
-    for sv, fs in ((1.0, fp), (-1.0, fm)):
-        f = np.where(Dg >= 0, np.real(fs), 0.5 * np.real(fp + fm))
-        ch = np.sign(f[:, 1:]) != np.sign(f[:, :-1])
-        rr, kk = np.nonzero(ch)
-        out_r.append(rows[rr])
-        out_t.append(0.5 * (tt[rr, kk] + tt[rr, kk + 1]))
-        out_s.append(np.full(len(rr), sv))
-    return np.concatenate(out_r), np.concatenate(out_t), np.concatenate(out_s)
+    r, t, s, _ = end_cells(  # type: ignore[call-arg]
+        *kernel_fields(sy), np.ascontiguousarray(rows, dtype=np.int64),
+        np.ascontiguousarray(th, dtype=float), half, cell, END_CELLS,
+    )  # fmt: skip
+    return r, t, s
 
 
 @nb.njit(cache=True)
@@ -891,9 +1152,9 @@ def exact_poses(
         sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON, 0.1
     )
     keep = res <= eps
-    rows, theta, t, s = rows[keep], wrap_angle(theta[keep]), t[keep], s[keep]
+    rows, theta, t, s, res = rows[keep], wrap_angle(theta[keep]), t[keep], s[keep], res[keep]
     order = np.lexsort((theta, rows))
-    rows, theta, t, s = rows[order], theta[order], t[order], s[order]
+    rows, theta, t, s, res = rows[order], theta[order], t[order], s[order], res[order]
     same = np.zeros(len(rows), dtype=bool)
     same[1:] = (
         (rows[1:] == rows[:-1])
@@ -901,7 +1162,11 @@ def exact_poses(
         & (np.abs(t[1:] - t[:-1]).max(axis=1) <= 10 * eps)
         & (np.abs(s[1:] - s[:-1]) <= 10 * eps)
     )
-    keep = ~same
+    # one pose per run of equal ones: the best polished (next to a tangency a start
+    # from a coarse cell can stop within eps but short of the pose)
+    run = np.cumsum(~same)
+    best = np.lexsort((res, run))
+    keep = best[np.r_[True, run[best][1:] != run[best][:-1]]] if len(run) else best
     return rows[keep], theta[keep], t[keep], s[keep]
 
 

@@ -27,6 +27,10 @@ FLOAT_REL = 2.0**-52
 # exact arc poses: companion eigenvalues this close to the unit circle (in |z|) are kept
 # as near-real roots (double roots move off it by the square root of rounding)
 ARC_ROOT_WINDOW = 0.05
+# exact arc poses next to a driver tangency (a root of D): searched by interval
+# subdivision over this many rad on each side, down to cells of this width (rad)
+ARC_END_HALF = 0.05
+ARC_END_CELL = 1e-7
 # pruning (never a validity test): normals this far (rad) inside a half-plane rule out V5
 CLOSURE_MARGIN = 1e-6
 # pruning: the fourth contact's closure/preload parameter range is widened by this
@@ -109,6 +113,8 @@ class Tolerance:
     preload_rel: float = PRELOAD_REL
     pose_theta: float = POSE_THETA
     root_window: float = ARC_ROOT_WINDOW
+    end_half: float = ARC_END_HALF
+    end_cell: float = ARC_END_CELL
     closure_margin: float = CLOSURE_MARGIN
     range_margin: float = RANGE_MARGIN
     fc_loose: float = FC_LOOSE

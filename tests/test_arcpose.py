@@ -168,6 +168,31 @@ def test_sampled_finds_two_roots_in_the_last_step_before_a_branch_end() -> None:
     assert matches(solve(sy, "sampled"), theta, t, s, 1, 1e-7)
 
 
+def test_sampled_brackets_two_close_roots_rather_than_take_a_dip_for_one() -> None:
+    """Hypothesis found it: next to a near-tangent driver (1e-4) a branch crosses zero
+    twice within a sample step; the dip between them is small against the residual's
+    largest value, but it crosses zero, so it is two roots to bracket, not a tangent one."""
+    theta, t, s, arc, n, h, c, rho, hole = construct(
+        np.random.default_rng(1304194933), 1, [True, True, False, True], -1e-4
+    )
+    sy = build_system(1, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    assert matches(solve(sy, "sampled"), theta, t, s, 1, 1e-6)
+
+
+@pytest.mark.parametrize("finder", FINDERS)
+def test_a_branch_narrower_than_the_sampling_is_found(finder: str) -> None:
+    """Hypothesis found it: a near-tangent driver (1e-4) whose branches exist only on
+    an island of 1e-3 rad between two samples (D < 0 at every sample); the pose is on
+    it."""
+    theta, t, s, arc, n, h, c, rho, hole = construct(
+        np.random.default_rng(1304194933), 1, [True, False, False, True], 1e-4
+    )
+    sy = build_system(1, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    grid = np.linspace(-np.pi, np.pi, arcpose.SAMPLES, endpoint=False) + np.pi / arcpose.SAMPLES
+    assert (arcpose.driver(sy, grid[None])[3] < 0).all()
+    assert matches(solve(sy, finder), theta, t, s, 1, 1e-6 if finder == "sampled" else 1e-9)
+
+
 @pytest.mark.parametrize("finder", FINDERS)
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), pat=st.sampled_from(range(len(PATTERNS_I))))
@@ -190,25 +215,80 @@ def test_type2_constructed_pose_is_found(finder: str, seed: int, pat: int) -> No
     assert matches(solve(sy, finder), theta, t, 0.0, 2, 1e-7)
 
 
+TANGENT_OFFSETS = [0.0, 1e-12, -1e-12, 1e-9, -1e-7, 1e-6, 1e-4, -1e-4, 1e-3, -1e-3, 1e-2, -1e-2]
+
+
 @pytest.mark.parametrize("finder", FINDERS)
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
+    kind=st.sampled_from([1, 2]),
     second_arc=st.booleans(),
-    off=st.sampled_from([0.0, 1e-9, -1e-7, 1e-4, -1e-4, 1e-3, -1e-3, 1e-2]),
+    off=st.sampled_from(TANGENT_OFFSETS),
 )
-def test_tangent_driver_pose_is_found(finder: str, seed: int, second_arc: bool, off: float) -> None:
-    # tangent and near-tangent drivers (the two branches meet at, or within 1e-9 ..
+def test_tangent_driver_pose_is_found(
+    finder: str, seed: int, kind: int, second_arc: bool, off: float
+) -> None:
+    # tangent and near-tangent drivers (the two branches meet at, or within 1e-12 ..
     # 1e-2 rad of, the pose's normal direction). The exact finder polishes on the
     # original equations, which are regular there, so it returns the pose to rounding;
     # the sampled finder bisects a branch residual that moves like the square root of
     # an angle error there, and is claimed only off exact tangency, to 1e-6.
     assume(finder == "exact" or abs(off) >= 1e-4)
     rng = np.random.default_rng(seed)
-    arcs = [True, second_arc, False, True]
-    theta, t, s, arc, n, h, c, rho, hole = construct(rng, 1, arcs, off)
+    arcs = [True, second_arc, False, True][: 4 if kind == 1 else 3]
+    theta, t, s, arc, n, h, c, rho, hole = construct(rng, kind, arcs, off)
+    sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    assert matches(solve(sy, finder), theta, t, s, kind, 1e-9 if finder == "exact" else 1e-6)
+
+
+# Constructed exactly tangent drivers (circle / circle, then a line and a circle) whose
+# pose the norm's eigenvalues alone miss (its coefficients are up to 1e16 times its
+# values next to the pose); the interval search next to the root of D finds them.
+NORM_MISSES = [52, 58, 79, 133]
+
+
+@pytest.mark.parametrize("seed", NORM_MISSES)
+def test_exact_finds_a_tangent_pose_the_norm_misses(
+    seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    rng = np.random.default_rng(seed)
+    theta, t, s, arc, n, h, c, rho, hole = construct(rng, 1, [True, True, False, True], 0.0)
     sy = build_system(1, arc[None], n[None], h[None], c[None], rho[None], hole[None])
-    assert matches(solve(sy, finder), theta, t, s, 1, 1e-9 if finder == "exact" else 1e-6)
+    assert matches(solve(sy, "exact"), theta, t, s, 1, 1e-9)
+    with monkeypatch.context() as m:  # the case needs the tangency search
+        m.setattr(arcpose, "end_estimates", lambda *a: (np.zeros(0, int),) + (np.zeros(0),) * 2)
+        assert not matches(solve(sy, "exact"), theta, t, s, 1, 1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    kind=st.sampled_from([1, 2]),
+    pat=st.integers(0, 6),
+    sigma=st.sampled_from([1.0, -1.0]),
+    at=st.floats(-math.pi, math.pi),
+    log_width=st.floats(-9, 0),
+)
+def test_branch_enclosure_holds_every_value(
+    seed: int, kind: int, pat: int, sigma: float, at: float, log_width: float
+) -> None:
+    """The interval enclosure of a branch residual over a cell contains the residual
+    at every point of the cell where the branch is real (D >= 0)."""
+    pats = PATTERNS_I if kind == 1 else PATTERNS_II
+    rng = np.random.default_rng(seed)
+    arcs = pats[pat % len(pats)]
+    tangent = 0.0 if arcs[0] and rng.random() < 0.3 else None
+    *_, arc, n, h, c, rho, hole = construct(rng, kind, arcs, tangent)
+    sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    lo, hi = at, at + 10.0**log_width
+    f = arcpose.kernel_fields(sy)
+    enc = arcpose._branch_enclosure(*(x[0] for x in f), lo, hi, sigma)
+    grid = np.linspace(lo, hi, 65)[None]
+    fp, fm, D = arcpose.branches(sy, np.zeros(1, dtype=int), grid)
+    val = np.real(fp if sigma > 0 else fm)[D >= 0]
+    slack = 1e-12 * max(np.abs(val).max(initial=0.0), 1.0)  # the point values' rounding
+    assert (val >= enc[0] - slack).all() and (val <= enc[1] + slack).all()
 
 
 @settings(max_examples=60, deadline=None)
