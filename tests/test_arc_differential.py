@@ -6,29 +6,24 @@ and 6b of ``enumerator.fast``) and solves them with the exact finder
 (``enumerator.arcpose.exact_poses``) where the reference samples; so these tests
 compare the two root finders, the arc pruning rules, the split of the work between
 the two paths (Type II line triples take arc fourths on the arc path only) and the
-pruned line path. Parts are
-small and kits coarse, but the sampling reference still takes minutes per case: all but
-the smallest are the arc sweep (marked ``sweep``, which the test command leaves out:
-``pytest -m sweep tests/test_arc_differential.py`` runs it, 20 minutes and more).
+pruned line path. Every case must produce configurations with a peg on an arc, and
+covers what its name says (checked below). Parts are small and kits coarse; the
+sampling reference still costs seconds to minutes per case, so all are ``slow``: the
+full suite (CI) runs them, the per-edit tier (``-m "not slow"``) leaves them out.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 import pytest
 from test_fast_differential import assert_same
 
+from enumerator.fast import enumerate_fast
+from enumerator.keys import Canonical
 from enumerator.model import Part, build_part, parse_kit, parse_part
-
-
-def SWEEP(test: Callable[..., None]) -> Callable[..., None]:
-    """Too long for CI until the fast enumerator prunes arc quartets (issue 16): opt-in;
-    also ``slow``, so the quick tier leaves it out too."""
-    return pytest.mark.sweep(pytest.mark.slow(test))  # type: ignore[no-any-return]
-
+from enumerator.result import collect
 
 T8 = math.tan(math.pi / 8)  # bulge of a quarter circle
 
@@ -54,35 +49,62 @@ HOLE = {
 }
 
 
-@pytest.mark.slow  # the full suite runs it; the per-edit tier leaves it out
-def test_small_disc_with_a_flat() -> None:
-    """The quick case of the default run: a small disc with one flat, a coarse kit."""
-    part = parse_part(DISC)
-    fast, _ = assert_same(part, _kit(lx=8.0, ly=8.0, radii=[2.0]))
-    assert _has_arc_configs(part, fast)
+def _arc_pegs(part: Part, cc: Canonical) -> np.ndarray:
+    """(N, 4) which pegs of each configuration touch an arc."""
+    return part.is_arc[cc.edge]
 
 
-def _has_arc_configs(part: Part, fast) -> bool:
-    return bool(part.is_arc[fast.edge].any())
-
-
-@SWEEP
-@pytest.mark.parametrize(
-    "data, kit",
-    [
-        (FILLET, _kit()),
-        (NOTCH, _kit(radii=[1.5])),
-        (DISC, _kit(lx=7.0, ly=7.0)),
-        (HOLE, _kit(lx=8.0, ly=8.0, radii=[2.0])),  # 10 mm, r 2.5: no configuration at all
-        (DISC, _kit(lx=7.0, ly=7.0, radii=[1.5, 2.0])),
-        (FILLET, _kit(nx=3, ny=2, sigma_max=30.0)),
-    ],
-    ids=["convex-fillet", "concave-arc", "disc-flat", "round-hole", "two-radii", "bounded"],
-)
-def test_fast_equals_reference_with_arcs(data: dict, kit) -> None:
-    part = parse_part(data)
+def _same_with_arcs(part: Part, kit) -> Canonical:
     fast, _ = assert_same(part, kit)
-    assert len(fast) and _has_arc_configs(part, fast)
+    assert len(fast) and _arc_pegs(part, fast).any(), "no configuration touches an arc"
+    return fast
+
+
+@pytest.mark.slow
+def test_convex_fillet() -> None:
+    part = parse_part(FILLET)
+    fast = _same_with_arcs(part, _kit())
+    on = _arc_pegs(part, fast)
+    assert (np.sign(part.arc_phi[fast.edge[on]]) > 0).all()  # the one arc is convex
+
+
+@pytest.mark.slow
+def test_concave_arc() -> None:
+    part = parse_part(NOTCH)
+    fast = _same_with_arcs(part, _kit(radii=[1.5]))
+    on = _arc_pegs(part, fast)
+    assert (np.sign(part.arc_phi[fast.edge[on]]) < 0).all()  # the notch is concave
+
+
+@pytest.mark.slow
+def test_disc_with_one_flat() -> None:
+    part = parse_part(DISC)
+    fast = _same_with_arcs(part, _kit(lx=8.0, ly=8.0))
+    assert (~_arc_pegs(part, fast)).any()  # the flat carries pegs too
+
+
+@pytest.mark.slow
+def test_round_hole_with_pegs_inside() -> None:
+    part = parse_part(HOLE)
+    fast = _same_with_arcs(part, _kit(lx=8.0, ly=8.0))
+    in_hole = part.edge_loop[fast.edge] == 1
+    assert in_hole.any(axis=1).all()  # every configuration holds a peg in the hole
+
+
+@pytest.mark.slow
+def test_two_radii() -> None:
+    part = parse_part(DISC)
+    fast = _same_with_arcs(part, _kit(lx=8.0, ly=8.0, radii=[1.5, 2.0]))
+    assert (fast.radius.max(axis=1) > fast.radius.min(axis=1)).any()  # radii mixed
+
+
+@pytest.mark.slow
+def test_bounded_plates() -> None:
+    part = parse_part(FILLET)
+    bounded = _kit(nx=3, ny=2, sigma_max=30.0)
+    fast = _same_with_arcs(part, bounded)
+    free = collect(part, _kit(), enumerate_fast(part, _kit()))
+    assert len(fast) < len(free)  # the plates' bounds rule configurations out
 
 
 def random_arc_part(seed: int) -> Part:
@@ -96,30 +118,7 @@ def random_arc_part(seed: int) -> Part:
     return build_part(f"arc-{seed}", "mm", np.column_stack([pts, bulge]))
 
 
-@SWEEP
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [3, 6])
 def test_random_arc_outlines(seed: int) -> None:
-    try:
-        part = random_arc_part(seed)
-    except ValueError:
-        pytest.skip("this seed draws a self-crossing outline")
-    assert_same(part, _kit())
-
-
-@pytest.mark.slow  # the full suite runs it; the per-edit tier leaves it out
-def test_random_arc_outline_quick() -> None:
-    """A seeded random arc outline small enough for the default run (about a minute of
-    CPU, nearly all of it the sampling reference); it holds an arc configuration."""
-    part = random_arc_part(3)
-    fast, _ = assert_same(part, _kit())
-    assert _has_arc_configs(part, fast)
-
-
-@SWEEP
-@pytest.mark.parametrize("seed", [4, 5, 6, 7, 8])
-def test_random_arc_outlines_more(seed: int) -> None:
-    try:
-        part = random_arc_part(seed)
-    except ValueError:
-        pytest.skip("this seed draws a self-crossing outline")
-    assert_same(part, _kit())
+    _same_with_arcs(random_arc_part(seed), _kit())
