@@ -996,7 +996,7 @@ def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, n
     if not len(rows):
         return np.zeros(0, int), np.zeros(0), np.zeros(0)
     r, t, s, _ = end_cells(  # type: ignore[call-arg]
-        *kernel_fields(sy), np.ascontiguousarray(rows, dtype=np.int64),
+        *kernel_fields(sy), np.ascontiguousarray(rows, dtype=np.int64),  # type: ignore[arg-type]
         np.ascontiguousarray(th, dtype=float), half, cell, END_CELLS,
     )  # fmt: skip
     return r, t, s
@@ -1166,8 +1166,8 @@ def exact_poses(
     # from a coarse cell can stop within eps but short of the pose)
     run = np.cumsum(~same)
     best = np.lexsort((res, run))
-    keep = best[np.r_[True, run[best][1:] != run[best][:-1]]] if len(run) else best
-    return rows[keep], theta[keep], t[keep], s[keep]
+    pick = best[np.r_[True, run[best][1:] != run[best][:-1]]] if len(run) else best
+    return rows[pick], theta[pick], t[pick], s[pick]
 
 
 # ----------------------------------------------------------------------------- building
