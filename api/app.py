@@ -359,7 +359,7 @@ def _family_doc(
             revs = [rev for _, rev, _ in fr.planned]
             pcs = reads.members_configs(own, revs, fr.kit_id, metric)
             return None, [
-                pc if pc is not None else data.stored_result(own, rev, fr.kit_id)
+                pc if pc is not None else data.stored_configs(own, rev, fr.kit_id)
                 for rev, pc in zip(revs, pcs, strict=True)
             ]
 
@@ -367,7 +367,7 @@ def _family_doc(
         doc, parts = loaded
         if doc is not None:
             return doc
-        pcs = [p if isinstance(p, PartConfigs) else part_configs(p, metric) for p in parts]
+        pcs = [_member(p, fr.kit, metric) for p in parts]
         doc = family_from_configs(pcs, metric, kit=fr.kit).document()
         with store.unit_of_work() as w:
             reads.store_plan(w, fr.family_id, fr.kit_id, metric, fr.current, doc)
@@ -378,6 +378,12 @@ def _family_doc(
         ("document", *fr.cache_key, metric), load, work, release=s.close, gone=_gone(request)
     )
     return fr, doc
+
+
+def _member(p: PartConfigs | reads.StoredResult, kit: Kit, metric: str) -> PartConfigs:
+    """A member's arrays: as read with their stored metric, or computed from its stored
+    configurations."""
+    return p if isinstance(p, PartConfigs) else part_configs(p.part(), kit, p.configs, metric)
 
 
 def _configs_family(
@@ -401,12 +407,12 @@ def _configs_family(
         with store.session() as own:  # on the read pool: a short session of its own
             pcs = reads.members_configs(own, revs, kit_id, metric)
             return [
-                pc if pc is not None else data.stored_result(own, rev, kit_id)
+                pc if pc is not None else data.stored_configs(own, rev, kit_id)
                 for rev, pc in zip(revs, pcs, strict=True)
             ]
 
     def work(parts: list[Any]) -> Family:
-        pcs = [p if isinstance(p, PartConfigs) else part_configs(p, metric) for p in parts]
+        pcs = [_member(p, kit, metric) for p in parts]
         return family_from_configs(pcs, metric, kit=kit)
 
     cache: data.Cache = request.app.state.cache

@@ -222,6 +222,14 @@ def stored_result(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
         raise NotFound(str(exc)) from None
 
 
+def stored_configs(s: Session, revision_id: int, kit_id: int) -> reads.StoredResult:
+    """Every stored configuration of a revision with a kit (with row ids), columnar."""
+    try:
+        return reads.stored_result(s, revision_id, kit_id)
+    except StoreError as exc:
+        raise NotFound(str(exc)) from None
+
+
 StoredConfiguration = reads.StoredConfiguration
 
 

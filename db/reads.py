@@ -44,8 +44,8 @@ from db.queries import completed_run, current_revision, raw_rows
 from db.store import PreparedMetrics, _insert_ignore, kit_of, prepare_metric_arrays
 from enumerator.fixture_types import KIND_OF_TYPE, RIGHT_OF_TYPE
 from enumerator.keys import Canonical
-from enumerator.layout import RADIUS_SCALE, v7_gap
-from enumerator.model import Kit, Part, parse_part
+from enumerator.layout import RADIUS_SCALE
+from enumerator.model import Kit, Part, parse_kit, parse_part
 from formats.spec8 import result_dict
 from ranking.registry import DEFAULT_METRICS, STORED_NAMES
 
@@ -316,6 +316,14 @@ class StoredResult:
         """The SPEC 8 result (``"id"`` on each configuration when ``ids``)."""
         return result_dict(self.header, self.configs, ids=ids)
 
+    def part(self) -> Part:
+        """The part, in the kit's units, named as stored."""
+        part = parse_part(dict(self.header["geometry"]), where="stored part")
+        return replace(part, name=str(self.header["part"]))
+
+    def kit(self) -> Kit:
+        return parse_kit(self.header["kit"], where="stored kit")
+
 
 def stored_header(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
     """A stored result without counts and configurations."""
@@ -359,9 +367,8 @@ def members_configs(
 ) -> list[PartConfigs | None]:
     """Family members' :class:`~ranking.family.PartConfigs` (with row ids) straight from
     the store; ``None`` for a member with a configuration that has no stored value of
-    ``metric`` (the caller computes it). The V7 gap is ``gap_x`` less the left pattern's
-    width, since each jaw's pattern starts at column 0 in the key's frame."""
-    from ranking.family import configs_from_arrays
+    ``metric`` (the caller computes it)."""
+    from ranking.family import part_configs
 
     if metric not in STORED_METRICS:
         return [None] * len(revision_ids)
@@ -377,11 +384,8 @@ def members_configs(
         if not sc.has(metric):
             out[rid] = None
             continue
-        cc = sc.configs
-        out[rid] = configs_from_arrays(
-            name, kit, geometry, cc.key.tolist(), cc.theta, cc.x, cc.y, cc.gap_x,
-            v7_gap(cc.gap_x, cc.width_left(), kit.lx), sc.metrics[metric], cc.ids,
-        )  # fmt: skip
+        part = replace(parse_part(geometry, where="stored part"), name=name)
+        out[rid] = part_configs(part, kit, sc.configs, metric, sc.metrics[metric])
     return [out[r] for r in revision_ids]
 
 

@@ -230,7 +230,7 @@ def family(
     the stored family ``name`` of a :class:`StoreHandle` (``kit``: a stored kit id or a
     kit JSON path; default the family's)."""
     from fixvise.errors import InputError
-    from ranking.family import family_from_results
+    from fixvise.members import family_from_results
 
     if isinstance(source, StoreHandle):
         if name is None:

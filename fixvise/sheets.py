@@ -143,12 +143,11 @@ class Member:
 
 def member_of(result: Mapping[str, Any]) -> Member:
     """The :class:`Member` of a SPEC 8 result (ranked or not): the edge for files."""
-    from formats.spec8 import parse_result
-    from ranking.metrics import worst_from_json
+    from formats.spec8 import metrics_from_spec, parse_result
 
     part, _kit, cc = parse_result(result)
     names = list(result.get("ranking", {}).get("metrics", []))
-    worst = worst_from_json(result["configurations"], names, part.rho) if names else None
+    worst = metrics_from_spec(result["configurations"], names, part.rho) if names else None
     return Member(part, cc, worst)
 
 

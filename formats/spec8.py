@@ -3,6 +3,8 @@ columnar :class:`~enumerator.keys.Canonical` that every layer passes around.
 
 - :func:`to_spec` / :func:`from_spec`: configurations, arrays to dicts and back (the
   only parser of SPEC 8 configurations);
+- :func:`metric_to_spec` / :func:`metrics_from_spec`: a ranked configuration's
+  ``"metrics"`` entries, arrays (:class:`~ranking.worst.WorstCase`) to dicts and back;
 - :func:`result_header`, :func:`result_dict`, :func:`build_result`: a whole result;
   :func:`parse_result` the other way (part, kit and configurations of a result).
 
@@ -26,6 +28,8 @@ from enumerator.keys import Canonical
 from enumerator.model import Kit, Part, finite_number, parse_kit, parse_part
 from enumerator.result import counts
 from fixvise.errors import InputError
+from ranking.registry import BY_NAME  # pure: neither imports formats
+from ranking.worst import WorstCase, empty_reasons
 
 _JAW = {"L": False, "R": True}
 _NAN4 = (math.nan,) * 4
@@ -180,7 +184,8 @@ def from_spec(configurations: Any, first_index: int = 0) -> Canonical:
     ``lambda``) in the order given: the key order of SPEC 8 for fixvise's own results,
     and the order a hand-written file lists them in (so per-peg answers line up).
 
-    Checks the form: types, finite numbers, positive radii, edge indices (>= 0), four
+    Row ids (``"id"``) are kept when every configuration has one. Checks the form:
+    types, finite numbers, positive radii, edge indices (>= 0), four
     pegs. Whether the pegs are their key's, and in what order, is the reader's
     business (the store checks both and puts pegs in key order).
     Raises :class:`InputError` naming the configuration (numbered from
@@ -201,6 +206,9 @@ def from_spec(configurations: Any, first_index: int = 0) -> Canonical:
         return np.fromiter(chain.from_iterable(cols), dtype=dtype, count=4 * n).reshape(n, 4)
 
     arr, u_arr, lam_arr = flat(pose, float), flat(u, float), flat(lam, float)
+    # a store's row ids (``"id"``, as :func:`to_spec` writes them) where all carry one
+    rid = [c.get("id") if isinstance(c, dict) else None for c in configurations]
+    ids = all(type(i) is int for i in rid)
     return Canonical(
         key=np.array(key, dtype=object),
         kind=np.array(kind, dtype=np.int8),
@@ -212,9 +220,85 @@ def from_spec(configurations: Any, first_index: int = 0) -> Canonical:
         hole=np.stack([flat(ii, np.int64), flat(jj, np.int64)], axis=-1),
         radius=flat(rr, float),
         edge=flat(ee, np.int64),
+        ids=np.array(rid, dtype=np.int64) if ids else None,
         u=None if np.isnan(u_arr).all() else u_arr,
         lam=None if np.isnan(lam_arr).all() else lam_arr,
     )
+
+
+# ----------------------------------------------------------------- metric entries
+
+
+def metric_to_spec(res: WorstCase, q: int, rho: float, name: str, mu: float) -> dict[str, Any]:
+    """Configuration ``q``'s entry of metric ``name`` (SPEC 8 ``"metrics"``): value,
+    worst wrench with its real torque (``rho`` the torque scale), contact forces, task
+    index, friction; or ``{"unranked": reason}``."""
+    if not res.ok[q]:
+        return {"unranked": str(res.reason[q])}
+    w = res.wrench[q]
+    entry: dict[str, Any] = {
+        "value": float(res.value[q]),
+        "wrench": {"force": [float(w[0]), float(w[1])], "torque": float(w[2] * rho)},
+        "forces": [float(f) for f in res.forces[q]],
+    }
+    m = BY_NAME[name]
+    if m.needs_task:
+        entry["task_index"] = int(res.index[q])
+    if m.friction:
+        entry["mu"] = float(mu)
+        if res.tangential is not None:
+            entry["tangential"] = [float(f) for f in res.tangential[q]]
+    return entry
+
+
+def _entry_row(
+    e: Mapping[str, Any], rho: float, w: str
+) -> tuple[float, tuple[float, ...], tuple[float, ...], int]:
+    value = finite_number(e["value"], f"{w}: value")
+    wrench: tuple[float, ...] = (math.nan,) * 3
+    forces: tuple[float, ...] = _NAN4
+    if "wrench" in e:  # a hand-written entry may give the value alone
+        try:
+            f, t = e["wrench"]["force"], e["wrench"]["torque"]
+            fx, fy = (finite_number(v, f"{w}: wrench force") for v in f)
+        except (KeyError, TypeError, ValueError):
+            raise InputError(f"{w}: 'wrench' must be {{force: [fx, fy], torque}}") from None
+        wrench = (fx, fy, finite_number(t, f"{w}: wrench torque") / rho)
+    if "forces" in e:
+        forces = _four(e["forces"], f"{w}: forces")
+    index = e.get("task_index", 0)
+    if isinstance(index, bool) or not isinstance(index, int):
+        raise InputError(f"{w}: task_index must be an integer, got {index!r}")
+    return value, wrench, forces, index
+
+
+def metrics_from_spec(
+    configurations: Sequence[Any], names: Sequence[str], rho: float
+) -> dict[str, WorstCase] | None:
+    """:func:`metric_to_spec`'s other way: the arrays of metrics ``names`` that ranked
+    configurations carry, in their order; ``None`` when one lacks an entry of one of
+    them. Values, worst wrenches, contact forces (NaN where an entry gives the value
+    alone), task indices and validity are read; friction components are not.
+    Raises :class:`InputError` naming the configuration, metric and field."""
+    n = len(configurations)
+    out = {}
+    for name in names:
+        value, wrench, forces = np.full(n, np.nan), np.zeros((n, 3)), np.zeros((n, 4))
+        index, ok = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool)
+        reason = empty_reasons(n)
+        for q, c in enumerate(configurations):
+            have = c.get("metrics") if isinstance(c, Mapping) else None
+            e = have.get(name) if isinstance(have, Mapping) else None
+            if not isinstance(e, Mapping):
+                return None
+            if "value" not in e or e["value"] is None:
+                reason[q] = str(e.get("unranked", ""))
+                continue
+            w = f"configuration {q}: metric {name}"
+            value[q], wrench[q], forces[q], index[q] = _entry_row(e, rho, w)
+            ok[q] = True
+        out[name] = WorstCase(value, wrench, forces, None, index, ok, reason)
+    return out
 
 
 # ----------------------------------------------------------------- whole results

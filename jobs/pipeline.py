@@ -697,9 +697,9 @@ def plan_family(ctx: Context, job_id: str, family: str) -> Steps:
             planned = [rev for _n, rev, run in members if run is not None and rev is not None]
             for rev, pc in zip(planned, members_configs(s, planned, kit_id, metric), strict=True):
                 if pc is None:  # not ranked: the metric is computed from the result
-                    r = stored_result(s, rev, kit_id).to_spec(ids=True)
+                    r = stored_result(s, rev, kit_id)
                     try:
-                        pc = part_configs(r, metric)
+                        pc = part_configs(r.part(), kit, r.configs, metric)
                     except InputError as exc:
                         error = str(exc)
                         break

@@ -17,12 +17,13 @@ from typing import Any
 import numpy as np
 
 from fixvise.errors import InputError
+from formats.spec8 import metric_to_spec
 from ranking import conic, fast
 from ranking.contacts import ContactSet, contacts_from_result, null_vector
 from ranking.options import METHODS
 from ranking.registry import BY_NAME, DEFAULT_METRICS, FRICTION_METRICS, METRICS
 from ranking.task import parse_task
-from ranking.worst import WorstCase, empty_reasons
+from ranking.worst import WorstCase
 
 MetricResult = WorstCase
 
@@ -145,60 +146,12 @@ def compute_metrics(
     return out
 
 
-def metric_json(res: WorstCase, q: int, rho: float, name: str, mu: float) -> dict[str, Any]:
-    """One configuration's entry of one metric, in the result JSON form."""
-    if not res.ok[q]:
-        return {"unranked": str(res.reason[q])}
-    w = res.wrench[q]
-    entry: dict[str, Any] = {
-        "value": float(res.value[q]),
-        "wrench": {"force": [float(w[0]), float(w[1])], "torque": float(w[2] * rho)},
-        "forces": [float(f) for f in res.forces[q]],
-    }
-    m = BY_NAME[name]
-    if m.needs_task:
-        entry["task_index"] = int(res.index[q])
-    if m.friction:
-        entry["mu"] = float(mu)
-        if res.tangential is not None:
-            entry["tangential"] = [float(f) for f in res.tangential[q]]
-    return entry
-
-
 def entries(
     results: Mapping[str, WorstCase], q: int, rho: float, mu: float = 0.0
 ) -> dict[str, dict[str, Any]]:
-    """Configuration ``q``'s entry of each metric of ``results`` (:func:`metric_json`)."""
-    return {name: metric_json(res, q, rho, name, mu) for name, res in results.items()}
-
-
-def worst_from_json(
-    configs: Sequence[Mapping[str, Any]], names: Sequence[str], rho: float
-) -> dict[str, WorstCase] | None:
-    """The arrays of metrics ``names`` that ranked configurations carry (their
-    ``"metrics"`` entries, :func:`metric_json`'s form), in their order; ``None`` when one
-    lacks an entry of one of them. Values, worst wrenches, contact forces and validity
-    are read; friction components are not."""
-    n = len(configs)
-    out = {}
-    for name in names:
-        value, wrench, forces = np.full(n, np.nan), np.zeros((n, 3)), np.zeros((n, 4))
-        index, ok = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool)
-        reason = empty_reasons(n)
-        for q, c in enumerate(configs):
-            have = c.get("metrics")
-            e = have.get(name) if isinstance(have, Mapping) else None
-            if not isinstance(e, Mapping):
-                return None
-            if "value" not in e:
-                reason[q] = str(e.get("unranked", ""))
-                continue
-            w = e["wrench"]
-            value[q], ok[q], index[q] = float(e["value"]), True, int(e.get("task_index", 0))
-            wrench[q] = (float(w["force"][0]), float(w["force"][1]), float(w["torque"]) / rho)
-            forces[q] = [float(f) for f in e["forces"]]
-        out[name] = WorstCase(value, wrench, forces, None, index, ok, reason)
-    return out
+    """Configuration ``q``'s entry of each metric of ``results``
+    (:func:`formats.spec8.metric_to_spec`)."""
+    return {name: metric_to_spec(res, q, rho, name, mu) for name, res in results.items()}
 
 
 def order(results: Mapping[str, WorstCase], primary: str) -> tuple[np.ndarray, np.ndarray]:

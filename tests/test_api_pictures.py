@@ -14,8 +14,8 @@ from conftest_api import EXAMPLES, WRITE
 from fastapi.testclient import TestClient
 
 from fixvise.cli import main
-from formats.spec8 import parse_result
-from ranking.metrics import rank_result, worst_from_json
+from formats.spec8 import metrics_from_spec, parse_result
+from ranking.metrics import rank_result
 from viz import Scene, configuration_scene, family_scene, to_png, to_svg
 
 pytest_plugins = ["conftest_db", "conftest_api"]
@@ -27,7 +27,7 @@ def scene_of(ranked: dict[str, Any], q: int = 0, **kw: Any) -> Scene:
     """The picture of a ranked result's configuration ``q`` with the result's metrics
     (the edge: the result's dicts parsed once)."""
     part, kit, cc = parse_result(ranked)
-    worst = worst_from_json(ranked["configurations"], ranked["ranking"]["metrics"], part.rho)
+    worst = metrics_from_spec(ranked["configurations"], ranked["ranking"]["metrics"], part.rho)
     return configuration_scene(part, kit, cc, q, worst=worst, **kw)
 
 
@@ -53,7 +53,7 @@ def test_configuration_picture(planned: list[tuple[Any, dict[str, Any]]], tmp_pa
 
 
 def test_family_picture(planned: list[tuple[Any, dict[str, Any]]]) -> None:
-    from ranking.family import family_from_results
+    from fixvise.members import family_from_results
 
     results = [r for _, r in planned[:3]]
     fam = family_from_results(results)

@@ -13,7 +13,8 @@ import pytest
 
 from enumerator.layout import format_key, parse_key, peg_move_count
 from fixvise.errors import InputError
-from ranking.family import family_from_results, greedy_cover, order_by_moves, solve_cover
+from fixvise.members import family_from_results
+from ranking.family import greedy_cover, order_by_moves, solve_cover
 from ranking.family.cover import _bottleneck
 
 R = 2_500_000  # radius 2.5 in key units

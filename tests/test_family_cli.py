@@ -17,9 +17,9 @@ from enumerator.layout import parse_key
 from enumerator.plan import enumerate_part
 from fixvise.cli import main
 from fixvise.io import write_json_atomic
+from fixvise.members import family_from_results
 from formats.jsonfile import load_kit, load_part
 from formats.spec8 import build_result
-from ranking.family import family_from_results
 
 ROOT = Path(__file__).resolve().parents[1]
 KIT = ROOT / "examples" / "kits" / "metric-10.json"

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from enumerator.layout import parse_key, placement_range
 from enumerator.model import Kit, parse_kit
-from ranking.family import Family, Fixture, PartConfigs, configs_from_arrays, fixture_table
+from ranking.family import LENGTH_REL, Family, Fixture, PartConfigs, fixture_table
 from ranking.family.table import held_at
 
 R = 2_500_000
@@ -32,7 +32,7 @@ KEYS = [
     f"L:0,0,{R};2,1,{R}|R:0,0,{R};1,3,{R}",
     f"L:0,0,{R};3,2,{R}|R:0,0,{R};3,1,{R}",
 ]
-GEOMETRY = {"name": "g", "outer": [[0, 0], [20, 0], [20, 20], [0, 20]]}
+EPS = LENGTH_REL * math.hypot(20, 20)  # of a 20 x 20 square part
 
 
 def key_fixtures(
@@ -128,17 +128,17 @@ def test_fixture_table_equals_key_fixtures(
     for p, cfgs in enumerate(members):
         gap = np.array([g for _, g, _ in cfgs], dtype=float)
         parts.append(
-            configs_from_arrays(
+            PartConfigs(
                 f"p{p}",
-                k,
-                GEOMETRY,
-                [KEYS[c] for c, _, _ in cfgs],
-                np.linspace(0.1, 0.2, len(cfgs)),
-                np.zeros(len(cfgs)),
-                np.zeros(len(cfgs)),
-                gap,
-                gap,
-                np.array([v for _, _, v in cfgs], dtype=float),
+                tuple(KEYS[c] for c, _, _ in cfgs),
+                theta=np.linspace(0.1, 0.2, len(cfgs)),
+                x=np.zeros(len(cfgs)),
+                y=np.zeros(len(cfgs)),
+                gap_x=gap,
+                gap=gap,  # the table reads the V7 gap only
+                metric=np.array([v for _, _, v in cfgs], dtype=float),
+                eps=EPS,
+                kit=k,
             )
         )
     t = fixture_table(parts, k)

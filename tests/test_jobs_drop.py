@@ -221,7 +221,7 @@ def test_shared_plm_drop_with_bad_open_part(shared_examples: Path, tmp_path: Pat
 def test_family_members_read_straight_from_the_store_match_their_results(
     tmp_path: Path,
 ) -> None:
-    """plan_family's one-query member arrays equal part_configs of the stored results."""
+    """plan_family's one-query member arrays equal those of the stored results' files."""
     from dataclasses import replace
 
     import numpy as np
@@ -232,7 +232,7 @@ def test_family_members_read_straight_from_the_store_match_their_results(
     from db.reads import family_members as _members
     from db.store import find_completed_run, register_part_revision
     from enumerator.model import parse_part
-    from ranking.family import part_configs
+    from fixvise.members import member_of_result
 
     url = f"sqlite:///{tmp_path / 'f.sqlite3'}"
     upgrade(url)
@@ -255,7 +255,7 @@ def test_family_members_read_straight_from_the_store_match_their_results(
                 stored = metric_values(s, ids, [name])
                 for cfg, cid in zip(res["configurations"], ids, strict=True):
                     cfg["metrics"] = {metric: {"value": stored[cid][name]}}
-                slow = part_configs(res, metric)
+                slow = member_of_result(res, metric)
                 assert fast is not None and len(fast) == len(slow) > 0
                 assert (fast.name, fast.key, fast.eps, fast.kit) == (
                     slow.name,

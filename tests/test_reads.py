@@ -235,9 +235,9 @@ def test_reads_of_a_job_planned_drop_equal_the_recomputed_answers(
     import math
 
     from api import data
+    from fixvise.members import family_from_results
     from jobs.demo import write_demo_drop
     from jobs.submit import submit_drop
-    from ranking.family import family_from_results
     from ranking.ids import fixture_id
     from ranking.metrics import rank_result
 
@@ -301,6 +301,7 @@ def test_the_cli_family_of_a_job_planned_drop_uses_the_stored_metrics(
 
     import ranking.family.members
     from fixvise.commands.family_cmd import family_of_store
+    from fixvise.members import family_from_results
     from jobs.demo import write_demo_drop
     from jobs.submit import submit_drop
 
@@ -316,7 +317,7 @@ def test_the_cli_family_of_a_job_planned_drop_uses_the_stored_metrics(
     with open_store(url) as store:
         fast, _ = family_of_store(store, "DEMO", metric="ball")  # F_ball is stored too
     monkeypatch.setattr(ranking.family.members, "compute_metrics", real)
-    slow = ranking.family.family_from_results(list(fast.results), "ball", kit=fast.family.kit)
+    slow = family_from_results(list(fast.results), "ball", kit=fast.family.kit)
     assert [pc.name for pc in fast.family.parts] == [pc.name for pc in slow.parts]
     for a, b in zip(fast.family.parts, slow.parts, strict=True):
         assert a.key == b.key

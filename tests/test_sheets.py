@@ -14,8 +14,8 @@ import pytest
 from enumerator.layout import parse_key
 from enumerator.model import parse_kit
 from fixvise.cli import main
+from fixvise.members import family_from_results
 from fixvise.sheets import fixture_sheet, member_of, plan_sheet, to_png_pages
-from ranking.family import family_from_results
 from ranking.ids import fixture_id
 from ranking.registry import DEFAULT_METRICS
 

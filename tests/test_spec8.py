@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -27,8 +28,9 @@ def test_round_trip_with_u_lambda_and_ids() -> None:
     cc.ids = np.arange(100, 100 + len(cc))
     with_ids = to_spec(cc, ids=True)
     assert [c.pop("id") for c in with_ids] == list(range(100, 105))
-    assert with_ids == configs
     assert to_spec(cc) == configs  # ids only when asked for
+    np.testing.assert_array_equal(from_spec(to_spec(cc, ids=True)).ids, cc.ids)
+    assert with_ids == configs
 
 
 def test_round_trip_of_an_enumeration() -> None:
@@ -140,3 +142,42 @@ def test_build_result_converts_the_part_to_the_kit_units() -> None:
     assert r["units"] == "mm" and r["geometry"]["units"] == "mm"
     assert r["counts"] == {"fixtures": 0, "type_i": 0, "type_ii": 0, "configurations": 0}
     assert max(v[0] for v in r["geometry"]["outer"]) == pytest.approx(101.6)
+
+
+def test_metric_entries_round_trip() -> None:
+    """``metric_to_spec`` and ``metrics_from_spec`` are one pair: every ranked result's
+    entries read back to the arrays they were written from (friction components are
+    not read), unranked ones to their reasons."""
+    from ranking.contacts import contacts_from_result
+    from ranking.metrics import compute_metrics
+    from ranking.task import parse_task
+
+    part = parse_part({"name": "tri", "outer": [[0, 0], [30, 0], [0, 20]]})
+    k = parse_kit({"lx": 10, "ly": 10, "radii": [2.5], "nx": 4, "ny": 4})
+    result = build_result(part, k, enumerate_part(part, k))
+    cs, part = contacts_from_result(result)
+    task = parse_task([{"point": [5, 5], "force": [1, -2], "torque": 0.5}], cs.o, cs.rho)
+    worst = compute_metrics(cs, ["com", "ball", "task"], task)
+    ok, reason = worst["com"].ok.copy(), worst["com"].reason.copy()
+    ok[1], reason[1] = False, "not force closure"  # an unranked entry too
+    worst["com"] = replace(worst["com"], ok=ok, reason=reason)
+    configs = [
+        {"metrics": {n: spec8.metric_to_spec(w, q, cs.rho, n, 0.0) for n, w in worst.items()}}
+        for q in range(len(cs))
+    ]
+    back = spec8.metrics_from_spec(configs, list(worst), cs.rho)
+    assert back is not None
+    for name, w in worst.items():
+        b = back[name]
+        np.testing.assert_array_equal(b.ok, w.ok, name)
+        np.testing.assert_array_equal(b.reason[~w.ok], w.reason[~w.ok], name)
+        ok = w.ok
+        np.testing.assert_allclose(b.value[ok], w.value[ok], rtol=1e-12)
+        np.testing.assert_allclose(b.wrench[ok], w.wrench[ok], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(b.forces[ok], w.forces[ok], rtol=1e-12)
+        if name == "task":
+            np.testing.assert_array_equal(b.index[ok], w.index[ok])
+    assert spec8.metrics_from_spec(configs, ["com", "missing"], cs.rho) is None
+    configs[0]["metrics"]["com"] = {"value": "x"}
+    with pytest.raises(InputError, match="configuration 0: metric com: value"):
+        spec8.metrics_from_spec(configs, ["com"], cs.rho)

@@ -227,27 +227,32 @@ def family_of_store(
         if not members:
             raise StoreError(f"family {name!r} has no members")
         revs = [rev for _, rev, run in members if rev is not None and run is not None]
-        results = [stored_result(s, rev, kit_id).to_spec() for rev in revs]
+        read = [stored_result(s, rev, kit_id) for rev in revs]
         # the stored metric where every configuration has it (no ranking here)
         stored = members_configs(s, revs, kit_id, metric) if task is None else [None] * len(revs)
     unplanned = tuple(n for n, rev, run in members if rev is None or run is None)
-    if not results:
+    if not read:
         raise InputError(f"no member of family {name!r} is planned with kit {kit_id}")
     parts = [
-        pc if pc is not None and _same_order(r, pc) else part_configs(r, metric, task)
-        for r, pc in zip(results, stored, strict=True)
+        pc
+        if pc is not None and _same_order(r.configs, pc)
+        else part_configs(r.part(), the_kit, r.configs, metric, task=task)
+        for r, pc in zip(read, stored, strict=True)
     ]
     family = family_from_configs(parts, metric, kit=the_kit)
-    return Planned(family, unplanned, tuple(results)), kit_id
+    return Planned(family, unplanned, tuple(r.to_spec() for r in read)), kit_id
 
 
-def _same_order(result: dict[str, Any], pc: Any) -> bool:
+def _same_order(cc: Any, pc: Any) -> bool:
     """The stored arrays are in the result's configuration order (the family's
     configuration indices point into the result)."""
-    cfgs = result["configurations"]
-    return len(cfgs) == len(pc) and all(
-        c["key"] == k and c["theta"] == t and c["x"] == x
-        for c, k, t, x in zip(cfgs, pc.key, pc.theta.tolist(), pc.x.tolist(), strict=True)
+    import numpy as np
+
+    return (
+        len(cc) == len(pc)
+        and tuple(cc.key.tolist()) == pc.key
+        and np.array_equal(cc.theta, pc.theta)
+        and np.array_equal(cc.x, pc.x)
     )
 
 
@@ -293,9 +298,9 @@ def build_family(args: argparse.Namespace) -> Planned:
     from enumerator.model import Part
     from fixvise.commands.enumerate_cmd import enumerate_result, max_work
     from fixvise.errors import InputError
+    from fixvise.members import family_from_results
     from fixvise.progress import Heartbeat
     from formats.jsonfile import load_kit
-    from ranking.family import family_from_results
 
     kit = load_kit(args.kit)
     task = _options(args)

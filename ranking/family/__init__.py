@@ -1,9 +1,9 @@
 """Shared fixtures across a part family and a minimum changeover plan (SPEC 6).
 
-Pure: enumeration results (SPEC 8 dictionaries, ranked or not) and arrays in, frozen
-dataclasses, JSON-ready dictionaries and pandas DataFrames out. Nothing here reads a
-store or starts a job; a store that wants these queries hands over result dictionaries
-(or builds :class:`PartConfigs` from its rows).
+Pure: each member's part, kit and configurations (the columnar
+:class:`~enumerator.keys.Canonical`, :func:`part_configs`) in, frozen dataclasses,
+JSON-ready dictionaries and pandas DataFrames out. Nothing here reads a store, a file
+or a SPEC 8 dictionary (result files: :mod:`fixvise.members`).
 
 By concern: :mod:`~ranking.family.members` (each part's configurations as arrays),
 :mod:`~ranking.family.table` (every fixture of a family as flat arrays),
@@ -56,7 +56,7 @@ from __future__ import annotations
 
 from ranking.family.cover import Cover, greedy_cover, solve_cover
 from ranking.family.frames import fixtures_frame, moves_frame, plan_frame
-from ranking.family.members import LENGTH_REL, PartConfigs, configs_from_arrays, part_configs
+from ranking.family.members import LENGTH_REL, PartConfigs, metric_values, part_configs
 from ranking.family.order import EXACT_ORDER_LIMIT, Order, order_by_moves
 from ranking.family.plan import (
     DOCUMENT_FORMAT,
@@ -64,7 +64,6 @@ from ranking.family.plan import (
     Move,
     Plan,
     family_from_configs,
-    family_from_results,
 )
 from ranking.family.table import Fixture, FixtureTable, Held, fixture_table
 
@@ -81,12 +80,11 @@ __all__ = [
     "Order",
     "PartConfigs",
     "Plan",
-    "configs_from_arrays",
     "family_from_configs",
-    "family_from_results",
     "fixture_table",
     "fixtures_frame",
     "greedy_cover",
+    "metric_values",
     "moves_frame",
     "order_by_moves",
     "part_configs",

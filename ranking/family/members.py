@@ -1,27 +1,32 @@
-"""A family's members: each part's configurations as arrays with one metric (SPEC 8 in)."""
+"""A family's members: each part's configurations as arrays with one metric.
+
+Columnar in: a part, its kit and its :class:`~enumerator.keys.Canonical`. Result files
+are parsed at their edge (:func:`fixvise.members.member_of_result`, through
+:mod:`formats.spec8`)."""
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from enumerator.keys import Canonical
 from enumerator.layout import parse_key, v7_gap
-from enumerator.model import Kit, finite_number, parse_kit, parse_part
+from enumerator.model import Kit, Part
 from fixvise.errors import InputError
-from ranking.contacts import contacts_from_result
+from ranking.contacts import contacts_of
 from ranking.metrics import compute_metrics
 from ranking.registry import METRICS, PRIMARY
 from ranking.task import parse_task
 from ranking.tolerance import LENGTH_REL
+from ranking.worst import WorstCase
 
 
 @dataclass(frozen=True)
 class PartConfigs:
-    """The configurations of one part, as arrays, with one metric (SPEC 8 result).
+    """The configurations of one part, as arrays, with one metric.
 
     ``metric`` is ``inf`` where the metric could not rank a configuration. ``gap`` is
     the V7 gap from the pegs (not ``gap_x``). ``eps`` is the part's length tolerance.
@@ -46,131 +51,55 @@ class PartConfigs:
         return None if self.ids is None else int(self.ids[q])
 
 
-def _diameter(geometry: Any, where: str) -> float:
-    if not isinstance(geometry, Mapping) or not isinstance(geometry.get("outer"), list):
-        raise InputError(f"{where}: 'geometry' must be a part object with an 'outer' loop")
-    loops = [geometry["outer"], *(geometry.get("holes") or [])]
-    if any(isinstance(v, list) and len(v) == 3 for lp in loops for v in lp):
-        # SPEC 9: D takes the arcs' farthest points too; the part model knows how
-        return parse_part(dict(geometry), where=where).diameter
-    try:
-        pts = np.array([v for lp in loops for v in lp], dtype=float).reshape(-1, 2)
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: geometry vertices must be [x, y] numbers") from None
-    if len(pts) < 3 or not np.isfinite(pts).all():
-        raise InputError(f"{where}: geometry needs at least 3 finite vertices")
-    d = pts[:, None, :] - pts[None, :, :]
-    return float(np.sqrt((d**2).sum(-1)).max())
-
-
-def _is_ranked(result: Mapping[str, Any], metric: str) -> bool:
-    configs = result.get("configurations")
-    if not isinstance(configs, list):
-        return False
-    return all(
-        isinstance(c, Mapping)
-        and isinstance(c.get("metrics"), Mapping)
-        and isinstance(c["metrics"].get(metric), Mapping)
-        for c in configs
-    )
+def metric_values(worst: WorstCase) -> np.ndarray:
+    """(N,) a metric's values for ordering: ``inf`` where it could not rank."""
+    return np.where(worst.ok, worst.value, np.inf)
 
 
 def part_configs(
-    result: Mapping[str, Any], metric: str = PRIMARY, task: Any = None, mu: float = 0.0
+    part: Part,
+    kit: Kit,
+    cc: Canonical,
+    metric: str = PRIMARY,
+    values: np.ndarray | None = None,
+    task: Any = None,
+    mu: float = 0.0,
 ) -> PartConfigs:
-    """Arrays of one enumeration result with the values of ``metric``.
+    """A member's arrays: configurations ``cc`` (N,) of ``part`` (in the kit's units)
+    with ``kit``, in their order (row ids kept), and the values of ``metric``.
 
-    A result whose configurations already carry ``metrics[metric]`` (``fixvise rank``
-    output, or any ranked result) is used as it is; otherwise the metric is computed
-    here (:func:`ranking.metrics.compute_metrics`; ``task`` is the task JSON for the task
-    metric). Arrays are in the result's configuration order.
+    ``values`` (N,) are the metric's values at hand (stored, or read from a ranked
+    result: :func:`metric_values`; ``inf`` unranked); without them the metric is
+    computed here (:func:`ranking.metrics.compute_metrics`; ``task`` is the task JSON
+    for the task metric). Raises :class:`InputError` naming the part and what is wrong.
     """
     if metric not in METRICS:
         raise InputError(f"unknown metric {metric!r} (choose from {', '.join(METRICS)})")
-    if not isinstance(result, Mapping):
-        raise InputError(f"result: expected a JSON object, got {type(result).__name__}")
-    name = result.get("part")
-    if not isinstance(name, str) or not name:
-        raise InputError("result: 'part' must be the part's name")
-    where = f"result of part {name!r}"
-    for k in ("kit", "geometry", "configurations"):
-        if k not in result:
-            raise InputError(f"{where}: missing {k!r}")
-    kit = parse_kit(result["kit"], where=f"{where}: kit")
-    eps = LENGTH_REL * _diameter(result["geometry"], where)
-    values: np.ndarray | None = None
-    if not _is_ranked(result, metric):
-        cs, _ = contacts_from_result(result)
-        wrenches = None if task is None else parse_task(task, cs.o, cs.rho)
-        res = compute_metrics(cs, [metric], wrenches, mu)[metric]
-        values = np.where(res.ok, res.value, np.inf) if len(cs) else np.zeros(0)
-    configs = result["configurations"]
-    n = len(configs)
-    keys: list[str] = []
-    arr = np.zeros((6, n))
-    for q, cfg in enumerate(configs):
-        w = f"{where}: configuration {q}"
-        for k in ("key", "theta", "x", "y", "gap_x"):
-            if k not in cfg:
-                raise InputError(f"{w}: missing {k!r}")
-        layout = parse_key(cfg["key"], where=w)
-        keys.append(layout.key)
-        theta, x, y, gap_x = (
-            finite_number(cfg[k], f"{w}: {k}") for k in ("theta", "x", "y", "gap_x")
-        )
-        gap = v7_gap(gap_x, layout.width_left, kit.lx)
-        if values is not None:
-            m = float(values[q])
-        else:
-            value = cfg["metrics"][metric].get("value")
-            m = math.inf if value is None else finite_number(value, f"{w}: metric {metric}")
-        arr[:, q] = (theta, x, y, gap_x, gap, m)
-    ids = [cfg.get("id") for cfg in configs]
+    where = f"configurations of part {part.name!r}"
+    n = len(cc)
+    if values is None:
+        values = np.zeros(0)
+        if n:
+            cs = contacts_of(part, kit, cc, where, None if cc.ids is None else cc.ids.tolist())
+            wrenches = None if task is None else parse_task(task, cs.o, cs.rho)
+            values = metric_values(compute_metrics(cs, [metric], wrenches, mu)[metric])
+    values = np.asarray(values, dtype=float)
+    if values.shape != (n,):
+        raise InputError(f"{where}: {len(values)} values of {metric} for {n} configurations")
+    keys = cc.key.tolist()
+    canon = {k: parse_key(k, where=f"{where}: layout key").key for k in set(keys)}
     return PartConfigs(
-        name,
-        tuple(keys),
-        theta=arr[0],
-        x=arr[1],
-        y=arr[2],
-        gap_x=arr[3],
-        gap=arr[4],
-        metric=arr[5],
-        eps=eps,
-        kit=kit,
-        ids=np.array(ids, dtype=np.int64) if all(isinstance(i, int) for i in ids) else None,
-    )
-
-
-def configs_from_arrays(
-    name: str,
-    kit: Kit,
-    geometry: Mapping[str, Any],
-    keys: Sequence[str],
-    theta: np.ndarray,
-    x: np.ndarray,
-    y: np.ndarray,
-    gap_x: np.ndarray,
-    gap: np.ndarray,
-    metric: np.ndarray,
-    ids: np.ndarray | None = None,
-) -> PartConfigs:
-    """:class:`PartConfigs` of arrays already in result order (key, then theta), as a
-    store holds them: what :func:`part_configs` builds from a result's dicts."""
-    where = f"configurations of part {name!r}"
-    eps = LENGTH_REL * _diameter(geometry, where)
-    canon = {k: parse_key(k, where=where).key for k in set(keys)}
-    return PartConfigs(
-        name,
+        part.name,
         tuple(canon[k] for k in keys),
-        theta=np.asarray(theta, dtype=float),
-        x=np.asarray(x, dtype=float),
-        y=np.asarray(y, dtype=float),
-        gap_x=np.asarray(gap_x, dtype=float),
-        gap=np.asarray(gap, dtype=float),
-        metric=np.asarray(metric, dtype=float),
-        eps=eps,
+        theta=np.asarray(cc.theta, dtype=float),
+        x=np.asarray(cc.x, dtype=float),
+        y=np.asarray(cc.y, dtype=float),
+        gap_x=np.asarray(cc.gap_x, dtype=float),
+        gap=np.asarray(v7_gap(cc.gap_x, cc.width_left(), kit.lx), dtype=float),
+        metric=values,
+        eps=LENGTH_REL * part.diameter,
         kit=kit,
-        ids=None if ids is None else np.asarray(ids, dtype=np.int64),
+        ids=None if cc.ids is None else np.asarray(cc.ids, dtype=np.int64),
     )
 
 

@@ -16,7 +16,7 @@ from enumerator.model import Kit
 from fixvise.errors import InputError
 from ranking.family.cover import Cover, solve_cover
 from ranking.family.frames import fixtures_frame, plan_frame
-from ranking.family.members import PartConfigs, metrics_of, part_configs
+from ranking.family.members import PartConfigs, metrics_of
 from ranking.family.order import Order, order_by_moves
 from ranking.family.table import Fixture, FixtureTable, finite, fixture_table, ragged_take
 from ranking.options import DEFAULT_TIME_LIMIT
@@ -290,28 +290,13 @@ def _dense_rank(values: np.ndarray, held: np.ndarray) -> np.ndarray:
     return rank
 
 
-def family_from_results(
-    results: Sequence[Mapping[str, Any]],
-    metric: str = PRIMARY,
-    task: Any = None,
-    mu: float = 0.0,
-    kit: Kit | None = None,
-) -> Family:
-    """A :class:`Family` from enumeration results (ranked or not) of one kit.
-
-    Every result must carry the same kit (``kit``, when given, too) and part names
-    must be distinct; otherwise :class:`InputError`.
-    """
-    if not results:
-        raise InputError("a family needs at least one part")
-    return family_from_configs([part_configs(r, metric, task, mu) for r in results], metric, kit)
-
-
 def family_from_configs(
     parts: Sequence[PartConfigs], metric: str = PRIMARY, kit: Kit | None = None
 ) -> Family:
-    """A :class:`Family` from members' arrays (:func:`part_configs` or
-    :func:`configs_from_arrays`); the same checks as :func:`family_from_results`."""
+    """A :class:`Family` from members' arrays (:func:`part_configs`).
+
+    Every member must carry the same kit (``kit``, when given, too) and part names
+    must be distinct; otherwise :class:`InputError`."""
     if not parts:
         raise InputError("a family needs at least one part")
     parts = tuple(parts)
