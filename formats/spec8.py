@@ -6,7 +6,8 @@ columnar :class:`~enumerator.keys.Canonical` that every layer passes around.
 - :func:`metric_to_spec` / :func:`metrics_from_spec`: a ranked configuration's
   ``"metrics"`` entries, arrays (:class:`~ranking.worst.WorstCase`) to dicts and back;
 - :func:`result_header`, :func:`result_dict`, :func:`build_result`: a whole result;
-  :func:`parse_result` the other way (part, kit and configurations of a result).
+  :func:`parse_result` the other way (part, kit and configurations of a result);
+  :func:`ranked_result_dict` a ranked one (:class:`~ranking.worst.Ranking`).
 
 Configurations may carry two store extensions, ``"u"`` (the four contact parameters)
 and ``"lambda"`` (the force-closure null vector), both in the order of ``"pegs"``, and
@@ -15,6 +16,7 @@ and ``"lambda"`` (the force-closure null vector), both in the order of ``"pegs"`
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
@@ -29,7 +31,7 @@ from enumerator.model import Kit, Part, finite_number, parse_kit, parse_part
 from enumerator.result import counts
 from fixvise.errors import InputError
 from ranking.registry import BY_NAME  # pure: neither imports formats
-from ranking.worst import WorstCase, empty_reasons
+from ranking.worst import Ranking, WorstCase, empty_reasons
 
 _JAW = {"L": False, "R": True}
 _NAN4 = (math.nan,) * 4
@@ -326,6 +328,41 @@ def result_dict(header: dict[str, Any], cc: Canonical, *, ids: bool = False) -> 
 def build_result(part: Part, kit: Kit, cc: Canonical) -> dict[str, Any]:
     """The self-contained result of SPEC 8 for a part planned with a kit."""
     return result_dict(result_header(part, kit), cc)
+
+
+def ranked_result_dict(
+    header: Mapping[str, Any], cc: Canonical, rk: Ranking, *, ids: bool = False
+) -> dict[str, Any]:
+    """The ranked result of SPEC 8: ``header`` (a result's fields but its
+    configurations, copied), configurations ``cc`` best first with ``"metrics"`` (one
+    entry per metric, :func:`metric_to_spec`) and ``"rank"`` (1 = best; ``null`` with
+    ``"unranked"``: reason), and ``"ranking"`` (metrics, order, method, mu, reference
+    point, rho, counts; ``task_wrenches`` with a task)."""
+    out = {k: copy.deepcopy(v) for k, v in header.items() if k != "configurations"}
+    idx = rk.order.tolist()
+    configs = to_spec(cc.take(rk.order), ids=ids)
+    rank = rk.rank().tolist()
+    for cfg, q, r in zip(configs, idx, rank, strict=True):
+        cfg["metrics"] = {n: metric_to_spec(w, q, rk.rho, n, rk.mu) for n, w in rk.results.items()}
+        cfg["rank"] = r or None
+        if not r:
+            cfg["unranked"] = rk.why_unranked(q)
+    names = rk.names
+    n_ranked = int(np.count_nonzero(rk.ranked))
+    out["configurations"] = configs
+    out["ranking"] = {
+        "metrics": list(names),
+        "order": f"best first by {names[0]} (lower is better), unranked last",
+        "method": rk.method,
+        "mu": float(rk.mu),
+        "reference_point": [float(c) for c in rk.o],
+        "rho": float(rk.rho),
+        "ranked": n_ranked,
+        "unranked": len(cc) - n_ranked,
+    }
+    if rk.task_wrenches is not None:
+        out["ranking"]["task_wrenches"] = rk.task_wrenches
+    return out
 
 
 def _check_geometry(part: Part, geometry: Any) -> None:

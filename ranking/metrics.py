@@ -1,13 +1,14 @@
 """Metrics of many configurations, and a ranked enumeration result (SPEC 4, 8).
 
 :func:`compute_metrics` works on a :class:`ContactSet` alone, whatever its source; a
-result file is one source (:func:`rank_result`), a store can be another: it builds the
-contact set from its rows, calls :func:`compute_metrics` and keeps the arrays.
+store and a result file are sources of the columnar configurations that
+:func:`rank_configs` ranks (a :class:`~ranking.worst.Ranking`); a result file's
+dictionaries are parsed and written at its edge (:func:`rank_result`,
+:mod:`formats.spec8`).
 """
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -16,14 +17,16 @@ from typing import Any
 
 import numpy as np
 
+from enumerator.keys import Canonical
+from enumerator.model import Kit, Part
 from fixvise.errors import InputError
-from formats.spec8 import metric_to_spec
+from formats.spec8 import metric_to_spec, parse_result, ranked_result_dict
 from ranking import conic, fast
-from ranking.contacts import ContactSet, contacts_from_result, null_vector
+from ranking.contacts import ContactSet, contacts_of, null_vector
 from ranking.options import METHODS
 from ranking.registry import BY_NAME, DEFAULT_METRICS, FRICTION_METRICS, METRICS
 from ranking.task import parse_task
-from ranking.worst import WorstCase
+from ranking.worst import Ranking, WorstCase
 
 MetricResult = WorstCase
 
@@ -169,6 +172,45 @@ def order(results: Mapping[str, WorstCase], primary: str) -> tuple[np.ndarray, n
     return idx, ranked
 
 
+def ranking_of(
+    results: Mapping[str, WorstCase],
+    o: np.ndarray,
+    rho: float,
+    method: str = "fast",
+    mu: float = 0.0,
+    task_wrenches: int | None = None,
+) -> Ranking:
+    """The :class:`Ranking` of metrics at hand (name -> arrays in the configurations'
+    order; computed, or read from a store); the first metric orders."""
+    names = tuple(results)
+    if len(next(iter(results.values()))):
+        idx, ranked = order(results, names[0])
+    else:
+        idx, ranked = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+    return Ranking(dict(results), idx, ranked, o, rho, method, float(mu), task_wrenches)
+
+
+def rank_configs(
+    part: Part,
+    kit: Kit,
+    cc: Canonical,
+    metrics: Sequence[str] = DEFAULT_METRICS,
+    task: Any = None,
+    mu: float = 0.0,
+    method: str = "fast",
+) -> Ranking:
+    """Rank configurations ``cc`` (N,) of ``part`` (in the kit's units) with ``kit``.
+
+    ``task`` is the task JSON (a list of ``{point, force, torque}``) or ``None``.
+    """
+    cs = contacts_of(part, kit, cc)
+    wrenches = None if task is None else parse_task(task, cs.o, cs.rho)
+    names = check_options(metrics, wrenches, mu, method)
+    results = compute_metrics(cs, names, wrenches, mu, method)
+    n_task = None if wrenches is None else len(wrenches)
+    return ranking_of(results, cs.o, cs.rho, method, mu, n_task)
+
+
 def rank_result(
     result: Any,
     metrics: Sequence[str] = DEFAULT_METRICS,
@@ -176,62 +218,9 @@ def rank_result(
     mu: float = 0.0,
     method: str = "fast",
 ) -> dict[str, Any]:
-    """A copy of an enumeration result (SPEC 8) with metrics, configurations best first.
-
-    ``task`` is the task JSON (a list of ``{point, force, torque}``) or ``None``. Each
-    configuration gains ``"metrics"`` (one entry per metric: value, worst wrench with
-    its real torque about ``o``, contact forces; or ``{"unranked": reason}``) and
-    ``"rank"`` (1 = best; ``null`` with ``"unranked"``: reason when a metric failed).
-    """
-    cs, _ = contacts_from_result(result)
-    wrenches = None if task is None else parse_task(task, cs.o, cs.rho)
-    names = check_options(metrics, wrenches, mu, method)
-    results = compute_metrics(cs, names, wrenches, mu, method)
-    n_task = None if wrenches is None else len(wrenches)
-    return ranked_result(result, results, cs.o, cs.rho, method, mu, n_task)
-
-
-def ranked_result(
-    result: Mapping[str, Any],
-    results: Mapping[str, WorstCase],
-    o: np.ndarray,
-    rho: float,
-    method: str = "fast",
-    mu: float = 0.0,
-    task_wrenches: int | None = None,
-) -> dict[str, Any]:
-    """:func:`rank_result`'s answer from metrics already at hand (``results``, name ->
-    arrays in the result's configuration order; computed, or read from a store), the
-    reference point ``o`` (2,) and torque scale ``rho``; the first metric orders."""
-    names = tuple(results)
-    out = {k: copy.deepcopy(v) for k, v in result.items() if k != "configurations"}
-    configs = result["configurations"]
-    ranked_list = []
-    if len(configs):
-        idx, ranked = order(results, names[0])
-        rank = 0
-        for q in (int(i) for i in idx):
-            cfg = dict(configs[q])
-            cfg["metrics"] = entries(results, q, rho, mu)
-            if ranked[q]:
-                rank += 1
-                cfg["rank"] = rank
-            else:
-                cfg["rank"] = None
-                bad = next(n for n, r in results.items() if not r.ok[q])
-                cfg["unranked"] = f"{bad}: {results[bad].reason[q]}"
-            ranked_list.append(cfg)
-    out["configurations"] = ranked_list
-    out["ranking"] = {
-        "metrics": list(names),
-        "order": f"best first by {names[0]} (lower is better), unranked last",
-        "method": method,
-        "mu": float(mu),
-        "reference_point": [float(c) for c in o],
-        "rho": float(rho),
-        "ranked": sum(1 for c in ranked_list if c["rank"] is not None),
-        "unranked": sum(1 for c in ranked_list if c["rank"] is None),
-    }
-    if task_wrenches is not None:
-        out["ranking"]["task_wrenches"] = task_wrenches
-    return out
+    """The edge for a result file: a copy of an enumeration result (SPEC 8) with
+    metrics, configurations best first (:func:`rank_configs`, then
+    :func:`formats.spec8.ranked_result_dict`)."""
+    part, kit, cc = parse_result(result)
+    rk = rank_configs(part, kit, cc, metrics, task, mu, method)
+    return ranked_result_dict(result, cc, rk, ids=True)  # a store's row ids stay

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,3 +62,38 @@ def empty_reasons(n: int) -> np.ndarray:
     out = np.empty(n, dtype=object)
     out[:] = ""
     return out
+
+
+@dataclass(frozen=True)
+class Ranking:
+    """Metrics of N configurations and their order (SPEC 4): what ``fixvise rank``
+    computes, columnar; :func:`formats.spec8.ranked_result_dict` writes it as SPEC 8.
+
+    ``results`` name -> (N,) arrays in the configurations' order, the first metric
+    orders; ``order`` (N,) indices best first, ``ranked`` (N,) every metric ok;
+    ``o`` (2,) the reference point and ``rho`` the torque scale of the wrenches;
+    ``task_wrenches`` how many task wrenches there were (``None``: no task).
+    """
+
+    results: Mapping[str, WorstCase]
+    order: np.ndarray
+    ranked: np.ndarray
+    o: np.ndarray
+    rho: float
+    method: str = "fast"
+    mu: float = 0.0
+    task_wrenches: int | None = None
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.results)
+
+    def rank(self) -> np.ndarray:
+        """(N,) in ``order``: 1 = best, 0 for an unranked configuration."""
+        r = self.ranked[self.order]
+        return np.where(r, np.cumsum(r), 0)
+
+    def why_unranked(self, q: int) -> str:
+        """Why configuration ``q`` (input order) is unranked: the first failed metric."""
+        bad = next(n for n, r in self.results.items() if not r.ok[q])
+        return f"{bad}: {self.results[bad].reason[q]}"

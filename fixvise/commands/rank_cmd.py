@@ -1,10 +1,10 @@
 """``fixvise rank``: quality metrics of every configuration of a result, best first.
 
 The command reads an enumeration result (SPEC 8), computes the requested metrics of
-SPEC 4 with :func:`ranking.metrics.rank_result` and writes the same result with
-``"metrics"`` on each configuration, best first. Where the configurations come from
-is this module's business only: the ranking package takes a result dictionary (or,
-for other sources, a :class:`ranking.contacts.ContactSet`).
+SPEC 4 with :func:`ranking.metrics.rank_configs` on the columnar configurations and
+writes the same result with ``"metrics"`` on each configuration, best first. Where the
+configurations come from is this module's business only; SPEC 8 dictionaries are
+parsed and written here, at the edge (:mod:`formats.spec8`).
 
 With ``--db [URL] --part NAME`` the configurations are the stored ones of the part's
 current revision with ``--kit`` (:func:`db.reads.stored_result`, with their row ids),
@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from fixvise.commands.options import add_db_option
@@ -34,6 +36,9 @@ from ranking.registry import (
 # The store and the solvers are imported where they are used (fast ``--help``).
 if TYPE_CHECKING:
     from db.store import Metric
+    from enumerator.keys import Canonical
+    from enumerator.model import Kit, Part
+    from ranking.worst import Ranking
 
 EXAMPLES = """examples:
   fixvise rank part.result.json
@@ -119,36 +124,36 @@ def chosen_metrics(args: argparse.Namespace) -> list[str]:
     return [*DEFAULT_METRICS, *(TASK_METRICS if args.task else ())]
 
 
-def table(ranked: dict[str, Any], top: int) -> str:
-    """The best ``top`` configurations as text, then the counts."""
+def table(name: str, kit: Kit, cc: Canonical, rk: Ranking, top: int) -> str:
+    """The best ``top`` configurations of ``cc`` ranked by ``rk`` as text, then the
+    counts."""
     from fixvise.human import METRIC_UNIT, degrees
     from ranking.ids import fixture_id
 
-    info = ranked["ranking"]
-    names = info["metrics"]
-    kit = ranked.get("kit")
+    names = rk.names
+    n_ranked = int(rk.ranked.sum())
     lines = [
-        f"{ranked.get('part', '?')}: {info['ranked']} ranked, {info['unranked']} unranked; "
-        f"{info['order']}",
+        f"{name}: {n_ranked} ranked, {len(cc) - n_ranked} unranked; "
+        f"best first by {names[0]} (lower is better), unranked last",
         f"F_*: {METRIC_UNIT} (dimensionless); theta in degrees",
         "rank  "
         + "".join(f"{'F_' + n:>12}" for n in names)
         + f"  {'theta [deg]':>11}  {'fixture':<8}  key",
     ]
-    for cfg in ranked["configurations"][: max(top, 0)]:
-        cells = []
-        for n in names:
-            v = cfg["metrics"][n].get("value")
-            cells.append(f"{v:12.6g}" if v is not None else f"{'-':>12}")
-        rank = cfg["rank"] if cfg["rank"] is not None else "-"
-        fid = fixture_id(kit, cfg["key"]) if kit else "-"
+    best = rk.order[: max(top, 0)]
+    for q, r in zip(best.tolist(), rk.rank()[: len(best)].tolist(), strict=True):
+        cells = [
+            f"{float(rk.results[n].value[q]):12.6g}" if rk.results[n].ok[q] else f"{'-':>12}"
+            for n in names
+        ]
+        key = str(cc.key[q])
         lines.append(
-            f"{rank!s:>4}  "
+            f"{r or '-'!s:>4}  "
             + "".join(cells)
-            + f"  {degrees(cfg['theta']):>11}  {fid:<8}  {cfg['key']}"
+            + f"  {degrees(float(cc.theta[q])):>11}  {fixture_id(kit, key):<8}  {key}"
         )
-        if cfg["rank"] is None:
-            lines.append(f"      unranked: {cfg['unranked']}")
+        if not r:
+            lines.append(f"      unranked: {rk.why_unranked(q)}")
     return "\n".join(lines)
 
 
@@ -164,36 +169,26 @@ def check_mode(args: argparse.Namespace) -> None:
         raise InputError("--db needs --part NAME")
 
 
-def stored_metrics(ranked: dict[str, Any], ids: list[int], task: Any, mu: float) -> list[Metric]:
-    """The metric rows of a ranked result whose configurations carry ``"_index"``, their
-    position in ``ids`` (removed here). Unranked entries are not stored. The worst wrench
-    is stored as the pipeline stores it, ``(fx, fy, torque / rho)``; ``F_task`` has
-    ``{"task", "mu"}`` as its parameters, ``F_com`` and ``F_ball`` none.
+def stored_metrics(rk: Ranking, ids: list[int], task: Any, mu: float) -> list[Metric]:
+    """The metric rows of ``rk`` for configurations with row ``ids`` (input order).
+    Unranked entries are not stored. The worst wrench is stored as the pipeline stores
+    it, ``(fx, fy, torque / rho)``; ``F_task`` has ``{"task", "mu"}`` as its parameters,
+    ``F_com`` and ``F_ball`` none.
     """
+    import numpy as np
+
     from db.store import Metric
 
-    rho = float(ranked["ranking"]["rho"])
     out = []
-    for cfg in ranked["configurations"]:
-        cid = ids[cfg.pop("_index")]
-        for name, entry in cfg["metrics"].items():
-            if entry.get("value") is None:
-                continue
-            w = entry["wrench"]
-            out.append(
-                Metric(
-                    cid,
-                    STORED_NAMES[name],
-                    float(entry["value"]),
-                    {"task": task, "mu": float(mu)} if BY_NAME[name].needs_task else None,
-                    [float(w["force"][0]), float(w["force"][1]), float(w["torque"]) / rho],
-                    [float(f) for f in entry["forces"]],
-                )
-            )
+    for name, w in rk.results.items():
+        params = {"task": task, "mu": float(mu)} if BY_NAME[name].needs_task else None
+        value, wrench, forces = w.value.tolist(), w.wrench.tolist(), w.forces.tolist()
+        for q in np.flatnonzero(w.ok).tolist():
+            out.append(Metric(ids[q], STORED_NAMES[name], value[q], params, wrench[q], forces[q]))
     return out
 
 
-def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict[str, Any]:
+def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> Ranked:
     """Rank ``--part``'s current revision with ``--kit`` from the store; store the metrics."""
     from sqlalchemy.exc import OperationalError
 
@@ -201,12 +196,11 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
     from db.reads import stored_result, stored_worst_cases
     from db.store import find_completed_run, open_store
     from db.store import store_metrics as store_metric_rows
-    from enumerator.model import parse_part
     from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.errors import InputError, StoreError
     from fixvise.human import revision_text
     from fixvise.progress import ticking
-    from ranking.metrics import rank_result, ranked_result
+    from ranking.metrics import rank_configs, ranking_of
 
     try:
         with open_store(args.db or args.settings.store.database_url) as store:
@@ -222,23 +216,19 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
                     )
                 read = stored_result(s, rev, kit_id)
                 shown_rev = revision_text(manifest_revision(s, rev), rev)
-                result = read.to_spec()
                 assert read.configs.ids is not None
                 ids = read.configs.ids.tolist()
                 # the metrics the jobs store (fast path, no task) are read, not computed
                 stored = None
                 if task is None and args.method == "fast":
                     stored = stored_worst_cases(s, rev, kit_id, ids, metrics)
-            for q, cfg in enumerate(result["configurations"]):
-                cfg["_index"] = q
-            n = len(result["configurations"])
+            part, kit, cc = read.part(), read.kit(), read.configs
             if stored is not None:
-                part = parse_part(dict(result["geometry"]), where=f"stored part {args.part!r}")
-                ranked = ranked_result(result, stored, part.centroid, part.rho)
+                rk = ranking_of(stored, part.centroid, part.rho)
             else:
-                with ticking(f"rank {args.part}: {n} configurations"):
-                    ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
-            rows = stored_metrics(ranked, ids, task, args.mu)
+                with ticking(f"rank {args.part}: {len(cc)} configurations"):
+                    rk = rank_configs(part, kit, cc, metrics, task, args.mu, args.method)
+            rows = stored_metrics(rk, ids, task, args.mu)
             with store.unit_of_work() as s:
                 new = store_metric_rows(s, rows)
     except StoreError as exc:
@@ -249,16 +239,19 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> dict
         f"{args.part}: stored {new} new metric(s) of {len(rows)} ({shown_rev}, kit {kit_id})",
         file=sys.stderr,
     )
-    return ranked
+    return Ranked(read.header, part, kit, cc, rk)
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from fixvise.errors import InputError
     from fixvise.io import dump_json, to_stdout, write_json_atomic
     from fixvise.progress import ticking
-    from fixvise.tables import check_table_path, for_people, result_frame, write_tables
+    from fixvise.tables import check_table_path, configurations_frame, for_people, write_tables
     from formats.jsonfile import load_json
-    from ranking.metrics import rank_result
+    from formats.spec8 import parse_result, ranked_result_dict
+    from ranking.metrics import rank_configs
 
     check_mode(args)
     if args.table:
@@ -274,25 +267,41 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--task is given but --metric {' or '.join(TASK_METRICS)} is not")
     task = load_json(args.task, "task") if args.task else None
     if args.db is not None:
-        ranked = rank_stored(args, metrics, task)
+        got = rank_stored(args, metrics, task)
     else:
         result = load_json(args.result, "result")
-        name, n = "?", 0
-        if isinstance(result, dict) and isinstance(result.get("configurations"), list):
-            name, n = result.get("part", "?"), len(result["configurations"])
-        with ticking(f"rank {name}: {n} configurations"):
-            ranked = rank_result(result, metrics, task=task, mu=args.mu, method=args.method)
-    if args.out:
-        write_json_atomic(args.out, ranked, args.indent)
+        part, kit, cc = parse_result(result)
+        with ticking(f"rank {part.name}: {len(cc)} configurations"):
+            rk = rank_configs(part, kit, cc, metrics, task, args.mu, args.method)
+        got = Ranked(result, part, kit, cc, rk)
+    rk, cc = got.ranking, got.configs
     if args.table:
-        frame = for_people(result_frame(ranked), ranked["kit"])  # the output's dicts
-        write_tables(args.table, {"configurations": frame})
-    if args.json:
-        shown = ranked
-        if args.top is not None:
-            shown = {**ranked, "configurations": ranked["configurations"][: args.top]}
-        to_stdout(lambda fh: dump_json(shown, fh, args.indent))
-    else:
-        text = table(ranked, 10 if args.top is None else args.top)
+        values = {n: np.where(w.ok, w.value, np.nan)[rk.order] for n, w in rk.results.items()}
+        rank = [r or None for r in rk.rank().tolist()]
+        frame = configurations_frame(cc.take(rk.order), got.kit.units, got.part.name, values, rank)
+        write_tables(args.table, {"configurations": for_people(frame, got.kit)})
+    if args.out or args.json:  # the SPEC 8 dicts: the output edge
+        ranked = ranked_result_dict(got.header, cc, rk, ids=args.db is None)
+        if args.out:
+            write_json_atomic(args.out, ranked, args.indent)
+        if args.json:
+            shown = ranked
+            if args.top is not None:
+                shown = {**ranked, "configurations": ranked["configurations"][: args.top]}
+            to_stdout(lambda fh: dump_json(shown, fh, args.indent))
+    if not args.json:
+        text = table(got.part.name, got.kit, cc, rk, 10 if args.top is None else args.top)
         to_stdout(lambda fh: fh.write(text + "\n"))
     return 0
+
+
+@dataclass(frozen=True)
+class Ranked:
+    """What was ranked: the result's fields but its configurations (``header``), the
+    part, kit and configurations, and their :class:`~ranking.worst.Ranking`."""
+
+    header: Mapping[str, Any]
+    part: Part
+    kit: Kit
+    configs: Canonical
+    ranking: Ranking
