@@ -37,6 +37,43 @@ def test_models_and_migrations_do_not_drift(fresh_url: str) -> None:
         engine.dispose()
 
 
+def _check_constraints(url: str) -> dict[tuple[str, str | None], str]:
+    """(table, name) -> the database's text of each check constraint of the models'
+    tables, as the database reports it (each dialect normalises it its own way)."""
+    engine = make_engine(url, poolclass=NullPool)
+    try:
+        insp = inspect(engine)
+        return {
+            (table, ck["name"]): ck["sqltext"]
+            for table in Base.metadata.tables
+            for ck in insp.get_check_constraints(table)
+        }
+    finally:
+        engine.dispose()
+
+
+def test_check_constraints_do_not_drift(
+    fresh_url: str, request: pytest.FixtureRequest, tmp_path: Path
+) -> None:
+    """Alembic's autogenerate does not compare check constraints, so a constraint text
+    that changes in the models (a fixture type added to enumerator/fixture_types.py
+    changes layouts.type's) without a migration passes the test above. Here the
+    migrated database's constraints must equal those of one made from the models
+    (``create_all`` on an empty database of the same dialect)."""
+    if fresh_url.startswith("sqlite"):
+        empty = f"sqlite:///{tmp_path / 'models.sqlite3'}"
+    else:
+        empty = request.getfixturevalue("empty_pg_url")
+    engine = make_engine(empty, poolclass=NullPool)
+    try:
+        Base.metadata.create_all(engine)
+    finally:
+        engine.dispose()
+    want = _check_constraints(empty)
+    assert ("layouts", "ck_layouts_type") in want  # the test sees the constraints
+    assert _check_constraints(fresh_url) == want, "check constraints differ; add a migration"
+
+
 def test_upgrade_is_idempotent_and_reversible(fresh_url: str) -> None:
     migrate.upgrade(fresh_url)  # already at head: nothing to do
     engine = make_engine(fresh_url, poolclass=NullPool)
