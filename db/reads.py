@@ -245,40 +245,39 @@ def _read(s: Session, metrics: Sequence[str], u_lambda: bool, *where: Any) -> St
         ),
     )
     lays.sort(key=lambda r: r[1])  # byte-wise key order, as the store's
-    lcols: list[tuple[Any, ...]] = list(zip(*lays, strict=True))
-    lay_id = np.array(lcols[0], dtype=np.int64)
-    # ids, layouts and edges are integers; every other column a float (NULL -> NaN)
-    cols = [
-        np.array(v, dtype=np.int64 if k in (0, 1, 6, 7, 8, 9) else float)
-        for k, v in enumerate(zip(*rows, strict=True))
-    ]
-    ids = cols[0]
+    # whole tables at once, in C: no per-row Python objects past the driver's tuples
+    larr = np.array(lays, dtype=object)  # (L, 15) id, key, type, then 4 x (i, j, r)
+    lay_id = larr[:, 0].astype(np.int64)
+    # (N, 10 + metrics [+ 8]): NULL -> NaN; ids, layouts and edges are integers, exact
+    # in a float64 (< 2**53)
+    arr = np.array(rows, dtype=float)
+    ids = arr[:, 0].astype(np.int64)
     # each configuration's layout, as its index in key order
     by_id = np.argsort(lay_id)
-    at = by_id[np.searchsorted(lay_id, cols[1], sorter=by_id)]
-    theta = cols[2]
-    order = np.lexsort((ids, theta, at))  # by key, then theta, then id
+    at = by_id[np.searchsorted(lay_id, arr[:, 1].astype(np.int64), sorter=by_id)]
+    order = np.lexsort((ids, arr[:, 2], at))  # by key, then theta, then id
     at = at[order]
+    arr = arr[order]
 
     def f(k: int) -> np.ndarray:
-        return cols[k][order]
+        return np.ascontiguousarray(arr[:, k])
 
-    pegs = np.array(lcols[3:15], dtype=np.int64).reshape(4, 3, len(lays))[..., at]
+    pegs = larr[:, 3:].astype(np.int64).reshape(len(lays), 4, 3)[at]  # (N, 4, 3)
     m0 = 10 + len(metrics)  # u and lambda follow the metrics
-    u = np.stack([f(k) for k in range(m0, m0 + 4)], axis=-1) if u_lambda else None
-    lam = np.stack([f(k) for k in range(m0 + 4, m0 + 8)], axis=-1) if u_lambda else None
-    types = lcols[2]
+    u = arr[:, m0 : m0 + 4].copy() if u_lambda else None
+    lam = arr[:, m0 + 4 : m0 + 8].copy() if u_lambda else None
+    types = larr[:, 2].tolist()
     cc = Canonical(
-        key=np.array(lcols[1], dtype=object)[at],
+        key=larr[:, 1][at],
         kind=np.array([KIND_OF_TYPE[t] for t in types], dtype=np.int8)[at],
-        theta=theta[order],
+        theta=f(2),
         x=f(3),
         y=f(4),
         gap_x=f(5),
         right=np.array([RIGHT_OF_TYPE[t] for t in types], dtype=bool).reshape(-1, 4)[at],
-        hole=pegs[:, :2].transpose(2, 0, 1).copy(),
-        radius=pegs[:, 2].T / RADIUS_SCALE,
-        edge=np.stack([f(k) for k in range(6, 10)], axis=-1),
+        hole=pegs[..., :2].copy(),
+        radius=pegs[..., 2] / RADIUS_SCALE,
+        edge=arr[:, 6:10].astype(np.int64),
         ids=ids[order],
         u=None if u is None or np.isnan(u).all() else u,
         lam=None if lam is None or np.isnan(lam).all() else lam,
