@@ -523,6 +523,11 @@ def _read_routes(r: APIRouter) -> None:
             ],
         }
 
+    @r.get("/fixture-types", summary="the fixture types (SPEC 2) and their counts' fields")
+    async def fixture_types() -> dict[str, Any]:
+        # a result's counts name each type's field type_<name> (SPEC 8)
+        return {"types": [{"name": t, "count": f"type_{t.lower()}"} for t in FIXTURE_TYPES]}
+
     @r.get("/kits", summary="stored kits")
     def kits(s: ReadSession) -> dict[str, Any]:
         rows = s.scalars(select(KitRow).order_by(KitRow.id))

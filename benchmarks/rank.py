@@ -25,9 +25,11 @@ import numpy as np
 from ranking import conic
 from ranking.contacts import ContactSet, null_vector
 from ranking.metrics import compute_metrics
+from ranking.registry import DEFAULT_METRICS, TASK_METRICS
 from ranking.tolerance import AGREE_REL
 
-METRICS = ("com", "ball", "task")
+# the registry's default and task metrics (naive() states each one's LPs by hand)
+METRICS = (*DEFAULT_METRICS, *TASK_METRICS)
 FAST_TARGET = 200_000.0
 RATIO_TARGET = 20.0
 

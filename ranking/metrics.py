@@ -10,7 +10,7 @@ dictionaries are parsed and written at its edge (:func:`rank_result`,
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -114,12 +114,15 @@ def fast_task(x: MetricInput) -> WorstCase:
     return fast.f_task(x.g, x.lam, x.closure, x.need_task())
 
 
-def conic_com(x: MetricInput) -> WorstCase:
-    return x.conic_facets["com"]
+def conic_facet(name: str) -> Callable[[MetricInput], WorstCase]:
+    """The conic function of facet metric ``name`` (a registry name, one of
+    :data:`ranking.conic.FACET_KINDS`): its share of the facet LPs of the call, which
+    are solved together for every facet metric asked for."""
 
+    def function(x: MetricInput) -> WorstCase:
+        return x.conic_facets[name]
 
-def conic_ball(x: MetricInput) -> WorstCase:
-    return x.conic_facets["ball"]
+    return function
 
 
 def conic_task(x: MetricInput) -> WorstCase:

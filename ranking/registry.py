@@ -50,15 +50,15 @@ class Metric:
 
 
 def _com() -> tuple[MetricFunction, MetricFunction]:
-    from ranking.metrics import conic_com, fast_com
+    from ranking.metrics import conic_facet, fast_com
 
-    return fast_com, conic_com
+    return fast_com, conic_facet("com")
 
 
 def _ball() -> tuple[MetricFunction, MetricFunction]:
-    from ranking.metrics import conic_ball, fast_ball
+    from ranking.metrics import conic_facet, fast_ball
 
-    return fast_ball, conic_ball
+    return fast_ball, conic_facet("ball")
 
 
 def _task() -> tuple[MetricFunction, MetricFunction]:

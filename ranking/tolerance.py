@@ -10,10 +10,13 @@ from enumerator.tolerance import FC_REL, LENGTH_REL
 
 __all__ = [
     "AGREE_REL",
+    "ARC_DRAW_REL",
     "CONTACT_REL",
     "COVER_BOUND_SLACK",
     "COVER_ROUND_SLACK",
+    "DRAW_EXTENT_MIN",
     "FC_REL",
+    "FORCE_DRAW_REL",
     "GAP_REL",
     "LAMBDA_MIN",
     "LENGTH_REL",
@@ -62,3 +65,16 @@ COVER_BOUND_SLACK = 1e-6
 # ... and the greedy bound (greedy size / harmonic number) by this, for the rounding of
 # one float division that is exact in reals.
 COVER_ROUND_SLACK = 1e-9
+
+# Pictures (viz), kept here beside the ranking whose answers they draw (the enumerator's
+# tolerance module belongs to geometry). An arc is drawn as chords within ARC_DRAW_REL
+# * D of it: a tenth of a pixel when D spans the API's pictures (960 pixels wide at most).
+ARC_DRAW_REL = 1e-4
+
+# A contact force below FORCE_DRAW_REL of the largest of its configuration is a zero
+# force (round-off of the LP or closed form): it gets its label but no arrow.
+FORCE_DRAW_REL = 1e-9
+
+# A scene's extent (in the part's units) is at least DRAW_EXTENT_MIN across, so that a
+# degenerate scene (one point) still has a finite scale.
+DRAW_EXTENT_MIN = 1e-9

@@ -73,6 +73,29 @@ def test_the_viewer_names_no_metric_of_its_own() -> None:
             assert text not in html, text
 
 
+def test_the_viewer_names_no_fixture_type_of_its_own(tmp_path: Path) -> None:
+    """The viewer takes the fixture types from GET /api/fixture-types (FIXTURE_TYPES)."""
+    from conftest_api import settings_for
+    from fastapi.testclient import TestClient
+
+    from api.app import create_app
+    from db.migrate import upgrade
+    from enumerator.fixture_types import FIXTURE_TYPES
+
+    url = f"sqlite:///{tmp_path / 'types.sqlite3'}"
+    upgrade(url)
+
+    html = (ROOT / "api" / "static" / "viewer.html").read_text(encoding="utf-8")
+    assert "/api/fixture-types" in html
+    for t in FIXTURE_TYPES:
+        for text in (f"Type {t} ", f'"Type {t}"', f"type_{t.lower()}"):
+            assert text not in html, text
+    with TestClient(create_app(settings_for(url))) as client:
+        got = client.get("/api/fixture-types").json()["types"]
+    assert [t["name"] for t in got] == list(FIXTURE_TYPES)
+    assert [t["count"] for t in got] == ["type_i", "type_ii"]  # SPEC 8's counts fields
+
+
 WORKER = """
 import celery
 import fixvise.settings as fs

@@ -14,7 +14,7 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("enumerator", "ranking", "formats", "db", "fixvise", "jobs", "api")
+PACKAGES = ("enumerator", "ranking", "formats", "db", "fixvise", "jobs", "api", "viz")
 HOMES = {Path("enumerator/tolerance.py"), Path("ranking/tolerance.py")}
 _NEG_EXP = re.compile(r"[eE]-")
 

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from enumerator.arcs import bulge_arcs
+from ranking.tolerance import DRAW_EXTENT_MIN
 from viz.scene import Scene, Shape
 
 MAX_W, MAX_H, MARGIN, TITLE_H = 960.0, 720.0, 24.0, 28.0
@@ -20,7 +21,7 @@ HEAD = 8.0  # arrowhead length in pixels
 def _fit(scene: Scene) -> tuple[float, float, float, float, float]:
     """Scale (pixels per unit), world x0 and y1, canvas width and height."""
     x0, y0, x1, y1 = scene.bounds()
-    w, h = max(x1 - x0, 1e-9), max(y1 - y0, 1e-9)
+    w, h = max(x1 - x0, DRAW_EXTENT_MIN), max(y1 - y0, DRAW_EXTENT_MIN)
     s = min((MAX_W - 2 * MARGIN) / w, (MAX_H - 2 * MARGIN - TITLE_H) / h)
     # text below the drawing (legends) and above it (labels) needs some room
     return s, x0, y1, w * s + 2 * MARGIN, h * s + 2 * MARGIN + TITLE_H

@@ -25,6 +25,7 @@ from fixvise.errors import InputError
 from ranking.contacts import contacts_of
 from ranking.metrics import compute_metrics, entries
 from ranking.registry import DEFAULT_METRICS, PRIMARY
+from ranking.tolerance import ARC_DRAW_REL, FORCE_DRAW_REL
 from ranking.worst import WorstCase
 
 #: metric arrays by name, each (N,) in the order of the configurations they go with
@@ -34,7 +35,6 @@ PALETTE = ("#1f5fa8", "#c8501e", "#2a8a3e", "#8a3ea8", "#a8861e", "#1e8aa8", "#a
 FORCE_COLOUR = "#d62728"
 NORMAL_COLOUR = "#444444"
 WRENCH_COLOUR = "#7a1fa2"
-ARC_DRAW_REL = 1e-4  # arcs are drawn as chords within this fraction of D of the arc
 
 
 @dataclass(frozen=True)
@@ -398,7 +398,7 @@ def configuration_scene(
             length = 1.6 * ln * forces[k] / fmax
             start = p - (placed.radii[k] * 2 + length) * n
             end = p - placed.radii[k] * 2 * n
-            if forces[k] > 1e-9 * fmax:  # a zero force has no arrow, only its label
+            if forces[k] > FORCE_DRAW_REL * fmax:  # a zero force has no arrow, only its label
                 scene.add(
                     Shape(
                         "arrow",
