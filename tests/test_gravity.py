@@ -14,7 +14,7 @@ from fixvise.cli import main
 from fixvise.commands.rank_cmd import stored_metrics
 from fixvise.errors import InputError
 from ranking.contacts import ContactSet, contacts_from_result
-from ranking.metrics import compute_metrics
+from ranking.metrics import compute_metrics, ranking_of
 from ranking.registry import BY_NAME, DEFAULT_METRICS, METRICS
 from ranking.tolerance import AGREE_REL
 
@@ -92,15 +92,15 @@ def test_a_real_part_by_the_cli_fast_conic_and_an_lp_agree(tmp_path: Path) -> No
     assert main(["rank", str(res), "--metric", "gravity", "--out", str(ranked)]) == 0
     out = json.loads(ranked.read_text())
     assert out["ranking"]["metrics"] == ["gravity"]
-    # what rank --db stores: one row per ranked configuration, under the stored name
-    for q, c in enumerate(out["configurations"]):
-        c["_index"] = q
-    rows = stored_metrics(out, list(range(100, 100 + len(out["configurations"]))), None, 0.0)
-    assert {r.name for r in rows} == {"F_gravity"} and all(r.params is None for r in rows)
     result = json.loads(res.read_text())
     cs, _ = contacts_from_result(result)
     assert len(cs) >= 10
     fast = compute_metrics(cs, ["gravity"], method="fast")["gravity"]
+    # what rank --db stores: one row per ranked configuration, under the stored name
+    rk = ranking_of({"gravity": fast}, cs.o, cs.rho)
+    rows = stored_metrics(rk, list(range(100, 100 + len(cs))), None, 0.0)
+    assert len(rows) == int(fast.ok.sum())
+    assert {r.name for r in rows} == {"F_gravity"} and all(r.params is None for r in rows)
     conic = compute_metrics(cs, ["gravity"], method="conic")["gravity"]
     assert fast.ok.sum() >= 10
     np.testing.assert_array_equal(fast.ok, conic.ok)
