@@ -3,10 +3,11 @@ against a dense scan of directions."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from enumerator.fast import normal_ranges, normals_in_half_plane
@@ -21,14 +22,32 @@ ranges = st.lists(
 
 
 def best_margin(rs: list[tuple[float, float]]) -> float:
-    """max over directions d of min over the ranges' normals of d . m, densely."""
-    m = np.concatenate([a + np.linspace(0, ln, 60) for a, ln in rs])
-    d = np.linspace(0, 2 * math.pi, 4000, endpoint=False)
-    return float(np.cos(d[:, None] - m[None]).min(axis=1).max())
+    """max over directions d of min over the ranges' normals of d . m, exactly.
+
+    The normals cover the union of the arcs [a, a + length]; the widest gap G between
+    them leaves them in an arc of width W = 2 pi - G, best seen from its middle, so the
+    margin is cos(W / 2) (a dense scan of d missed margins below its step)."""
+    turn = 2 * math.pi
+    pieces = []
+    for a, ln in rs:
+        a %= turn
+        pieces += [(a, a + ln)] if a + ln <= turn else [(a, turn), (0.0, a + ln - turn)]
+    pieces.sort()
+    union = [list(pieces[0])]
+    for lo, hi in pieces[1:]:
+        if lo <= union[-1][1]:
+            union[-1][1] = max(union[-1][1], hi)
+        else:
+            union.append([lo, hi])
+    gaps = [b[0] - a[1] for a, b in itertools.pairwise(union)]
+    widest = max([union[0][0] + turn - union[-1][1], *gaps])
+    return math.cos((2 * math.pi - widest) / 2)
 
 
 @settings(max_examples=100, deadline=None)
 @given(rs=ranges)
+# normals spanning just under pi: a margin of 2e-4, below a 4000-direction scan's step
+@example(rs=[(0.0, 0.0), (0.0, 0.0), (1.8605, 1.0), (6.0025, 0.0)])
 def test_half_plane_rule_agrees_with_a_scan(rs: list[tuple[float, float]]) -> None:
     start = np.array([a for a, _ in rs])
     length = np.array([ln for _, ln in rs])
