@@ -1079,7 +1079,10 @@ def polish_kernel(
     hole (M, P, 2); starts rows (K,) into them, theta (K,), t (K, 2), s (K,) (updated)
     -> the final largest |contact residual| (K,) (inf where the Jacobian is singular
     or the pose not finite). Steps are clipped to ``max_turn`` rad in theta; a row
-    stops once its step no longer changes the pose.
+    stops once its step no longer changes the pose, or once a step returns the pose
+    of two steps before (rounding flips it between two neighbours): the step map is
+    deterministic, so the rest of the ``steps`` alternates and the pose they would
+    end on is the one of matching parity, taken without running them (same result).
     """
     K, P = rows.shape[0], arc.shape[1]
     res = np.empty(K)
@@ -1089,8 +1092,10 @@ def polish_kernel(
     for i in range(K):
         m = rows[i]
         th, tx, ty, sv = theta[i], t[i, 0], t[i, 1], s[i]
+        # the pose before the current one (NaN: none yet, never equal)
+        pth, ptx, pty, psv = math.nan, math.nan, math.nan, math.nan
         good = True
-        for _ in range(steps):
+        for it in range(steps):
             _contacts(arc[m], n[m], h[m], c0[m], rho[m], hole[m], th, tx, ty, sv, f, J)
             if not _gauss(J, f, step):
                 good = False
@@ -1100,6 +1105,13 @@ def polish_kernel(
             tx2, ty2 = tx + step[1] / scale, ty + step[2] / scale
             sv2 = sv + step[3] / scale if P == 4 else sv
             done = th2 == th and tx2 == tx and ty2 == ty and sv2 == sv
+            if th2 == pth and tx2 == ptx and ty2 == pty and sv2 == psv:
+                # a 2-cycle from step it + 1 on: after all steps the pose is the new
+                # one when the steps left are even, else the current one
+                if (steps - it - 1) % 2 == 0:
+                    th, tx, ty, sv = th2, tx2, ty2, sv2
+                break
+            pth, ptx, pty, psv = th, tx, ty, sv
             th, tx, ty, sv = th2, tx2, ty2, sv2
             if done:
                 break

@@ -401,3 +401,53 @@ def test_norm_has_the_stated_degree() -> None:
             d = int(sy.degree[0])
             k = np.minimum(np.arange(arcpose.N_FFT), arcpose.N_FFT - np.arange(arcpose.N_FFT))
             assert np.abs(coef[k > d]).max() <= 1e-9 * np.abs(coef).max(), (kind, arcs)
+
+
+def _plain_newton(sy, m: int, th: float, t: np.ndarray, s: float, steps: int, max_turn: float):
+    """polish_kernel's steps for one start without its 2-cycle shortcut -> the final
+    pose and whether the run entered a 2-cycle (the pose of two steps before)."""
+    P = sy.p_arc.shape[1]
+    x = np.array([th, t[0], t[1], s])
+    seen: list[np.ndarray] = [x.copy()]
+    f, J, step = np.empty(P), np.empty((P, P)), np.empty(P)
+    for _ in range(steps):
+        args = (sy.p_arc[m], sy.p_n[m], sy.p_h[m], sy.p_c[m], sy.p_rho[m], sy.p_hole[m])
+        _contacts(*args, x[0], x[1], x[2], x[3], f, J)
+        if not arcpose._gauss(J, f, step):
+            break
+        scale = max(abs(step[0]) / max_turn, 1.0)
+        x2 = x.copy()
+        x2[:P] += step / scale  # (theta, t_x, t_y[, s])
+        if np.array_equal(x2, x):
+            break
+        x = x2
+        seen.append(x.copy())
+    cycled = any(np.array_equal(seen[k], seen[k - 2]) for k in range(2, len(seen)))
+    return x, cycled
+
+
+def test_polish_shortcut_of_a_two_cycle_ends_where_all_steps_end() -> None:
+    # starts next to tangent driver poses (Newton is slow there and rounding can
+    # flip the pose between two neighbours): the kernel, which stops at a 2-cycle and
+    # takes the pose of the right parity, ends bit for bit where every step ends
+    cycles = 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        kind = 1 + seed % 2
+        arcs = [True, bool(seed % 3), False, True][: 4 if kind == 1 else 3]
+        theta, t, s, arc, n, h, c, rho, hole = construct(rng, kind, arcs, 0.0)
+        sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+        for d in (1e-9, 1e-7, 1e-5, 1e-3):
+            for steps in (arcpose.NEWTON, arcpose.NEWTON + 1):
+                th0, t0 = theta + d, t + d
+                s0 = s + d if kind == 1 else 0.0
+                want, cycled = _plain_newton(sy, 0, th0, t0, s0, steps, 0.1)
+                cycles += cycled
+                th_k, t_k, s_k = np.array([th0]), t0[None].copy(), np.array([s0])
+                arcpose.polish_kernel(
+                    sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole,
+                    np.zeros(1, dtype=np.int64), th_k, t_k, s_k, steps, 0.1,
+                )  # fmt: skip
+                got = np.array([th_k[0], t_k[0, 0], t_k[0, 1], s_k[0]])
+                assert np.array_equal(got, want, equal_nan=True), (seed, d, steps)
+    assert cycles > 0  # the shortcut was taken
