@@ -74,7 +74,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from enumerator.kernels import HALF, PACK, grow
+from enumerator.kernels import HALF, PACK, grow, offset_range, pair_key, rows_fit
 from enumerator.reference import Slots
 
 CELL_FRACTION = 0.25  # enclosure error of a leaf cell, as a fraction of the hole spacing
@@ -460,24 +460,19 @@ def generate(
                         for c4 in range(nchord[s4]):
                             j4_lo, j4_hi = _rows(wch[s4, c4], ly)
                             for j4 in range(j4_lo, j4_hi + 1):
-                                if ny > 0:
-                                    jmin = min(min(0, hy), min(j3, j4))
-                                    jmax = max(max(0, hy), max(j3, j4))
-                                    if jmax - jmin + 1 > ny:
-                                        continue
+                                if not rows_fit(ny, hy, j3, j4):
+                                    continue
                                 x4l, x4h = _row_span(wch[s4, c4], j4 * ly)
                                 x4l = max(x4l, x_min)
                                 if x4h < x4l:
                                     continue
-                                k_lo = int(math.ceil((x3l - x4h) / lx))
-                                k_hi = int(math.floor((x3h - x4l) / lx))
+                                k_lo, k_hi = offset_range(x3l, x3h, x4l, x4h, lx)
                                 for k in range(k_lo, k_hi + 1):
                                     if nx > 0 and abs(k) + 1 > nx:
                                         continue
                                     if s3 == s4 and k == 0 and j3 == j4:
                                         continue
-                                    key = (r * PACK + (j3 + HALF)) * PACK + (j4 + HALF)
-                                    key = key * PACK + (k + HALF)
+                                    key = pair_key(r, j3, j4, k)
                                     if key in seen1:
                                         continue
                                     if not _confirm(

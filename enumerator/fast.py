@@ -102,7 +102,16 @@ import numpy as np
 from enumerator.arcpose import arc_offset, build_system, solve
 from enumerator.arcsweep import CELL_FRACTION, Curves, fourth_rows, generate, make_curves, reach
 from enumerator.fastpose import solve_type1_fast
-from enumerator.kernels import HALF, PACK, compact, grow, unrotate
+from enumerator.kernels import (
+    HALF,
+    PACK,
+    compact,
+    grow,
+    offset_range,
+    pair_key,
+    rows_fit,
+    unrotate,
+)
 from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
@@ -756,24 +765,19 @@ def _generate(
                             continue
                         for r4 in range(row_n[s4]):
                             j4 = row_lo[s4] + r4
-                            if ny > 0:
-                                jmin = min(min(0, holes[p, 1]), min(j3, j4))
-                                jmax = max(max(0, holes[p, 1]), max(j3, j4))
-                                if jmax - jmin + 1 > ny:
-                                    continue
+                            if not rows_fit(ny, holes[p, 1], j3, j4):
+                                continue
                             x4l = max(xlo[s4, r4], max_left + sigma_min - slack)
                             x4h = xhi[s4, r4]
                             if x4h < x4l:
                                 continue
-                            k_lo = int(math.ceil((x3l - x4h) / lx))
-                            k_hi = int(math.floor((x3h - x4l) / lx))
+                            k_lo, k_hi = offset_range(x3l, x3h, x4l, x4h, lx)
                             for k in range(k_lo, k_hi + 1):
                                 if nx > 0 and abs(k) + 1 > nx:
                                     continue
                                 if s3 == s4 and k == 0 and j3 == j4:
                                     continue
-                                key = (r * PACK + (j3 + HALF)) * PACK + (j4 + HALF)
-                                key = key * PACK + (k + HALF)
+                                key = pair_key(r, j3, j4, k)
                                 if key in seen1:
                                     continue  # found on an earlier piece of this hole
                                 if not _refine1(
@@ -781,7 +785,7 @@ def _generate(
                                     max_left + sigma_min - slack, a, b, slack, work, stack,
                                 ):  # fmt: skip
                                     continue
-                                seen1.add(key)
+                                seen1.add(np.int64(key))
                                 out1 = grow(out1, m1 + 1)
                                 out1[m1] = key
                                 m1 += 1

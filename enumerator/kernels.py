@@ -202,6 +202,28 @@ HALF = PACK // 2  # offset of signed fields
 
 
 @nb.njit(cache=True)
+def pair_key(r: int, j3: int, j4: int, k: int) -> int:
+    """Rule 4's candidate of right pair ``r``: rows j3, j4 and column offset k, packed."""
+    return (((r * PACK + (j3 + HALF)) * PACK + (j4 + HALF)) * PACK) + (k + HALF)
+
+
+@nb.njit(cache=True)
+def offset_range(x3l: float, x3h: float, x4l: float, x4h: float, lx: float) -> tuple[int, int]:
+    """The integers k with ``X3 - X4 = k lx`` possible for X3 in [x3l, x3h] and X4 in
+    [x4l, x4h] (rule 4: both right pegs move with the jaw): (k_lo, k_hi), empty if lo > hi."""
+    return int(math.ceil((x3l - x4h) / lx)), int(math.floor((x3h - x4l) / lx))
+
+
+@nb.njit(cache=True)
+def rows_fit(ny: int, h1: int, j3: int, j4: int) -> bool:
+    """Bounded plates (V7): rows 0 (peg 1), h1 (peg 2), j3 and j4 fit in ``ny`` rows
+    (``ny = 0``: unbounded)."""
+    if ny <= 0:
+        return True
+    return max(max(0, h1), max(j3, j4)) - min(min(0, h1), min(j3, j4)) + 1 <= ny
+
+
+@nb.njit(cache=True)
 def grow(buf: np.ndarray, need: int) -> np.ndarray:
     """buf, or a copy at least twice as long when it cannot hold ``need`` entries."""
     if need <= buf.shape[0]:
