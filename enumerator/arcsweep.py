@@ -573,10 +573,8 @@ def fourth_rows(
     (K,) each.
     """
     M, S = theta.shape[0], kind.shape[0]
-    cap = max(16, 4 * M)
-    out_i = np.empty(cap, dtype=np.int64)
-    out_s = np.empty(cap, dtype=np.int64)
-    out_j = np.empty(cap, dtype=np.int64)
+    out_i = np.empty(max(16, 4 * M), dtype=np.int64)
+    out_s, out_j = np.empty_like(out_i), np.empty_like(out_i)
     n = 0
     ylo = np.empty(2)
     yhi = np.empty(2)
@@ -643,13 +641,8 @@ def fourth_rows(
                 j_lo = int(math.ceil((ylo[q4] - slack) / ly))
                 j_hi = int(math.floor((yhi[q4] + slack) / ly))
                 for j in range(j_lo, j_hi + 1):
-                    if n == cap:
-                        cap *= 2
-                        g_i = np.empty(cap, dtype=np.int64)
-                        g_s = np.empty(cap, dtype=np.int64)
-                        g_j = np.empty(cap, dtype=np.int64)
-                        g_i[:n], g_s[:n], g_j[:n] = out_i[:n], out_s[:n], out_j[:n]
-                        out_i, out_s, out_j = g_i, g_s, g_j
+                    out_i, out_s = grow(out_i, n + 1), grow(out_s, n + 1)
+                    out_j = grow(out_j, n + 1)
                     out_i[n], out_s[n], out_j[n] = i, s4, j
                     n += 1
     return out_i[:n].copy(), out_s[:n].copy(), out_j[:n].copy()

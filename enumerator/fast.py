@@ -1307,10 +1307,8 @@ def _fourth_candidates(
     that part of the slot's world segment are the candidates. -> idx, s4, j4 (K,) each.
     """
     M, S = theta.shape[0], slot_edge.shape[0]
-    cap = max(16, 4 * M)
-    out_i = np.empty(cap, dtype=np.int64)
-    out_s = np.empty(cap, dtype=np.int64)
-    out_j = np.empty(cap, dtype=np.int64)
+    out_i = np.empty(max(16, 4 * M), dtype=np.int64)
+    out_s, out_j = np.empty_like(out_i), np.empty_like(out_i)
     k = 0
     w = np.empty((3, 3))
     for i in range(M):
@@ -1386,13 +1384,8 @@ def _fourth_candidates(
             j_lo = int(math.ceil((min(ya, yb) - slack) / ly))
             j_hi = int(math.floor((max(ya, yb) + slack) / ly))
             for j in range(j_lo, j_hi + 1):
-                if k == cap:
-                    cap *= 2
-                    g_i = np.empty(cap, dtype=np.int64)
-                    g_s = np.empty(cap, dtype=np.int64)
-                    g_j = np.empty(cap, dtype=np.int64)
-                    g_i[:k], g_s[:k], g_j[:k] = out_i[:k], out_s[:k], out_j[:k]
-                    out_i, out_s, out_j = g_i, g_s, g_j
+                out_i, out_s = grow(out_i, k + 1), grow(out_s, k + 1)
+                out_j = grow(out_j, k + 1)
                 out_i[k], out_s[k], out_j[k] = i, s4, j
                 k += 1
     return out_i[:k].copy(), out_s[:k].copy(), out_j[:k].copy()
