@@ -74,7 +74,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from enumerator.kernels import HALF, PACK, grow, offset_range, pair_key, rows_fit
+from enumerator.kernels import HALF, PACK, grow, offset_ok, offset_range, pair_key, rows_fit
 from enumerator.reference import Slots
 
 CELL_FRACTION = 0.25  # enclosure error of a leaf cell, as a fraction of the hole spacing
@@ -468,9 +468,7 @@ def generate(
                                     continue
                                 k_lo, k_hi = offset_range(x3l, x3h, x4l, x4h, lx)
                                 for k in range(k_lo, k_hi + 1):
-                                    if nx > 0 and abs(k) + 1 > nx:
-                                        continue
-                                    if s3 == s4 and k == 0 and j3 == j4:
+                                    if not offset_ok(nx, k, s3, s4, j3, j4):
                                         continue
                                     key = pair_key(r, j3, j4, k)
                                     if key in seen1:

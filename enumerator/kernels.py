@@ -215,6 +215,15 @@ def offset_range(x3l: float, x3h: float, x4l: float, x4h: float, lx: float) -> t
 
 
 @nb.njit(cache=True)
+def offset_ok(nx: int, k: int, s3: int, s4: int, j3: int, j4: int) -> bool:
+    """A right pair at rows j3, j4 and column offset k: within ``nx`` columns (V7,
+    ``nx = 0``: unbounded), and two pegs of one slot not in one hole."""
+    if nx > 0 and abs(k) + 1 > nx:
+        return False
+    return not (s3 == s4 and k == 0 and j3 == j4)
+
+
+@nb.njit(cache=True)
 def rows_fit(ny: int, h1: int, j3: int, j4: int) -> bool:
     """Bounded plates (V7): rows 0 (peg 1), h1 (peg 2), j3 and j4 fit in ``ny`` rows
     (``ny = 0``: unbounded)."""
