@@ -63,7 +63,7 @@ def _same_with_arcs(part: Part, kit) -> Canonical:
 @pytest.mark.slow
 def test_convex_fillet() -> None:
     part = parse_part(FILLET)
-    fast = _same_with_arcs(part, _kit())
+    fast = _same_with_arcs(part, _kit(lx=10.0, ly=10.0))  # pitch 9 costs the reference 2.5x
     on = _arc_pegs(part, fast)
     assert (np.sign(part.arc_phi[fast.edge[on]]) > 0).all()  # the one arc is convex
 
@@ -86,7 +86,10 @@ def test_disc_with_one_flat() -> None:
 @pytest.mark.slow
 def test_round_hole_with_pegs_inside() -> None:
     part = parse_part(HOLE)
-    fast = _same_with_arcs(part, _kit(lx=8.0, ly=8.0))
+    # pitch 7.5, not 8: two adjacent pegs 8 apart would sit on a diameter of the
+    # offset circle (radius 6 - 2), a driver pair tangent at every theta (D == 0 up to
+    # rounding) that the sampling reference brackets at ~900 false domain ends a row
+    fast = _same_with_arcs(part, _kit(lx=7.5, ly=7.5))
     in_hole = part.edge_loop[fast.edge] == 1
     assert in_hole.any(axis=1).all()  # every configuration holds a peg in the hole
 
@@ -99,16 +102,11 @@ def test_two_radii() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="fast equals reference here, but under these plates the one configuration "
-    "has no arc peg: the case needs a kit whose plates keep an arc configuration",
-)
 def test_bounded_plates() -> None:
-    part = parse_part(FILLET)
-    bounded = _kit(nx=3, ny=2, sigma_max=30.0)
+    part = parse_part(DISC)
+    bounded = _kit(lx=8.0, ly=8.0, nx=3, ny=2)
     fast = _same_with_arcs(part, bounded)
-    free = collect(part, _kit(), enumerate_fast(part, _kit()))
+    free = collect(part, _kit(lx=8.0, ly=8.0), enumerate_fast(part, _kit(lx=8.0, ly=8.0)))
     assert len(fast) < len(free)  # the plates' bounds rule configurations out
 
 
@@ -124,6 +122,6 @@ def random_arc_part(seed: int) -> Part:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [3])  # seed 6: equal sets, but no arc configuration
+@pytest.mark.parametrize("seed", [3, 14])  # seeds with arc configurations (6 has none)
 def test_random_arc_outlines(seed: int) -> None:
     _same_with_arcs(random_arc_part(seed), _kit())
