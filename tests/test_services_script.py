@@ -143,9 +143,13 @@ def test_a_port_taken_by_something_else_fails_naming_the_server(
 def test_unknown_service_and_missing_package_are_named(tmp_path: Path) -> None:
     out = services(tmp_path, "mysql")
     assert out.returncode == 1 and "unknown command or service 'mysql'" in out.stderr
-    out = services(tmp_path, "start", "redis", "mysql", FIXVISE_REDIS_PORT=str(_free_port()))
+    port = str(_free_port())
+    out = services(tmp_path, "start", "redis", "mysql", FIXVISE_REDIS_PORT=port)
+    # the Redis it may have started before naming mysql is stopped on the same port
+    # (a stop without the port looked for 6379 and left that server running)
+    services(tmp_path, "stop", "redis", FIXVISE_REDIS_PORT=port)
     assert out.returncode == 1 and "unknown service 'mysql'" in out.stderr
-    services(tmp_path, "stop", "redis")
+    assert not _open(int(port))
 
     # A PATH without redis-server: with installing forbidden, it says what is missing.
     bare = tmp_path / "bin"
