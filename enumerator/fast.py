@@ -94,7 +94,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numba as nb
 import numpy as np
@@ -875,7 +875,11 @@ def run_items(
     about BATCH candidates are held at once.
     """
     full = slots or make_slots(part, kit)
-    slots = full.lines()
+    lines = full.lines()
+    # the compiled generator wants contiguous arrays: made once, not per item
+    slots = replace(
+        lines, **{k: np.ascontiguousarray(getattr(lines, k)) for k in ("a", "b", "n", "h")}
+    )
     pend1: list[tuple[np.ndarray, np.ndarray]] = []
     pend2: list[tuple[np.ndarray, np.ndarray]] = []
     arc1: list[tuple[np.ndarray, np.ndarray]] = []
@@ -913,9 +917,7 @@ def _line_candidates(
     if not len(holes):
         return 0
     k1, k2 = _generate(
-        np.ascontiguousarray(slots.a), np.ascontiguousarray(slots.b),
-        np.ascontiguousarray(slots.n), np.ascontiguousarray(slots.h),
-        item.s1, item.s2, holes, item.right_pairs, item.thirds,
+        slots.a, slots.b, slots.n, slots.h, item.s1, item.s2, holes, item.right_pairs, item.thirds,
         kit.lx, kit.ly, kit.sigma_min, kit.nx or 0, kit.ny or 0, part.tol.search_slack,
     )  # fmt: skip
     if len(k1):

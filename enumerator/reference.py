@@ -411,8 +411,8 @@ def run_reference_item(
 ) -> Candidates:
     """Valid (not yet canonical) configurations of one work item.
 
-    ``finder`` picks the root finder of quartets with arcs (:func:`arcpose.solve`);
-    the fast enumerator runs its arc quartets through here with ``"exact"``.
+    ``finder`` picks the root finder of quartets with arcs (:func:`arcpose.solve`):
+    the reference samples (``"exact"`` is the fast enumerator's finder).
     """
     slots = slots or make_slots(part, kit)
     kind, combo = item[:2]
