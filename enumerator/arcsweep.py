@@ -43,7 +43,14 @@ pose ``world = R(theta) q + u``, so ``u = -R(theta) q1`` and a part point ``x`` 
    offset, so only ``X3 - X4 = k lx`` is fixed: for rows ``j3, j4`` and chords of s3, s4,
    ``k`` ranges over the integers in the difference of their row x-ranges, both cut
    at ``x_min`` (V7: right of both left pegs by ``sigma_min``); bounded plates limit row
-   and column spans (V7). A candidate ``(P, pair, j3, j4, k)`` is then tested again on
+   and column spans (V7). The right pegs are also a rigid pair: their world centres
+   differ by ``o = (k lx, Y3 - Y4)``, so ``q3 - q4 = R(-theta) o`` lies within
+   ``w |o|`` of ``R(-tm) o``; pegs on chords ``[A3, B3]``, ``[A4, B4]`` (within
+   sagittas g3, g4) have ``q3 - q4`` within ``g3 + g4`` of the parallelogram
+   ``[A3, B3] - [A4, B4]``, so a chord pair is kept only if ``R(-tm) o`` is within
+   ``w |o| + g3 + g4`` (+ slack) of it. This bound holds whatever ``e1`` is (it never
+   places the pair, only turns it), so it prunes where the rows' bounds are wide. A
+   candidate ``(P, pair, j3, j4, k)`` is then tested again on
    the four sub-cells of its cell, down to REFINE_DEPTH halvings of both pieces; the
    sub-cells cover the cell and every test is an inclusion, so a candidate dropped
    there has no pose in the cell; one already found for the same hole is kept.
@@ -270,6 +277,51 @@ def _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):
     return d <= e1 + w * math.hypot(px, py) + slack
 
 
+@nb.njit(cache=True, inline="always")
+def _seg_dist(px, py, ax, ay, bx, by):
+    """Distance from (px, py) to the segment [(ax, ay), (bx, by)]."""
+    dx, dy = bx - ax, by - ay
+    dd = dx * dx + dy * dy
+    u = ((px - ax) * dx + (py - ay) * dy) / dd if dd > 0 else 0.0
+    u = min(max(u, 0.0), 1.0)
+    return math.hypot(px - ax - u * dx, py - ay - u * dy)
+
+
+@nb.njit(cache=True)
+def _rigid_ok(chord, sag, s3, c3, s4, c4, tm, w, ox, oy, slack):
+    """Rule 4, the right pair as a rigid pair: chords c3 of s3 and c4 of s4 may hold
+    pegs whose world centres differ by (ox, oy) at some theta within w of tm.
+
+    Pegs q3, q4 (part frame) on the curves' pieces of those chords lie within the
+    sagittas g3, g4 of the chord segments, so ``q3 - q4`` lies within ``g3 + g4`` of
+    their difference set, the parallelogram ``{A3 + u d3 - A4 - v d4 : u, v in [0, 1]}``;
+    and ``q3 - q4 = R(-theta) o`` is within ``w |o|`` of ``R(-tm) o``.
+    """
+    a3, a4 = chord[s3, c3], chord[s4, c4]
+    c, sn = math.cos(tm), math.sin(tm)
+    px, py = c * ox + sn * oy, -sn * ox + c * oy  # R(-tm) o
+    v0x, v0y = a3[0, 0] - a4[0, 0], a3[0, 1] - a4[0, 1]
+    d3x, d3y = a3[1, 0] - a3[0, 0], a3[1, 1] - a3[0, 1]
+    d4x, d4y = a4[1, 0] - a4[0, 0], a4[1, 1] - a4[0, 1]
+    bound = sag[s3] + sag[s4] + w * math.hypot(ox, oy) + slack
+    # inside: p - v0 = u d3 - v d4 with u, v in [0, 1]
+    det = -d3x * d4y + d3y * d4x
+    if det != 0.0:
+        rx, ry = px - v0x, py - v0y
+        u = (-rx * d4y + ry * d4x) / det
+        v = (d3x * ry - d3y * rx) / det
+        if 0.0 <= u <= 1.0 and 0.0 <= v <= 1.0:
+            return True
+    v1x, v1y = v0x + d3x, v0y + d3y
+    v2x, v2y = v1x - d4x, v1y - d4y
+    v3x, v3y = v0x - d4x, v0y - d4y
+    dist = min(
+        min(_seg_dist(px, py, v0x, v0y, v1x, v1y), _seg_dist(px, py, v1x, v1y, v2x, v2y)),
+        min(_seg_dist(px, py, v2x, v2y, v3x, v3y), _seg_dist(px, py, v3x, v3y, v0x, v0y)),
+    )
+    return dist <= bound
+
+
 @nb.njit(cache=True)
 def _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3, w4):
     """Rule 4 on a cell: the right pegs may sit on rows Y3, Y4 of curves s3, s4, right
@@ -286,7 +338,9 @@ def _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3, w4)
             x4l = max(x4l, x_min)
             if x4h < x4l:
                 continue
-            if x3l - x4h <= dx <= x3h - x4l:
+            if x3l - x4h <= dx <= x3h - x4l and _rigid_ok(
+                chord, sag, s3, c3, s4, c4, cell[0], cell[1], dx, Y3 - Y4, slack
+            ):  # fmt: skip
                 return True
     return False
 
@@ -400,6 +454,10 @@ def generate(
     m2 = 0
     seen1 = {np.int64(0)}
     seen2 = {np.int64(0)}
+    # keys whose confirmation failed on the current leaf (a key comes from every chord
+    # pair that reaches it, and the confirmation depends on the cell and key only)
+    failed1 = {np.int64(0)}
+    failed2 = {np.int64(0)}
     K = holes.shape[0]
     for p in range(K):
         hx, hy = holes[p, 0], holes[p, 1]
@@ -441,6 +499,8 @@ def generate(
                 top += 2
                 continue
             # a leaf: rules 3-5
+            failed1.clear()
+            failed2.clear()
             for s in range(kind.shape[0]):
                 if used[s]:
                     _world_chords(chord, nchord, sag, s, cell, slack, wch[s])
@@ -470,8 +530,13 @@ def generate(
                                 for k in range(k_lo, k_hi + 1):
                                     if not offset_ok(nx, k, s3, s4, j3, j4):
                                         continue
+                                    if not _rigid_ok(
+                                        chord, sag, s3, c3, s4, c4, cell[0], cell[1], k * lx,
+                                        (j3 - j4) * ly, slack,
+                                    ):  # fmt: skip
+                                        continue
                                     key = pair_key(r, j3, j4, k)
-                                    if key in seen1:
+                                    if key in seen1 or key in failed1:
                                         continue
                                     if not _confirm(
                                         kind, a, b, centre, rho, start, phi, chord, nchord,
@@ -479,6 +544,7 @@ def generate(
                                         j4 * ly, k * lx, x_min, 0.0, 0.0, sub_stack, scratch,
                                         w3, w4,
                                     ):  # fmt: skip
+                                        failed1.add(np.int64(key))
                                         continue
                                     seen1.add(np.int64(key))
             for r in range(thirds.shape[0]):
@@ -498,7 +564,7 @@ def generate(
                             if ny > 0 and max(max(0, hy), j3) - min(min(0, hy), j3) + 1 > ny:
                                 continue
                             key = ((r * PACK + (i3 + HALF)) * PACK) + (j3 + HALF)
-                            if key in seen2:
+                            if key in seen2 or key in failed2:
                                 continue
                             qx, qy = i3 * lx, j3 * ly
                             # V7: some right slot must reach sigma_min right of all three
@@ -512,12 +578,14 @@ def generate(
                                 continue
                             if not _third_ok(kind, a, b, centre, rho, start, phi, s3, qx, qy,
                                              cell, slack):  # fmt: skip
+                                failed2.add(np.int64(key))
                                 continue
                             if not _confirm(
                                 kind, a, b, centre, rho, start, phi, chord, nchord, sag, s1,
                                 s2, pc, L, ang, slack, 2, s3, s3, 0.0, 0.0, 0.0, 0.0, qx, qy,
                                 sub_stack, scratch, w3, w4,
                             ):  # fmt: skip
+                                failed2.add(np.int64(key))
                                 continue
                             seen2.add(np.int64(key))
         for found in seen1:

@@ -21,6 +21,7 @@ from enumerator.arcsweep import (
     MAX_CHORDS,
     Curves,
     _cell,
+    _rigid_ok,
     _row_span,
     _third_ok,
     _world_chords,
@@ -146,6 +147,31 @@ def test_world_chords_contain_the_peg(c3, cl, x) -> None:  # type: ignore[no-unt
     _world_chords(cv.chord, cv.nchord, cv.sag, 0, cell, SLACK, wc)
     spans = [_row_span(wc[k], p[1]) for k in range(cv.nchord[0])]
     assert any(lo <= p[0] <= hi for lo, hi in spans), (p, spans)
+
+
+@settings(max_examples=300, deadline=None)
+@given(c3=curve, c4=curve, cl=cell_st, x=unit, y=unit)
+def test_rigid_pair_test_holds_the_right_pegs(c3, c4, cl, x, y) -> None:  # type: ignore[no-untyped-def]
+    """Rule 4, the right pair as a rigid pair: pegs on C3 and C4 at a pose of the cell
+    (world centres differing by o) pass the test on some pair of their chords."""
+    cv = _curves([c3, c4])
+    cell, _, theta = _cell_pose(cl)
+    o = _rot(theta, _point(cv, 0, x) - _point(cv, 1, y))
+    assert any(
+        _rigid_ok(cv.chord, cv.sag, 0, i, 1, j, cell[0], cell[1], o[0], o[1], SLACK)
+        for i in range(cv.nchord[0])
+        for j in range(cv.nchord[1])
+    )
+
+
+def test_rigid_pair_test_rejects_a_wrong_offset() -> None:
+    """Two parallel lines 10 apart: their pegs' offset has length >= 10, so an offset of
+    length 6 fails within 0.1 rad of any angle; at the cell's angle (w = 0) only
+    offsets across the lines pass."""
+    cv = _curves([("line", 0, 0, 20, 0), ("line", 0, 10, 20, 10)])
+    assert not _rigid_ok(cv.chord, cv.sag, 0, 0, 1, 0, 0.3, 0.1, 6.0, 0.0, SLACK)
+    assert _rigid_ok(cv.chord, cv.sag, 0, 0, 1, 0, 0.0, 0.0, 3.0, -10.0, SLACK)
+    assert not _rigid_ok(cv.chord, cv.sag, 0, 0, 1, 0, 0.0, 0.0, 3.0, -10.5, SLACK)
 
 
 @settings(max_examples=300, deadline=None)
