@@ -58,6 +58,7 @@ N_FFT = 64  # > 2 * 16 + 1: every norm below is interpolated exactly
 SAMPLES = 2048  # reference: theta samples per full turn
 BISECT = 60
 NEWTON = 16  # exact: Newton steps on the original equations from each estimate
+NEWTON_MORE = 48  # ... and more on the accepted ones (linear convergence at a double root)
 END_SAMPLES = 256  # reference: samples between a branch end and its last sample
 END_CELLS = 256  # exact: most cells per level in a tangency window (bounds the work)
 CHUNK_SAMPLED = 64  # candidates sampled at once (memory: CHUNK x SAMPLES per array)
@@ -491,6 +492,79 @@ def _icos(a: float, b: float) -> tuple[float, float]:
 
 
 @nb.njit(cache=True)
+def _driver_enclosure(
+    cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
+    r2: float, dx: float, dy: float, c: tuple[float, float], s: tuple[float, float],
+) -> tuple[tuple[float, float], ...]:  # fmt: skip
+    """Enclosures of D, W, U, Y of :func:`_branch` for cos, sin in the intervals c, s
+    (holes' offset ``(dx, dy)``): every value of theirs there lies in the result."""
+    vx = _iadd(_ik(dx, c), _ik(dy, s))
+    vy = _iadd(_ik(-dx, s), _ik(dy, c))
+    if cc:
+        ex_ = _isub(_isub(_ip(c2[0]), _ip(c1[0])), vx)
+        ey_ = _isub(_isub(_ip(c2[1]), _ip(c1[1])), vy)
+        G = _iadd(_isq(ex_), _isq(ey_))
+        alpha = _iadd(G, _isub(_isq(_ip(r1)), _isq(_ip(r2))))
+        D = _isub(_imul(_ik(4.0, _isq(_ip(r1))), G), _isq(alpha))
+        W = _ik(2.0, G)
+        Ux = _iadd(_ik(c1[0], W), _imul(alpha, ex_))
+        Uy = _iadd(_ik(c1[1], W), _imul(alpha, ey_))
+        return D, W, Ux, Uy, (-ey_[1], -ey_[0]), ex_
+    d2x, d2y = -n2[1], n2[0]
+    wx = _isub(_isub(_ik(h2, _ip(n2[0])), _ip(c1[0])), vx)
+    wy = _isub(_isub(_ik(h2, _ip(n2[1])), _ip(c1[1])), vy)
+    beta = _iadd(_ik(d2x, wx), _ik(d2y, wy))
+    D = _iadd(_isub(_isq(beta), _iadd(_isq(wx), _isq(wy))), _isq(_ip(r1)))
+    Ux = _isub(_isub(_ik(h2, _ip(n2[0])), vx), _ik(d2x, beta))
+    Uy = _isub(_isub(_ik(h2, _ip(n2[1])), vy), _ik(d2y, beta))
+    return D, _ip(1.0), Ux, Uy, _ip(d2x), _ip(d2y)
+
+
+@nb.njit(cache=True)
+def _d_enclosure(
+    cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
+    r2: float, dx: float, dy: float, lo: float, hi: float,
+) -> tuple[float, float]:  # fmt: skip
+    """An enclosure of D over theta in [lo, hi] by the mean value theorem.
+
+    ``D(theta) = D(m) + D'(xi) (theta - m)`` for some ``xi`` in the cell, so D lies in
+    ``D([m]) + D'([lo, hi]) [-r, r]`` (``m`` the midpoint, ``r`` bounds ``|theta - m|``).
+    The plain interval form of D is far wider next to a root of D: D is a small
+    difference of squares of lengths (``beta^2 - |w|^2``, ``4 r1^2 G - alpha^2``), each
+    square's enclosure as wide as the square's own variation, so the plain form's
+    width is the size of those squares' slopes times the cell, not D's. The derivative
+    is written without that cancellation: ``v`` turns as ``dv/dtheta = (v_y, -v_x)``;
+    with ``p = h2 n2 - c1`` (line) ``D' = 2 (beta beta' - (p_y v_x - p_x v_y))``, and
+    with ``a = c2 - c1`` (circles) ``D' = 2 (4 r1^2 - 2 alpha) (a_y v_x - a_x v_y)``.
+    """
+    m = 0.5 * (lo + hi)
+    r = _iw(0.0, max(m - lo, hi - m))[1]
+    hp = 0.5 * math.pi
+    Dm = _driver_enclosure(
+        cc, c1, r1, n2, h2, c2, r2, dx, dy, _icos(m, m), _icos(m - hp, m - hp)
+    )[0]  # fmt: skip
+    c = _icos(lo, hi)
+    s = _icos(lo - hp, hi - hp)
+    vx = _iadd(_ik(dx, c), _ik(dy, s))
+    vy = _iadd(_ik(-dx, s), _ik(dy, c))
+    # constants computed in floats enter as intervals (their rounding enclosed)
+    if cc:
+        ax, ay = _isub(_ip(c2[0]), _ip(c1[0])), _isub(_ip(c2[1]), _ip(c1[1]))
+        G = _iadd(_isq(_isub(ax, vx)), _isq(_isub(ay, vy)))
+        alpha = _iadd(G, _isub(_isq(_ip(r1)), _isq(_ip(r2))))
+        turn = _isub(_imul(ay, vx), _imul(ax, vy))
+        dD = _ik(2.0, _imul(_isub(_ik(4.0, _isq(_ip(r1))), _ik(2.0, alpha)), turn))
+    else:
+        d2x, d2y = -n2[1], n2[0]
+        px = _isub(_ik(h2, _ip(n2[0])), _ip(c1[0]))
+        py = _isub(_ik(h2, _ip(n2[1])), _ip(c1[1]))
+        beta = _iadd(_ik(d2x, _isub(px, vx)), _ik(d2y, _isub(py, vy)))
+        dbeta = _iadd(_ik(-d2x, vy), _ik(d2y, vx))  # d2 . dw, dw = -dv = (-v_y, v_x)
+        dD = _ik(2.0, _isub(_imul(beta, dbeta), _isub(_imul(py, vx), _imul(px, vy))))
+    return _iadd(Dm, _imul(dD, (-r, r)))
+
+
+@nb.njit(cache=True)
 def _branch_enclosure(
     cc: bool, pat: int, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
     r2: float, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
@@ -499,53 +573,44 @@ def _branch_enclosure(
 ) -> tuple[float, float]:  # fmt: skip
     """An enclosure of the real branch residual F_sigma over theta in [lo, hi].
 
-    The formulas of :func:`_branch` evaluated in interval arithmetic, with D clipped
-    at 0 (where D < 0 the branch has no real point, so clipping only widens): every
-    value F_sigma(theta) with theta in the cell and D(theta) >= 0 lies in the result.
+    The formulas of :func:`_branch` evaluated in interval arithmetic, with D the
+    intersection of its plain enclosure and its mean-value one (:func:`_d_enclosure`;
+    both hold every value, so their intersection does) and clipped at 0 (where D < 0
+    the branch has no real point, so clipping only widens): every value
+    F_sigma(theta) with theta in the cell and D(theta) >= 0 lies in the result.
     """
     c = _icos(lo, hi)
     s = _icos(lo - 0.5 * math.pi, hi - 0.5 * math.pi)  # sin x = cos(x - pi/2)
     ms = (-s[1], -s[0])
     dx, dy = H2[0] - H1[0], H2[1] - H1[1]
-    vx = _iadd(_ik(dx, c), _ik(dy, s))
-    vy = _iadd(_ik(-dx, s), _ik(dy, c))
-    if cc:
-        ex_ = _isub(_ip(c2[0] - c1[0]), vx)
-        ey_ = _isub(_ip(c2[1] - c1[1]), vy)
-        G = _iadd(_isq(ex_), _isq(ey_))
-        alpha = _iadd(G, _ip(r1 * r1 - r2 * r2))
-        D = _isub(_ik(4 * r1 * r1, G), _isq(alpha))
-        W = _ik(2.0, G)
-        Ux = _iadd(_ik(c1[0], W), _imul(alpha, ex_))
-        Uy = _iadd(_ik(c1[1], W), _imul(alpha, ey_))
-        Yx, Yy = (-ey_[1], -ey_[0]), ex_
-    else:
-        d2x, d2y = -n2[1], n2[0]
-        wx = _isub(_ip(h2 * n2[0] - c1[0]), vx)
-        wy = _isub(_ip(h2 * n2[1] - c1[1]), vy)
-        beta = _iadd(_ik(d2x, wx), _ik(d2y, wy))
-        D = _iadd(_isub(_isq(beta), _iadd(_isq(wx), _isq(wy))), _ip(r1 * r1))
-        W = _ip(1.0)
-        Ux = _isub(_isub(_ip(h2 * n2[0]), vx), _ik(d2x, beta))
-        Uy = _isub(_isub(_ip(h2 * n2[1]), vy), _ik(d2y, beta))
-        Yx, Yy = _ip(d2x), _ip(d2y)
+    D, W, Ux, Uy, Yx, Yy = _driver_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, c, s)
+    Dmv = _d_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, lo, hi)
+    D = (max(D[0], Dmv[0]), min(D[1], Dmv[1]))
     rt = _iw(math.sqrt(max(D[0], 0.0)), math.sqrt(max(D[1], 0.0)))
     rt = rt if sigma > 0 else (-rt[1], -rt[0])
     nx = _iadd(Ux, _imul(rt, Yx))
     ny = _iadd(Uy, _imul(rt, Yy))
     d3x, d3y = H3[0] - H1[0], H3[1] - H1[1]
     d4x, d4y = H4[0] - H1[0], H4[1] - H1[1]
-    A3x = _iadd(nx, _imul(W, _iadd(_ik(d3x, c), _ik(d3y, s))))
-    A3y = _iadd(ny, _imul(W, _iadd(_ik(-d3x, s), _ik(d3y, c))))
-    A4x = _iadd(nx, _imul(W, _iadd(_ik(d4x, c), _ik(d4y, s))))
-    A4y = _iadd(ny, _imul(W, _iadd(_ik(-d4x, s), _ik(d4y, c))))
+    R3x = _imul(W, _iadd(_ik(d3x, c), _ik(d3y, s)))  # W R^T (H3 - H1)
+    R3y = _imul(W, _iadd(_ik(-d3x, s), _ik(d3y, c)))
+    R4x = _imul(W, _iadd(_ik(d4x, c), _ik(d4y, s)))
+    R4y = _imul(W, _iadd(_ik(-d4x, s), _ik(d4y, c)))
+    A3x, A3y = _iadd(nx, R3x), _iadd(ny, R3y)
+    A4x, A4y = _iadd(nx, R4x), _iadd(ny, R4y)
     ex, ey = c, ms
     if pat == 0:  # P_LL
+        # W q1 (which carries sqrt(D)) enters both lines' terms; collected, its
+        # coefficient ne3 n4 - ne4 n3 is (n3 x n4) (sin, cos): one occurrence, so the
+        # square root's width is not counted twice (and not at all for parallel lines)
         ne3 = _iadd(_ik(n3[0], ex), _ik(n3[1], ey))
         ne4 = _iadd(_ik(n4[0], ex), _ik(n4[1], ey))
-        l4 = _isub(_iadd(_ik(n4[0], A4x), _ik(n4[1], A4y)), _ik(h4, W))
-        l3 = _isub(_iadd(_ik(n3[0], A3x), _ik(n3[1], A3y)), _ik(h3, W))
-        return _isub(_imul(ne3, l4), _imul(ne4, l3))
+        p, q = n3[0] * n4[1], n3[1] * n4[0]
+        cr = _isub(_iw(p, p), _iw(q, q))
+        l4 = _isub(_iadd(_ik(n4[0], R4x), _ik(n4[1], R4y)), _ik(h4, W))
+        l3 = _isub(_iadd(_ik(n3[0], R3x), _ik(n3[1], R3y)), _ik(h3, W))
+        q1n = _imul(cr, _iadd(_imul(s, nx), _imul(c, ny)))
+        return _iadd(q1n, _isub(_imul(ne3, l4), _imul(ne4, l3)))
     if pat == 1:  # P_LC
         ne3 = _iadd(_ik(n3[0], ex), _ik(n3[1], ey))
         X4x, X4y = _isub(A4x, _ik(c4[0], W)), _isub(A4y, _ik(c4[1], W))
@@ -557,10 +622,10 @@ def _branch_enclosure(
         X3x, X3y = _isub(A3x, _ik(c3[0], W)), _isub(A3y, _ik(c3[1], W))
         X4x, X4y = _isub(A4x, _ik(c4[0], W)), _isub(A4y, _ik(c4[1], W))
         hx, hy = H3[0] - H4[0], H3[1] - H4[1]
-        g34x = _isub(_iadd(_ik(hx, c), _ik(hy, s)), _ip(c3[0] - c4[0]))
-        g34y = _isub(_iadd(_ik(-hx, s), _ik(hy, c)), _ip(c3[1] - c4[1]))
+        g34x = _isub(_iadd(_ik(hx, c), _ik(hy, s)), _isub(_ip(c3[0]), _ip(c4[0])))
+        g34y = _isub(_iadd(_ik(-hx, s), _ik(hy, c)), _isub(_ip(c3[1]), _ip(c4[1])))
         dot = _iadd(_imul(g34x, _iadd(X3x, X4x)), _imul(g34y, _iadd(X3y, X4y)))
-        Np = _isub(_ik(r3 * r3 - r4 * r4, W), dot)
+        Np = _isub(_imul(_isub(_isq(_ip(r3)), _isq(_ip(r4))), W), dot)
         if pat == 3:
             return Np
         k = _iadd(_imul(ex, g34x), _imul(ey, g34y))
@@ -1071,7 +1136,7 @@ def _gauss(J: np.ndarray, f: np.ndarray, out: np.ndarray) -> bool:
 def polish_kernel(
     arc: np.ndarray, n: np.ndarray, h: np.ndarray, c0: np.ndarray, rho: np.ndarray,
     hole: np.ndarray, rows: np.ndarray, theta: np.ndarray, t: np.ndarray, s: np.ndarray,
-    steps: int, max_turn: float,
+    steps: int, max_turn: float, stall: bool = False,
 ) -> np.ndarray:  # fmt: skip
     """Newton on the original contact equations (:func:`_contacts`), in place.
 
@@ -1083,6 +1148,8 @@ def polish_kernel(
     of two steps before (rounding flips it between two neighbours): the step map is
     deterministic, so the rest of the ``steps`` alternates and the pose they would
     end on is the one of matching parity, taken without running them (same result).
+    With ``stall`` a row also stops (without that step) once its step is no smaller
+    than the one before: rounding, not the root, sets the step from there on.
     """
     K, P = rows.shape[0], arc.shape[1]
     res = np.empty(K)
@@ -1094,6 +1161,7 @@ def polish_kernel(
         th, tx, ty, sv = theta[i], t[i, 0], t[i, 1], s[i]
         # the pose before the current one (NaN: none yet, never equal)
         pth, ptx, pty, psv = math.nan, math.nan, math.nan, math.nan
+        last = math.inf
         good = True
         for it in range(steps):
             _contacts(arc[m], n[m], h[m], c0[m], rho[m], hole[m], th, tx, ty, sv, f, J)
@@ -1101,6 +1169,13 @@ def polish_kernel(
                 good = False
                 break
             scale = max(abs(step[0]) / max_turn, 1.0)
+            if stall:
+                size = 0.0
+                for k in range(P):
+                    size = max(size, abs(step[k]))
+                if size >= last:
+                    break
+                last = size
             th2 = th + step[0] / scale
             tx2, ty2 = tx + step[1] / scale, ty + step[2] / scale
             sv2 = sv + step[3] / scale if P == 4 else sv
@@ -1164,7 +1239,20 @@ def exact_poses(
         sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON, 0.1
     )
     keep = res <= eps
-    rows, theta, t, s, res = rows[keep], wrap_angle(theta[keep]), t[keep], s[keep], res[keep]
+    rows, theta, t, s, res = rows[keep], theta[keep], t[keep], s[keep], res[keep]
+    first = theta.copy(), t.copy(), s.copy(), res.copy()
+    # Next to a double root (a tangent contact, e.g. a peg where a fillet meets its
+    # line) Newton only halves the error per step, so after NEWTON steps poses from
+    # different starts still lie up to ~1e-4 apart, all within eps, and would count as
+    # several configurations. Accepted poses go on until their steps stop shrinking
+    # (a simple root's after a step or two, so this costs little).
+    res = polish_kernel(
+        sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON_MORE,
+        0.1, True,
+    )  # fmt: skip
+    back = ~(res <= eps)  # a pose the further steps pushed out keeps its first form
+    theta[back], t[back], s[back], res[back] = (f[back] for f in first)
+    theta = wrap_angle(theta)
     order = np.lexsort((theta, rows))
     rows, theta, t, s, res = rows[order], theta[order], t[order], s[order], res[order]
     same = np.zeros(len(rows), dtype=bool)

@@ -291,6 +291,89 @@ def test_branch_enclosure_holds_every_value(
     assert (val >= enc[0] - slack).all() and (val <= enc[1] + slack).all()
 
 
+def _d_cell(sy, lo: float, hi: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The mean-value and the plain enclosure of D over [lo, hi] for row 0 of sy."""
+    f = [x[0] for x in arcpose.kernel_fields(sy)]
+    cc, c1, r1, n2, h2, c2, r2, H1, H2 = f[0], f[2], f[3], f[4], f[5], f[6], f[7], f[16], f[17]
+    dx, dy = H2[0] - H1[0], H2[1] - H1[1]
+    mv = arcpose._d_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, lo, hi)
+    hp = 0.5 * math.pi
+    plain = arcpose._driver_enclosure(
+        cc, c1, r1, n2, h2, c2, r2, dx, dy, arcpose._icos(lo, hi), arcpose._icos(lo - hp, hi - hp)
+    )[0]  # fmt: skip
+    return mv, plain
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    kind=st.sampled_from([1, 2]),
+    pat=st.integers(0, 6),
+    at=st.floats(-math.pi, math.pi),
+    log_width=st.floats(-9, 0),
+)
+def test_mean_value_enclosure_of_d_holds_every_value(
+    seed: int, kind: int, pat: int, at: float, log_width: float
+) -> None:
+    """D's mean-value enclosure over a cell contains D at every point of it (negative
+    values too: the branch residual's enclosure clips D only after intersecting)."""
+    pats = PATTERNS_I if kind == 1 else PATTERNS_II
+    rng = np.random.default_rng(seed)
+    arcs = pats[pat % len(pats)]
+    tangent = 0.0 if arcs[0] and rng.random() < 0.5 else None
+    *_, arc, n, h, c, rho, hole = construct(rng, kind, arcs, tangent)
+    sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    lo, hi = at, at + 10.0**log_width
+    (m_lo, m_hi), _ = _d_cell(sy, lo, hi)
+    D = arcpose.branches(sy, np.zeros(1, dtype=int), np.linspace(lo, hi, 65)[None])[2]
+    slack = 1e-12 * max(np.abs(D).max(), 1.0)  # the point values' rounding
+    assert (D >= m_lo - slack).all() and (D <= m_hi + slack).all()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_mean_value_enclosure_of_d_is_tight_next_to_its_root(seed: int) -> None:
+    """Next to a root of D (a tangent driver) the plain enclosure of D is wider than
+    D's variation over the cell by its squares' cancellation (2x to 15x on these
+    seeds); the mean-value one is D's variation to within 10% (D is nearly linear on a
+    small cell), so the branch cells there are dropped sooner."""
+    rng = np.random.default_rng(seed)
+    theta, *_, arc, n, h, c, rho, hole = construct(rng, 1, [True, False, False, False], 0.0)
+    sy = build_system(1, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    lo, hi = theta - 5e-7, theta + 5e-7
+    mv, plain = _d_cell(sy, lo, hi)
+    D = arcpose.branches(sy, np.zeros(1, dtype=int), np.linspace(lo, hi, 65)[None])[2]
+    variation = np.ptp(D)
+    assert mv[1] - mv[0] <= 1.1 * variation + 1e-12
+    assert plain[1] - plain[0] > 1.5 * (mv[1] - mv[0])
+
+
+def test_parallel_passenger_lines_do_not_count_the_square_root() -> None:
+    """Type I with both passenger pegs on one line: F does not depend on the driver's
+    square root (its coefficient is n3 x n4 = 0), so next to a tangent driver its
+    enclosure shrinks with the cell like F itself (the filleted bracket kept 188-290
+    cells of 1e-7 rad in each such window when sqrt(D)'s width counted twice)."""
+    rng = np.random.default_rng(3)
+    theta, _, _, arc, n, h, c, rho, hole = construct(rng, 1, [True, False, False, False], 0.0)
+    n[3], h[3] = n[2], h[2]
+    # peg 4 on peg 3's line: its hole moved along the line's world direction
+    R = np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
+    along = R @ np.array([-n[2][1], n[2][0]])
+    hole[3] = hole[2] + 7.0 * along
+    sy = build_system(1, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    f = [x[0] for x in arcpose.kernel_fields(sy)]
+    d_root = arcpose.d_roots(sy, TOL)[1]
+    off = np.abs(np.remainder(d_root - theta + math.pi, 2 * math.pi) - math.pi)
+    at = float(d_root[np.argmin(off)])
+    for side in (1.0, -1.0):
+        lo = at + side * 1e-5
+        hi = lo + 1e-7
+        enc = arcpose._branch_enclosure(*f, min(lo, hi), max(lo, hi), 1.0)
+        grid = np.linspace(min(lo, hi), max(lo, hi), 9)[None]
+        fp = np.real(arcpose.branches(sy, np.zeros(1, dtype=int), grid)[0])
+        # F's own slope times the cell, not sqrt(D)'s blow-up there
+        assert enc[1] - enc[0] <= 100 * (np.ptp(fp) + 1e-12) + 1e-9
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
@@ -451,3 +534,30 @@ def test_polish_shortcut_of_a_two_cycle_ends_where_all_steps_end() -> None:
                 got = np.array([th_k[0], t_k[0, 0], t_k[0, 1], s_k[0]])
                 assert np.array_equal(got, want, equal_nan=True), (seed, d, steps)
     assert cycles > 0  # the shortcut was taken
+
+
+def test_a_double_root_is_one_pose(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A peg where a concave fillet (centre (22, 22), R 6, peg r 3) meets its tangent
+    line x = 16 + 3 (the filleted bracket's): the driver's offset circle and offset line
+    touch there and the pose is a double root, where Newton only halves the error per
+    step. The exact finder gives one pose there, to the square root of rounding; after
+    16 steps its starts had stopped up to 1.2e-4 apart, all within eps, and counted as
+    13 configurations."""
+    arc = np.array([True, False, False])
+    n = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0]])
+    h = np.array([0.0, 19.0, 3.0])
+    c = np.array([[22.0, 22.0], [np.nan, np.nan], [np.nan, np.nan]])
+    rho = np.array([3.0, np.nan, np.nan])
+    hole = np.array([[10.0, 0.0], [0.0, 0.0], [-10.0, -20.0]])
+    sy = build_system(2, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    at = math.atan2(4.0, 3.0)
+
+    def near() -> np.ndarray:
+        _, th, t, _ = solve(sy, "exact")
+        return t[np.abs(th - at) <= 1e-6]
+
+    t = near()
+    assert len(t) == 1 and np.abs(t[0] - [12.6, -33.2]).max() <= 1e-6
+    with monkeypatch.context() as m:  # the accepted poses' further steps make it one
+        m.setattr(arcpose, "NEWTON_MORE", 0)
+        assert len(near()) > 1
