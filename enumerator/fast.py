@@ -199,10 +199,14 @@ def normal_ranges(part: Part, slots: Slots) -> tuple[np.ndarray, np.ndarray]:
     return np.mod(start, 2 * math.pi), length
 
 
+@nb.njit(cache=True)
 def normals_in_half_plane(
-    start: np.ndarray, length: np.ndarray, combo: Sequence[int], margin: float
+    start: np.ndarray, length: np.ndarray, combo: np.ndarray, margin: float
 ) -> bool:
     """Rule 6a: the normal ranges of a quartet leave a gap wider than pi + margin.
+
+    start, length (S,) the slots' normal ranges (:func:`normal_ranges`), combo (K,)
+    slot indices (repeats allowed: a repeated range changes no gap).
 
     Soundness: then some unit d has ``d . m_k >= sin(margin / 2) > 0`` for every
     contact force ``m_k = -n_k`` the four slots allow, wherever the contacts sit and
@@ -211,19 +215,23 @@ def normals_in_half_plane(
     with d give ``sum_k lambda_k (d . m_k) = 0``, impossible when all lambda_k share
     a sign and are non-zero. So V5 fails for every configuration of the quartet.
     """
-    ranges = sorted({(float(start[k]), float(length[k])) for k in combo})
-    st, ln = [r[0] for r in ranges], [r[1] for r in ranges]
-    if max(ln) >= math.pi:
-        return False
+    two_pi = 2 * math.pi
+    K = combo.shape[0]
+    for i in range(K):
+        if length[combo[i]] >= math.pi:
+            return False
     best = 0.0
-    for i in range(len(st)):
-        x = st[i] + ln[i]  # the gap after range i
-        gap = 2 * math.pi
-        for j in range(len(st)):
-            d = (st[j] - x) % (2 * math.pi)
-            if (x - st[j]) % (2 * math.pi) < ln[j] and j != i:
+    for i in range(K):
+        si, li = start[combo[i]], length[combo[i]]
+        x = si + li  # the gap after range i
+        gap = two_pi - li
+        for j in range(K):
+            sj, lj = start[combo[j]], length[combo[j]]
+            if sj == si and lj == li:
+                continue  # range i itself (or a copy of it)
+            if (x - sj) % two_pi < lj:
                 gap = 0.0  # x lies inside range j
-            gap = min(gap, d if j != i else 2 * math.pi - ln[i])
+            gap = min(gap, (sj - x) % two_pi)
         best = max(best, gap)
     return best > math.pi + margin
 
@@ -262,7 +270,7 @@ def _arc_items(part: Part, slots: Slots) -> list[WorkItem]:
         key = tuple(sorted(combo))
         if key not in memo:
             memo[key] = edges_ok(slots, key) and not normals_in_half_plane(
-                start, length, key, margin
+                start, length, np.array(key, dtype=np.int64), margin
             )
         return memo[key]
 

@@ -142,24 +142,27 @@ def make_slots(part: Part, kit: Kit) -> Slots:
         for end, src in ((a, part.edge_a), (b, part.edge_b)):
             w = src[e[k]] - centre[k]
             end[k] = centre[k] + rho[k] * w / np.linalg.norm(w)
-    dmin, dmax = segment_distance_bounds(a[:, None], b[:, None], a[None], b[None])
     if is_arc.any():
-        polys = []
+        # every chord of every slot (a line is one, an arc ARC_CHORDS) against every
+        # other at once, then the extremes per slot pair; an arc's chords widen by
+        # its sagitta
+        chords, sag = [], np.zeros(len(e))
         for q in range(len(e)):
             if is_arc[q]:
-                polys.append(_slot_polyline(a[q], centre[q], rho[q], part.arc_phi[e[q]]))
+                pts, sag[q] = _slot_polyline(a[q], centre[q], rho[q], part.arc_phi[e[q]])
+                chords.append((pts[:-1], pts[1:]))
             else:
-                polys.append((np.stack([a[q], b[q]]), 0.0))
-        for i in range(len(e)):
-            for j in range(len(e)):
-                if not (is_arc[i] or is_arc[j]):
-                    continue
-                (pi, si), (pj, sj) = polys[i], polys[j]
-                lo, hi = segment_distance_bounds(
-                    pi[:-1, None], pi[1:, None], pj[None, :-1], pj[None, 1:]
-                )
-                dmin[i, j] = max(float(lo.min()) - si - sj, 0.0)
-                dmax[i, j] = float(hi.max()) + si + sj
+                chords.append((a[q : q + 1], b[q : q + 1]))
+        ca = np.concatenate([c[0] for c in chords])
+        cb = np.concatenate([c[1] for c in chords])
+        first = np.cumsum([0] + [len(c[0]) for c in chords[:-1]])
+        lo, hi = segment_distance_bounds(ca[:, None], cb[:, None], ca[None], cb[None])
+        lo = np.minimum.reduceat(np.minimum.reduceat(lo, first, axis=0), first, axis=1)
+        hi = np.maximum.reduceat(np.maximum.reduceat(hi, first, axis=0), first, axis=1)
+        dmin = np.maximum(lo - sag[:, None] - sag[None, :], 0.0)
+        dmax = hi + sag[:, None] + sag[None, :]
+    else:
+        dmin, dmax = segment_distance_bounds(a[:, None], b[:, None], a[None], b[None])
     slack = part.tol.search_slack
     return Slots(e, r, a, b, n, h, np.maximum(dmin - slack, 0.0), dmax + slack, is_arc, centre, rho)
 

@@ -51,7 +51,7 @@ def best_margin(rs: list[tuple[float, float]]) -> float:
 def test_half_plane_rule_agrees_with_a_scan(rs: list[tuple[float, float]]) -> None:
     start = np.array([a for a, _ in rs])
     length = np.array([ln for _, ln in rs])
-    got = normals_in_half_plane(start, length, (0, 1, 2, 3), 1e-6)
+    got = normals_in_half_plane(start, length, np.arange(4), 1e-6)
     best = best_margin(rs)
     if got:
         assert best > 0  # sound: some direction has every normal strictly on one side
