@@ -1136,7 +1136,7 @@ def _gauss(J: np.ndarray, f: np.ndarray, out: np.ndarray) -> bool:
 def polish_kernel(
     arc: np.ndarray, n: np.ndarray, h: np.ndarray, c0: np.ndarray, rho: np.ndarray,
     hole: np.ndarray, rows: np.ndarray, theta: np.ndarray, t: np.ndarray, s: np.ndarray,
-    steps: int, max_turn: float, stall: bool = False,
+    steps: int, max_turn: float,
 ) -> np.ndarray:  # fmt: skip
     """Newton on the original contact equations (:func:`_contacts`), in place.
 
@@ -1148,8 +1148,6 @@ def polish_kernel(
     of two steps before (rounding flips it between two neighbours): the step map is
     deterministic, so the rest of the ``steps`` alternates and the pose they would
     end on is the one of matching parity, taken without running them (same result).
-    With ``stall`` a row also stops (without that step) once its step is no smaller
-    than the one before: rounding, not the root, sets the step from there on.
     """
     K, P = rows.shape[0], arc.shape[1]
     res = np.empty(K)
@@ -1161,7 +1159,6 @@ def polish_kernel(
         th, tx, ty, sv = theta[i], t[i, 0], t[i, 1], s[i]
         # the pose before the current one (NaN: none yet, never equal)
         pth, ptx, pty, psv = math.nan, math.nan, math.nan, math.nan
-        last = math.inf
         good = True
         for it in range(steps):
             _contacts(arc[m], n[m], h[m], c0[m], rho[m], hole[m], th, tx, ty, sv, f, J)
@@ -1169,13 +1166,6 @@ def polish_kernel(
                 good = False
                 break
             scale = max(abs(step[0]) / max_turn, 1.0)
-            if stall:
-                size = 0.0
-                for k in range(P):
-                    size = max(size, abs(step[k]))
-                if size >= last:
-                    break
-                last = size
             th2 = th + step[0] / scale
             tx2, ty2 = tx + step[1] / scale, ty + step[2] / scale
             sv2 = sv + step[3] / scale if P == 4 else sv
@@ -1244,11 +1234,14 @@ def exact_poses(
     # Next to a double root (a tangent contact, e.g. a peg where a fillet meets its
     # line) Newton only halves the error per step, so after NEWTON steps poses from
     # different starts still lie up to ~1e-4 apart, all within eps, and would count as
-    # several configurations. Accepted poses go on until their steps stop shrinking
-    # (a simple root's after a step or two, so this costs little).
+    # several configurations. So accepted poses take up to NEWTON_MORE steps more; at a
+    # simple root rounding often keeps moving the pose by an ulp, so this about doubles
+    # the polish time, but only accepted poses pay it. (Stopping once steps stop
+    # shrinking was cheaper but, at the example parts' double roots, agreed less often
+    # with the reference.)
     res = polish_kernel(
         sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON_MORE,
-        0.1, True,
+        0.1,
     )  # fmt: skip
     back = ~(res <= eps)  # a pose the further steps pushed out keeps its first form
     theta[back], t[back], s[back], res[back] = (f[back] for f in first)
