@@ -541,8 +541,8 @@ def test_a_double_root_is_one_pose(monkeypatch: pytest.MonkeyPatch) -> None:
     line x = 16 + 3 (the filleted bracket's): the driver's offset circle and offset line
     touch there and the pose is a double root, where Newton only halves the error per
     step. The exact finder gives one pose there, to the square root of rounding; after
-    16 steps its starts had stopped up to 1.2e-4 apart, all within eps, and counted as
-    13 configurations."""
+    16 steps its starts had stopped up to 1.2e-4 apart, all within eps: 13 poses, not
+    one."""
     arc = np.array([True, False, False])
     n = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0]])
     h = np.array([0.0, 19.0, 3.0])
