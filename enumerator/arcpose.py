@@ -523,9 +523,11 @@ def _driver_enclosure(
 @nb.njit(cache=True)
 def _d_enclosure(
     cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
-    r2: float, dx: float, dy: float, lo: float, hi: float,
+    r2: float, dx: float, dy: float, lo: float, hi: float, c: tuple[float, float],
+    s: tuple[float, float],
 ) -> tuple[float, float]:  # fmt: skip
-    """An enclosure of D over theta in [lo, hi] by the mean value theorem.
+    """An enclosure of D over theta in [lo, hi] by the mean value theorem (c, s: cos
+    and sin over the cell, as :func:`_icos` gives them).
 
     ``D(theta) = D(m) + D'(xi) (theta - m)`` for some ``xi`` in the cell, so D lies in
     ``D([m]) + D'([lo, hi]) [-r, r]`` (``m`` the midpoint, ``r`` bounds ``|theta - m|``).
@@ -543,8 +545,6 @@ def _d_enclosure(
     Dm = _driver_enclosure(
         cc, c1, r1, n2, h2, c2, r2, dx, dy, _icos(m, m), _icos(m - hp, m - hp)
     )[0]  # fmt: skip
-    c = _icos(lo, hi)
-    s = _icos(lo - hp, hi - hp)
     vx = _iadd(_ik(dx, c), _ik(dy, s))
     vy = _iadd(_ik(-dx, s), _ik(dy, c))
     # constants computed in floats enter as intervals (their rounding enclosed)
@@ -584,7 +584,7 @@ def _branch_enclosure(
     ms = (-s[1], -s[0])
     dx, dy = H2[0] - H1[0], H2[1] - H1[1]
     D, W, Ux, Uy, Yx, Yy = _driver_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, c, s)
-    Dmv = _d_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, lo, hi)
+    Dmv = _d_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, lo, hi, c, s)
     D = (max(D[0], Dmv[0]), min(D[1], Dmv[1]))
     rt = _iw(math.sqrt(max(D[0], 0.0)), math.sqrt(max(D[1], 0.0)))
     rt = rt if sigma > 0 else (-rt[1], -rt[0])
@@ -645,11 +645,11 @@ def end_cells(
     c3: np.ndarray, r3: np.ndarray, n4: np.ndarray, h4: np.ndarray, c4: np.ndarray,
     r4: np.ndarray, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray, H4: np.ndarray,
     rows: np.ndarray, centre: np.ndarray, half: float, cell: float, max_cells: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """Interval subdivision of both branches over [centre - half, centre + half].
 
-    rows (K,), centre (K,) -> row (L,), theta (L,), sigma (L,), width (L,): the
-    midpoints and widths of the cells whose enclosure (:func:`_branch_enclosure`)
+    rows (K,), centre (K,) -> row (L,), theta (L,), sigma (L,): the midpoints of the
+    cells whose enclosure (:func:`_branch_enclosure`)
     holds 0 when the halving stops. All cells of a level are halved together; a cell
     is dropped only when its enclosure excludes 0, so at every level the kept cells
     cover every real root of the branch in the window. Halving stops at width
@@ -661,7 +661,6 @@ def end_cells(
     out_r = np.empty(64, dtype=np.int64)
     out_t = np.empty(64)
     out_s = np.empty(64)
-    out_w = np.empty(64)
     lo_c = np.empty(2 * max_cells)
     keep = np.empty(2 * max_cells, dtype=np.bool_)
     for i in range(rows.shape[0]):
@@ -689,9 +688,7 @@ def end_cells(
                             out_r = np.concatenate((out_r, out_r))
                             out_t = np.concatenate((out_t, out_t))
                             out_s = np.concatenate((out_s, out_s))
-                            out_w = np.concatenate((out_w, out_w))
-                        out_r[n_out], out_t[n_out] = m, lo_c[q] + 0.5 * w
-                        out_s[n_out], out_w[n_out] = sv, w
+                        out_r[n_out], out_t[n_out], out_s[n_out] = m, lo_c[q] + 0.5 * w, sv
                         n_out += 1
                     break
                 w = 0.5 * w
@@ -704,7 +701,7 @@ def end_cells(
                     lo_c[2 * q + 1] = lo_c[q] + w
                     lo_c[2 * q] = lo_c[q]
                 n = 2 * k
-    return out_r[:n_out], out_t[:n_out], out_s[:n_out], out_w[:n_out]
+    return out_r[:n_out], out_t[:n_out], out_s[:n_out]
 
 
 # ----------------------------------------------------------------------------- roots
@@ -1047,7 +1044,8 @@ def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, n
     near-tangency where the branches almost meet), both branches are searched by
     interval subdivision (:func:`end_cells`): a cell is dropped only when an interval
     enclosure of F_sigma over it (its formulas in interval arithmetic, every operation
-    widened by its rounding bound, D clipped at 0) excludes zero, else halved down to
+    widened by its rounding bound, D also bounded by the mean value theorem and
+    clipped at 0: :func:`_branch_enclosure`) excludes zero, else halved down to
     width ``tol.end_cell``. This needs no regular parametrisation (F moves like sqrt(D) at
     the tangency: an enclosure holds whatever the slope), and it is complete: every
     real root of either branch in the window lies in a cell that is never dropped, so
@@ -1060,7 +1058,7 @@ def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, n
     half, cell = tol.end_half, tol.end_cell
     if not len(rows):
         return np.zeros(0, int), np.zeros(0), np.zeros(0)
-    r, t, s, _ = end_cells(  # type: ignore[call-arg]
+    r, t, s = end_cells(  # type: ignore[call-arg]
         *kernel_fields(sy), np.ascontiguousarray(rows, dtype=np.int64),  # type: ignore[arg-type]
         np.ascontiguousarray(th, dtype=float), half, cell, END_CELLS,
     )  # fmt: skip

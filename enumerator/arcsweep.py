@@ -249,15 +249,21 @@ def _angle_in(ang, start, phi):
     return u <= abs(phi)
 
 
+@nb.njit(cache=True, inline="always")
+def _seg_dist(px, py, ax, ay, bx, by):
+    """Distance from (px, py) to the segment [(ax, ay), (bx, by)]."""
+    dx, dy = bx - ax, by - ay
+    dd = dx * dx + dy * dy
+    u = ((px - ax) * dx + (py - ay) * dy) / dd if dd > 0 else 0.0
+    u = min(max(u, 0.0), 1.0)
+    return math.hypot(px - ax - u * dx, py - ay - u * dy)
+
+
 @nb.njit(cache=True)
 def _curve_distance(kind, a, b, centre, rho, start, phi, s, x, y):
     """Distance from (x, y) to curve s."""
     if kind[s] == 0:
-        dx, dy = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
-        dd = dx * dx + dy * dy
-        u = ((x - a[s, 0]) * dx + (y - a[s, 1]) * dy) / dd if dd > 0 else 0.0
-        u = min(max(u, 0.0), 1.0)
-        return math.hypot(x - a[s, 0] - u * dx, y - a[s, 1] - u * dy)
+        return _seg_dist(x, y, a[s, 0], a[s, 1], b[s, 0], b[s, 1])
     vx, vy = x - centre[s, 0], y - centre[s, 1]
     dc = math.hypot(vx, vy)
     if dc > 0 and _angle_in(math.atan2(vy, vx), start[s], phi[s]):
@@ -275,16 +281,6 @@ def _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):
     zx, zy = m1x + c * px + sn * py, m1y - sn * px + c * py
     d = _curve_distance(kind, a, b, centre, rho, start, phi, s3, zx, zy)
     return d <= e1 + w * math.hypot(px, py) + slack
-
-
-@nb.njit(cache=True, inline="always")
-def _seg_dist(px, py, ax, ay, bx, by):
-    """Distance from (px, py) to the segment [(ax, ay), (bx, by)]."""
-    dx, dy = bx - ax, by - ay
-    dd = dx * dx + dy * dy
-    u = ((px - ax) * dx + (py - ay) * dy) / dd if dd > 0 else 0.0
-    u = min(max(u, 0.0), 1.0)
-    return math.hypot(px - ax - u * dx, py - ay - u * dy)
 
 
 @nb.njit(cache=True)

@@ -296,11 +296,10 @@ def _d_cell(sy, lo: float, hi: float) -> tuple[tuple[float, float], tuple[float,
     f = [x[0] for x in arcpose.kernel_fields(sy)]
     cc, c1, r1, n2, h2, c2, r2, H1, H2 = f[0], f[2], f[3], f[4], f[5], f[6], f[7], f[16], f[17]
     dx, dy = H2[0] - H1[0], H2[1] - H1[1]
-    mv = arcpose._d_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, lo, hi)
     hp = 0.5 * math.pi
-    plain = arcpose._driver_enclosure(
-        cc, c1, r1, n2, h2, c2, r2, dx, dy, arcpose._icos(lo, hi), arcpose._icos(lo - hp, hi - hp)
-    )[0]  # fmt: skip
+    c, s = arcpose._icos(lo, hi), arcpose._icos(lo - hp, hi - hp)
+    mv = arcpose._d_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, lo, hi, c, s)
+    plain = arcpose._driver_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, c, s)[0]
     return mv, plain
 
 
