@@ -92,6 +92,7 @@ def test_rank_db_stores_the_file_mode_metrics(
     n = 377 * len(DEFAULT_METRICS)  # 377 configurations, each default metric
     assert f"stored {n} new metric(s) of {n}" in err
     assert by_db["ranking"] == by_file["ranking"]
+    assert by_db["counts"] == by_file["counts"]
     assert [c["rank"] for c in by_db["configurations"]] == list(range(1, 378))
     assert all("_index" not in c for c in by_db["configurations"])
 

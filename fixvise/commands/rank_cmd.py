@@ -196,6 +196,7 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> Rank
     from db.reads import stored_result, stored_worst_cases
     from db.store import find_completed_run, open_store
     from db.store import store_metrics as store_metric_rows
+    from enumerator.result import counts
     from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.errors import InputError, StoreError
     from fixvise.human import revision_text
@@ -239,7 +240,9 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> Rank
         f"{args.part}: stored {new} new metric(s) of {len(rows)} ({shown_rev}, kit {kit_id})",
         file=sys.stderr,
     )
-    return Ranked(read.header, part, kit, cc, rk)
+    # the header as a result file has it: with the counts (SPEC 8), which a store's
+    # header leaves to the configurations
+    return Ranked({**read.header, "counts": counts(cc)}, part, kit, cc, rk)
 
 
 def run(args: argparse.Namespace) -> int:
