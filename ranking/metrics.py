@@ -185,11 +185,7 @@ def ranking_of(
 ) -> Ranking:
     """The :class:`Ranking` of metrics at hand (name -> arrays in the configurations'
     order; computed, or read from a store); the first metric orders."""
-    names = tuple(results)
-    if len(next(iter(results.values()))):
-        idx, ranked = order(results, names[0])
-    else:
-        idx, ranked = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+    idx, ranked = order(results, next(iter(results)))
     return Ranking(dict(results), idx, ranked, o, rho, method, float(mu), task_wrenches)
 
 

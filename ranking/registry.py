@@ -107,9 +107,10 @@ REGISTRY: tuple[Metric, ...] = (
 
 BY_NAME = {m.name: m for m in REGISTRY}
 METRICS = tuple(BY_NAME)  # every metric, command-line choices
-DEFAULT_METRICS = tuple(m.name for m in REGISTRY if m.default)
 TASK_METRICS = tuple(m.name for m in REGISTRY if m.needs_task)
 FRICTION_METRICS = tuple(m.name for m in REGISTRY if m.friction)
 STORED_NAMES = {m.name: m.stored for m in REGISTRY}
 (PRIMARY,) = (m.name for m in REGISTRY if m.primary)
-assert PRIMARY in DEFAULT_METRICS, "the primary metric is stored for every configuration"
+assert BY_NAME[PRIMARY].default, "the primary metric is stored for every configuration"
+# the primary first: rankings order by the first metric they are given
+DEFAULT_METRICS = (PRIMARY, *(m.name for m in REGISTRY if m.default and m.name != PRIMARY))

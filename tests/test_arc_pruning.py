@@ -1,5 +1,5 @@
 """Rule 6a of the fast enumerator (arc quartets whose normals lie in a half-plane)
-against a dense scan of directions."""
+against the exact margin (the widest gap between the normal arcs)."""
 
 from __future__ import annotations
 
@@ -48,7 +48,7 @@ def best_margin(rs: list[tuple[float, float]]) -> float:
 @given(rs=ranges)
 # normals spanning just under pi: a margin of 2e-4, below a 4000-direction scan's step
 @example(rs=[(0.0, 0.0), (0.0, 0.0), (1.8605, 1.0), (6.0025, 0.0)])
-def test_half_plane_rule_agrees_with_a_scan(rs: list[tuple[float, float]]) -> None:
+def test_half_plane_rule_agrees_with_the_exact_margin(rs: list[tuple[float, float]]) -> None:
     start = np.array([a for a, _ in rs])
     length = np.array([ln for _, ln in rs])
     got = normals_in_half_plane(start, length, np.arange(4), 1e-6)

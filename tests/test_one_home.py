@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ranking.registry import DEFAULT_METRICS, METRICS, PRIMARY, STORED_NAMES
+from ranking.registry import METRICS, STORED_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -58,10 +58,6 @@ def test_fixture_types_and_primary_metric_are_derived_from_their_statement() -> 
     assert got["api_types"] == [["I", "II", "III"]]
     assert got["api_metric"] == "ball"
     assert got["job_metric"] == "ball"
-
-
-def test_the_primary_metric_is_one_default_metric() -> None:
-    assert PRIMARY in DEFAULT_METRICS
 
 
 def test_the_viewer_names_no_metric_of_its_own() -> None:

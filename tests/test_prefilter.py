@@ -22,7 +22,8 @@ KIT = {"units": "mm", "lx": 11.0, "ly": 11.0, "radii": [2.5]}
 
 def _raw_candidates(every: int = 1) -> Candidates:
     """Every pose-solved candidate of the reference search, before any check (of its
-    Type I work items each ``every``-th only: they take 97% of the time)."""
+    Type I work items only those at every ``every``-th position of the work list: they
+    take 97% of the time)."""
     part, kit = parse_part(PART), parse_kit(KIT)
     slots = make_slots(part, kit)
     out = []
@@ -41,7 +42,8 @@ def raw() -> Candidates:
 
 
 # The moves need valid candidates of both types, not all of them: the per-edit tier takes
-# those of each fifth Type I work item (3 s instead of 14 s); the full suite all as well.
+# the Type I work items at every fifth position of the work list (3 s instead of 14 s); the
+# full suite all as well.
 @pytest.fixture(
     scope="module",
     params=[

@@ -21,7 +21,8 @@ from ranking.family.members import PartConfigs, metrics_of
 
 @dataclass(frozen=True)
 class Held:
-    """How a fixture holds one part: its configuration (index in the result), pose, sigma."""
+    """How a fixture holds one part: its configuration (index in the member's
+    configurations), pose, sigma."""
 
     part: str
     config: int
