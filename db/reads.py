@@ -18,7 +18,7 @@ with :func:`store_part_metrics` / :func:`store_plan`, in a short unit of work of
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -317,11 +317,17 @@ class StoredResult:
 
     def part(self) -> Part:
         """The part, in the kit's units, named as stored."""
-        part = parse_part(dict(self.header["geometry"]), where="stored part")
-        return replace(part, name=str(self.header["part"]))
+        return header_part(self.header)
 
     def kit(self) -> Kit:
         return parse_kit(self.header["kit"], where="stored kit")
+
+
+def header_part(header: Mapping[str, Any]) -> Part:
+    """The part of a stored header (:func:`stored_header`), in the kit's units, named as
+    stored."""
+    part = parse_part(dict(header["geometry"]), where="stored part")
+    return replace(part, name=str(header["part"]))
 
 
 def stored_header(s: Session, revision_id: int, kit_id: int) -> dict[str, Any]:
@@ -417,9 +423,9 @@ def stored_configuration(s: Session, configuration_id: int) -> StoredConfigurati
         raise NotStored(f"configuration {configuration_id} is not in the store")
     rev, kit_id = int(found[0]), int(found[1])
     header = stored_header(s, rev, kit_id)
-    part = parse_part(dict(header["geometry"]), where=f"stored revision {rev}")
     cc = _read(s, (), True, c.id == configuration_id).configs
-    return StoredConfiguration(configuration_id, rev, kit_id, part, kit_of(s, kit_id), cc, header)
+    kit = kit_of(s, kit_id)
+    return StoredConfiguration(configuration_id, rev, kit_id, header_part(header), kit, cc, header)
 
 
 def configurations_with_metrics(s: Session, ids: Sequence[int]) -> dict[int, StoredConfiguration]:

@@ -58,8 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _stored(args: argparse.Namespace) -> tuple[Part, Kit, Canonical]:
     from db.queries import current_revision_id
     from db.reads import stored_result
-    from db.store import find_kit, kit_of, open_store
-    from enumerator.model import parse_part
+    from db.store import find_kit, open_store
     from fixvise.commands.db_cmd import _resolve_kit
     from fixvise.errors import InputError, StoreError
     from formats.jsonfile import load_kit
@@ -76,8 +75,7 @@ def _stored(args: argparse.Namespace) -> tuple[Part, Kit, Canonical]:
             else:  # a kit id, or the only kit the part was planned with
                 kit_id = _resolve_kit(s, args.kit, [rev])
             stored = stored_result(s, rev, kit_id)
-            part = parse_part(dict(stored.header["geometry"]), where=f"stored part {rev}")
-            return part, kit_of(s, kit_id), stored.configs
+            return stored.part(), stored.kit(), stored.configs
     except StoreError as exc:
         raise InputError(f"--db: {exc}") from exc
 
