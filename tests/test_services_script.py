@@ -158,3 +158,57 @@ def test_unknown_service_and_missing_package_are_named(tmp_path: Path) -> None:
     out = services(tmp_path, "redis", FIXVISE_REDIS_PORT=str(_free_port()), PATH=str(bare))
     assert out.returncode == 1
     assert "redis-server is not installed (FIXVISE_SERVICES_NO_INSTALL=1)" in out.stderr
+
+
+def _cluster_on(port: int) -> tuple[str, str, Path] | None:
+    rows = subprocess.run(["pg_lsclusters", "-h"], capture_output=True, text=True).stdout
+    for row in rows.splitlines():
+        ver, name, p, _status, _owner, data, *_ = row.split()
+        if int(p) == port:
+            return ver, name, Path(data)
+    return None
+
+
+def test_stale_lock_files_of_a_stopped_cluster_do_not_stop_it_starting(tmp_path: Path) -> None:
+    """A machine restored from a snapshot keeps a stopped cluster's lock files, and their
+    PID can belong to a live process by then: PostgreSQL refuses to start ("lock file
+    already exists") unless the script clears them. That failed a CI run."""
+    _need(shutil.which("pg_createcluster") is not None, "PostgreSQL is not installed")
+    if os.geteuid() != 0:
+        pytest.skip("needs root: it creates, stops and drops a cluster of its own")
+    if any(Path("/etc/postgresql").glob("*/fixvise")):
+        pytest.skip("a cluster named fixvise exists; this test makes and drops its own")
+    port = _free_port()
+    env = {"FIXVISE_PG_PORT": str(port)}
+    squatter = None
+    try:
+        first = services(tmp_path, "postgres", **env)
+        assert first.returncode == 0, first.stderr
+        found = _cluster_on(port)
+        assert found is not None
+        ver, name, data = found
+        stop = ["pg_ctlcluster", "--skip-systemctl-redirect", ver, name, "stop"]
+        subprocess.run(stop, check=True)
+        assert not _open(port)
+        # A live process the server may signal (the postgres user's), as after a restore.
+        squatter = subprocess.Popen(["runuser", "-u", "postgres", "--", "sleep", "300"])
+        lock = Path("/var/run/postgresql") / f".s.PGSQL.{port}.lock"
+        for stale in (data / "postmaster.pid", lock):
+            stale.write_text(f"{squatter.pid}\n{data}\n0\n{port}\n/var/run/postgresql\n")
+            shutil.chown(stale, "postgres", "postgres")
+
+        again = services(tmp_path, "postgres", **env)
+        assert again.returncode == 0, again.stdout + again.stderr
+        assert f"removed stale lock file {lock} (PID {squatter.pid} is not a running postgres)" in (
+            again.stdout
+        )
+        assert _open(port)
+    finally:
+        if squatter is not None:
+            squatter.kill()
+            squatter.wait()
+        found = _cluster_on(port)
+        if found is not None:
+            subprocess.run(["pg_dropcluster", "--stop", found[0], found[1]], check=False)
+            # the script's conf.d file is not the cluster's own, so the drop leaves it
+            shutil.rmtree(Path("/etc/postgresql") / found[0] / found[1], ignore_errors=True)
