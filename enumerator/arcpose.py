@@ -63,6 +63,7 @@ END_SAMPLES = 256  # reference: samples between a branch end and its last sample
 END_CELLS = 256  # exact: most cells per level in a tangency window (bounds the work)
 CHUNK_SAMPLED = 64  # candidates sampled at once (memory: CHUNK x SAMPLES per array)
 CHUNK_EXACT = 4096
+CONVERGED_STEP = 1e-12  # a Newton step this small (relative to the pose) ends the polish
 
 # passenger patterns
 P_LL, P_LC, P_CC, P_VERT, P_L, P_C = range(6)
@@ -1134,7 +1135,7 @@ def _gauss(J: np.ndarray, f: np.ndarray, out: np.ndarray) -> bool:
 def polish_kernel(
     arc: np.ndarray, n: np.ndarray, h: np.ndarray, c0: np.ndarray, rho: np.ndarray,
     hole: np.ndarray, rows: np.ndarray, theta: np.ndarray, t: np.ndarray, s: np.ndarray,
-    steps: int, max_turn: float,
+    steps: int, max_turn: float, tiny: float, conv: np.ndarray,
 ) -> np.ndarray:  # fmt: skip
     """Newton on the original contact equations (:func:`_contacts`), in place.
 
@@ -1146,6 +1147,9 @@ def polish_kernel(
     of two steps before (rounding flips it between two neighbours): the step map is
     deterministic, so the rest of the ``steps`` alternates and the pose they would
     end on is the one of matching parity, taken without running them (same result).
+    With ``tiny > 0`` a row also stops after a step within ``tiny`` of the pose (relative,
+    per coordinate); conv (K,) <- whether the row stopped so (or at a fixed point or
+    a 2-cycle) rather than after all its steps or at a singular Jacobian.
     """
     K, P = rows.shape[0], arc.shape[1]
     res = np.empty(K)
@@ -1158,6 +1162,7 @@ def polish_kernel(
         # the pose before the current one (NaN: none yet, never equal)
         pth, ptx, pty, psv = math.nan, math.nan, math.nan, math.nan
         good = True
+        conv[i] = False
         for it in range(steps):
             _contacts(arc[m], n[m], h[m], c0[m], rho[m], hole[m], th, tx, ty, sv, f, J)
             if not _gauss(J, f, step):
@@ -1167,16 +1172,25 @@ def polish_kernel(
             th2 = th + step[0] / scale
             tx2, ty2 = tx + step[1] / scale, ty + step[2] / scale
             sv2 = sv + step[3] / scale if P == 4 else sv
-            done = th2 == th and tx2 == tx and ty2 == ty and sv2 == sv
+            # at a simple root a step this small leaves an error of its square: the pose
+            # is as good as rounding lets it be
+            done = (
+                abs(th2 - th) <= tiny * max(abs(th), 1.0)
+                and abs(tx2 - tx) <= tiny * max(abs(tx), 1.0)
+                and abs(ty2 - ty) <= tiny * max(abs(ty), 1.0)
+                and abs(sv2 - sv) <= tiny * max(abs(sv), 1.0)
+            )
             if th2 == pth and tx2 == ptx and ty2 == pty and sv2 == psv:
                 # a 2-cycle from step it + 1 on: after all steps the pose is the new
                 # one when the steps left are even, else the current one
                 if (steps - it - 1) % 2 == 0:
                     th, tx, ty, sv = th2, tx2, ty2, sv2
+                conv[i] = True
                 break
             pth, ptx, pty, psv = th, tx, ty, sv
             th, tx, ty, sv = th2, tx2, ty2, sv2
             if done:
+                conv[i] = True
                 break
         _contacts(arc[m], n[m], h[m], c0[m], rho[m], hole[m], th, tx, ty, sv, f, J)
         worst = 0.0
@@ -1223,26 +1237,33 @@ def exact_poses(
     t = np.nan_to_num(t[r, k])
     s = np.where(sub.kind[r] == 2, 0.0, np.nan_to_num(s[r, k]))
     t, s = np.ascontiguousarray(t), np.ascontiguousarray(s, dtype=float)
+    conv = np.empty(len(rows), dtype=bool)
     res = polish_kernel(
-        sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON, 0.1
-    )
+        sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON, 0.1,
+        CONVERGED_STEP, conv,
+    )  # fmt: skip
     keep = res <= eps
-    rows, theta, t, s, res = rows[keep], theta[keep], t[keep], s[keep], res[keep]
-    first = theta.copy(), t.copy(), s.copy(), res.copy()
+    rows, theta, t, s, res, conv = (x[keep] for x in (rows, theta, t, s, res, conv))
     # Next to a double root (a tangent contact, e.g. a peg where a fillet meets its
     # line) Newton only halves the error per step, so after NEWTON steps poses from
     # different starts still lie up to ~1e-4 apart, all within eps, and would count as
-    # several configurations. So accepted poses take up to NEWTON_MORE steps more; at a
-    # simple root rounding often keeps moving the pose by an ulp, so this about doubles
-    # the polish time, but only accepted poses pay it. (Stopping once steps stop
-    # shrinking was cheaper but, at the example parts' double roots, agreed less often
-    # with the reference.)
-    res = polish_kernel(
-        sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON_MORE,
-        0.1,
-    )  # fmt: skip
-    back = ~(res <= eps)  # a pose the further steps pushed out keeps its first form
-    theta[back], t[back], s[back], res[back] = (f[back] for f in first)
+    # several configurations. So accepted poses that have not converged to rounding
+    # (a simple root has, quadratically) take up to NEWTON_MORE steps more, stopping
+    # only at a fixed point or a 2-cycle: a small step is no sign of convergence at a
+    # double root, where the steps end up jittering at ~sqrt(ulp). (Stopping once
+    # steps stop shrinking was cheaper but, at the example parts' double roots, agreed
+    # less often with the reference.)
+    more = np.flatnonzero(~conv)
+    if len(more):
+        th2, t2, s2 = theta[more], t[more], s[more]
+        res2 = polish_kernel(
+            sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows[more], th2, t2, s2,
+            NEWTON_MORE, 0.1, 0.0, np.empty(len(more), dtype=bool),
+        )  # fmt: skip
+        # a pose the further steps pushed out keeps its first form
+        fine = res2 <= eps
+        upd = more[fine]
+        theta[upd], t[upd], s[upd], res[upd] = th2[fine], t2[fine], s2[fine], res2[fine]
     theta = wrap_angle(theta)
     order = np.lexsort((theta, rows))
     rows, theta, t, s, res = rows[order], theta[order], t[order], s[order], res[order]

@@ -528,11 +528,49 @@ def test_polish_shortcut_of_a_two_cycle_ends_where_all_steps_end() -> None:
                 th_k, t_k, s_k = np.array([th0]), t0[None].copy(), np.array([s0])
                 arcpose.polish_kernel(
                     sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole,
-                    np.zeros(1, dtype=np.int64), th_k, t_k, s_k, steps, 0.1,
+                    np.zeros(1, dtype=np.int64), th_k, t_k, s_k, steps, 0.1, 0.0,
+                    np.empty(1, dtype=bool),
                 )  # fmt: skip
                 got = np.array([th_k[0], t_k[0, 0], t_k[0, 1], s_k[0]])
                 assert np.array_equal(got, want, equal_nan=True), (seed, d, steps)
     assert cycles > 0  # the shortcut was taken
+
+
+def _polish_one(sy, th: float, t: np.ndarray, s: float, steps: int):
+    th_k, t_k, s_k = np.array([th]), t[None].astype(float), np.array([float(s)])
+    conv = np.empty(1, dtype=bool)
+    res = arcpose.polish_kernel(
+        sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, np.zeros(1, dtype=np.int64),
+        th_k, t_k, s_k, steps, 0.1, arcpose.CONVERGED_STEP, conv,
+    )  # fmt: skip
+    return th_k[0], t_k[0], s_k[0], res[0], bool(conv[0])
+
+
+def test_polish_says_converged_at_a_simple_root_and_not_at_a_double_one() -> None:
+    # a simple root: quadratic convergence reaches a step within CONVERGED_STEP in NEWTON steps
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        kind = 1 + seed % 2
+        arcs = [True, bool(seed % 3), False, True][: 4 if kind == 1 else 3]
+        theta, t, s, arc, n, h, c, rho, hole = construct(rng, kind, arcs, 0.0)
+        sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+        th, tt, _, res, conv = _polish_one(sy, theta + 1e-4, t + 1e-4, s if kind == 1 else 0.0,
+                                           arcpose.NEWTON)  # fmt: skip
+        assert conv and res <= 1e-9, seed
+        assert abs(th - theta) <= 1e-9 and np.abs(tt - t).max() <= 1e-9, seed
+    # a double root (the fillet of the test below): the steps only halve, so after
+    # NEWTON of them it has not converged, though the residual is already small
+    arc = np.array([True, False, False])
+    n = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0]])
+    h = np.array([0.0, 19.0, 3.0])
+    c = np.array([[22.0, 22.0], [np.nan, np.nan], [np.nan, np.nan]])
+    rho = np.array([3.0, np.nan, np.nan])
+    hole = np.array([[10.0, 0.0], [0.0, 0.0], [-10.0, -20.0]])
+    sy = build_system(2, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    at = math.atan2(4.0, 3.0)
+    _, _, _, res, conv = _polish_one(sy, at + 1e-3, np.array([12.6, -33.2]), 0.0,
+                                     arcpose.NEWTON)  # fmt: skip
+    assert not conv and res <= 1e-6
 
 
 def test_a_double_root_is_one_pose(monkeypatch: pytest.MonkeyPatch) -> None:
