@@ -50,7 +50,13 @@ import numba as nb
 import numpy as np
 
 from enumerator.pose import wrap_angle
-from enumerator.tolerance import FLOAT_REL, SAME_CENTRE_REL, TINY, Tolerance
+from enumerator.tolerance import (
+    FLOAT_REL,
+    NEWTON_CONVERGED_REL,
+    SAME_CENTRE_REL,
+    TINY,
+    Tolerance,
+)
 
 # Trig degree of the norm g per (kind, driver is circle/circle, passenger pattern);
 # counted with sqrt(D) as degree 1 (D has degree 2): see the module docstring.
@@ -63,7 +69,6 @@ END_SAMPLES = 256  # reference: samples between a branch end and its last sample
 END_CELLS = 256  # exact: most cells per level in a tangency window (bounds the work)
 CHUNK_SAMPLED = 64  # candidates sampled at once (memory: CHUNK x SAMPLES per array)
 CHUNK_EXACT = 4096
-CONVERGED_STEP = 1e-12  # a Newton step this small (relative to the pose) ends the polish
 
 # passenger patterns
 P_LL, P_LC, P_CC, P_VERT, P_L, P_C = range(6)
@@ -1240,7 +1245,7 @@ def exact_poses(
     conv = np.empty(len(rows), dtype=bool)
     res = polish_kernel(
         sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON, 0.1,
-        CONVERGED_STEP, conv,
+        NEWTON_CONVERGED_REL, conv,
     )  # fmt: skip
     keep = res <= eps
     rows, theta, t, s, res, conv = (x[keep] for x in (rows, theta, t, s, res, conv))

@@ -91,7 +91,6 @@ drops a candidate the check accepts), and checked against V1-V8 by
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
@@ -107,6 +106,7 @@ from enumerator.kernels import (
     PACK,
     compact,
     grow,
+    grow_rows,
     offset_ok,
     offset_range,
     pair_key,
@@ -117,8 +117,8 @@ from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.pose import solve_type2_left, type2_offset
 from enumerator.prefilter import loose_mask
-from enumerator.quartets import build_items, edge_wrenches
-from enumerator.reference import ItemStats, Slots, edges_ok, make_slots
+from enumerator.quartets import build_items, edge_wrenches, edges_ok_kernel
+from enumerator.reference import ItemStats, Slots, make_slots
 from enumerator.tolerance import TINY
 from enumerator.validity import RIGHT_TYPE1, Candidates, check
 
@@ -261,49 +261,106 @@ def _arc_items(part: Part, slots: Slots) -> list[WorkItem]:
     if not arc.any():
         return []
     start, length = normal_ranges(part, slots)
-    margin = part.tol.closure_margin
-
-    memo: dict[tuple[int, ...], bool] = {}
-
-    def closes(combo: tuple[int, ...]) -> bool:
-        # both tests depend on the multiset of slots only, shared by several splits
-        key = tuple(sorted(combo))
-        if key not in memo:
-            memo[key] = edges_ok(slots, key) and not normals_in_half_plane(
-                start, length, np.array(key, dtype=np.int64), margin
-            )
-        return memo[key]
-
-    rights: dict[tuple[int, int], list[tuple[int, int]]] = {}
-    thirds: dict[tuple[int, int], list[tuple[int, np.ndarray]]] = {}
-    pairs = list(itertools.combinations_with_replacement(range(S), 2))
-    pair_arc = [bool(arc[a] or arc[b]) for a, b in pairs]
-    for li, left in enumerate(pairs):
-        for ri in range(li, len(pairs)):  # 6b: one of each 180-degree image pair
-            rgt = pairs[ri]
-            if (pair_arc[li] or pair_arc[ri]) and closes((*left, *rgt)):
-                rights.setdefault(left, []).append(rgt)
-    for left3 in itertools.combinations_with_replacement(range(S), 3):
-        if not edges_ok(slots, left3):
-            continue
-        line_triple = not arc[list(left3)].any()
-        mask = np.array([(arc[k] or not line_triple) and closes((*left3, k)) for k in range(S)])
-        if mask.any():
-            thirds.setdefault((left3[0], left3[1]), []).append((left3[2], mask))
-    items = []
-    for drv in sorted(set(rights) | set(thirds)):
-        th = thirds.get(drv, [])
-        items.append(
-            WorkItem(
-                drv[0],
-                drv[1],
-                np.array(rights.get(drv, []), dtype=np.int64).reshape(-1, 2),
-                np.array([k for k, _ in th], dtype=np.int64),
-                arc=True,
-                fourths=np.array([m for _, m in th], dtype=bool).reshape(-1, S),
-            )
+    quart, left3, masks = arc_quartets(
+        np.ascontiguousarray(slots.edge, dtype=np.int64), arc, start, length,
+        part.tol.closure_margin,
+    )  # fmt: skip
+    # both come sorted by their driver pair (a, b)
+    qkey, tkey = quart[:, 0] * S + quart[:, 1], left3[:, 0] * S + left3[:, 1]
+    drivers = np.union1d(qkey, tkey)
+    q0, q1 = np.searchsorted(qkey, drivers, "left"), np.searchsorted(qkey, drivers, "right")
+    t0, t1 = np.searchsorted(tkey, drivers, "left"), np.searchsorted(tkey, drivers, "right")
+    return [
+        WorkItem(
+            int(k // S),
+            int(k % S),
+            quart[q0[i] : q1[i], 2:].copy(),
+            left3[t0[i] : t1[i], 2].copy(),
+            arc=True,
+            fourths=masks[t0[i] : t1[i]],
         )
-    return items
+        for i, k in enumerate(drivers.tolist())
+    ]
+
+
+@nb.njit(cache=True)
+def _closes(edge, start, length, margin, combo4, e4, memo) -> bool:
+    """V2's edge count and rule 6a for the quartet combo4 (4,) (sorted in place; e4
+    (4,) scratch), memoised by its multiset."""
+    combo4.sort()
+    S = edge.shape[0]
+    key = ((combo4[0] * S + combo4[1]) * S + combo4[2]) * S + combo4[3]
+    if key in memo:
+        return memo[key]
+    for k in range(4):
+        e4[k] = edge[combo4[k]]
+    ok = edges_ok_kernel(e4) and not normals_in_half_plane(start, length, combo4, margin)
+    memo[key] = ok
+    return ok
+
+
+@nb.njit(cache=True)
+def arc_quartets(
+    edge: np.ndarray, arc: np.ndarray, start: np.ndarray, length: np.ndarray, margin: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The slot quartets of :func:`_arc_items` that rules V2 (edge count) and 6a leave.
+
+    edge (S,) int, arc (S,) bool, start, length (S,) normal ranges
+    (:func:`normal_ranges`). Slot pairs in lexicographic order (``a <= b``); ->
+    quart (Q, 4) Type I ``(left pair, right pair)`` with an arc among the four and the
+    right pair not before the left (6b), left3 (T, 3) Type II left triples
+    ``a <= b <= c``, masks (T, S) the fourth slots each takes (an arc, or any slot
+    when the triple has an arc). Both tests depend on the multiset of slots only.
+    """
+    S = edge.shape[0]
+    P = S * (S + 1) // 2
+    pa, pb = np.empty(P, dtype=np.int64), np.empty(P, dtype=np.int64)
+    n = 0
+    for a in range(S):
+        for b in range(a, S):
+            pa[n], pb[n] = a, b
+            n += 1
+    combo4, e4 = np.empty(4, dtype=np.int64), np.empty(4, dtype=np.int64)
+    memo = {np.int64(0): True}  # by sorted multiset: several splits share one
+    memo.clear()
+    quart = np.empty((16, 4), dtype=np.int64)
+    nq = 0
+    for li in range(P):
+        for ri in range(li, P):
+            if not (arc[pa[li]] or arc[pb[li]] or arc[pa[ri]] or arc[pb[ri]]):
+                continue
+            combo4[0], combo4[1], combo4[2], combo4[3] = pa[li], pb[li], pa[ri], pb[ri]
+            if not _closes(edge, start, length, margin, combo4, e4, memo):
+                continue
+            quart = grow_rows(quart, nq + 1)
+            quart[nq, 0], quart[nq, 1] = pa[li], pb[li]
+            quart[nq, 2], quart[nq, 3] = pa[ri], pb[ri]
+            nq += 1
+    left3 = np.empty((16, 3), dtype=np.int64)
+    masks = np.zeros((16, S), dtype=np.bool_)
+    e3 = np.empty(3, dtype=np.int64)
+    nt = 0
+    for a in range(S):
+        for b in range(a, S):
+            for c in range(b, S):
+                e3[0], e3[1], e3[2] = edge[a], edge[b], edge[c]
+                if not edges_ok_kernel(e3):
+                    continue
+                line_triple = not (arc[a] or arc[b] or arc[c])
+                left3, masks = grow_rows(left3, nt + 1), grow_rows(masks, nt + 1)
+                hit = False
+                for k in range(S):
+                    masks[nt, k] = False
+                    if line_triple and not arc[k]:
+                        continue
+                    combo4[0], combo4[1], combo4[2], combo4[3] = a, b, c, k
+                    if _closes(edge, start, length, margin, combo4, e4, memo):
+                        masks[nt, k] = True
+                        hit = True
+                if hit:
+                    left3[nt, 0], left3[nt, 1], left3[nt, 2] = a, b, c
+                    nt += 1
+    return quart[:nq].copy(), left3[:nt].copy(), masks[:nt].copy()
 
 
 # ----------------------------------------------------------------------------- kernels

@@ -243,6 +243,16 @@ def grow(buf: np.ndarray, need: int) -> np.ndarray:
 
 
 @nb.njit(cache=True)
+def grow_rows(buf: np.ndarray, need: int) -> np.ndarray:
+    """buf (N, C), or a copy with at least twice the rows when it cannot hold ``need``."""
+    if need <= buf.shape[0]:
+        return buf
+    new = np.empty((max(need, 2 * buf.shape[0]), buf.shape[1]), dtype=buf.dtype)
+    new[: buf.shape[0]] = buf
+    return new
+
+
+@nb.njit(cache=True)
 def compact(buf: np.ndarray, start: int, end: int) -> int:
     """Sort buf[start:end] and drop repeats in place; -> new end."""
     if end - start <= 1:

@@ -172,10 +172,12 @@ def fc_possible(
 
 
 @nb.njit(cache=True)
-def _edges_ok(e: np.ndarray) -> bool:
-    for i in range(4):
+def edges_ok_kernel(e: np.ndarray) -> bool:
+    """No edge among e (K,) edge indices, one per peg, carries more than two pegs (V2)."""
+    K = e.shape[0]
+    for i in range(K):
         cnt = 0
-        for j in range(4):
+        for j in range(K):
             if e[j] == e[i]:
                 cnt += 1
         if cnt > 2:
@@ -256,7 +258,7 @@ def build_items(
                     if X[s3, s4] > c12:
                         continue
                     e[2], e[3] = slot_edge[s3], slot_edge[s4]
-                    if not _edges_ok(e) or not _fc4(F, G, e[0], e[1], e[2], e[3], margin):
+                    if not edges_ok_kernel(e) or not _fc4(F, G, e[0], e[1], e[2], e[3], margin):
                         continue
                     if npairs == pairs.shape[0]:
                         grown = np.empty((2 * npairs, 2), dtype=np.int64)
@@ -274,7 +276,7 @@ def build_items(
                 ok = False
                 for s4 in range(S):
                     e[3] = slot_edge[s4]
-                    if _edges_ok(e) and _fc4(F, G, e[0], e[1], e[2], e[3], margin):
+                    if edges_ok_kernel(e) and _fc4(F, G, e[0], e[1], e[2], e[3], margin):
                         ok = True
                         break
                 if not ok:

@@ -68,6 +68,10 @@ NORM_COEF_ZERO_REL = 1e-13
 ROOT_RESIDUAL_REL = 1e-9
 # two polished roots closer than this (rad) are one (a double root polishes twice)
 ROOT_SAME = 1e-9
+# arcpose: a Newton step on the contact equations within this fraction of the pose
+# (per coordinate, at least 1) has converged: at a simple root the error left is its
+# square; a double root's steps only halve, far above it until they jitter at rounding
+NEWTON_CONVERGED_REL = 1e-12
 # Type II: the two roots phi +- delta are distinct only when delta exceeds this (rad)
 ROOT_SPLIT = 1e-12
 # Type II: |C| up to (1 + TANGENT_SLACK) times the amplitude sqrt(A^2 + B^2) is a

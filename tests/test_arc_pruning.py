@@ -10,9 +10,9 @@ import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from enumerator.fast import normal_ranges, normals_in_half_plane
+from enumerator.fast import arc_quartets, normal_ranges, normals_in_half_plane
 from enumerator.model import parse_kit, parse_part
-from enumerator.reference import make_slots
+from enumerator.reference import edges_ok, make_slots
 
 ranges = st.lists(
     st.tuples(st.floats(0, 2 * math.pi - 1e-9), st.sampled_from([0.0, 0.3, 1.0, 2.0, 3.0])),
@@ -77,3 +77,60 @@ def test_normal_ranges_of_convex_and_concave_arcs() -> None:
         got = {round(start[k] % (2 * math.pi), 9), round((start[k] + length[k]) % (2 * math.pi), 9)}
         assert ends == got
         assert math.isclose(length[k], math.pi / 2)
+
+
+def _quartets_plainly(part, slots):  # type: ignore[no-untyped-def]
+    """arc_quartets' sets, stated with itertools: every multiset test on its own."""
+    start, length = normal_ranges(part, slots)
+    S, arc, margin = len(slots), slots.arc, part.tol.closure_margin
+
+    def closes(combo: tuple[int, ...]) -> bool:
+        key = np.array(sorted(combo), dtype=np.int64)
+        return edges_ok(slots, combo) and not normals_in_half_plane(start, length, key, margin)
+
+    pairs = list(itertools.combinations_with_replacement(range(S), 2))
+    quart = [
+        (*pairs[i], *pairs[j])
+        for i in range(len(pairs))
+        for j in range(i, len(pairs))
+        if arc[list(pairs[i] + pairs[j])].any() and closes(pairs[i] + pairs[j])
+    ]
+    triples = {}
+    for t in itertools.combinations_with_replacement(range(S), 3):
+        if not edges_ok(slots, t):
+            continue
+        mask = tuple((arc[k] or arc[list(t)].any()) and closes((*t, k)) for k in range(S))
+        if any(mask):
+            triples[t] = mask
+    return quart, triples
+
+
+def test_arc_quartets_are_the_plainly_stated_sets() -> None:
+    """The kernel (one pass, a memo by multiset) keeps exactly the quartets that V2's
+    edge count, rule 6a and rule 6b keep, in the order of slot pairs."""
+    parts = [
+        {
+            "name": "arcs",
+            "outer": [[0, 0], [16, 0, 0.4142], [20, 4], [20, 8, -0.4142], [24, 12], [0, 12]],
+        },
+        {
+            "name": "disc",
+            "outer": [[0, -10, 1.0], [0, 10], [-2, 10], [-2, -10]],
+            "holes": [[[2, -3, 1.0], [6, -3], [6, 3, 1.0], [2, 3]]],
+        },
+    ]
+    for data in parts:
+        part = parse_part(data)
+        for radii in ([1.0], [1.0, 2.0]):
+            slots = make_slots(part, parse_kit({"units": "mm", "lx": 5, "ly": 5, "radii": radii}))
+            start, length = normal_ranges(part, slots)
+            quart, left3, masks = arc_quartets(
+                np.ascontiguousarray(slots.edge, dtype=np.int64), slots.arc, start, length,
+                part.tol.closure_margin,
+            )  # fmt: skip
+            want_q, want_t = _quartets_plainly(part, slots)
+            assert [tuple(q) for q in quart.tolist()] == want_q
+            assert {
+                tuple(t): tuple(m) for t, m in zip(left3.tolist(), masks.tolist(), strict=True)
+            } == want_t
+            assert len(want_q) > 0 and len(want_t) > 0

@@ -541,13 +541,13 @@ def _polish_one(sy, th: float, t: np.ndarray, s: float, steps: int):
     conv = np.empty(1, dtype=bool)
     res = arcpose.polish_kernel(
         sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, np.zeros(1, dtype=np.int64),
-        th_k, t_k, s_k, steps, 0.1, arcpose.CONVERGED_STEP, conv,
+        th_k, t_k, s_k, steps, 0.1, arcpose.NEWTON_CONVERGED_REL, conv,
     )  # fmt: skip
     return th_k[0], t_k[0], s_k[0], res[0], bool(conv[0])
 
 
 def test_polish_says_converged_at_a_simple_root_and_not_at_a_double_one() -> None:
-    # a simple root: quadratic convergence reaches a step within CONVERGED_STEP in NEWTON steps
+    # a simple root: quadratic convergence gets a step within NEWTON_CONVERGED_REL soon
     for seed in range(20):
         rng = np.random.default_rng(seed)
         kind = 1 + seed % 2
