@@ -585,13 +585,38 @@ def _branch_enclosure(
     the branch has no real point, so clipping only widens): every value
     F_sigma(theta) with theta in the cell and D(theta) >= 0 lies in the result.
     """
+    c, s, D, W, Ux, Uy, Yx, Yy = _driver_cell(cc, c1, r1, n2, h2, c2, r2, H1, H2, lo, hi)
+    return _passenger_enclosure(
+        pat, n3, h3, c3, r3, n4, h4, c4, r4, H1, H3, H4, c, s, D, W, Ux, Uy, Yx, Yy, sigma
+    )
+
+
+@nb.njit(cache=True)
+def _driver_cell(
+    cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
+    r2: float, H1: np.ndarray, H2: np.ndarray, lo: float, hi: float,
+) -> tuple[tuple[float, float], ...]:  # fmt: skip
+    """The driver's part of :func:`_branch_enclosure` over [lo, hi] (both branches
+    share it): enclosures of cos, sin, D (plain and mean-value, intersected), W, U, Y."""
     c = _icos(lo, hi)
     s = _icos(lo - 0.5 * math.pi, hi - 0.5 * math.pi)  # sin x = cos(x - pi/2)
-    ms = (-s[1], -s[0])
     dx, dy = H2[0] - H1[0], H2[1] - H1[1]
     D, W, Ux, Uy, Yx, Yy = _driver_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, c, s)
     Dmv = _d_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, lo, hi, c, s)
     D = (max(D[0], Dmv[0]), min(D[1], Dmv[1]))
+    return c, s, D, W, Ux, Uy, Yx, Yy
+
+
+@nb.njit(cache=True)
+def _passenger_enclosure(
+    pat: int, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
+    h4: float, c4: np.ndarray, r4: float, H1: np.ndarray, H3: np.ndarray, H4: np.ndarray,
+    c: tuple[float, float], s: tuple[float, float], D: tuple[float, float],
+    W: tuple[float, float], Ux: tuple[float, float], Uy: tuple[float, float],
+    Yx: tuple[float, float], Yy: tuple[float, float], sigma: float,
+) -> tuple[float, float]:  # fmt: skip
+    """The rest of :func:`_branch_enclosure`: F_sigma from the driver's enclosures."""
+    ms = (-s[1], -s[0])
     rt = _iw(math.sqrt(max(D[0], 0.0)), math.sqrt(max(D[1], 0.0)))
     rt = rt if sigma > 0 else (-rt[1], -rt[0])
     nx = _iadd(Ux, _imul(rt, Yx))
@@ -645,68 +670,112 @@ def _branch_enclosure(
 
 
 @nb.njit(cache=True)
+def _emit(
+    out_r: np.ndarray, out_t: np.ndarray, out_s: np.ndarray, n_out: int, m: int, t: float,
+    sv: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:  # fmt: skip
+    if n_out == out_r.shape[0]:
+        out_r = np.concatenate((out_r, out_r))
+        out_t = np.concatenate((out_t, out_t))
+        out_s = np.concatenate((out_s, out_s))
+    out_r[n_out], out_t[n_out], out_s[n_out] = m, t, sv
+    return out_r, out_t, out_s, n_out + 1
+
+
+@nb.njit(cache=True)
 def end_cells(
     cc: np.ndarray, pat: np.ndarray, c1: np.ndarray, r1: np.ndarray, n2: np.ndarray,
     h2: np.ndarray, c2: np.ndarray, r2: np.ndarray, n3: np.ndarray, h3: np.ndarray,
     c3: np.ndarray, r3: np.ndarray, n4: np.ndarray, h4: np.ndarray, c4: np.ndarray,
     r4: np.ndarray, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray, H4: np.ndarray,
     rows: np.ndarray, centre: np.ndarray, half: float, cell: float, max_cells: int,
+    d_floor: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """Interval subdivision of both branches over [centre - half, centre + half].
 
-    rows (K,), centre (K,) -> row (L,), theta (L,), sigma (L,): the midpoints of the
-    cells whose enclosure (:func:`_branch_enclosure`)
-    holds 0 when the halving stops. All cells of a level are halved together; a cell
-    is dropped only when its enclosure excludes 0, so at every level the kept cells
-    cover every real root of the branch in the window. Halving stops at width
-    ``cell``, or earlier when the next level would hold more than ``max_cells``
-    cells (F within rounding of 0 over a stretch: the starts are then as far apart as
-    the cells, and still cover every root).
+    rows (K,), centre (K,), d_floor (K,) -> row (L,), theta (L,), sigma (L,): the
+    midpoints of the cells whose enclosure (:func:`_branch_enclosure`) holds 0 when
+    the halving stops, the + branch's before the - branch's. All cells of a level are
+    halved together; a cell is dropped only when its enclosure excludes 0, or when
+    its enclosure of D lies below ``-d_floor`` (no pose within eps there:
+    :func:`d_floor`), so at every level the kept cells cover every root of the
+    branch in the window. Halving stops at width ``cell``, or earlier when the next
+    level would hold more than ``max_cells`` cells (F within rounding of 0 over a
+    stretch: the starts are then as far apart as the cells, and still cover every
+    root). The branches share their cells' driver enclosures: one list of cells,
+    each with the branches still live on it, each branch stopping on its own.
     """
     n_out = 0
     out_r = np.empty(64, dtype=np.int64)
     out_t = np.empty(64)
     out_s = np.empty(64)
-    lo_c = np.empty(2 * max_cells)
-    keep = np.empty(2 * max_cells, dtype=np.bool_)
+    n_neg = 0  # the - branch's starts of the current row, emitted after the + branch's
+    neg_t = np.empty(64)
+    lo_c = np.empty(4 * max_cells)
+    keep = np.empty((4 * max_cells, 2), dtype=np.bool_)
+    sign = (1.0, -1.0)
     for i in range(rows.shape[0]):
         m = rows[i]
         a1, b2, a2, b3, a3, b4, a4 = c1[m], n2[m], c2[m], n3[m], c3[m], n4[m], c4[m]
         g1, g2, g3, g4 = H1[m], H2[m], H3[m], H4[m]
-        for sv in (1.0, -1.0):
-            n = 1
-            lo_c[0] = centre[i] - half
-            w = 2 * half
-            while n > 0:
-                kept = 0
-                for q in range(n):
-                    f = _branch_enclosure(
-                        cc[m], pat[m], a1, r1[m], b2, h2[m], a2, r2[m], b3, h3[m], a3, r3[m],
-                        b4, h4[m], a4, r4[m], g1, g2, g3, g4, lo_c[q], lo_c[q] + w, sv,
+        n = 1
+        lo_c[0] = centre[i] - half
+        keep[0, 0] = keep[0, 1] = True  # live on the cell (before its test)
+        w = 2 * half
+        active = [True, True]
+        n_neg = 0
+        while n > 0:
+            kept = [0, 0]
+            for q in range(n):
+                c, sn, D, W, Ux, Uy, Yx, Yy = _driver_cell(
+                    cc[m], a1, r1[m], b2, h2[m], a2, r2[m], g1, g2, lo_c[q], lo_c[q] + w
+                )  # fmt: skip
+                low = D[1] < -d_floor[i]
+                for b in range(2):
+                    if not keep[q, b]:
+                        continue
+                    if low:
+                        keep[q, b] = False
+                        continue
+                    f = _passenger_enclosure(
+                        pat[m], b3, h3[m], a3, r3[m], b4, h4[m], a4, r4[m], g1, g3, g4, c, sn,
+                        D, W, Ux, Uy, Yx, Yy, sign[b],
                     )  # fmt: skip
-                    keep[q] = f[0] <= 0.0 <= f[1]
-                    kept += keep[q]
-                if w <= cell or 2 * kept > max_cells:
+                    keep[q, b] = f[0] <= 0.0 <= f[1]
+                    kept[b] += keep[q, b]
+            for b in range(2):
+                if active[b] and (w <= cell or 2 * kept[b] > max_cells):
+                    active[b] = False
                     for q in range(n):
-                        if not keep[q]:
+                        if not keep[q, b]:
                             continue
-                        if n_out == out_r.shape[0]:
-                            out_r = np.concatenate((out_r, out_r))
-                            out_t = np.concatenate((out_t, out_t))
-                            out_s = np.concatenate((out_s, out_s))
-                        out_r[n_out], out_t[n_out], out_s[n_out] = m, lo_c[q] + 0.5 * w, sv
-                        n_out += 1
-                    break
-                w = 0.5 * w
-                k = 0
-                for q in range(n):
-                    if keep[q]:
-                        lo_c[k] = lo_c[q]  # k <= q: in place
-                        k += 1
-                for q in range(k - 1, -1, -1):
-                    lo_c[2 * q + 1] = lo_c[q] + w
-                    lo_c[2 * q] = lo_c[q]
-                n = 2 * k
+                        t = lo_c[q] + 0.5 * w
+                        if b == 0:
+                            out_r, out_t, out_s, n_out = _emit(out_r, out_t, out_s, n_out, m,
+                                                               t, 1.0)  # fmt: skip
+                        else:
+                            if n_neg == neg_t.shape[0]:
+                                neg_t = np.concatenate((neg_t, neg_t))
+                            neg_t[n_neg] = t
+                            n_neg += 1
+                        keep[q, b] = False
+            if not (active[0] or active[1]):
+                break
+            w = 0.5 * w
+            k = 0
+            for q in range(n):
+                if keep[q, 0] or keep[q, 1]:
+                    lo_c[k] = lo_c[q]  # k <= q: in place
+                    keep[k, 0], keep[k, 1] = keep[q, 0], keep[q, 1]
+                    k += 1
+            for q in range(k - 1, -1, -1):
+                lo_c[2 * q + 1] = lo_c[q] + w
+                lo_c[2 * q] = lo_c[q]
+                keep[2 * q + 1, 0] = keep[2 * q, 0] = keep[q, 0]
+                keep[2 * q + 1, 1] = keep[2 * q, 1] = keep[q, 1]
+            n = 2 * k
+        for q in range(n_neg):
+            out_r, out_t, out_s, n_out = _emit(out_r, out_t, out_s, n_out, m, neg_t[q], -1.0)
     return out_r[:n_out], out_t[:n_out], out_s[:n_out]
 
 
@@ -1051,14 +1120,17 @@ def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, n
     interval subdivision (:func:`end_cells`): a cell is dropped only when an interval
     enclosure of F_sigma over it (its formulas in interval arithmetic, every operation
     widened by its rounding bound, D also bounded by the mean value theorem and
-    clipped at 0: :func:`_branch_enclosure`) excludes zero, else halved down to
+    clipped at 0: :func:`_branch_enclosure`) excludes zero, or when its enclosure of
+    D lies below ``-d_floor`` (no pose with driver contacts within eps has such a D:
+    :func:`d_floor`), else halved down to
     width ``tol.end_cell``. This needs no regular parametrisation (F moves like sqrt(D) at
     the tangency: an enclosure holds whatever the slope), and it is complete: every
     real root of either branch in the window lies in a cell that is never dropped, so
     a start is returned within half a final cell of it (``end_cell``, or wider where
     more than END_CELLS cells would survive: F within the enclosures' overestimate of
-    0 over a stretch). The residual of the original equations rejects starts from the
-    clipped region (D < 0) and from cells that held no root.
+    0 over a stretch), and every pose within eps likewise. The residual of the original
+    equations rejects starts from the clipped region (D < 0) and from cells that held
+    no root.
     """
     rows, th = d_roots(sy, tol)
     half, cell = tol.end_half, tol.end_cell
@@ -1067,8 +1139,30 @@ def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, n
     r, t, s = end_cells(  # type: ignore[call-arg]
         *kernel_fields(sy), np.ascontiguousarray(rows, dtype=np.int64),  # type: ignore[arg-type]
         np.ascontiguousarray(th, dtype=float), half, cell, END_CELLS,
+        d_floor(sy, tol.eps)[rows],
     )  # fmt: skip
     return r, t, s
+
+
+def d_floor(sy: System, eps: float) -> np.ndarray:
+    """tau (M,): D(theta) >= -tau at every pose whose driver contacts are within eps.
+
+    Contacts within eps put the driver pegs exactly on curves of radii (offsets) moved
+    by at most eps, where the discriminant is >= 0 at that theta. Circle / line:
+    ``D = r1^2 - delta^2`` (delta the line's offset from the circle's centre after the
+    move), and an intersection with moved curves needs ``|delta| <= r1 + 2 eps``, so
+    ``D >= -4 eps (r1 + eps)``. Circle / circle: ``D = (S^2 - G)(G - T^2)`` with
+    ``S = r1 + r2``, ``T = r1 - r2``, ``G`` the squared centre distance; moved circles
+    meet only for ``(|T| - 2 eps)^2 <= G <= (S + 2 eps)^2``, so one factor is at least
+    ``-4 eps (S + eps)`` while the other is at most ``4 (r1 + eps)(r2 + eps)``, or one
+    is at least ``-4 eps |T|`` while the other is at most ``S^2``. Doubled, for the
+    rounding of these bounds.
+    """
+    r1, r2 = np.abs(sy.r1), np.abs(sy.r2)
+    line = 4 * eps * (r1 + eps)
+    S, T = r1 + r2, np.abs(sy.r1 - sy.r2)
+    circle = np.maximum(16 * eps * (S + eps) * (r1 + eps) * (r2 + eps), 4 * eps * T * S**2)
+    return 2 * np.where(sy.cc, circle, line)
 
 
 @nb.njit(cache=True)

@@ -598,3 +598,54 @@ def test_a_double_root_is_one_pose(monkeypatch: pytest.MonkeyPatch) -> None:
     with monkeypatch.context() as m:  # the accepted poses' further steps make it one
         m.setattr(arcpose, "NEWTON_MORE", 0)
         assert len(near()) > 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    arc2=st.booleans(),
+    u=st.tuples(st.floats(-1, 1), st.floats(-1, 1)),
+    tangent=st.sampled_from([0.0, 1e-3, None]),
+)
+def test_d_floor_bounds_d_at_poses_within_eps(
+    seed: int, arc2: bool, u: tuple[float, float], tangent: float | None
+) -> None:
+    """A pose whose driver contacts are within eps of their curves (the curves moved by
+    up to eps from exact ones) has D >= -tau/2 (tau/2 the derived bound; end_cells uses
+    tau, doubled for rounding); at tangent drivers D is then often negative."""
+    rng = np.random.default_rng(seed)
+    theta, _, _, arc, n, h, c, rho, hole = construct(rng, 2, [True, arc2, False], tangent)
+    eps = 0.05  # large, so that D < 0 is far above rounding
+    rho = rho.copy()
+    h = h.copy()
+    rho[0] += u[0] * eps
+    if arc2:
+        rho[1] += u[1] * eps
+    else:
+        h[1] += u[1] * eps
+    sy = build_system(2, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    D = arcpose.driver(sy, np.array([[theta]]))[3][0, 0]
+    tau = arcpose.d_floor(sy, eps)[0]
+    assert D >= -tau / 2 * (1 + 1e-9) - 1e-9, (D, tau)
+
+
+def test_d_floor_is_needed_at_a_tangent_driver() -> None:
+    """At a tangent driver, curves moved by eps the right way make D clearly negative
+    at the pose (so dropping cells with D < 0 alone would lose it): within a factor 4
+    of the bound for a circle and a line."""
+    worst = 0.0
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        theta, _, _, arc, n, h, c, rho, hole = construct(rng, 2, [True, False, False], 0.0)
+        eps = 0.05
+        best = 0.0
+        for u0, u1 in ((-1, 1), (-1, -1), (1, 1), (1, -1)):
+            r2, h2 = rho.copy(), h.copy()
+            r2[0] += u0 * eps
+            h2[1] += u1 * eps
+            sy = build_system(2, arc[None], n[None], h2[None], c[None], r2[None], hole[None])
+            D = arcpose.driver(sy, np.array([[theta]]))[3][0, 0]
+            best = min(best, D / (arcpose.d_floor(sy, eps)[0] / 2))
+        worst = min(worst, best)
+        assert best < -0.25, seed
+    assert worst >= -1.0 - 1e-9
