@@ -69,6 +69,7 @@ from formats.dxf import read_dxf
 from ranking.family import Family, PartConfigs, family_from_configs, part_configs
 from ranking.ids import fixture_id
 from ranking.registry import BY_NAME, DEFAULT_METRICS, PRIMARY
+from ranking.worst import best_first, rank_numbers
 from viz import configuration_scene, family_scene, to_png, to_svg
 
 STATIC = Path(__file__).with_name("static")
@@ -290,23 +291,22 @@ def _stored_part(request: Request, s: Session, rev: int, kit_id: int, run: int) 
 
 
 def _best_first(values: dict[str, np.ndarray], metric: str) -> tuple[np.ndarray, np.ndarray]:
-    """The order of :func:`ranking.metrics.rank_result` from stored values (name -> (N,),
-    NaN where a metric could not rank one): configurations with every metric first, by
-    ``metric`` (stable), the rest after them; ``idx`` (N,) and ``rank`` (N,) object,
-    1.. in that order, ``None`` for an unranked one."""
+    """The ranking order (:func:`ranking.worst.best_first`) by ``metric`` of stored
+    values (name -> (N,), NaN where a metric could not rank one): ``idx`` (N,) and
+    ``rank`` (N,) object in input order, 1.. (:func:`ranking.worst.rank_numbers`),
+    ``None`` for an unranked one."""
     ranked = np.logical_and.reduce([~np.isnan(v) for v in values.values()])
-    idx = np.argsort(np.where(ranked, values[metric], np.inf), kind="stable")
+    idx = best_first(values[metric], ranked)
     rank = np.full(len(ranked), None, dtype=object)
-    rank[idx[ranked[idx]]] = range(1, int(ranked.sum()) + 1)
+    rank[idx] = [r or None for r in rank_numbers(idx, ranked).tolist()]
     return idx, rank
 
 
 def _fixture_list(
     sc: reads.StoredConfigs, kit: Kit, metric: str, type_: str | None
 ) -> list[dict[str, Any]]:
-    """A part's fixtures best first by ``metric`` (each by its best configuration; the
-    order of :func:`ranking.metrics.rank_result`: configurations with every metric
-    first, stable, the rest after them)."""
+    """A part's fixtures best first by ``metric`` (each by its best configuration, in
+    the ranking order of :func:`_best_first`)."""
     values = {m: sc.metrics[m] for m in READ_METRICS}
     idx, rank = _best_first(values, metric)
     by_key: dict[str, dict[str, Any]] = {}

@@ -26,7 +26,7 @@ from ranking.contacts import ContactSet, contacts_of, null_vector
 from ranking.options import METHODS
 from ranking.registry import BY_NAME, DEFAULT_METRICS, FRICTION_METRICS, METRICS
 from ranking.task import parse_task
-from ranking.worst import Ranking, WorstCase
+from ranking.worst import Ranking, WorstCase, best_first
 
 MetricResult = WorstCase
 
@@ -163,16 +163,11 @@ def entries(
 def order(results: Mapping[str, WorstCase], primary: str) -> tuple[np.ndarray, np.ndarray]:
     """Configurations best first: ``order`` (N,) indices and ``ranked`` (N,) mask.
 
-    Ranked means every metric is ok; those come first by the primary metric (stable,
-    so ties keep their input order), the unranked after them in input order.
+    Ranked means every metric is ok; the order is :func:`ranking.worst.best_first`'s
+    by the primary metric.
     """
-    first = next(iter(results.values()))
-    ranked = np.ones(len(first), dtype=bool)
-    for res in results.values():
-        ranked &= res.ok
-    value = np.where(ranked, results[primary].value, np.inf)
-    idx = np.argsort(value, kind="stable")
-    return idx, ranked
+    ranked = np.logical_and.reduce([res.ok for res in results.values()])
+    return best_first(results[primary].value, ranked), ranked
 
 
 def ranking_of(

@@ -57,6 +57,21 @@ class WorstCase:
         )  # fmt: skip
 
 
+def best_first(value: np.ndarray, ranked: np.ndarray) -> np.ndarray:
+    """The ranking order (SPEC 4), stated once: ``value`` (N,) a metric, lower is
+    better, and ``ranked`` (N,) which configurations have every metric; returns (N,)
+    indices, the ranked first by ``value`` (stable, so ties keep their input order),
+    the unranked after them in input order."""
+    return np.argsort(np.where(ranked, value, np.inf), kind="stable")
+
+
+def rank_numbers(order: np.ndarray, ranked: np.ndarray) -> np.ndarray:
+    """(N,) the ranks in ``order`` (:func:`best_first`): 1 = best, 0 for an unranked
+    configuration; ``ranked`` (N,) in input order."""
+    r = ranked[order]
+    return np.where(r, np.cumsum(r), 0)
+
+
 def empty_reasons(n: int) -> np.ndarray:
     """(n,) object array of empty reasons."""
     out = np.empty(n, dtype=object)
@@ -90,8 +105,7 @@ class Ranking:
 
     def rank(self) -> np.ndarray:
         """(N,) in ``order``: 1 = best, 0 for an unranked configuration."""
-        r = self.ranked[self.order]
-        return np.where(r, np.cumsum(r), 0)
+        return rank_numbers(self.order, self.ranked)
 
     def why_unranked(self, q: int) -> str:
         """Why configuration ``q`` (input order) is unranked: the first failed metric."""

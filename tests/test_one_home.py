@@ -1,5 +1,5 @@
-"""Each concept has one home (issue 14): the fixture types, the primary metric and the
-settings are stated once, and what restated them derives from that statement.
+"""Each concept has one home (issue 14): the fixture types, the primary metric, the
+ranking order and the settings are stated once, and what restated them derives from that statement.
 
 Each check changes the statement in a fresh interpreter (a new fixture type, another
 primary metric, a counted settings read) and looks at what follows from it, so a copy
@@ -90,6 +90,34 @@ def test_the_viewer_names_no_fixture_type_of_its_own(tmp_path: Path) -> None:
         got = client.get("/api/fixture-types").json()["types"]
     assert [t["name"] for t in got] == list(FIXTURE_TYPES)
     assert [t["count"] for t in got] == ["type_i", "type_ii"]  # SPEC 8's counts fields
+
+
+ORDER = """
+import json
+import numpy as np
+import ranking.worst as rw
+
+rw.best_first = lambda value, ranked: np.arange(len(value))[::-1]  # another order
+
+from api.app import _best_first
+from ranking.metrics import order
+
+value = np.array([3.0, 1.0, np.nan, 2.0])
+ok = ~np.isnan(value)
+w = rw.WorstCase(value, np.zeros((4, 3)), np.zeros((4, 4)), None, np.zeros(4, dtype=int), ok,
+                 rw.empty_reasons(4))
+print(json.dumps({
+    "ranking": order({"com": w}, "com")[0].tolist(),
+    "api": _best_first({"com": value}, "com")[0].tolist(),
+}))
+"""
+
+
+def test_the_ranking_order_is_stated_once() -> None:
+    """ranking.metrics.order (fixvise rank, result files) and the API's stored-value
+    listings take their order from ranking.worst.best_first."""
+    got = json.loads(_run(ORDER))
+    assert got == {"ranking": [3, 2, 1, 0], "api": [3, 2, 1, 0]}
 
 
 WORKER = """
