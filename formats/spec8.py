@@ -352,7 +352,7 @@ def ranked_result_dict(
     out["configurations"] = configs
     out["ranking"] = {
         "metrics": list(names),
-        "order": f"best first by {names[0]} (lower is better), unranked last",
+        "order": rk.order_text,
         "method": rk.method,
         "mu": float(rk.mu),
         "reference_point": [float(c) for c in rk.o],

@@ -103,6 +103,11 @@ class Ranking:
     def names(self) -> tuple[str, ...]:
         return tuple(self.results)
 
+    @property
+    def order_text(self) -> str:
+        """The order in words (SPEC 8 ``ranking.order``, and ``fixvise rank``'s table)."""
+        return f"best first by {self.names[0]} (lower is better), unranked last"
+
     def rank(self) -> np.ndarray:
         """(N,) in ``order``: 1 = best, 0 for an unranked configuration."""
         return rank_numbers(self.order, self.ranked)

@@ -120,6 +120,19 @@ def test_the_ranking_order_is_stated_once() -> None:
     assert got == {"ranking": [3, 2, 1, 0], "api": [3, 2, 1, 0]}
 
 
+def test_the_ranking_order_is_put_in_words_once() -> None:
+    """A ranked result's ``ranking.order`` and ``fixvise rank``'s table say the order in
+    the words of Ranking.order_text, written nowhere else."""
+    packages = ("api", "db", "enumerator", "fixvise", "formats", "jobs", "ranking", "viz")
+    homes = [
+        str(p.relative_to(ROOT))
+        for pkg in packages
+        for p in sorted((ROOT / pkg).rglob("*.py"))
+        if "unranked last" in p.read_text(encoding="utf-8")
+    ]
+    assert homes == ["ranking/worst.py"]
+
+
 WORKER = """
 import celery
 import fixvise.settings as fs

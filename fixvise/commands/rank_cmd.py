@@ -133,8 +133,7 @@ def table(name: str, kit: Kit, cc: Canonical, rk: Ranking, top: int) -> str:
     names = rk.names
     n_ranked = int(rk.ranked.sum())
     lines = [
-        f"{name}: {n_ranked} ranked, {len(cc) - n_ranked} unranked; "
-        f"best first by {names[0]} (lower is better), unranked last",
+        f"{name}: {n_ranked} ranked, {len(cc) - n_ranked} unranked; {rk.order_text}",
         f"F_*: {METRIC_UNIT} (dimensionless); theta in degrees",
         "rank  "
         + "".join(f"{'F_' + n:>12}" for n in names)
