@@ -245,8 +245,6 @@ def rank_stored(args: argparse.Namespace, metrics: list[str], task: Any) -> Rank
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from fixvise.errors import InputError
     from fixvise.io import dump_json, to_stdout, write_json_atomic
     from fixvise.progress import ticking
@@ -278,7 +276,7 @@ def run(args: argparse.Namespace) -> int:
         got = Ranked(result, part, kit, cc, rk)
     rk, cc = got.ranking, got.configs
     if args.table:
-        values = {n: np.where(w.ok, w.value, np.nan)[rk.order] for n, w in rk.results.items()}
+        values = {n: w.value[rk.order] for n, w in rk.results.items()}  # NaN where not ok
         rank = [r or None for r in rk.rank().tolist()]
         frame = configurations_frame(cc.take(rk.order), got.kit.units, got.part.name, values, rank)
         write_tables(args.table, {"configurations": for_people(frame, got.kit)})
