@@ -107,19 +107,6 @@ def config_worst(
     return compute_metrics(contacts_of(part, kit, cc.take(slice(q, q + 1))), metrics)
 
 
-def config_metrics(
-    part: Part,
-    kit: Kit,
-    cc: Canonical,
-    q: int,
-    metrics: Sequence[str] = DEFAULT_METRICS,
-    worst: Worst | None = None,
-) -> dict[str, Any]:
-    """Configuration ``q``'s metric entries (value, worst wrench, forces) of
-    :func:`config_worst`."""
-    return entries(config_worst(part, kit, cc, q, metrics, worst), 0, part.rho)
-
-
 @dataclass(frozen=True)
 class _Placed:
     """A configuration in the world: part loops, peg centres, contacts."""
@@ -363,9 +350,10 @@ def configuration_scene(
     Metrics come from ``worst`` (arrays in the order of ``cc``) where it has them, else
     they are computed (:func:`config_worst`)."""
     placed = _place(part, kit, cc, q)
-    mets = config_metrics(part, kit, cc, q, tuple(dict.fromkeys((metric, *DEFAULT_METRICS))), worst)
-    chosen = mets[metric]
-    forces = [float(f) for f in chosen.get("forces", [])] if "value" in chosen else []
+    one = config_worst(part, kit, cc, q, tuple(dict.fromkeys((metric, *DEFAULT_METRICS))), worst)
+    chosen = one[metric]  # drawn from its arrays (of one); entries only for scene.info
+    ranked = bool(chosen.ok[0])
+    forces = chosen.forces[0].tolist() if ranked else []
     sigma = placed.gap - m * kit.lx
     d = part.diameter
     scene = Scene(title=title or f"{part.name}  {cc.key[q]}")
@@ -420,16 +408,15 @@ def configuration_scene(
             )
     o = placed.origin
     scene.add(Shape("circle", (_pt(o),), radius=0.012 * d, fill="#000000", css="origin"))
-    if forces and "wrench" in chosen:
-        f = np.array(chosen["wrench"]["force"], dtype=float)
+    if forces:
+        f = chosen.wrench[0, :2]  # the worst load's force part (fx, fy)
         if np.linalg.norm(f) > 0:
             w = f / np.linalg.norm(f) * ln
             scene.add(
                 Shape("arrow", (_pt(o), _pt(o + w)), stroke=WRENCH_COLOUR, width=1.6, css="wrench")
             )
     _closing(scene, xr, ytop, kit)
-    value = chosen.get("value")
-    shown = f"{value:.4g}" if isinstance(value, int | float) else "unranked"
+    shown = f"{float(chosen.value[0]):.4g}" if ranked else "unranked"
     pegs = {
         jaw: ", ".join(
             f"{k + 1} at ({placed.holes[k][0]},{placed.holes[k][1]}) r {placed.radii[k]:g}"
@@ -461,7 +448,7 @@ def configuration_scene(
         "m": m,
         "sigma": sigma,
         "metric": metric,
-        "metrics": mets,
+        "metrics": entries(one, 0, part.rho),
         "forces": forces,
         "contacts": [_pt(p) for p in placed.contacts],
         "normals": [_pt(n) for n in placed.inward],
