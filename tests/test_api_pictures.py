@@ -6,6 +6,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -13,9 +14,12 @@ import pytest
 from conftest_api import EXAMPLES, WRITE
 from fastapi.testclient import TestClient
 
+from enumerator.keys import Canonical
+from enumerator.model import Kit, Part
 from fixvise.cli import main
 from formats.spec8 import metrics_from_spec, parse_result
 from ranking.metrics import rank_result
+from ranking.worst import WorstCase
 from viz import Scene, configuration_scene, family_scene, to_png, to_svg
 
 pytest_plugins = ["conftest_db", "conftest_api"]
@@ -23,17 +27,37 @@ pytest_plugins = ["conftest_db", "conftest_api"]
 MakeClient = Callable[..., TestClient]
 
 
-def scene_of(ranked: dict[str, Any], q: int = 0, **kw: Any) -> Scene:
-    """The picture of a ranked result's configuration ``q`` with the result's metrics
-    (the edge: the result's dicts parsed once)."""
-    part, kit, cc = parse_result(ranked)
-    worst = metrics_from_spec(ranked["configurations"], ranked["ranking"]["metrics"], part.rho)
-    return configuration_scene(part, kit, cc, q, worst=worst, **kw)
+@dataclass(frozen=True)
+class Ranked:
+    """A ranked result (its dicts) and what parsing it gives, once."""
+
+    result: dict[str, Any]
+    part: Part
+    kit: Kit
+    configs: Canonical
+    worst: dict[str, WorstCase] | None
 
 
-def test_configuration_picture(planned: list[tuple[Any, dict[str, Any]]], tmp_path: Path) -> None:
-    result = rank_result(planned[0][1])
-    best = result["configurations"][0]
+@pytest.fixture(scope="module")
+def ranked(planned: list[tuple[Any, dict[str, Any]]]) -> list[Ranked]:
+    """The first three planned parts' results, each ranked and parsed once (the edge)."""
+    out = []
+    for _, result in planned[:3]:
+        r = rank_result(result)
+        part, kit, cc = parse_result(r)
+        worst = metrics_from_spec(r["configurations"], r["ranking"]["metrics"], part.rho)
+        out.append(Ranked(r, part, kit, cc, worst))
+    return out
+
+
+def scene_of(r: Ranked, q: int = 0, **kw: Any) -> Scene:
+    """The picture of a ranked result's configuration ``q`` with the result's metrics."""
+    return configuration_scene(r.part, r.kit, r.configs, q, worst=r.worst, **kw)
+
+
+def test_configuration_picture(ranked: list[Ranked], tmp_path: Path) -> None:
+    result = ranked[0]
+    best = result.result["configurations"][0]
     scene = scene_of(result)
     info = scene.info
     assert info["forces"] == best["metrics"]["com"]["forces"]
@@ -147,12 +171,9 @@ def test_setup_sheets_from_the_api(sqlite_api_url: str, make_client: MakeClient)
     assert missing.status_code == 404
 
 
-def test_configuration_picture_has_a_legend_and_a_closing_arrow(
-    planned: list[tuple[Any, dict[str, Any]]],
-) -> None:
-    ranked = rank_result(planned[0][1])
-    best = ranked["configurations"][0]
-    root = ET.fromstring(to_svg(scene_of(ranked)))
+def test_configuration_picture_has_a_legend_and_a_closing_arrow(ranked: list[Ranked]) -> None:
+    best = ranked[0].result["configurations"][0]
+    root = ET.fromstring(to_svg(scene_of(ranked[0])))
     legend = [e.text or "" for e in root.iter() if e.get("class") == "legend"]
     value = best["metrics"]["com"]["value"]
     assert legend[0].startswith(f"F_com = {value:.4g} ")
@@ -163,15 +184,12 @@ def test_configuration_picture_has_a_legend_and_a_closing_arrow(
     assert sum(e.get("class") == "closing" for e in root.iter()) == 1
 
 
-def test_peg_numbers_stay_clear_of_the_force_labels(
-    planned: list[tuple[Any, dict[str, Any]]],
-) -> None:
+def test_peg_numbers_stay_clear_of_the_force_labels(ranked: list[Ranked]) -> None:
     import math
 
-    for _, result in planned[:3]:
-        ranked = rank_result(result)
-        for q, cfg in enumerate(ranked["configurations"][:20]):
-            scene = scene_of(ranked, q)
+    for r in ranked:
+        for q, cfg in enumerate(r.result["configurations"][:20]):
+            scene = scene_of(r, q)
             pegs = [sh.points[0] for sh in scene.shapes if sh.css == "peg-label"]
             forces = [sh.points[0] for sh in scene.shapes if sh.css == "force-label"]
             x0, y0, x1, y1 = scene.bounds()
