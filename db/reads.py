@@ -415,37 +415,59 @@ class StoredConfiguration:
         return result_dict(self.header, self.configs, ids=True)
 
 
+def _by_run(s: Session, ids: Sequence[int]) -> dict[tuple[int, int], list[int]]:
+    """Configuration row ids (without repeats, in order) by their revision and kit: one
+    query. Raises :class:`NotStored` for the first that is not in the store."""
+    wanted = list(dict.fromkeys(int(c) for c in ids))
+    c = ConfigurationRow
+    q = select(c.id, c.part_revision_id, c.kit_id).where(c.id.in_(wanted))
+    found = {int(cid): (int(rev), int(kit_id)) for cid, rev, kit_id in s.execute(q)}
+    groups: dict[tuple[int, int], list[int]] = {}
+    for cid in wanted:
+        if cid not in found:
+            raise NotStored(f"configuration {cid} is not in the store")
+        groups.setdefault(found[cid], []).append(cid)
+    return groups
+
+
+def _stored_of_run(
+    s: Session, revision_id: int, kit_id: int, ids: Sequence[int]
+) -> list[StoredConfiguration]:
+    """Stored configurations ``ids`` of one revision with one kit, in that order (their
+    header, part and kit read once; their rows in one :func:`_read`)."""
+    header = stored_header(s, revision_id, kit_id)
+    part, kit = header_part(header), kit_of(s, kit_id)
+    cc = _read(s, (), True, ConfigurationRow.id.in_(ids)).configs
+    assert cc.ids is not None
+    at = {int(cid): q for q, cid in enumerate(cc.ids.tolist())}
+    return [
+        StoredConfiguration(
+            cid, revision_id, kit_id, part, kit, cc.take(slice(at[cid], at[cid] + 1)), header
+        )
+        for cid in ids
+    ]
+
+
 def stored_configuration(s: Session, configuration_id: int) -> StoredConfiguration:
     """One stored configuration (:func:`stored_result`'s read, of one row)."""
-    c = ConfigurationRow
-    found = s.execute(select(c.part_revision_id, c.kit_id).where(c.id == configuration_id)).first()
-    if found is None:
-        raise NotStored(f"configuration {configuration_id} is not in the store")
-    rev, kit_id = int(found[0]), int(found[1])
-    header = stored_header(s, rev, kit_id)
-    cc = _read(s, (), True, c.id == configuration_id).configs
-    kit = kit_of(s, kit_id)
-    return StoredConfiguration(configuration_id, rev, kit_id, header_part(header), kit, cc, header)
+    ((rev, kit_id), ids), *_ = _by_run(s, [configuration_id]).items()
+    return _stored_of_run(s, rev, kit_id, ids)[0]
 
 
 def configurations_with_metrics(s: Session, ids: Sequence[int]) -> dict[int, StoredConfiguration]:
-    """Stored configurations by row id (:func:`stored_configuration`), each with its
-    stored metrics of :data:`STORED_METRICS` where every one of them is stored (none
-    is computed here)."""
+    """Stored configurations by row id, in the order of ``ids`` (each as
+    :func:`stored_configuration` reads it), each with its stored metrics of
+    :data:`STORED_METRICS` where every one of them is stored for its revision and kit
+    (none is computed here). Each revision and kit has its header, configurations and
+    metrics read once, not each configuration."""
     out: dict[int, StoredConfiguration] = {}
-    groups: dict[tuple[int, int], list[int]] = {}
-    for c in dict.fromkeys(int(c) for c in ids):
-        sc = stored_configuration(s, c)
-        out[c] = sc
-        groups.setdefault((sc.revision_id, sc.kit_id), []).append(c)
-    for (rev, kit_id), cids in groups.items():
+    for (rev, kit_id), cids in _by_run(s, ids).items():
         stored = stored_worst_cases(s, rev, kit_id, cids, tuple(STORED_METRICS))
-        if stored is None:  # not stored: whoever draws it computes them
-            continue
-        for q, cid in enumerate(cids):
-            one = {m: w.take(slice(q, q + 1)) for m, w in stored.items()}
-            out[cid] = replace(out[cid], worst=one)
-    return out
+        for q, sc in enumerate(_stored_of_run(s, rev, kit_id, cids)):
+            if stored is not None:  # not stored: whoever draws it computes them
+                sc = replace(sc, worst={m: w.take(slice(q, q + 1)) for m, w in stored.items()})
+            out[sc.id] = sc
+    return {int(c): out[int(c)] for c in ids}
 
 
 # ----------------------------------------------------------------- metrics

@@ -371,3 +371,37 @@ def test_cli_sheet_and_rank_of_a_job_planned_drop_read_what_is_stored(
                 assert g["metrics"][m]["wrench"][k] == pytest.approx(
                     w["metrics"][m]["wrench"][k], abs=1e-9
                 )
+
+
+def test_configurations_with_metrics_reads_each_part_once(sqlite_api_url: str) -> None:
+    """A sheet's stored configurations: as many queries for 30 configurations of two
+    parts as for 2 (one read per revision and kit, not per configuration), and each the
+    same as its own stored_configuration read."""
+    import numpy as np
+    from sqlalchemy import event
+
+    from db import reads
+    from db.models import ConfigurationRow
+
+    with open_store(sqlite_api_url) as store:
+        queries: list[str] = []
+        event.listen(store.engine, "before_cursor_execute", lambda *a: queries.append(a[2]))
+        with store.session() as s:
+            c = ConfigurationRow
+            by_rev: dict[int, list[int]] = {}
+            for cid, rev in s.execute(select(c.id, c.part_revision_id).order_by(c.id)):
+                by_rev.setdefault(int(rev), []).append(int(cid))
+            a, b = list(by_rev.values())[:2]
+            few, many = [a[0], b[0]], [*a[1:16][::-1], *b[:15], a[0]]
+            counts = []
+            for ids in (few, many):
+                queries.clear()
+                got = reads.configurations_with_metrics(s, ids)
+                counts.append(len(queries))
+                assert list(got) == list(dict.fromkeys(ids))
+            assert counts[0] == counts[1]
+            for cid, sc in got.items():
+                one = reads.stored_configuration(s, cid)
+                assert (sc.id, sc.revision_id, sc.kit_id) == (one.id, one.revision_id, one.kit_id)
+                assert sc.result == one.result and sc.part.name == one.part.name
+                assert np.array_equal(sc.configs.ids, one.configs.ids)
