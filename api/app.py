@@ -58,7 +58,7 @@ from db.store import (
     store_metrics,
 )
 from enumerator.budget import WorkEstimate, check_work, estimate_part, kit_floor
-from enumerator.fixture_types import FIXTURE_TYPES, TYPE_OF_KIND
+from enumerator.fixture_types import COUNT_OF_TYPE, FIXTURE_TYPES, TYPE_OF_KIND
 from enumerator.model import Kit, Part, parse_kit, parse_part
 from enumerator.result import counts
 from fixvise import sheets
@@ -526,7 +526,7 @@ def _read_routes(r: APIRouter) -> None:
     @r.get("/fixture-types", summary="the fixture types (SPEC 2) and their counts' fields")
     async def fixture_types() -> dict[str, Any]:
         # a result's counts name each type's field type_<name> (SPEC 8)
-        return {"types": [{"name": t, "count": f"type_{t.lower()}"} for t in FIXTURE_TYPES]}
+        return {"types": [{"name": t, "count": COUNT_OF_TYPE[t]} for t in FIXTURE_TYPES]}
 
     @r.get("/kits", summary="stored kits")
     def kits(s: ReadSession) -> dict[str, Any]:

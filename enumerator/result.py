@@ -9,20 +9,21 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from enumerator.fixture_types import COUNT_OF_TYPE, KIND_OF_TYPE
 from enumerator.keys import Canonical, canonicalise, dedupe
 from enumerator.model import Kit, Part
 from enumerator.validity import Candidates, check
 
 
 def counts(cc: Canonical) -> dict[str, int]:
-    keys_i = {str(k) for k, t in zip(cc.key, cc.kind, strict=True) if t == 1}
-    keys_ii = {str(k) for k, t in zip(cc.key, cc.kind, strict=True) if t == 2}
-    return {
-        "fixtures": len(keys_i) + len(keys_ii),
-        "type_i": len(keys_i),
-        "type_ii": len(keys_ii),
-        "configurations": len(cc),
+    """Fixtures (distinct keys), per type (SPEC 2) and in all, and configurations."""
+    per = {
+        COUNT_OF_TYPE[name]: len(
+            {str(k) for k, t in zip(cc.key, cc.kind, strict=True) if t == kind}
+        )
+        for name, kind in KIND_OF_TYPE.items()
     }
+    return {"fixtures": sum(per.values()), **per, "configurations": len(cc)}
 
 
 def collect(part: Part, kit: Kit, batches: Iterable[Candidates]) -> Canonical:
