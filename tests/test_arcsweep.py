@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from test_fast_differential import CONVEX, HOLED, _kit, _poses
 
@@ -201,8 +201,7 @@ def test_fourth_rows_hold_the_right_peg(c4, th, tx, x, xl) -> None:  # type: ign
         nx = np.sign(cv.phi[0]) * dirn[0]
     px = w[0] + tx
     sigma = 1.0
-    if nx <= 1e-9 or px < xl + sigma:
-        return  # no valid configuration puts the peg there
+    assume(nx > 1e-9 and px >= xl + sigma)  # else no valid configuration puts the peg there
     _, _, j4 = fourth_rows(
         np.array([th]), t[None], np.array([xl]), np.ones((1, 1), dtype=bool), cv.kind, cv.a,
         cv.b, cv.nrm, cv.centre, cv.rho, cv.start, cv.phi, 2.0, sigma, SLACK,
