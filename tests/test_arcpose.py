@@ -425,6 +425,7 @@ def test_two_pegs_on_one_circle_in_one_column() -> None:
     """Both right pegs on one circle with holes in one column: the radical line
     degenerates (k = 0) and the pose needs the vertical-pair form."""
     rng = np.random.default_rng(5)
+    tried = 0
     for _ in range(20):
         theta = float(rng.uniform(-math.pi, math.pi))
         t, s = rng.uniform(-5, 5, 2), 40.0
@@ -437,7 +438,9 @@ def test_two_pegs_on_one_circle_in_one_column() -> None:
         cw = R @ c + t
         dy = math.sqrt(max(rho**2 - (p3[0] - cw[0]) ** 2, 0.0))
         p4 = np.array([p3[0], 2 * cw[1] - p3[1]])
-        assume(abs(p4[1] - p3[1]) > 1.0 and dy > 0)
+        if not (abs(p4[1] - p3[1]) > 1.0 and dy > 0):
+            continue  # the two pegs too close: not this case
+        tried += 1
         q4 = R.T @ (p4 - t)
         q = rng.uniform(-15, 15, (2, 2))
         c0 = q[0] - 6.0 * np.array([1.0, 0.0])
@@ -453,6 +456,7 @@ def test_two_pegs_on_one_circle_in_one_column() -> None:
         assert sy.pat[0] == arcpose.P_VERT
         for finder in FINDERS:
             assert matches(solve(sy, finder), theta, t, s, 1, 1e-7), finder
+    assert tried >= 10
 
 
 def test_arc_offset_puts_the_right_peg_on_its_circle() -> None:
