@@ -18,7 +18,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from enumerator import arcpose
-from enumerator.arcpose import _contacts, arc_offset, build_system
+from enumerator.arcpose import System, _contacts, arc_offset, build_system
 from enumerator.arcpose import solve as solve_with
 from enumerator.tolerance import Tolerance
 
@@ -540,6 +540,20 @@ def test_polish_shortcut_of_a_two_cycle_ends_where_all_steps_end() -> None:
     assert cycles > 0  # the shortcut was taken
 
 
+def _fillet_double_root() -> tuple[System, float]:
+    """A peg where a concave fillet (centre (22, 22), R 6, peg r 3) meets its tangent
+    line x = 16 + 3 (the filleted bracket's): the driver's offset circle and offset line
+    touch at the pose theta = atan2(4, 3), a double root. -> the Type II system, theta."""
+    arc = np.array([True, False, False])
+    n = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0]])
+    h = np.array([0.0, 19.0, 3.0])
+    c = np.array([[22.0, 22.0], [np.nan, np.nan], [np.nan, np.nan]])
+    rho = np.array([3.0, np.nan, np.nan])
+    hole = np.array([[10.0, 0.0], [0.0, 0.0], [-10.0, -20.0]])
+    sy = build_system(2, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    return sy, math.atan2(4.0, 3.0)
+
+
 def _polish_one(sy, th: float, t: np.ndarray, s: float, steps: int):
     th_k, t_k, s_k = np.array([th]), t[None].astype(float), np.array([float(s)])
     conv = np.empty(1, dtype=bool)
@@ -562,16 +576,9 @@ def test_polish_says_converged_at_a_simple_root_and_not_at_a_double_one() -> Non
                                            arcpose.NEWTON)  # fmt: skip
         assert conv and res <= 1e-9, seed
         assert abs(th - theta) <= 1e-9 and np.abs(tt - t).max() <= 1e-9, seed
-    # a double root (the fillet of the test below): the steps only halve, so after
+    # a double root (the fillet's junction): the steps only halve, so after
     # NEWTON of them it has not converged, though the residual is already small
-    arc = np.array([True, False, False])
-    n = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0]])
-    h = np.array([0.0, 19.0, 3.0])
-    c = np.array([[22.0, 22.0], [np.nan, np.nan], [np.nan, np.nan]])
-    rho = np.array([3.0, np.nan, np.nan])
-    hole = np.array([[10.0, 0.0], [0.0, 0.0], [-10.0, -20.0]])
-    sy = build_system(2, arc[None], n[None], h[None], c[None], rho[None], hole[None])
-    at = math.atan2(4.0, 3.0)
+    sy, at = _fillet_double_root()
     _, _, _, res, conv = _polish_one(sy, at + 1e-3, np.array([12.6, -33.2]), 0.0,
                                      arcpose.NEWTON)  # fmt: skip
     assert not conv and res <= 1e-6
@@ -584,14 +591,7 @@ def test_a_double_root_is_one_pose(monkeypatch: pytest.MonkeyPatch) -> None:
     step. The exact finder gives one pose there, to the square root of rounding; after
     16 steps its starts had stopped up to 1.2e-4 apart, all within eps: 13 poses, not
     one."""
-    arc = np.array([True, False, False])
-    n = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0]])
-    h = np.array([0.0, 19.0, 3.0])
-    c = np.array([[22.0, 22.0], [np.nan, np.nan], [np.nan, np.nan]])
-    rho = np.array([3.0, np.nan, np.nan])
-    hole = np.array([[10.0, 0.0], [0.0, 0.0], [-10.0, -20.0]])
-    sy = build_system(2, arc[None], n[None], h[None], c[None], rho[None], hole[None])
-    at = math.atan2(4.0, 3.0)
+    sy, at = _fillet_double_root()
 
     def near() -> np.ndarray:
         _, th, t, _ = solve(sy, "exact")
