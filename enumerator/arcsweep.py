@@ -187,6 +187,12 @@ def _cell(kind, a, b, centre, rho, start, phi, s1, s2, pc, L, ang, slack, out):
     distance L, angle ang; out (6,) <- tm, w, m1x, m1y, e1, e2."""
     m1x, m1y, e1 = _disc(kind, a, b, centre, rho, start, phi, s1, pc[0], pc[1])
     m2x, m2y, e2 = _disc(kind, a, b, centre, rho, start, phi, s2, pc[2], pc[3])
+    return _cell_of(m1x, m1y, e1, m2x, m2y, e2, L, ang, slack, out)
+
+
+@nb.njit(cache=True, inline="always")
+def _cell_of(m1x, m1y, e1, m2x, m2y, e2, L, ang, slack, out):
+    """:func:`_cell` from the pieces' discs (a halving keeps one piece, and its disc)."""
     dx, dy = m2x - m1x, m2y - m1y
     dl = math.hypot(dx, dy)
     E = e1 + e2 + slack
@@ -342,16 +348,24 @@ def _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3, w4)
 
 
 @nb.njit(cache=True)
-def _split_both(pc, stack, top, depth):
-    """Push the four sub-cells of cell pc (both pieces halved); -> new top."""
+def _split_both(kind, a, b, centre, rho, start, phi, s1, s2, pc, stack, top, depth):
+    """Push the four sub-cells of cell pc (both pieces halved), each with its pieces'
+    discs (four discs for four cells); -> new top. stack (N, 11) rows a0, a1, b0, b1,
+    depth, then the discs (mx, my, e) of the C1 and the C2 piece."""
     am, bm = 0.5 * (pc[0] + pc[1]), 0.5 * (pc[2] + pc[3])
     for i in range(2):
+        u0, u1 = (pc[0], am) if i == 0 else (am, pc[1])
+        m1x, m1y, e1 = _disc(kind, a, b, centre, rho, start, phi, s1, u0, u1)
         for j in range(2):
-            stack[top, 0] = pc[0] if i == 0 else am
-            stack[top, 1] = am if i == 0 else pc[1]
-            stack[top, 2] = pc[2] if j == 0 else bm
-            stack[top, 3] = bm if j == 0 else pc[3]
+            v0, v1 = (pc[2], bm) if j == 0 else (bm, pc[3])
+            if i == 0:
+                m2x, m2y, e2 = _disc(kind, a, b, centre, rho, start, phi, s2, v0, v1)
+            else:  # the C2 halves of the first two cells
+                m2x, m2y, e2 = stack[top - 2, 8], stack[top - 2, 9], stack[top - 2, 10]
+            stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3] = u0, u1, v0, v1
             stack[top, 4] = depth + 1
+            stack[top, 5], stack[top, 6], stack[top, 7] = m1x, m1y, e1
+            stack[top, 8], stack[top, 9], stack[top, 10] = m2x, m2y, e2
             top += 1
     return top
 
@@ -360,28 +374,25 @@ def _split_both(pc, stack, top, depth):
 def _confirm(kind, a, b, centre, rho, start, phi, chord, nchord, sag, s1, s2, pc, L, ang,
              slack, which, s3, s4, Y3, Y4, dx, x_min, px, py, stack, cell, w3, w4):  # fmt: skip
     """Whether a candidate found on cell pc survives on some chain of sub-cells down to
-    REFINE_DEPTH (which 1: Type I pair rule 4; 2: Type II third rule 5)."""
-    for i in range(4):
-        stack[0, i] = pc[i]
-    stack[0, 4] = 0.0
-    top = 1
+    REFINE_DEPTH (which 1: Type I pair rule 4; 2: Type II third rule 5). stack
+    (4 REFINE_DEPTH + 8, 11) scratch."""
+    top = _split_both(kind, a, b, centre, rho, start, phi, s1, s2, pc, stack, 0, 0.0)
     while top > 0:
         top -= 1
         sub = stack[top]
         depth = sub[4]
-        if depth > 0:
-            if not _cell(kind, a, b, centre, rho, start, phi, s1, s2, sub, L, ang, slack, cell):
+        if not _cell_of(sub[5], sub[6], sub[7], sub[8], sub[9], sub[10], L, ang, slack, cell):
+            continue
+        if which == 1:
+            if not _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3,
+                            w4):  # fmt: skip
                 continue
-            if which == 1:
-                if not _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack,
-                                w3, w4):  # fmt: skip
-                    continue
-            elif not _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):
-                continue
+        elif not _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):
+            continue
         if depth >= REFINE_DEPTH:
             return True
         pcs = sub[:4].copy()
-        top = _split_both(pcs, stack, top, depth)
+        top = _split_both(kind, a, b, centre, rho, start, phi, s1, s2, pcs, stack, top, depth)
     return False
 
 
@@ -429,8 +440,9 @@ def generate(
     """
     C = chord.shape[1]
     n_top1, n_top2 = _top_pieces(kind, phi, s1), _top_pieces(kind, phi, s2)
-    stack = np.empty((MAX_DEPTH + n_top1 * n_top2 + 4, 5))
-    sub_stack = np.empty((4 * REFINE_DEPTH + 8, 5))
+    # rows a0, a1, b0, b1, depth, then the pieces' discs as _split_both stores them
+    stack = np.empty((MAX_DEPTH + n_top1 * n_top2 + 4, 11))
+    sub_stack = np.empty((4 * REFINE_DEPTH + 8, 11))
     cell = np.empty(6)
     scratch = np.empty(6)
     used = np.zeros(kind.shape[0], dtype=np.bool_)
@@ -468,29 +480,41 @@ def generate(
                 stack[top, 0], stack[top, 1] = i / n_top1, (i + 1) / n_top1
                 stack[top, 2], stack[top, 3] = j / n_top2, (j + 1) / n_top2
                 stack[top, 4] = 0.0
+                stack[top, 5], stack[top, 6], stack[top, 7] = _disc(
+                    kind, a, b, centre, rho, start, phi, s1, stack[top, 0], stack[top, 1]
+                )
+                stack[top, 8], stack[top, 9], stack[top, 10] = _disc(
+                    kind, a, b, centre, rho, start, phi, s2, stack[top, 2], stack[top, 3]
+                )
                 top += 1
         while top > 0:
             top -= 1
             pc = stack[top, :4].copy()
             depth = stack[top, 4]
-            if not _cell(kind, a, b, centre, rho, start, phi, s1, s2, pc, L, ang, slack, cell):
+            sc = stack[top]
+            if not _cell_of(sc[5], sc[6], sc[7], sc[8], sc[9], sc[10], L, ang, slack, cell):
                 continue
             if cell[4] + cell[1] * rmax > target and depth < MAX_DEPTH:
-                # halve the larger piece
+                # halve the larger piece; the other keeps its disc
+                stack[top + 1] = stack[top]
                 if cell[4] >= cell[5]:
                     mid = 0.5 * (pc[0] + pc[1])
-                    stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3] = (
-                        pc[0], mid, pc[2], pc[3]
-                    )  # fmt: skip
-                    stack[top + 1, 0], stack[top + 1, 1] = mid, pc[1]
-                    stack[top + 1, 2], stack[top + 1, 3] = pc[2], pc[3]
+                    stack[top, 1] = stack[top + 1, 0] = mid
+                    stack[top, 5], stack[top, 6], stack[top, 7] = _disc(
+                        kind, a, b, centre, rho, start, phi, s1, pc[0], mid
+                    )
+                    stack[top + 1, 5], stack[top + 1, 6], stack[top + 1, 7] = _disc(
+                        kind, a, b, centre, rho, start, phi, s1, mid, pc[1]
+                    )
                 else:
                     mid = 0.5 * (pc[2] + pc[3])
-                    stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3] = (
-                        pc[0], pc[1], pc[2], mid
-                    )  # fmt: skip
-                    stack[top + 1, 0], stack[top + 1, 1] = pc[0], pc[1]
-                    stack[top + 1, 2], stack[top + 1, 3] = mid, pc[3]
+                    stack[top, 3] = stack[top + 1, 2] = mid
+                    stack[top, 8], stack[top, 9], stack[top, 10] = _disc(
+                        kind, a, b, centre, rho, start, phi, s2, pc[2], mid
+                    )
+                    stack[top + 1, 8], stack[top + 1, 9], stack[top + 1, 10] = _disc(
+                        kind, a, b, centre, rho, start, phi, s2, mid, pc[3]
+                    )
                 stack[top, 4] = stack[top + 1, 4] = depth + 1
                 top += 2
                 continue
