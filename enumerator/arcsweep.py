@@ -184,15 +184,16 @@ def _disc(kind, a, b, centre, rho, start, phi, s, u0, u1):
 @nb.njit(cache=True)
 def _cell(kind, a, b, centre, rho, start, phi, s1, s2, pc, L, ang, slack, out):
     """Rule 2 on cell pc = (a0, a1, b0, b1): whether it is feasible for a second peg at
-    distance L, angle ang; out (6,) <- tm, w, m1x, m1y, e1, e2."""
+    distance L, angle ang; out (8,) <- tm, w, m1x, m1y, e1, e2, cos(tm), sin(tm)."""
     m1x, m1y, e1 = _disc(kind, a, b, centre, rho, start, phi, s1, pc[0], pc[1])
     m2x, m2y, e2 = _disc(kind, a, b, centre, rho, start, phi, s2, pc[2], pc[3])
-    return _cell_of(m1x, m1y, e1, m2x, m2y, e2, L, ang, slack, out)
+    return _cell_of(m1x, m1y, e1, m2x, m2y, e2, L, ang, slack, out, True)
 
 
 @nb.njit(cache=True, inline="always")
-def _cell_of(m1x, m1y, e1, m2x, m2y, e2, L, ang, slack, out):
-    """:func:`_cell` from the pieces' discs (a halving keeps one piece, and its disc)."""
+def _cell_of(m1x, m1y, e1, m2x, m2y, e2, L, ang, slack, out, turn):
+    """:func:`_cell` from the pieces' discs (a halving keeps one piece, and its disc);
+    cos(tm), sin(tm) only if turn (the rules 3-5 take them, the subdivision does not)."""
     dx, dy = m2x - m1x, m2y - m1y
     dl = math.hypot(dx, dy)
     E = e1 + e2 + slack
@@ -203,14 +204,16 @@ def _cell_of(m1x, m1y, e1, m2x, m2y, e2, L, ang, slack, out):
     else:
         out[0], out[1] = 0.0, math.pi
     out[2], out[3], out[4], out[5] = m1x, m1y, e1, e2
+    if turn:
+        out[6], out[7] = math.cos(out[0]), math.sin(out[0])
     return True
 
 
 @nb.njit(cache=True)
 def _world_chords(chord, nchord, sag, s, cell, slack, wc):
     """Rule 3: world chords of curve s on a cell, wc (C, 5) <- ax, ay, bx, by, r."""
-    tm, w, m1x, m1y, e1 = cell[0], cell[1], cell[2], cell[3], cell[4]
-    c, sn = math.cos(tm), math.sin(tm)
+    w, m1x, m1y, e1 = cell[1], cell[2], cell[3], cell[4]
+    c, sn = cell[6], cell[7]
     g = sag[s]
     for k in range(nchord[s]):
         ax, ay = chord[s, k, 0, 0] - m1x, chord[s, k, 0, 1] - m1y
@@ -282,17 +285,18 @@ def _curve_distance(kind, a, b, centre, rho, start, phi, s, x, y):
 @nb.njit(cache=True)
 def _third_ok(kind, a, b, centre, rho, start, phi, s3, px, py, cell, slack):
     """Rule 5 on a cell: hole (px, py) may carry a left peg on curve s3."""
-    tm, w, m1x, m1y, e1 = cell[0], cell[1], cell[2], cell[3], cell[4]
-    c, sn = math.cos(tm), math.sin(tm)
+    w, m1x, m1y, e1 = cell[1], cell[2], cell[3], cell[4]
+    c, sn = cell[6], cell[7]
     zx, zy = m1x + c * px + sn * py, m1y - sn * px + c * py
     d = _curve_distance(kind, a, b, centre, rho, start, phi, s3, zx, zy)
     return d <= e1 + w * math.hypot(px, py) + slack
 
 
 @nb.njit(cache=True)
-def _rigid_ok(chord, sag, s3, c3, s4, c4, tm, w, ox, oy, slack):
+def _rigid_ok(chord, sag, s3, c3, s4, c4, c, sn, w, ox, oy, slack):
     """Rule 4, the right pair as a rigid pair: chords c3 of s3 and c4 of s4 may hold
-    pegs whose world centres differ by (ox, oy) at some theta within w of tm.
+    pegs whose world centres differ by (ox, oy) at some theta within w of tm
+    (c, sn = cos(tm), sin(tm)).
 
     Pegs q3, q4 (part frame) on the curves' pieces of those chords lie within the
     sagittas g3, g4 of the chord segments, so ``q3 - q4`` lies within ``g3 + g4`` of
@@ -300,7 +304,6 @@ def _rigid_ok(chord, sag, s3, c3, s4, c4, tm, w, ox, oy, slack):
     and ``q3 - q4 = R(-theta) o`` is within ``w |o|`` of ``R(-tm) o``.
     """
     a3, a4 = chord[s3, c3], chord[s4, c4]
-    c, sn = math.cos(tm), math.sin(tm)
     px, py = c * ox + sn * oy, -sn * ox + c * oy  # R(-tm) o
     v0x, v0y = a3[0, 0] - a4[0, 0], a3[0, 1] - a4[0, 1]
     d3x, d3y = a3[1, 0] - a3[0, 0], a3[1, 1] - a3[0, 1]
@@ -341,7 +344,7 @@ def _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3, w4)
             if x4h < x4l:
                 continue
             if x3l - x4h <= dx <= x3h - x4l and _rigid_ok(
-                chord, sag, s3, c3, s4, c4, cell[0], cell[1], dx, Y3 - Y4, slack
+                chord, sag, s3, c3, s4, c4, cell[6], cell[7], cell[1], dx, Y3 - Y4, slack
             ):  # fmt: skip
                 return True
     return False
@@ -381,7 +384,8 @@ def _confirm(kind, a, b, centre, rho, start, phi, chord, nchord, sag, s1, s2, pc
         top -= 1
         sub = stack[top]
         depth = sub[4]
-        if not _cell_of(sub[5], sub[6], sub[7], sub[8], sub[9], sub[10], L, ang, slack, cell):
+        if not _cell_of(sub[5], sub[6], sub[7], sub[8], sub[9], sub[10], L, ang, slack, cell,
+                        True):  # fmt: skip
             continue
         if which == 1:
             if not _pair_ok(chord, nchord, sag, s3, s4, Y3, Y4, dx, x_min, cell, slack, w3,
@@ -443,8 +447,8 @@ def generate(
     # rows a0, a1, b0, b1, depth, then the pieces' discs as _split_both stores them
     stack = np.empty((MAX_DEPTH + n_top1 * n_top2 + 4, 11))
     sub_stack = np.empty((4 * REFINE_DEPTH + 8, 11))
-    cell = np.empty(6)
-    scratch = np.empty(6)
+    cell = np.empty(8)
+    scratch = np.empty(8)
     used = np.zeros(kind.shape[0], dtype=np.bool_)
     for r in range(pairs.shape[0]):
         used[pairs[r, 0]] = True
@@ -492,7 +496,8 @@ def generate(
             pc = stack[top, :4].copy()
             depth = stack[top, 4]
             sc = stack[top]
-            if not _cell_of(sc[5], sc[6], sc[7], sc[8], sc[9], sc[10], L, ang, slack, cell):
+            if not _cell_of(sc[5], sc[6], sc[7], sc[8], sc[9], sc[10], L, ang, slack, cell,
+                            False):  # fmt: skip
                 continue
             if cell[4] + cell[1] * rmax > target and depth < MAX_DEPTH:
                 # halve the larger piece; the other keeps its disc
@@ -519,6 +524,7 @@ def generate(
                 top += 2
                 continue
             # a leaf: rules 3-5
+            cell[6], cell[7] = math.cos(cell[0]), math.sin(cell[0])
             failed1.clear()
             failed2.clear()
             for s in range(kind.shape[0]):
@@ -551,8 +557,8 @@ def generate(
                                     if not offset_ok(nx, k, s3, s4, j3, j4):
                                         continue
                                     if not _rigid_ok(
-                                        chord, sag, s3, c3, s4, c4, cell[0], cell[1], k * lx,
-                                        (j3 - j4) * ly, slack,
+                                        chord, sag, s3, c3, s4, c4, cell[6], cell[7], cell[1],
+                                        k * lx, (j3 - j4) * ly, slack,
                                     ):  # fmt: skip
                                         continue
                                     key = pair_key(r, j3, j4, k)

@@ -113,7 +113,7 @@ def test_cell_contains_the_pose(c1, c2, f, u, v, th) -> None:  # type: ignore[no
     q1, q2 = _point(cv, 0, u1), _point(cv, 1, u2)
     P = _rot(th, q2 - q1)
     L = float(np.hypot(*P))
-    out = np.zeros(6)
+    out = np.zeros(8)
     ok = _cell(*cv.kernel_args(), 0, 1, np.array([a0, a1, b0, b1]), L, math.atan2(P[1], P[0]),
                SLACK, out)  # fmt: skip
     assert ok
@@ -128,11 +128,12 @@ cell_st = st.tuples(
 
 
 def _cell_pose(c: tuple) -> tuple[np.ndarray, np.ndarray, float]:
-    """A cell (tm, w, m1, e1) and a pose inside it: q1 in the disc, theta in the interval."""
+    """A cell (tm, w, m1, e1, and tm's cos and sin) and a pose inside it: q1 in the disc,
+    theta in the interval."""
     mx, my, e1, tm, w, fa, fr, ft = c
     q1 = np.array([mx, my]) + fr * e1 * np.array([math.cos(7 * fa), math.sin(7 * fa)])
     theta = tm + (2 * ft - 1) * w
-    return np.array([tm, w, mx, my, e1, 0.0]), q1, theta
+    return np.array([tm, w, mx, my, e1, 0.0, math.cos(tm), math.sin(tm)]), q1, theta
 
 
 @settings(max_examples=300, deadline=None)
@@ -158,7 +159,7 @@ def test_rigid_pair_test_holds_the_right_pegs(c3, c4, cl, x, y) -> None:  # type
     cell, _, theta = _cell_pose(cl)
     o = _rot(theta, _point(cv, 0, x) - _point(cv, 1, y))
     assert any(
-        _rigid_ok(cv.chord, cv.sag, 0, i, 1, j, cell[0], cell[1], o[0], o[1], SLACK)
+        _rigid_ok(cv.chord, cv.sag, 0, i, 1, j, cell[6], cell[7], cell[1], o[0], o[1], SLACK)
         for i in range(cv.nchord[0])
         for j in range(cv.nchord[1])
     )
@@ -169,9 +170,10 @@ def test_rigid_pair_test_rejects_a_wrong_offset() -> None:
     length 6 fails within 0.1 rad of any angle; at the cell's angle (w = 0) only
     offsets across the lines pass."""
     cv = _curves([("line", 0, 0, 20, 0), ("line", 0, 10, 20, 10)])
-    assert not _rigid_ok(cv.chord, cv.sag, 0, 0, 1, 0, 0.3, 0.1, 6.0, 0.0, SLACK)
-    assert _rigid_ok(cv.chord, cv.sag, 0, 0, 1, 0, 0.0, 0.0, 3.0, -10.0, SLACK)
-    assert not _rigid_ok(cv.chord, cv.sag, 0, 0, 1, 0, 0.0, 0.0, 3.0, -10.5, SLACK)
+    c, s = math.cos(0.3), math.sin(0.3)
+    assert not _rigid_ok(cv.chord, cv.sag, 0, 0, 1, 0, c, s, 0.1, 6.0, 0.0, SLACK)
+    assert _rigid_ok(cv.chord, cv.sag, 0, 0, 1, 0, 1.0, 0.0, 0.0, 3.0, -10.0, SLACK)
+    assert not _rigid_ok(cv.chord, cv.sag, 0, 0, 1, 0, 1.0, 0.0, 0.0, 3.0, -10.5, SLACK)
 
 
 @settings(max_examples=300, deadline=None)
