@@ -143,10 +143,10 @@ class Member:
 
 def member_of(result: Mapping[str, Any]) -> Member:
     """The :class:`Member` of a SPEC 8 result (ranked or not): the edge for files."""
-    from formats.spec8 import metrics_from_spec, parse_result
+    from formats.spec8 import metrics_from_spec, parse_result, ranked_metrics
 
     part, _kit, cc = parse_result(result)
-    names = list(result.get("ranking", {}).get("metrics", []))
+    names = ranked_metrics(result)
     worst = metrics_from_spec(result["configurations"], names, part.rho) if names else None
     return Member(part, cc, worst)
 

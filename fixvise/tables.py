@@ -81,10 +81,10 @@ def configurations_frame(
 def result_frame(result: Mapping[str, Any]) -> pd.DataFrame:
     """:func:`configurations_frame` of a SPEC 8 result, ranked or not: the edge for
     result files and the command line's output."""
-    from formats.spec8 import from_spec
+    from formats.spec8 import from_spec, ranked_metrics
 
     configs = result["configurations"]
-    metrics = list(result.get("ranking", {}).get("metrics", []))
+    metrics = ranked_metrics(result)
     values = {
         m: np.array([c["metrics"][m].get("value", math.nan) for c in configs], dtype=float)
         for m in metrics

@@ -380,6 +380,20 @@ def _check_geometry(part: Part, geometry: Any) -> None:
             )
 
 
+def ranked_metrics(result: Mapping[str, Any]) -> list[str]:
+    """The metric names a SPEC 8 result is ranked by (its ``ranking.metrics``), none for
+    an unranked one. Raises :class:`InputError` for a malformed ``ranking``."""
+    ranking = result.get("ranking")
+    if ranking is None:
+        return []
+    if not isinstance(ranking, Mapping):
+        raise InputError(f"result: 'ranking' must be an object, got {type(ranking).__name__}")
+    names = ranking.get("metrics", [])
+    if not isinstance(names, list) or not all(isinstance(m, str) for m in names):
+        raise InputError("result: 'ranking.metrics' must be a list of metric names")
+    return list(names)
+
+
 def parse_result(result: Any) -> tuple[Part, Kit, Canonical]:
     """The part (in the kit's units, named as the result names it), the kit and the
     configurations (:func:`from_spec`, in the result's order) of a SPEC 8 result.

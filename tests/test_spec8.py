@@ -181,3 +181,25 @@ def test_metric_entries_round_trip() -> None:
     configs[0]["metrics"]["com"] = {"value": "x"}
     with pytest.raises(InputError, match="configuration 0: metric com: value"):
         spec8.metrics_from_spec(configs, ["com"], cs.rho)
+
+
+def test_ranked_metrics_reads_the_ranking_or_names_the_fault() -> None:
+    assert spec8.ranked_metrics({"configurations": []}) == []
+    assert spec8.ranked_metrics({"ranking": None}) == []
+    assert spec8.ranked_metrics({"ranking": {"metrics": ["F_com", "F_ball"]}}) == [
+        "F_com",
+        "F_ball",
+    ]
+    with pytest.raises(InputError, match="'ranking' must be an object"):
+        spec8.ranked_metrics({"ranking": 5})
+    with pytest.raises(InputError, match=r"'ranking\.metrics' must be a list"):
+        spec8.ranked_metrics({"ranking": {"metrics": "F_com"}})
+
+
+def test_a_sheet_member_with_a_bad_ranking_is_an_input_error() -> None:
+    from fixvise.sheets import member_of
+
+    result = hand_result(rectangle("r"))
+    assert member_of(result).worst is None  # unranked
+    with pytest.raises(InputError, match="'ranking' must be an object"):
+        member_of({**result, "ranking": [1, 2]})
