@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import threading
@@ -191,7 +192,9 @@ def test_stale_lock_files_of_a_stopped_cluster_do_not_stop_it_starting(tmp_path:
         subprocess.run(stop, check=True)
         assert not _open(port)
         # A live process the server may signal (the postgres user's), as after a restore.
-        squatter = subprocess.Popen(["runuser", "-u", "postgres", "--", "sleep", "300"])
+        squatter = subprocess.Popen(
+            ["runuser", "-u", "postgres", "--", "sleep", "300"], start_new_session=True
+        )
         lock = Path("/var/run/postgresql") / f".s.PGSQL.{port}.lock"
         for stale in (data / "postmaster.pid", lock):
             stale.write_text(f"{squatter.pid}\n{data}\n0\n{port}\n/var/run/postgresql\n")
@@ -205,7 +208,7 @@ def test_stale_lock_files_of_a_stopped_cluster_do_not_stop_it_starting(tmp_path:
         assert _open(port)
     finally:
         if squatter is not None:
-            squatter.kill()
+            os.killpg(squatter.pid, signal.SIGKILL)  # runuser's child too
             squatter.wait()
         found = _cluster_on(port)
         if found is not None:
