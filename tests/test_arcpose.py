@@ -261,6 +261,17 @@ def test_exact_finds_a_tangent_pose_the_norm_misses(
         assert not matches(solve(sy, "exact"), theta, t, s, 1, 1e-9)
 
 
+def _random_system(seed: int, kind: int, pat: int, p_tangent: float) -> System:
+    """A constructed system of one pattern of ``kind``; its driver is tangent at the
+    pose with probability ``p_tangent`` (when its first peg is on an arc)."""
+    pats = PATTERNS_I if kind == 1 else PATTERNS_II
+    rng = np.random.default_rng(seed)
+    arcs = pats[pat % len(pats)]
+    tangent = 0.0 if arcs[0] and rng.random() < p_tangent else None
+    *_, arc, n, h, c, rho, hole = construct(rng, kind, arcs, tangent)
+    return build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
@@ -275,12 +286,7 @@ def test_branch_enclosure_holds_every_value(
 ) -> None:
     """The interval enclosure of a branch residual over a cell contains the residual
     at every point of the cell where the branch is real (D >= 0)."""
-    pats = PATTERNS_I if kind == 1 else PATTERNS_II
-    rng = np.random.default_rng(seed)
-    arcs = pats[pat % len(pats)]
-    tangent = 0.0 if arcs[0] and rng.random() < 0.3 else None
-    *_, arc, n, h, c, rho, hole = construct(rng, kind, arcs, tangent)
-    sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    sy = _random_system(seed, kind, pat, 0.3)
     lo, hi = at, at + 10.0**log_width
     f = arcpose.kernel_fields(sy)
     enc = arcpose._branch_enclosure(*(x[0] for x in f), lo, hi, sigma)
@@ -316,12 +322,7 @@ def test_mean_value_enclosure_of_d_holds_every_value(
 ) -> None:
     """D's mean-value enclosure over a cell contains D at every point of it (negative
     values too: the branch residual's enclosure clips D only after intersecting)."""
-    pats = PATTERNS_I if kind == 1 else PATTERNS_II
-    rng = np.random.default_rng(seed)
-    arcs = pats[pat % len(pats)]
-    tangent = 0.0 if arcs[0] and rng.random() < 0.5 else None
-    *_, arc, n, h, c, rho, hole = construct(rng, kind, arcs, tangent)
-    sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    sy = _random_system(seed, kind, pat, 0.5)
     lo, hi = at, at + 10.0**log_width
     (m_lo, m_hi), _ = _d_cell(sy, lo, hi)
     D = arcpose.branches(sy, np.zeros(1, dtype=int), np.linspace(lo, hi, 65)[None])[2]
@@ -512,17 +513,24 @@ def _plain_newton(sy, m: int, th: float, t: np.ndarray, s: float, steps: int, ma
     return x, cycled
 
 
+def _tangent_driver_pose(seed: int) -> tuple[int, float, np.ndarray, float, System]:
+    """A constructed pose whose driver is tangent there, Type I or II by the seed's
+    parity, with and without a second arc: kind, theta, t, s and the system."""
+    rng = np.random.default_rng(seed)
+    kind = 1 + seed % 2
+    arcs = [True, bool(seed % 3), False, True][: 4 if kind == 1 else 3]
+    theta, t, s, arc, n, h, c, rho, hole = construct(rng, kind, arcs, 0.0)
+    sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    return kind, theta, t, s, sy
+
+
 def test_polish_shortcut_of_a_two_cycle_ends_where_all_steps_end() -> None:
     # starts next to tangent driver poses (Newton is slow there and rounding can
     # flip the pose between two neighbours): the kernel, which stops at a 2-cycle and
     # takes the pose of the right parity, ends bit for bit where every step ends
     cycles = 0
     for seed in range(40):
-        rng = np.random.default_rng(seed)
-        kind = 1 + seed % 2
-        arcs = [True, bool(seed % 3), False, True][: 4 if kind == 1 else 3]
-        theta, t, s, arc, n, h, c, rho, hole = construct(rng, kind, arcs, 0.0)
-        sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+        kind, theta, t, s, sy = _tangent_driver_pose(seed)
         for d in (1e-9, 1e-7, 1e-5, 1e-3):
             for steps in (arcpose.NEWTON, arcpose.NEWTON + 1):
                 th0, t0 = theta + d, t + d
@@ -567,11 +575,7 @@ def _polish_one(sy, th: float, t: np.ndarray, s: float, steps: int):
 def test_polish_says_converged_at_a_simple_root_and_not_at_a_double_one() -> None:
     # a simple root: quadratic convergence gets a step within NEWTON_CONVERGED_REL soon
     for seed in range(20):
-        rng = np.random.default_rng(seed)
-        kind = 1 + seed % 2
-        arcs = [True, bool(seed % 3), False, True][: 4 if kind == 1 else 3]
-        theta, t, s, arc, n, h, c, rho, hole = construct(rng, kind, arcs, 0.0)
-        sy = build_system(kind, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+        kind, theta, t, s, sy = _tangent_driver_pose(seed)
         th, tt, _, res, conv = _polish_one(sy, theta + 1e-4, t + 1e-4, s if kind == 1 else 0.0,
                                            arcpose.NEWTON)  # fmt: skip
         assert conv and res <= 1e-9, seed
