@@ -1723,7 +1723,9 @@ def solve(
         rep, of, shift = equivalent_rows(sy)
         reps = sy.take(rep)
         found_e = []
-        for idx in _chunks(reps, CHUNK_EXACT):
+        # the exact kernels take mixed patterns (per-row forms): fewer, larger batches
+        for lo in range(0, len(reps), CHUNK_EXACT):
+            idx = np.arange(lo, min(lo + CHUNK_EXACT, len(reps)))
             r, th, t, s = exact_poses(reps.take(idx), tol)
             found_e.append((idx[r], th, t, s))
         if not found_e:
