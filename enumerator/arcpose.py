@@ -1630,8 +1630,10 @@ def build_system(
     else:
         pat = np.where(a3, P_C, P_L)
 
+    n, h, c, rho = (np.nan_to_num(x) for x in (n, h, c, rho))
+
     def g(x: np.ndarray, i: np.ndarray) -> np.ndarray:
-        return np.nan_to_num(x[rows, i])
+        return x[rows, i]
 
     c4 = g(c, i4)
     if kind == 1:
@@ -1647,8 +1649,7 @@ def build_system(
         n3=g(n, i3), h3=g(h, i3), c3=g(c, i3), r3=g(rho, i3),
         n4=g(n, i4), h4=g(h, i4), c4=c4, r4=g(rho, i4),
         H1=hole[rows, i1], H2=hole[rows, i2], H3=hole[rows, i3], H4=hole[rows, i4],
-        p_arc=arc, p_n=np.nan_to_num(n), p_h=np.nan_to_num(h), p_c=np.nan_to_num(c),
-        p_rho=np.nan_to_num(rho), p_hole=hole.astype(float),
+        p_arc=arc, p_n=n, p_h=h, p_c=c, p_rho=rho, p_hole=hole.astype(float),
     )  # fmt: skip
 
 
@@ -1692,8 +1693,11 @@ def equivalent_rows(sy: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         g = feat[:, lo:hi]
         order = np.lexsort(tuple(g[..., f] for f in range(g.shape[-1] - 1, -1, -1)), axis=1)
         keys.append(np.take_along_axis(g, order[..., None], axis=1).reshape(M, -1))
-    key = np.concatenate(keys, axis=1)
-    _, rep, of = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    # rows as byte strings (+ 0.0 makes -0.0 equal 0.0): a 1-d unique, far cheaper
+    # for few rows than np.unique(axis=0)
+    key = np.ascontiguousarray(np.concatenate(keys, axis=1) + 0.0)
+    flat = key.view(np.dtype((np.void, key.dtype.itemsize * key.shape[1]))).ravel()
+    _, rep, of = np.unique(flat, return_index=True, return_inverse=True)
     of = of.ravel()
     return rep, of, origin - origin[rep[of]]
 
