@@ -30,7 +30,8 @@ Two root finders use the same residuals:
   ``P^2 - Q^2 D`` when ``F = P + sigma Q sqrt(D)``, a trigonometric polynomial of a
   degree known per pattern (``System.degree``); every real root of either branch is
   a root of ``g``. ``g`` is interpolated exactly from 64 samples (FFT), and all roots
-  of ``z^d g(z)`` (``z = e^{i theta}``) come from its companion matrix; those within
+  of ``z^d g(z)`` (``z = e^{i theta}``) come from a real companion matrix (of g in
+  the Cayley coordinate ``x = tan((theta - a) / 2)``: :func:`circle_roots`); those within
   the tolerance's ``root_window`` of the unit circle are carried to poses on both
   branches and polished by Newton on the original contact equations (smooth in the
   pose, unlike ``F`` next to a tangency, where ``F`` moves like ``sqrt(D)``), and a
@@ -1039,12 +1040,11 @@ def norm_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     Why no real root is missed: every real root of either branch residual is a root of
     g, and g is a trigonometric polynomial of degree d = ``sy.degree`` <= 16, so
     ``z^d g(z)`` (``z = e^{i theta}``) is an algebraic polynomial of degree 2d whose
-    coefficients the FFT of 64 samples gives exactly (up to rounding). Its roots are
-    the eigenvalues of its companion matrix, all 2d of them; the QR algorithm is
-    backward stable, so each computed eigenvalue is an exact root of a polynomial
-    whose coefficients differ by rounding, and a real root (``|z| = 1``) moves off the
+    coefficients the FFT of 64 samples gives exactly (up to rounding). All 2d of its
+    roots come from :func:`circle_roots` (the eigenvalues of a companion matrix, of
+    g in a Cayley coordinate), and a real root (``|z| = 1``) moves off the
     circle by rounding times its condition number, or by its square root at a double
-    root (a tangent pose). Every eigenvalue with ``| |z| - 1 | <= tol.root_window`` is kept, so
+    root (a tangent pose). Every root with ``| |z| - 1 | <= tol.root_window`` is kept, so
     near-real (near-double) roots are kept too; spurious ones (complex roots, zeros of
     the cleared denominators W, n.e, k) are removed later by the residual of the
     original contact equations, never by a test on g.
@@ -1065,45 +1065,7 @@ def norm_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     g = np.where(one[:, None], np.real(fp), g)
     deg = np.where(one, deg // 2, deg)
     coef = np.fft.fft(g, axis=1) / N_FFT
-    rows_o, th_o = [], []
-    scale_all = np.abs(coef).max(axis=1)
-    for d in np.unique(deg):
-        sel = np.flatnonzero((deg == d) & (scale_all > 0))  # g = 0: a continuum, degenerate
-        if not len(sel):
-            continue
-        # z^d g(z) = sum_{k=-d..d} c_k z^{k+d}; highest power first
-        idx = np.arange(d, -d - 1, -1) % N_FFT
-        p = coef[sel][:, idx]
-        sc = scale_all[sel]
-        # leading and trailing coefficients that vanish (the pattern's bound is not
-        # always reached): only roots at 0 and infinity go, far from the circle
-        top = np.zeros(len(sel), dtype=int)
-        for q in range(d):
-            small = np.abs(p[np.arange(len(sel)), top]) <= tol.norm_coef_zero_rel * sc
-            top = np.where(small & (top == q), q + 1, top)
-        bot = np.zeros(len(sel), dtype=int)
-        for q in range(d):
-            small = np.abs(p[np.arange(len(sel)), 2 * d - bot]) <= tol.norm_coef_zero_rel * sc
-            bot = np.where(small & (bot == q), q + 1, bot)
-        for lead, tail in set(zip(top.tolist(), bot.tolist(), strict=True)):
-            pick = (top == lead) & (bot == tail)
-            rr = sel[pick]
-            pp = p[pick][:, lead : 2 * d + 1 - tail]
-            n = pp.shape[1] - 1
-            if n < 1:
-                continue
-            comp = np.zeros((len(rr), n, n), dtype=complex)
-            comp[:, 0, :] = -pp[:, 1:] / pp[:, :1]
-            if n > 1:
-                comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
-            z = np.linalg.eigvals(comp)
-            near = np.abs(np.abs(z) - 1.0) <= tol.root_window
-            r, k = np.nonzero(near)
-            rows_o.append(rr[r])
-            th_o.append(np.angle(z[r, k]))
-    if not rows_o:
-        return np.zeros(0, int), np.zeros(0)
-    return np.concatenate(rows_o), np.concatenate(th_o)
+    return circle_roots(coef, deg, _pole_angle(g), tol.norm_coef_zero_rel, tol.root_window)
 
 
 def d_roots(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
@@ -1112,33 +1074,98 @@ def d_roots(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
 
     D is a trig polynomial of degree 2 (degree 1 where its top coefficient vanishes,
     e.g. a line whose normal is parallel to the holes' offset): its 8-sample FFT is
-    exact and ``z^2 D(z)`` (or ``z D(z)``) has all its roots as companion eigenvalues.
+    exact and :func:`circle_roots` gives all roots of ``z^2 D(z)`` (or ``z D(z)``).
     """
     M = len(sy)
     grid = 2 * np.pi * np.arange(8) / 8
     D = driver(sy, np.broadcast_to(grid, (M, 8)))[3]
     c = np.fft.fft(D, axis=1) / 8  # degree 2: exact
-    p = c[:, [2, 1, 0, 7, 6]]  # z^2 D(z), highest power first
-    sc = np.abs(p).max(axis=1)
-    big = tol.coef_zero_rel * np.where(sc > 0, sc, 1.0)
-    top = np.abs(p[:, 0]) > big
-    lin = ~top & (np.abs(p[:, 1]) > big)
+    return circle_roots(c, np.full(M, 2), _pole_angle(D), tol.coef_zero_rel, tol.root_window)
+
+
+def _pole_angle(g: np.ndarray) -> np.ndarray:
+    """(M,) the sample angle of largest |g| for samples g (M, N) on the grid 2 pi k / N:
+    far from every root of g (|g| there is the samples' largest)."""
+    N = g.shape[1]
+    return 2 * np.pi * np.argmax(np.abs(g), axis=1) / N
+
+
+def circle_roots(
+    coef: np.ndarray, deg: np.ndarray, pole: np.ndarray, zero_rel: float, window: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Roots of real trigonometric polynomials near the unit circle, from their Fourier
+    coefficients: coef (M, N) (``c_k`` at column ``k mod N``, ``N > 2 deg``), deg (M,)
+    degree bounds, pole (M,) an angle where each is far from zero -> row (K,),
+    theta (K,): every root ``z`` of ``z^d g(z)`` with ``| |z| - 1 | <= window``.
+
+    Leading coefficients below ``zero_rel`` of the largest are dropped (the bound is
+    not always reached; only roots at 0 and infinity go, far from the circle), which
+    leaves the effective degree d. The Cayley map ``z = e^{i a} (1 + i x) / (1 - i x)``
+    (``a = pole - pi``) takes the unit circle to the real line and
+    ``(1 + x^2)^d g`` to a polynomial q in x of degree 2d with *real* coefficients
+    (``c_{-k} = conj(c_k)``), whose leading coefficient is ``+-g(pole)``, far from
+    zero, so no root is lost at infinity. All 2d roots of q are the eigenvalues of its
+    real companion matrix (real arithmetic: about 2.7 times cheaper than the complex
+    companion of ``z^d g(z)`` at the same size). The QR algorithm is backward stable,
+    so each eigenvalue is an exact root of a polynomial within rounding of q; the
+    map's coefficients are Gaussian integers below ``2^(2d)`` (exact in floats), and
+    q's rounding, mapped back, is at most that factor of g's, far below ``window``
+    for d <= 16: a real root of g stays within ``window`` of the circle, a double
+    root (a tangent pose) within the square root of that.
+    """
+    M = len(coef)
+    if M == 0:
+        return np.zeros(0, int), np.zeros(0)
+    N = coef.shape[1]
+    scale = np.abs(coef).max(axis=1)
+    eff = np.zeros(M, dtype=int)
+    for k in range(1, int(deg.max(initial=0)) + 1):
+        eff = np.where((k <= deg) & (np.abs(coef[:, k]) > zero_rel * scale), k, eff)
+    alpha = pole - np.pi
     rows_o, th_o = [], []
-    for pick, pp in ((top, p[:, :]), (lin, p[:, 1:4])):
-        idx = np.flatnonzero(pick)
-        if not len(idx):
+    for d in np.unique(eff[scale > 0]).tolist():
+        if d < 1:
             continue
-        n = pp.shape[1] - 1
-        comp = np.zeros((len(idx), n, n), dtype=complex)
-        comp[:, 0, :] = -pp[idx, 1:] / pp[idx, :1]
+        sel = np.flatnonzero((eff == d) & (scale > 0))
+        ks = np.arange(-d, d + 1)
+        gam = coef[sel][:, ks % N] * np.exp(1j * np.outer(alpha[sel], ks))
+        q = np.real(gam @ _cayley(d).T)  # (len(sel), 2d + 1), highest power first
+        q = q / np.abs(q).max(axis=1, keepdims=True)
+        n = 2 * d
+        comp = np.zeros((len(sel), n, n))
+        comp[:, 0, :] = -q[:, 1:] / q[:, :1]
         comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
-        z = np.linalg.eigvals(comp)
-        r, k = np.nonzero(np.abs(np.abs(z) - 1.0) <= tol.root_window)
-        rows_o.append(idx[r])
-        th_o.append(np.angle(z[r, k]))
+        x = np.linalg.eigvals(comp)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.exp(1j * alpha[sel])[:, None] * (1 + 1j * x) / (1 - 1j * x)
+        r, j = np.nonzero(np.abs(np.abs(z) - 1.0) <= window)
+        rows_o.append(sel[r])
+        th_o.append(np.angle(z[r, j]))
     if not rows_o:
         return np.zeros(0, int), np.zeros(0)
     return np.concatenate(rows_o), np.concatenate(th_o)
+
+
+_CAYLEY: dict[int, np.ndarray] = {}
+
+
+def _cayley(d: int) -> np.ndarray:
+    """(2d + 1, 2d + 1) complex: column ``k + d`` holds the coefficients (highest power
+    first) of ``(1 + i x)^(d + k) (1 - i x)^(d - k) = (1 + x^2)^d e^{i k phi}`` for
+    ``x = tan(phi / 2)``, k = -d..d. Gaussian integers, exact in floats for d <= 16."""
+    got = _CAYLEY.get(d)
+    if got is None:
+        n = 2 * d
+        got = np.zeros((n + 1, n + 1), dtype=complex)
+        for k in range(-d, d + 1):
+            p = np.array([1.0 + 0j])
+            for _ in range(d + k):
+                p = np.convolve(p, [1.0, 1j])  # low power first
+            for _ in range(d - k):
+                p = np.convolve(p, [1.0, -1j])
+            got[:, k + d] = p[::-1]
+        _CAYLEY[d] = got
+    return got
 
 
 def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
