@@ -65,6 +65,7 @@ N_FFT = 64  # > 2 * 16 + 1: every norm below is interpolated exactly
 SAMPLES = 2048  # reference: theta samples per full turn
 BISECT = 60
 NEWTON = 16  # exact: Newton steps on the original equations from each estimate
+NULL_ITER = 2  # exact: inverse-iteration steps for the null vector of a deflation's start
 NEWTON_MORE = 48  # ... and more on the accepted ones (linear convergence at a double root)
 DEFLATE_STEPS = 8  # Gauss-Newton steps on the deflated equations at a double root
 END_SAMPLES = 256  # reference: samples between a branch end and its last sample
@@ -1425,12 +1426,12 @@ def deflate_kernel(
     b = np.empty(N)
     step = np.empty(N)
     x = np.empty(4)
+    v = np.empty(P)
     for i in range(K):
         m = rows[i]
         x[0], x[1], x[2], x[3] = theta[i], t[i, 0], t[i, 1], s[i]
         _contacts(arc[m], n[m], h[m], c0[m], rho[m], hole[m], x[0], x[1], x[2], x[3], f, J)
-        _, _, vt = np.linalg.svd(J.copy())
-        v = vt[P - 1].copy()
+        _null_vector(J, v, M_, b, step)
         v0 = v.copy()
         good = True
         conv[i] = False
@@ -1499,6 +1500,38 @@ def deflate_kernel(
         else:
             res[i] = math.inf
     return res
+
+
+@nb.njit(cache=True)
+def _null_vector(J: np.ndarray, v: np.ndarray, A: np.ndarray, b: np.ndarray, w: np.ndarray) -> None:
+    """v (P,) <- J's (P, P) right singular vector of its smallest singular value, J next
+    to singular: NULL_ITER steps of inverse iteration on J^T J (two eliminations each;
+    each step multiplies the error by the squared ratio of the two smallest singular
+    values, 1e-10 or less where the pivots span 1e5), an SVD where J is exactly
+    singular. A (>= P, >= P), b, w (>= P) scratch."""
+    P = v.shape[0]
+    for k in range(P):
+        v[k] = 1.0 / (k + 2.0)  # a start with no structure of its own
+    for _ in range(NULL_ITER):
+        for tr in range(2):  # w = J^-T v, then v = J^-1 w
+            for r in range(P):
+                b[r] = v[r]
+                for k in range(P):
+                    A[r, k] = J[k, r] if tr == 0 else J[r, k]
+            if not _gauss(A[:P, :P], b[:P], w[:P]):
+                _, _, vt = np.linalg.svd(J.copy())
+                v[:] = vt[P - 1]
+                return
+            norm = 0.0
+            for k in range(P):
+                norm += w[k] * w[k]
+            norm = math.sqrt(norm)
+            if not (norm > 0.0 and math.isfinite(norm)):
+                _, _, vt = np.linalg.svd(J.copy())
+                v[:] = vt[P - 1]
+                return
+            for k in range(P):
+                v[k] = w[k] / norm
 
 
 def _deflate_into(

@@ -580,6 +580,26 @@ def test_circle_roots_finds_a_root_at_pi_and_a_double_root() -> None:
     assert np.abs(theta[:2] - 0.3).max() < 1e-6
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    P=st.sampled_from([3, 4]),
+    log_small=st.one_of(st.floats(-16, -5), st.just(-math.inf)),
+)
+def test_null_vector_of_a_nearly_singular_jacobian(seed: int, P: int, log_small: float) -> None:
+    """deflate_kernel's start: a unit vector that J (its pivots spanning 1e5 or more, or
+    exactly singular) sends to within rounding of its smallest singular value."""
+    rng = np.random.default_rng(seed)
+    U, _ = np.linalg.qr(rng.normal(size=(P, P)))
+    V, _ = np.linalg.qr(rng.normal(size=(P, P)))
+    sv = np.r_[rng.uniform(0.5, 20.0, P - 1), 10.0**log_small]
+    J = U @ np.diag(sv) @ V.T
+    v, scratch = np.empty(P), np.empty((8, 8))
+    arcpose._null_vector(J, v, scratch, np.empty(8), np.empty(8))
+    assert abs(np.linalg.norm(v) - 1.0) < 1e-12
+    assert np.linalg.norm(J @ v) <= sv[-1] + 1e-12 * sv.max()
+
+
 def _plain_newton(sy, m: int, th: float, t: np.ndarray, s: float, steps: int, max_turn: float):
     """polish_kernel's steps for one start without its 2-cycle shortcut -> the final
     pose and whether the run entered a 2-cycle (the pose of two steps before)."""
