@@ -29,7 +29,7 @@ Two root finders use the same residuals:
 * :func:`exact_poses` (the fast enumerator): the *norm* ``g = F_+ F_-`` equals
   ``P^2 - Q^2 D`` when ``F = P + sigma Q sqrt(D)``, a trigonometric polynomial of a
   degree known per pattern (``System.degree``); every real root of either branch is
-  a root of ``g``. ``g`` is interpolated exactly from 64 samples (FFT), and all roots
+  a root of ``g``. ``g`` is interpolated exactly from 16 to 64 samples (FFT), and all roots
   of ``z^d g(z)`` (``z = e^{i theta}``) come from a real companion matrix (of g in
   the Cayley coordinate ``x = tan((theta - a) / 2)``: :func:`circle_roots`); those within
   the tolerance's ``root_window`` of the unit circle are carried to poses on both
@@ -1041,7 +1041,8 @@ def norm_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     Why no real root is missed: every real root of either branch residual is a root of
     g, and g is a trigonometric polynomial of degree d = ``sy.degree`` <= 16, so
     ``z^d g(z)`` (``z = e^{i theta}``) is an algebraic polynomial of degree 2d whose
-    coefficients the FFT of 64 samples gives exactly (up to rounding). All 2d of its
+    coefficients the FFT of N samples gives exactly (up to rounding): N is the
+    least power of two above 2d, at least 16 (at most N_FFT = 64). All 2d of its
     roots come from :func:`circle_roots` (the eigenvalues of a companion matrix, of
     g in a Cayley coordinate), and a real root (``|z| = 1``) moves off the
     circle by rounding times its condition number, or by its square root at a double
@@ -1053,20 +1054,30 @@ def norm_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     M = len(sy)
     if M == 0:
         return np.zeros(0, int), np.zeros(0)
-    grid = 2 * np.pi * np.arange(N_FFT) / N_FFT
-    fp, fm, _ = branches(sy, np.arange(M), np.broadcast_to(grid, (M, N_FFT)))
-    g = np.real(fp * fm)  # its FFT is norm_coefficients(sy)
-    deg = sy.degree
-    # Where the branches agree on every sample (Q sqrt(D) = 0: the passenger's equation
-    # does not tell the driver's two intersections apart) g = P^2 with P = F_+ = F_-
-    # (real) of degree d / 2: P has g's roots once, and simple where g's are double
-    # (which an eigensolver finds only to the square root of rounding, and twice).
-    scale = np.maximum(np.abs(fp).max(axis=1), np.abs(fm).max(axis=1))
-    one = (np.abs(fp - fm).max(axis=1) <= tol.branch_same_rel * scale) & (deg % 2 == 0)
-    g = np.where(one[:, None], np.real(fp), g)
-    deg = np.where(one, deg // 2, deg)
-    coef = np.fft.fft(g, axis=1) / N_FFT
-    return circle_roots(coef, deg, _pole_angle(g), tol.norm_coef_zero_rel, tol.root_window)
+    deg_all = sy.degree
+    rows_o, th_o = [], []
+    # the fewest samples (a power of two above 2 d) that interpolate g exactly
+    n_of = np.maximum(16, 2 ** np.ceil(np.log2(2 * deg_all + 1)).astype(int))
+    for N in np.unique(n_of).tolist():
+        sel = np.flatnonzero(n_of == N)
+        grid = 2 * np.pi * np.arange(N) / N
+        fp, fm, _ = branches(sy, sel, np.broadcast_to(grid, (len(sel), N)))
+        g = np.real(fp * fm)  # its FFT is norm_coefficients(sy)
+        deg = deg_all[sel]
+        # Where the branches agree on every sample (Q sqrt(D) = 0: the passenger's
+        # equation does not tell the driver's two intersections apart) g = P^2 with
+        # P = F_+ = F_- (real) of degree d / 2: P has g's roots once, and simple where
+        # g's are double (which an eigensolver finds only to the square root of
+        # rounding, and twice).
+        scale = np.maximum(np.abs(fp).max(axis=1), np.abs(fm).max(axis=1))
+        one = (np.abs(fp - fm).max(axis=1) <= tol.branch_same_rel * scale) & (deg % 2 == 0)
+        g = np.where(one[:, None], np.real(fp), g)
+        deg = np.where(one, deg // 2, deg)
+        coef = np.fft.fft(g, axis=1) / N
+        r, th = circle_roots(coef, deg, _pole_angle(g), tol.norm_coef_zero_rel, tol.root_window)
+        rows_o.append(sel[r])
+        th_o.append(th)
+    return np.concatenate(rows_o), np.concatenate(th_o)
 
 
 def d_roots(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
