@@ -1103,14 +1103,13 @@ def _flush_arcs(
     stats: ItemStats | None,
 ) -> Candidates:
     """Pose-solve and check the candidates of curve items (``slots`` the full slots)."""
-    out = []
+    found = []
     if arc1:
         combo = np.concatenate([c for c, _ in arc1])
         hole = np.concatenate([h for _, h in arc1])
         if stats is not None:
             stats.candidates += len(combo)
-        cand = _solve1_curves(part, kit, slots, combo, hole)
-        out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
+        found.append(_solve1_curves(part, kit, slots, combo, hole))
     if arc2:
         left = np.concatenate([c for c, _, _ in arc2])
         hole3 = np.concatenate([h for _, h, _ in arc2])
@@ -1118,8 +1117,10 @@ def _flush_arcs(
         for cand, n in _type2_curves(part, kit, slots, curves, left, hole3, fourths):
             if stats is not None:
                 stats.candidates += n
-            out.append(cand.take(np.flatnonzero(check(part, kit, cand))))
-    return Candidates.concat(out)
+            found.append(cand)
+    # one check for both types: its cost on a few poses is mostly per call
+    cand = Candidates.concat(found)
+    return cand.take(np.flatnonzero(check(part, kit, cand)))
 
 
 def _solve1_curves(
