@@ -227,14 +227,61 @@ def _world_chords(chord, nchord, sag, s, cell, slack, wc, row):
     w, m1x, m1y, e1 = cell[1], cell[2], cell[3], cell[4]
     c, sn = cell[6], cell[7]
     g = sag[s]
+    # an arc's chords share end points: the previous chord's end, turned, is reused
+    # when it is this one's start (the same inputs give the same values)
+    px, py, pd = math.nan, math.nan, 0.0
     for k in range(nchord[s]):
-        ax, ay = chord[s, k, 0, 0] - m1x, chord[s, k, 0, 1] - m1y
-        bx, by = chord[s, k, 1, 0] - m1x, chord[s, k, 1, 1] - m1y
-        far = max(math.hypot(ax, ay), math.hypot(bx, by)) + g
         i = row + k
-        wc[i, 0], wc[i, 1] = c * ax - sn * ay, sn * ax + c * ay
+        if chord[s, k, 0, 0] == px and chord[s, k, 0, 1] == py:
+            da = pd
+            wc[i, 0], wc[i, 1] = wc[i - 1, 2], wc[i - 1, 3]
+        else:
+            ax, ay = chord[s, k, 0, 0] - m1x, chord[s, k, 0, 1] - m1y
+            da = math.hypot(ax, ay)
+            wc[i, 0], wc[i, 1] = c * ax - sn * ay, sn * ax + c * ay
+        px, py = chord[s, k, 1, 0], chord[s, k, 1, 1]
+        bx, by = px - m1x, py - m1y
+        pd = math.hypot(bx, by)
+        far = max(da, pd) + g
         wc[i, 2], wc[i, 3] = c * bx - sn * by, sn * bx + c * by
         wc[i, 4] = e1 + w * far + g + slack
+
+
+@nb.njit(cache=True)
+def _chord_discs(chord, nchord):
+    """Discs holding each curve's chord end points: (S, 2) centres, (S,) radii."""
+    S = nchord.shape[0]
+    cen, rad = np.zeros((S, 2)), np.zeros(S)
+    for s in range(S):
+        lo_x = lo_y = np.inf
+        hi_x = hi_y = -np.inf
+        for k in range(nchord[s]):
+            for e in range(2):
+                lo_x, hi_x = min(lo_x, chord[s, k, e, 0]), max(hi_x, chord[s, k, e, 0])
+                lo_y, hi_y = min(lo_y, chord[s, k, e, 1]), max(hi_y, chord[s, k, e, 1])
+        cen[s, 0], cen[s, 1] = 0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y)
+        for k in range(nchord[s]):
+            for e in range(2):
+                d = math.hypot(chord[s, k, e, 0] - cen[s, 0], chord[s, k, e, 1] - cen[s, 1])
+                rad[s] = max(rad[s], d)
+    return cen, rad
+
+
+@nb.njit(cache=True, inline="always")
+def _x_reach(cx, cy, rad, g, cell, slack):
+    """A bound, without the chords, on the largest x of the discs of rule 3 around the
+    world chords of a curve on a cell (:func:`_world_chords`; the chords' end points
+    within rad of (cx, cy), their sagitta g).
+
+    An end point A is at world x ``R(tm)(A - m1)_x <= R(tm)(C - m1)_x + rad``, and a
+    chord's radius is ``e1 + w far + g + slack`` with ``far <= |C - m1| + rad + g``
+    (``|C - m1|`` taken as the larger L1 norm). Rounding in either computation is far
+    below the slack the callers compare with."""
+    w, m1x, m1y, e1 = cell[1], cell[2], cell[3], cell[4]
+    c, sn = cell[6], cell[7]
+    dx, dy = cx - m1x, cy - m1y
+    far = abs(dx) + abs(dy) + rad + g
+    return c * dx - sn * dy + rad + e1 + w * far + g + slack
 
 
 @nb.njit(cache=True, inline="always")
@@ -543,19 +590,21 @@ def generate(
     g2 = _geom(kind, a, b, centre, rho, start, phi, s2)
     # rows a0, a1, b0, b1, depth, then the discs (mx, my, e) of the C1 and the C2 piece
     stack = np.empty((MAX_DEPTH + n_top1 * n_top2 + 4, 11))
-    used = np.zeros(kind.shape[0], dtype=np.bool_)
     in_pair = np.zeros(kind.shape[0], dtype=np.bool_)
     for r in range(pairs.shape[0]):
         in_pair[pairs[r, 0]] = in_pair[pairs[r, 1]] = True
-        used[pairs[r, 0]] = used[pairs[r, 1]] = True
     first = np.empty(kind.shape[0] + 1, dtype=np.int64)
     spans = np.empty((64, 4))
-    for r in range(thirds.shape[0]):
-        used[thirds[r]] = True
-        for s in range(kind.shape[0]):
-            used[s] = used[s] or fourths[r, s]
     xmax = np.empty(kind.shape[0])
     xmax4 = np.empty(thirds.shape[0])
+    right = in_pair.copy()  # the curves of right pegs
+    for r in range(thirds.shape[0]):
+        for s in range(kind.shape[0]):
+            right[s] = right[s] or fourths[r, s]
+    reach = np.zeros(kind.shape[0], dtype=np.bool_)  # right curves that may pass x_min
+    spanned = np.zeros(kind.shape[0], dtype=np.bool_)  # ... and are in a pair
+    wleaf = np.full(kind.shape[0], -1)  # the leaf whose world chords wch holds, by curve
+    cen, rad = _chord_discs(chord, nchord)
     geo3 = [_geom(kind, a, b, centre, rho, start, phi, thirds[r]) for r in range(thirds.shape[0])]
     tree = _new_tree(nchord)
     tpc, off = tree[0], tree[6]
@@ -623,19 +672,33 @@ def generate(
             tpc[0, 0], tpc[0, 1], tpc[0, 2], tpc[0, 3] = p0, p1, p2, p3
             failed1.clear()
             failed2.clear()
+            # A right curve whose discs stay left of x_min (by the slack, above rounding)
+            # has no row span right of it (a span's x_hi is at most its chord's largest
+            # x plus its radius), so none of its pairs; as a fourth it fails V7 below
+            # at every hole, as -inf does. Its world chords are not needed, and a leaf
+            # without a right curve that may pass x_min has no candidate.
+            any_right = False
             for s in range(kind.shape[0]):
-                if used[s]:
+                xmax[s] = -np.inf
+                reach[s] = right[s] and not (
+                    _x_reach(cen[s, 0], cen[s, 1], rad[s], sag[s], cell, slack) < x_min - slack
+                )
+                spanned[s] = reach[s] and in_pair[s]
+                if reach[s]:
+                    any_right = True
                     _world_chords(chord, nchord, sag, s, cell, slack, wch, off[s])
-                    xmax[s] = -np.inf
+                    wleaf[s] = leaf
                     for c in range(off[s], off[s] + nchord[s]):
                         xmax[s] = max(xmax[s], max(wch[c, 0], wch[c, 2]) + wch[c, 4])
+            if not any_right:
+                continue
             for r in range(thirds.shape[0]):
                 # V7 for a third peg: the reach of the triple's farthest right slot
                 xmax4[r] = -np.inf
                 for s in range(kind.shape[0]):
                     if fourths[r, s] and xmax[s] > xmax4[r]:
                         xmax4[r] = xmax[s]
-            while _spans(wch, off, nchord, in_pair, ly, x_min, first, spans) < 0:
+            while _spans(wch, off, nchord, spanned, ly, x_min, first, spans) < 0:
                 spans = np.empty((2 * spans.shape[0], 4))
             for r in range(pairs.shape[0]):
                 s3, s4 = pairs[r, 0], pairs[r, 1]
@@ -667,8 +730,13 @@ def generate(
                                 continue
                             seen1.add(np.int64(key))
             for r in range(thirds.shape[0]):
+                if xmax4[r] < x_min:
+                    continue  # V7 fails below at every hole
                 s3 = thirds[r]
                 g3 = geo3[r]
+                if wleaf[s3] != leaf:
+                    _world_chords(chord, nchord, sag, s3, cell, slack, wch, off[s3])
+                    wleaf[s3] = leaf
                 for c3 in range(off[s3], off[s3] + nchord[s3]):
                     rr = wch[c3, 4]
                     i_lo = int(math.ceil((min(wch[c3, 0], wch[c3, 2]) - rr) / lx))
