@@ -94,6 +94,7 @@ MAX_CHORDS = 64  # chords per arc slot at most (a larger sagitta is still sound)
 REFINE_DEPTH = 4  # halvings of a cell before a candidate is pose-solved
 MAX_DEPTH = 48  # halvings of a driver piece at most (a coarser leaf is still sound)
 TREE_NODES = (4 ** (REFINE_DEPTH + 1) - 1) // 3  # a leaf and its sub-cells to REFINE_DEPTH
+FAILED_KEPT = 64  # failed confirmations remembered per leaf (more are only asked again)
 
 
 @dataclass(frozen=True)
@@ -543,6 +544,15 @@ def _confirm(chord, nchord, sag, g1, g2, L, ang, slack, which, s3, s4, g3, Y3, Y
     return False
 
 
+@nb.njit(cache=True, inline="always")
+def _listed(buf, n, key):
+    """Whether key is among buf[:n]."""
+    for i in range(n):
+        if buf[i] == key:
+            return True
+    return False
+
+
 @nb.njit(cache=True)
 def _top_pieces(kind, phi, s):
     if kind[s] == 0:
@@ -616,10 +626,13 @@ def generate(
     m2 = 0
     seen1 = {np.int64(0)}
     seen2 = {np.int64(0)}
-    # keys whose confirmation failed on the current leaf (a key comes from every chord
-    # pair that reaches it, and the confirmation depends on the cell and key only)
-    failed1 = {np.int64(0)}
-    failed2 = {np.int64(0)}
+    # keys whose confirmation failed on the current leaf, failed1[:f1], failed2[:f2]
+    # (a key comes from every chord that reaches it, and the confirmation depends on
+    # the cell and key only); a few a leaf, so a list beats a set emptied per leaf. It
+    # only saves work: a key left out when a list is full is confirmed again, alike
+    failed1 = np.empty(FAILED_KEPT, dtype=np.int64)
+    failed2 = np.empty(FAILED_KEPT, dtype=np.int64)
+    f1 = f2 = 0
     K = holes.shape[0]
     for p in range(K):
         hx, hy = holes[p, 0], holes[p, 1]
@@ -670,8 +683,7 @@ def generate(
             cell = (cr[0], cr[1], cr[2], cr[3], cr[4], cr[5], math.cos(cr[0]), math.sin(cr[0]))
             leaf += 1
             tpc[0, 0], tpc[0, 1], tpc[0, 2], tpc[0, 3] = p0, p1, p2, p3
-            failed1.clear()
-            failed2.clear()
+            f1 = f2 = 0
             # A right curve whose discs stay left of x_min (by the slack, above rounding)
             # has no row span right of it (a span's x_hi is at most its chord's largest
             # x plus its radius), so none of its pairs; as a fourth it fails V7 below
@@ -720,13 +732,15 @@ def generate(
                             ):  # fmt: skip
                                 continue
                             key = pair_key(r, j3, j4, k)
-                            if key in seen1 or key in failed1:
+                            if key in seen1 or _listed(failed1, f1, key):
                                 continue
                             if not _confirm(
                                 chord, nchord, sag, g1, g2, L, ang, slack, 1, s3, s4, g1,
                                 j3 * ly, j4 * ly, k * lx, x_min, 0.0, 0.0, tree, leaf,
                             ):  # fmt: skip
-                                failed1.add(np.int64(key))
+                                if f1 < FAILED_KEPT:
+                                    failed1[f1] = key
+                                    f1 += 1
                                 continue
                             seen1.add(np.int64(key))
             for r in range(thirds.shape[0]):
@@ -754,18 +768,20 @@ def generate(
                                 continue
                             if ny > 0 and max(max(0, hy), j3) - min(min(0, hy), j3) + 1 > ny:
                                 continue
-                            key = ((r * PACK + (i3 + HALF)) * PACK) + (j3 + HALF)
-                            if key in seen2 or key in failed2:
-                                continue
                             qy = j3 * ly
+                            # pure and cheap, so asked again from every chord
                             if not _third_ok(g3, qx, qy, cell, slack):
-                                failed2.add(np.int64(key))
+                                continue
+                            key = ((r * PACK + (i3 + HALF)) * PACK) + (j3 + HALF)
+                            if key in seen2 or _listed(failed2, f2, key):
                                 continue
                             if not _confirm(
                                 chord, nchord, sag, g1, g2, L, ang, slack, 2, s3, s3, g3, 0.0,
                                 0.0, 0.0, 0.0, qx, qy, tree, leaf,
                             ):  # fmt: skip
-                                failed2.add(np.int64(key))
+                                if f2 < FAILED_KEPT:
+                                    failed2[f2] = key
+                                    f2 += 1
                                 continue
                             seen2.add(np.int64(key))
         for found in seen1:
