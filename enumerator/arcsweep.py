@@ -419,41 +419,38 @@ def _rigid_ok(k3, k4, g34, c, sn, w, ox, oy, slack):
 
 
 @nb.njit(cache=True)
+def _offsets(nchord):
+    """(S + 1,) each curve's first chord row in a block of all curves' chords."""
+    off = np.zeros(nchord.shape[0] + 1, dtype=np.int64)
+    for s in range(nchord.shape[0]):
+        off[s + 1] = off[s] + nchord[s]
+    return off
+
+
+@nb.njit(cache=True)
 def _new_tree(nchord):
     """Scratch of one leaf's sub-cell tree (:func:`_confirm`), N = TREE_NODES nodes of a
     complete 4-ary tree (node n's sub-cells 4n + 1 .. 4n + 4, node 0 the leaf) and
-    S = nchord.shape[0] curves: pc (N, 4) pieces a0, a1, b0, b1; cell (N, 8) the
-    :func:`_cell_of` rows; feas (N,) bool; depth (N,); grown (N,) and wstamp (N, S) the
-    leaf stamp at which a node's sub-cells and its world chords of a curve were built;
-    off (S + 1,) each curve's first chord row, wch (N off[S], 5) the world chords (node
-    n's of curve s from row n off[S] + off[s]); nodes (4 REFINE_DEPTH,) the walk's
-    stack."""
+    S = nchord.shape[0] curves, W = nchord.sum(): node (N, 13) the pieces a0, a1, b0, b1,
+    the :func:`_cell_of` row and 1.0 if feasible; stamp (N, S + 1) the leaf stamp at
+    which a node's world chords of curve s (column s) and its sub-cells (column S) were
+    built; wch (N W, 5) the world chords (node n's of curve s from row n W + off[s],
+    :func:`_offsets`). Three arrays, as each array argument costs reference counting
+    per call."""
     S = nchord.shape[0]
-    off = np.zeros(S + 1, dtype=np.int64)
-    for s in range(S):
-        off[s + 1] = off[s] + nchord[s]
-    depth = np.zeros(TREE_NODES, dtype=np.int64)
-    for n in range(1, TREE_NODES):
-        depth[n] = depth[(n - 1) // 4] + 1
     return (
-        np.empty((TREE_NODES, 4)),
-        np.empty((TREE_NODES, 8)),
-        np.zeros(TREE_NODES, dtype=np.bool_),
-        depth,
-        np.full(TREE_NODES, -1, dtype=np.int64),
-        np.full((TREE_NODES, S), -1, dtype=np.int64),
-        off,
-        np.empty((TREE_NODES * max(1, off[S]), 5)),
-        np.empty(4 * REFINE_DEPTH, dtype=np.int64),
+        np.zeros((TREE_NODES, 13)),
+        np.full((TREE_NODES, S + 1), -1, dtype=np.int64),
+        np.empty((TREE_NODES * max(1, _offsets(nchord)[S]), 5)),
     )
 
 
 @nb.njit(cache=True)
-def _grow_node(g1, g2, L, ang, slack, n, tpc, tcell, tfeas):
+def _grow_node(g1, g2, L, ang, slack, n, tnode):
     """The four sub-cells of tree node n (both pieces halved; sub-cell 4n + 1 + 2 i + j
     takes half i of the C1 piece, half j of the C2 piece; curves g1, g2 as
-    :func:`_geom`): their pieces, feasibility and :func:`_cell_of` rows."""
-    p0, p1, p2, p3 = tpc[n, 0], tpc[n, 1], tpc[n, 2], tpc[n, 3]
+    :func:`_geom`): their pieces, :func:`_cell_of` rows and feasibility."""
+    p0, p1, p2, p3 = tnode[n, 0], tnode[n, 1], tnode[n, 2], tnode[n, 3]
     am, bm = 0.5 * (p0 + p1), 0.5 * (p2 + p3)
     m2x0, m2y0, e20 = _disc(g2, p2, bm)
     m2x1, m2y1, e21 = _disc(g2, bm, p3)
@@ -462,85 +459,93 @@ def _grow_node(g1, g2, L, ang, slack, n, tpc, tcell, tfeas):
         m1x, m1y, e1 = _disc(g1, u0, u1)
         for j in range(2):
             ch = 4 * n + 1 + 2 * i + j
-            tpc[ch, 0], tpc[ch, 1] = u0, u1
+            tnode[ch, 0], tnode[ch, 1] = u0, u1
             if j == 0:
-                tpc[ch, 2], tpc[ch, 3] = p2, bm
+                tnode[ch, 2], tnode[ch, 3] = p2, bm
                 ok, cr = _cell_of(m1x, m1y, e1, m2x0, m2y0, e20, L, ang, slack, True)
             else:
-                tpc[ch, 2], tpc[ch, 3] = bm, p3
+                tnode[ch, 2], tnode[ch, 3] = bm, p3
                 ok, cr = _cell_of(m1x, m1y, e1, m2x1, m2y1, e21, L, ang, slack, True)
-            tfeas[ch] = ok
+            tnode[ch, 12] = 1.0 if ok else 0.0
             if ok:
                 for q in range(8):
-                    tcell[ch, q] = cr[q]
+                    tnode[ch, 4 + q] = cr[q]
 
 
 @nb.njit(cache=True)
 def _confirm(chord, nchord, sag, g1, g2, L, ang, slack, which, s3, s4, g3, Y3, Y4, dx, x_min,
              px, py, tree, stamp):  # fmt: skip
     """Whether a candidate found on the leaf in tree node 0 (tree from :func:`_new_tree`,
-    its pc[0] set) survives on some chain of sub-cells down to REFINE_DEPTH (which 1:
+    its pieces set) survives on some chain of sub-cells down to REFINE_DEPTH (which 1:
     Type I pair rule 4, curves s3, s4; 2: Type II third rule 5, curve g3; g1, g2, g3 as
     :func:`_geom`).
 
     The sub-cells and their world chords depend on the leaf only, so they are built on
-    first use and kept for every confirmation on the leaf (stamp, unique per leaf)."""
-    tpc, tcell, tfeas, tdepth, grown, wstamp, off, wch, nodes = tree
-    if grown[0] != stamp:
-        _grow_node(g1, g2, L, ang, slack, 0, tpc, tcell, tfeas)
-        grown[0] = stamp
-    top = 0
-    for q in range(1, 5):
-        nodes[top] = q
-        top += 1
-    while top > 0:
-        top -= 1
-        n = nodes[top]
-        if not tfeas[n]:
-            continue
-        cur = (tcell[n, 0], tcell[n, 1], tcell[n, 2], tcell[n, 3], tcell[n, 4], tcell[n, 5],
-               tcell[n, 6], tcell[n, 7])  # fmt: skip
-        if which == 1:
-            row = n * off[-1]
-            for s in (s3, s4):
-                if wstamp[n, s] != stamp:
-                    _world_chords(chord, nchord, sag, s, cur, slack, wch, row + off[s])
-                    wstamp[n, s] = stamp
-            # rule 4 on the sub-cell: some chord pair's row spans and rigid pair test
-            fits = False
-            for c3 in range(nchord[s3]):
-                i = row + off[s3] + c3
-                x3l, x3h = _row_span(wch[i, 0], wch[i, 1], wch[i, 2], wch[i, 3], wch[i, 4], Y3)
-                x3l = max(x3l, x_min)
-                if x3h < x3l:
-                    continue
-                for c4 in range(nchord[s4]):
-                    i = row + off[s4] + c4
-                    x4l, x4h = _row_span(wch[i, 0], wch[i, 1], wch[i, 2], wch[i, 3], wch[i, 4],
-                                         Y4)  # fmt: skip
-                    x4l = max(x4l, x_min)
-                    if x4h < x4l:
+    first use and kept for every confirmation on the leaf (stamp, unique per leaf). The
+    walk is depth first in node order, without a stack (a node's next is its first
+    sub-cell if it passes, else its next sibling, or its parent's, ...)."""
+    tnode, tstamp, wch = tree
+    S = nchord.shape[0]
+    o3 = o4 = W = 0
+    for s in range(S):
+        o3 += nchord[s] if s < s3 else 0
+        o4 += nchord[s] if s < s4 else 0
+        W += nchord[s]
+    if tstamp[0, S] != stamp:
+        _grow_node(g1, g2, L, ang, slack, 0, tnode)
+        tstamp[0, S] = stamp
+    n, depth = 1, 1
+    while n > 0:
+        ok = tnode[n, 12] == 1.0
+        if ok:
+            cur = (tnode[n, 4], tnode[n, 5], tnode[n, 6], tnode[n, 7], tnode[n, 8],
+                   tnode[n, 9], tnode[n, 10], tnode[n, 11])  # fmt: skip
+            row = n * W
+            if which == 1:
+                if tstamp[n, s3] != stamp:
+                    _world_chords(chord, nchord, sag, s3, cur, slack, wch, row + o3)
+                    tstamp[n, s3] = stamp
+                if tstamp[n, s4] != stamp:
+                    _world_chords(chord, nchord, sag, s4, cur, slack, wch, row + o4)
+                    tstamp[n, s4] = stamp
+                # rule 4 on the sub-cell: some chord pair's row spans and rigid pair test
+                ok = False
+                for c3 in range(nchord[s3]):
+                    i = row + o3 + c3
+                    x3l, x3h = _row_span(wch[i, 0], wch[i, 1], wch[i, 2], wch[i, 3], wch[i, 4],
+                                         Y3)  # fmt: skip
+                    x3l = max(x3l, x_min)
+                    if x3h < x3l:
                         continue
-                    if x3l - x4h <= dx <= x3h - x4l and _rigid_ok(
-                        _chord_of(chord, s3, c3), _chord_of(chord, s4, c4), sag[s3] + sag[s4],
-                        cur[6], cur[7], cur[1], dx, Y3 - Y4, slack,
-                    ):  # fmt: skip
-                        fits = True
+                    for c4 in range(nchord[s4]):
+                        i = row + o4 + c4
+                        x4l, x4h = _row_span(wch[i, 0], wch[i, 1], wch[i, 2], wch[i, 3],
+                                             wch[i, 4], Y4)  # fmt: skip
+                        x4l = max(x4l, x_min)
+                        if x4h < x4l:
+                            continue
+                        if x3l - x4h <= dx <= x3h - x4l and _rigid_ok(
+                            _chord_of(chord, s3, c3), _chord_of(chord, s4, c4),
+                            sag[s3] + sag[s4], cur[6], cur[7], cur[1], dx, Y3 - Y4, slack,
+                        ):  # fmt: skip
+                            ok = True
+                            break
+                    if ok:
                         break
-                if fits:
-                    break
-            if not fits:
-                continue
-        elif not _third_ok(g3, px, py, cur, slack):
+            else:
+                ok = _third_ok(g3, px, py, cur, slack)
+        if ok:
+            if depth >= REFINE_DEPTH:
+                return True
+            if tstamp[n, S] != stamp:
+                _grow_node(g1, g2, L, ang, slack, n, tnode)
+                tstamp[n, S] = stamp
+            n, depth = 4 * n + 1, depth + 1
             continue
-        if tdepth[n] >= REFINE_DEPTH:
-            return True
-        if grown[n] != stamp:
-            _grow_node(g1, g2, L, ang, slack, n, tpc, tcell, tfeas)
-            grown[n] = stamp
-        for q in range(4 * n + 1, 4 * n + 5):
-            nodes[top] = q
-            top += 1
+        while n > 0 and n % 4 == 0:  # the last sub-cell of its parent
+            n, depth = (n - 1) // 4, depth - 1
+        if n > 0:
+            n += 1
     return False
 
 
@@ -617,7 +622,7 @@ def generate(
     cen, rad = _chord_discs(chord, nchord)
     geo3 = [_geom(kind, a, b, centre, rho, start, phi, thirds[r]) for r in range(thirds.shape[0])]
     tree = _new_tree(nchord)
-    tpc, off = tree[0], tree[6]
+    tnode, off = tree[0], _offsets(nchord)
     wch = np.empty((max(1, off[-1]), 5))  # the leaf's world chords, rows as in the tree
     leaf = 0  # the tree's stamp
     out1 = np.empty(1024, dtype=np.int64)
@@ -682,7 +687,7 @@ def generate(
             # a leaf: rules 3-5
             cell = (cr[0], cr[1], cr[2], cr[3], cr[4], cr[5], math.cos(cr[0]), math.sin(cr[0]))
             leaf += 1
-            tpc[0, 0], tpc[0, 1], tpc[0, 2], tpc[0, 3] = p0, p1, p2, p3
+            tnode[0, 0], tnode[0, 1], tnode[0, 2], tnode[0, 3] = p0, p1, p2, p3
             f1 = f2 = 0
             # A right curve whose discs stay left of x_min (by the slack, above rounding)
             # has no row span right of it (a span's x_hi is at most its chord's largest

@@ -280,7 +280,7 @@ def test_confirm_on_the_cached_tree_equals_the_plain_recursion() -> None:
             leaves.append((pc, float(np.hypot(*P)), math.atan2(P[1], P[0]), keys))
         for stamp, leaf in enumerate([0, 1, 0], 1):
             pc, L, ang, keys = leaves[leaf]
-            tree[0][0] = pc
+            tree[0][0, :4] = pc
             for key in keys:
                 if key[0] == 1:
                     args = (1, key[1], key[2], g1, *key[3:], 0.0, 0.0)
