@@ -39,6 +39,9 @@ pose ``world = R(theta) q + u``, so ``u = -R(theta) q1`` and a part point ``x`` 
    ``R(tm)([A, B] - m1)``: its row lies in the chord's y-range widened by ``r``, and on
    row ``Y`` its x lies in the x-range of the chord's part inside ``|y - Y| <= r``,
    widened by ``r`` (a disc of radius ``r`` lies in the square of half-side ``r``).
+   Right pegs lie right of ``x_min`` (V7, rules 4-5), so a right curve whose discs
+   stay left of it on a leaf, by a bound from one disc around all its chords
+   (:func:`_x_reach`), takes no peg there, and a leaf without any other has none.
 4. Right pair offsets. Type I right pegs 3, 4 (peg 3 in right column 0) share the jaw
    offset, so only ``X3 - X4 = k lx`` is fixed: for rows ``j3, j4`` and chords of s3, s4,
    ``k`` ranges over the integers in the difference of their row x-ranges, both cut
