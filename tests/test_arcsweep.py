@@ -22,6 +22,7 @@ from enumerator.arcsweep import (
     REFINE_DEPTH,
     Curves,
     _cell,
+    _chord_discs,
     _chord_of,
     _confirm,
     _geom,
@@ -30,6 +31,7 @@ from enumerator.arcsweep import (
     _row_span,
     _third_ok,
     _world_chords,
+    _x_reach,
     fourth_rows,
 )
 from enumerator.fast import WorkItem, run_items, work_items
@@ -153,6 +155,24 @@ def test_world_chords_contain_the_peg(c3, cl, x) -> None:  # type: ignore[no-unt
     _world_chords(cv.chord, cv.nchord, cv.sag, 0, cell, SLACK, wc, 0)
     spans = [_row_span(*wc[k], p[1]) for k in range(cv.nchord[0])]
     assert any(lo <= p[0] <= hi for lo, hi in spans), (p, spans)
+
+
+@settings(max_examples=300, deadline=None)
+@given(c3=curve, cl=cell_st)
+def test_x_reach_bounds_the_world_chords(c3, cl) -> None:  # type: ignore[no-untyped-def]
+    """Rule 3's leaf bound: no world chord's disc of a curve reaches past _x_reach
+    (from _chord_discs), so a curve it puts left of x_min has no row span right of it.
+    Compared exactly (the generator keeps a slack more): any term dropped from the
+    bound fails here."""
+    cv = _curves([c3])
+    cell, _, _ = _cell_pose(cl)
+    wc = np.zeros((MAX_CHORDS, 5))
+    _world_chords(cv.chord, cv.nchord, cv.sag, 0, cell, SLACK, wc, 0)
+    n = cv.nchord[0]
+    reach = max(max(wc[k, 0], wc[k, 2]) + wc[k, 4] for k in range(n))
+    cen, rad = _chord_discs(cv.chord, cv.nchord)
+    bound = _x_reach(cen[0, 0], cen[0, 1], rad[0], cv.sag[0], cell, SLACK)
+    assert reach <= bound + 1e-9, (reach, bound)
 
 
 def _rigid(cv: Curves, c3: int, c4: int, *args: float, s3: int = 0, s4: int = 1) -> bool:
