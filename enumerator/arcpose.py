@@ -250,6 +250,28 @@ def residual(sy: System, theta: np.ndarray, sigma: float) -> np.ndarray:
 
 
 @nb.njit(cache=True, inline="always")
+def _driver_at(
+    cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
+    r2: float, H1: np.ndarray, H2: np.ndarray, c: float, s: float,
+) -> tuple[float, float, float, float, float, float]:  # fmt: skip
+    """W, U, Y, D of :func:`driver` at one angle (cos c, sin s), compiled."""
+    dx, dy = H2[0] - H1[0], H2[1] - H1[1]
+    vx, vy = c * dx + s * dy, -s * dx + c * dy
+    if cc:
+        ex_, ey_ = c2[0] - vx - c1[0], c2[1] - vy - c1[1]
+        G = ex_ * ex_ + ey_ * ey_
+        alpha = G + r1 * r1 - r2 * r2
+        D = 4 * r1 * r1 * G - alpha * alpha
+        return 2 * G, 2 * G * c1[0] + alpha * ex_, 2 * G * c1[1] + alpha * ey_, -ey_, ex_, D
+    d2x, d2y = -n2[1], n2[0]
+    p2x, p2y = h2 * n2[0], h2 * n2[1]
+    wx, wy = p2x - vx - c1[0], p2y - vy - c1[1]
+    beta = d2x * wx + d2y * wy
+    D = beta * beta - (wx * wx + wy * wy) + r1 * r1
+    return 1.0, p2x - vx - beta * d2x, p2y - vy - beta * d2y, d2x, d2y, D
+
+
+@nb.njit(cache=True, inline="always")
 def _branch(
     cc: bool, pat: int, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
     r2: float, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
@@ -259,25 +281,7 @@ def _branch(
     """F_sigma and D of one candidate at one angle: the compiled twin of
     :func:`residual` and :func:`driver` (same formulas, tested equal)."""
     c, s = math.cos(th), math.sin(th)
-    dx, dy = H2[0] - H1[0], H2[1] - H1[1]
-    vx, vy = c * dx + s * dy, -s * dx + c * dy
-    if cc:
-        ex_, ey_ = c2[0] - vx - c1[0], c2[1] - vy - c1[1]
-        G = ex_ * ex_ + ey_ * ey_
-        alpha = G + r1 * r1 - r2 * r2
-        D = 4 * r1 * r1 * G - alpha * alpha
-        W = 2 * G
-        Ux, Uy = 2 * G * c1[0] + alpha * ex_, 2 * G * c1[1] + alpha * ey_
-        Yx, Yy = -ey_, ex_
-    else:
-        d2x, d2y = -n2[1], n2[0]
-        p2x, p2y = h2 * n2[0], h2 * n2[1]
-        wx, wy = p2x - vx - c1[0], p2y - vy - c1[1]
-        beta = d2x * wx + d2y * wy
-        D = beta * beta - (wx * wx + wy * wy) + r1 * r1
-        W = 1.0
-        Ux, Uy = p2x - vx - beta * d2x, p2y - vy - beta * d2y
-        Yx, Yy = d2x, d2y
+    W, Ux, Uy, Yx, Yy, D = _driver_at(cc, c1, r1, n2, h2, c2, r2, H1, H2, c, s)
     root = sigma * (complex(math.sqrt(D)) if D >= 0 else complex(0.0, math.sqrt(-D)))
     nx, ny = Ux + root * Yx, Uy + root * Yy  # W q1
     ex, ey = c, -s
@@ -382,58 +386,88 @@ _BRANCH_FIELDS = (
 
 
 def recover(
-    sy: System, theta: np.ndarray, sigma: np.ndarray, tol: Tolerance
+    sy: System, rows: np.ndarray, theta: np.ndarray, sigma: np.ndarray, tol: Tolerance
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Translation and offset at roots: theta, sigma (M, K) ->
-    t (M, K, 2, 2), s (M, K, 2), ok (M, K, 2) (two offsets where a circle gives them;
-    a discriminant short of zero by ``tol.real_slack`` of its scale still gives them).
-    """
-    c, s = np.cos(theta), np.sin(theta)
-    W, U, Y, D = driver(sy, theta)
-    q1 = (U + (sigma * np.sqrt(np.maximum(D, 0.0)))[..., None] * Y) / W[..., None]
-    e = np.stack([c, -s], -1)
-    R_q1 = np.stack([c * q1[..., 0] - s * q1[..., 1], s * q1[..., 0] + c * q1[..., 1]], -1)
-    t_d = _b(sy.H1) - R_q1  # part translation in the driver jaw's frame
-    A3 = q1 + _rt(sy.H3 - sy.H1, c, s)
-    A4 = q1 + _rt(sy.H4 - sy.H1, c, s)
-    n3, h3, c3 = _b(sy.n3), _b(sy.h3), _b(sy.c3)
-    n4, h4, c4, r4 = _b(sy.n4), _b(sy.h4), _b(sy.c4), _b(sy.r4)
-    r3 = _b(sy.r3)
-    pat = _b(sy.pat)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_line3 = (h3 - _dot(n3, A3)) / _dot(n3, e)
-        X3, X4 = A3 - c3, A4 - c4
-        d34 = X3 - X4
-        k = _dot(e, d34)
-        s_cc = (_dot(X4, X4) - _dot(X3, X3) - r4**2 + r3**2) / (2 * k)
-        # s on a circle through the passenger (Type I vertical) or the fourth peg
-        circ_X = np.where((pat == P_VERT)[..., None], X3, X4)[..., None, :]
-        circ_r = np.where(pat == P_VERT, r3, r4)[..., None]
-        b_ = _dot(e[..., None, :], circ_X)
-        disc = b_**2 - _dot(circ_X, circ_X) + circ_r**2
-        two = np.array([1.0, -1.0])
-        s_circ = -b_ + two * np.sqrt(np.maximum(disc, 0.0))
-        circ_ok = disc >= -tol.real_slack * np.maximum(circ_r**2, 1.0)
-        s_line4 = (h4 - _dot(n4, A4)) / _dot(n4, e)
-    one = np.stack([np.ones_like(theta, dtype=bool), np.zeros_like(theta, dtype=bool)], -1)
-    s_rel = np.where(
-        (pat == P_LL)[..., None] | (pat == P_LC)[..., None],
-        s_line3[..., None],
-        np.where((pat == P_CC)[..., None], s_cc[..., None], s_circ),
-    )
-    ok = np.where((pat == P_VERT)[..., None], circ_ok, one)
-    # Type II: the right peg's offset comes later (arc_offset / type2_offset)
-    t2 = _b(sy.kind == 2)
-    s_rel = np.where(t2[..., None], 0.0, s_rel)
-    ok = np.where(t2[..., None], one, ok)
-    del s_line4
-    # a right driver: the left jaw sits at -s_rel and the part moves with the frame
-    rd = _b(sy.right_driver & (sy.kind == 1))[..., None]
-    s_out = np.where(rd, -s_rel, s_rel)
-    ex = np.array([1.0, 0.0])
-    with np.errstate(invalid="ignore"):
-        t = t_d[..., None, :] - np.where(rd[..., None], s_rel[..., None] * ex, 0.0)
-    ok &= np.isfinite(s_out) & np.isfinite(t).all(-1)
+    """Translation and offset at roots: rows (K,), theta (K,), sigma (K,) ->
+    t (K, 2, 2), s (K, 2), ok (K, 2) (:func:`recover_kernel`)."""
+    return recover_kernel(  # type: ignore[call-arg, arg-type]
+        *kernel_fields(sy), sy.kind, sy.right_driver, np.ascontiguousarray(rows, np.int64),
+        np.ascontiguousarray(theta, float), np.ascontiguousarray(sigma, float),
+        tol.real_slack,
+    )  # fmt: skip
+
+
+@nb.njit(cache=True, error_model="numpy")
+def recover_kernel(
+    cc: np.ndarray, pat: np.ndarray, c1: np.ndarray, r1: np.ndarray, n2: np.ndarray,
+    h2: np.ndarray, c2: np.ndarray, r2: np.ndarray, n3: np.ndarray, h3: np.ndarray,
+    c3: np.ndarray, r3: np.ndarray, n4: np.ndarray, h4: np.ndarray, c4: np.ndarray,
+    r4: np.ndarray, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray, H4: np.ndarray,
+    kind: np.ndarray, right_driver: np.ndarray, rows: np.ndarray, theta: np.ndarray,
+    sigma: np.ndarray, real_slack: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The pose's translation and jaw offset at a root of a branch: rows (K,),
+    theta (K,), sigma (K,) -> t (K, 2, 2), s (K, 2), ok (K, 2), two per root where a
+    circle gives two offsets (Type I, both passengers on one circle in one column:
+    :data:`P_VERT`; a discriminant short of zero by ``real_slack`` of its scale still
+    gives them), else the first; not ok where a division is by zero or the result
+    not finite. The driver's intersection ``q1 = (U + sigma sqrt(D) Y) / W``, then
+    the passenger contact fixes ``s_rel`` (a line's equation, the radical line of two
+    circles, or a circle through the passenger); Type II gets 0 (its right peg's
+    offset comes from :func:`arc_offset` or :func:`enumerator.pose.type2_offset`); a
+    right driver's left jaw sits at ``-s_rel`` and the part moves with the frame."""
+    K = rows.shape[0]
+    t = np.empty((K, 2, 2))
+    s_out = np.empty((K, 2))
+    ok = np.zeros((K, 2), dtype=np.bool_)
+    for i in range(K):
+        m = rows[i]
+        c, sn = math.cos(theta[i]), math.sin(theta[i])
+        W, Ux, Uy, Yx, Yy, D = _driver_at(
+            cc[m], c1[m], r1[m], n2[m], h2[m], c2[m], r2[m], H1[m], H2[m], c, sn
+        )
+        rt = sigma[i] * math.sqrt(max(D, 0.0))
+        q1x, q1y = (Ux + rt * Yx) / W, (Uy + rt * Yy) / W
+        tdx = H1[m, 0] - (c * q1x - sn * q1y)  # part translation in the driver's frame
+        tdy = H1[m, 1] - (sn * q1x + c * q1y)
+        ex, ey = c, -sn
+        d3x, d3y = H3[m, 0] - H1[m, 0], H3[m, 1] - H1[m, 1]
+        d4x, d4y = H4[m, 0] - H1[m, 0], H4[m, 1] - H1[m, 1]
+        A3x, A3y = q1x + (c * d3x + sn * d3y), q1y + (-sn * d3x + c * d3y)
+        A4x, A4y = q1x + (c * d4x + sn * d4y), q1y + (-sn * d4x + c * d4y)
+        p = pat[m]
+        sr0, sr1, ok0, ok1 = 0.0, 0.0, True, False
+        if kind[m] == 1:
+            if p == P_LL or p == P_LC:
+                sr0 = (h3[m] - (n3[m, 0] * A3x + n3[m, 1] * A3y)) / (n3[m, 0] * ex + n3[m, 1] * ey)
+                sr1 = sr0
+            else:
+                X3x, X3y = A3x - c3[m, 0], A3y - c3[m, 1]
+                X4x, X4y = A4x - c4[m, 0], A4y - c4[m, 1]
+                if p == P_CC:
+                    k = ex * (X3x - X4x) + ey * (X3y - X4y)
+                    sr0 = (
+                        (X4x * X4x + X4y * X4y) - (X3x * X3x + X3y * X3y) - r4[m] ** 2
+                        + r3[m] ** 2
+                    ) / (2 * k)  # fmt: skip
+                    sr1 = sr0
+                else:
+                    # s on a circle through the passenger (vertical) or the fourth peg
+                    Xx, Xy, rr = (X3x, X3y, r3[m]) if p == P_VERT else (X4x, X4y, r4[m])
+                    b_ = ex * Xx + ey * Xy
+                    disc = b_ * b_ - (Xx * Xx + Xy * Xy) + rr * rr
+                    root = math.sqrt(max(disc, 0.0))
+                    sr0, sr1 = -b_ + root, -b_ - root
+                    if p == P_VERT:
+                        ok0 = ok1 = disc >= -real_slack * max(rr * rr, 1.0)
+        rd = right_driver[m] and kind[m] == 1
+        for j in range(2):
+            sr = sr0 if j == 0 else sr1
+            so = -sr if rd else sr
+            tx = tdx - sr if rd else tdx
+            t[i, j, 0], t[i, j, 1], s_out[i, j] = tx, tdy, so
+            fin = math.isfinite(so) and math.isfinite(tx) and math.isfinite(tdy)
+            ok[i, j] = (ok0 if j == 0 else ok1) and fin
     return t, s_out, ok
 
 
@@ -1597,15 +1631,12 @@ def exact_poses(
     est = np.concatenate([est, est, et])
     if not len(rows):
         return np.zeros(0, int), np.zeros(0), np.zeros((0, 2)), np.zeros(0)
-    sub = sy.take(rows)
-    t, s, ok = recover(sub, est[:, None], sig[:, None], tol)
-    t, s, ok = t[:, 0], s[:, 0], ok[:, 0]
-    ok[:, 1] &= (sub.kind == 1) & (sub.pat == P_VERT)
+    t, s, ok = recover(sy, rows, est, sig, tol)
     ok[:, 0] = True  # a non-finite start is caught by the residual below
     r, k = np.nonzero(ok)
     rows, theta = rows[r], est[r]
     t = np.nan_to_num(t[r, k])
-    s = np.where(sub.kind[r] == 2, 0.0, np.nan_to_num(s[r, k]))
+    s = np.where(sy.kind[rows] == 2, 0.0, np.nan_to_num(s[r, k]))
     t, s = np.ascontiguousarray(t), np.ascontiguousarray(s, dtype=float)
     conv = np.empty(len(rows), dtype=bool)
     res = polish_kernel(
@@ -1826,14 +1857,11 @@ def solve(
     rows, theta, sig = (np.concatenate([f[i] for f in found]) for i in range(3))
     if not len(rows):
         return rows, theta, np.zeros((0, 2)), np.zeros(0)
-    sub = sy.take(rows)
-    t, s, ok = recover(sub, theta[:, None], sig[:, None], tol)
-    t, s, ok = t[:, 0], s[:, 0], ok[:, 0]  # (K, 2, 2), (K, 2), (K, 2)
-    ok[:, 1] &= (sub.kind == 1) & (sub.pat == P_VERT)  # one circle: two offsets per pose
-    ok[:, 0] |= sub.kind == 2
+    t, s, ok = recover(sy, rows, theta, sig, tol)  # (K, 2, 2), (K, 2), (K, 2)
+    ok[:, 0] |= sy.kind[rows] == 2
     r, k = np.nonzero(ok)
     rows, theta = rows[r], theta[r]
-    t, s = np.ascontiguousarray(t[r, k]), np.where(sub.kind[r] == 2, 0.0, s[r, k])
+    t, s = np.ascontiguousarray(t[r, k]), np.where(sy.kind[rows] == 2, 0.0, s[r, k])
     # a tangent root is bisected or minimised only to ~sqrt(ulp): the pose is taken to
     # the double root as the exact finder's are, so that a configuration exactly on a
     # boundary is decided by the rules (SPEC 5), not by that error
