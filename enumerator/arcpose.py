@@ -390,8 +390,9 @@ def recover(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Translation and offset at roots: rows (K,), theta (K,), sigma (K,) ->
     t (K, 2, 2), s (K, 2), ok (K, 2) (:func:`recover_kernel`)."""
-    return recover_kernel(  # type: ignore[call-arg, arg-type]
-        *kernel_fields(sy), sy.kind, sy.right_driver, np.ascontiguousarray(rows, np.int64),
+    return recover_kernel(  # type: ignore[call-arg]
+        *kernel_fields(sy),  # type: ignore[arg-type]
+        sy.kind, sy.right_driver, np.ascontiguousarray(rows, np.int64),
         np.ascontiguousarray(theta, float), np.ascontiguousarray(sigma, float),
         tol.real_slack,
     )  # fmt: skip
