@@ -46,9 +46,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numba as nb
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 from enumerator.pose import wrap_angle
 from enumerator.tolerance import (
@@ -477,32 +480,46 @@ def recover_kernel(
 # error is at most 2^-53 of its result: widening both bounds by IV_ROUND of their
 # magnitude keeps the exact result inside (underflow aside), and the enclosures below
 # contain every real value of the formula over the cell.
+#
+# A *pair* (value, slope) of two intervals encloses a quantity over the cell and its
+# derivative in theta there (forward mode: cos' = -sin, sin' = cos, then the product
+# and chain rules). The operations _iadd, _isub, _imul, _isq, _ik, _ineg, _isqrt and
+# _iconst take intervals, pairs or one of each (an interval alone is a constant: slope
+# 0), so the formulas are written once: on intervals they give the natural enclosure,
+# on pairs also an enclosure of the derivative, for the mean-value form
+# (:func:`_mean_value`). numba compiles each formula once per kind of argument.
 IV_ROUND = 2 * FLOAT_REL  # twice the unit roundoff 2^-53: room for the library's cos and sqrt
+Iv = tuple[float, float]
 
 
 @nb.njit(cache=True, inline="always")
-def _iw(lo: float, hi: float) -> tuple[float, float]:
+def _iw(lo: float, hi: float) -> Iv:
     return lo - abs(lo) * IV_ROUND, hi + abs(hi) * IV_ROUND
 
 
 @nb.njit(cache=True, inline="always")
-def _iadd(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+def _ip(x: float) -> Iv:
+    return (x, x)
+
+
+@nb.njit(cache=True, inline="always")
+def _v_add(a: Iv, b: Iv) -> Iv:
     return _iw(a[0] + b[0], a[1] + b[1])
 
 
 @nb.njit(cache=True, inline="always")
-def _isub(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+def _v_sub(a: Iv, b: Iv) -> Iv:
     return _iw(a[0] - b[1], a[1] - b[0])
 
 
 @nb.njit(cache=True, inline="always")
-def _imul(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+def _v_mul(a: Iv, b: Iv) -> Iv:
     p, q, r, s = a[0] * b[0], a[0] * b[1], a[1] * b[0], a[1] * b[1]
     return _iw(min(min(p, q), min(r, s)), max(max(p, q), max(r, s)))
 
 
 @nb.njit(cache=True, inline="always")
-def _isq(a: tuple[float, float]) -> tuple[float, float]:
+def _v_sq(a: Iv) -> Iv:
     lo, hi = a[0] * a[0], a[1] * a[1]
     if a[0] <= 0.0 <= a[1]:
         return _iw(0.0, max(lo, hi))
@@ -510,18 +527,197 @@ def _isq(a: tuple[float, float]) -> tuple[float, float]:
 
 
 @nb.njit(cache=True, inline="always")
-def _ik(k: float, a: tuple[float, float]) -> tuple[float, float]:
-    """k * a for a float k."""
+def _v_k(k: float, a: Iv) -> Iv:
     return _iw(min(k * a[0], k * a[1]), max(k * a[0], k * a[1]))
 
 
 @nb.njit(cache=True, inline="always")
-def _ip(x: float) -> tuple[float, float]:
-    return (x, x)
+def _v_neg(a: Iv) -> Iv:
+    return (-a[1], -a[0])
+
+
+@nb.njit(cache=True, inline="always")
+def _v_sqrt(a: Iv) -> Iv:
+    """sqrt of the part of a that is >= 0 (a discriminant: below 0 no real point)."""
+    return _iw(math.sqrt(max(a[0], 0.0)), math.sqrt(max(a[1], 0.0)))
+
+
+Pair = tuple[Iv, Iv]
+
+
+@nb.njit(cache=True, inline="always")
+def _p_add(a: Pair, b: Pair) -> Pair:
+    return _v_add(a[0], b[0]), _v_add(a[1], b[1])
+
+
+@nb.njit(cache=True, inline="always")
+def _p_sub(a: Pair, b: Pair) -> Pair:
+    return _v_sub(a[0], b[0]), _v_sub(a[1], b[1])
+
+
+@nb.njit(cache=True, inline="always")
+def _p_mul(a: Pair, b: Pair) -> Pair:
+    return _v_mul(a[0], b[0]), _v_add(_v_mul(a[1], b[0]), _v_mul(a[0], b[1]))
+
+
+@nb.njit(cache=True, inline="always")
+def _p_sq(a: Pair) -> Pair:
+    return _v_sq(a[0]), _v_k(2.0, _v_mul(a[0], a[1]))
+
+
+@nb.njit(cache=True, inline="always")
+def _p_k(k: float, a: Pair) -> Pair:
+    return _v_k(k, a[0]), _v_k(k, a[1])
+
+
+@nb.njit(cache=True, inline="always")
+def _p_neg(a: Pair) -> Pair:
+    return _v_neg(a[0]), _v_neg(a[1])
+
+
+@nb.njit(cache=True, inline="always")
+def _p_sqrt(a: Pair) -> Pair:
+    """sqrt(a) and its slope a' / (2 sqrt(a)), for a > 0 over the cell only (the slope
+    is unbounded where a reaches 0: :func:`_mean_value` tests it first)."""
+    rt = _v_sqrt(a[0])
+    return rt, _v_mul(a[1], _iw(0.5 / rt[1], 0.5 / rt[0]))
+
+
+_IV, _PAIR = 1, 2
+
+
+def _kind(t: Any) -> int:
+    """At typing: _IV for an interval's numba type, _PAIR for a pair's, else 0."""
+    if isinstance(t, types.UniTuple) and t.count == 2:
+        if isinstance(t.dtype, types.Float):
+            return _IV
+        if isinstance(t.dtype, types.UniTuple):
+            return _PAIR
+    return 0
+
+
+def _binary(a: Any, b: Any, on_iv: Any, on_pair: Any) -> Any:
+    """The implementation of a binary operation for these argument types (an interval
+    beside a pair is a constant: its slope is 0)."""
+    ka, kb = _kind(a), _kind(b)
+    if ka == kb == _IV:
+        return lambda a, b: on_iv(a, b)
+    if ka == kb == _PAIR:
+        return lambda a, b: on_pair(a, b)
+    if ka == _PAIR and kb == _IV:
+        return lambda a, b: on_pair(a, (b, (0.0, 0.0)))
+    if ka == _IV and kb == _PAIR:
+        return lambda a, b: on_pair((a, (0.0, 0.0)), b)
+    return None
+
+
+def _unary(a: Any, on_iv: Any, on_pair: Any) -> Any:
+    ka = _kind(a)
+    if ka == _IV:
+        return lambda a: on_iv(a)
+    if ka == _PAIR:
+        return lambda a: on_pair(a)
+    return None
+
+
+def _iadd(a: Any, b: Any) -> Any:
+    """a + b; this and the operations below run in compiled code only."""
+    raise NotImplementedError
+
+
+def _isub(a: Any, b: Any) -> Any:
+    raise NotImplementedError
+
+
+def _imul(a: Any, b: Any) -> Any:
+    raise NotImplementedError
+
+
+def _isq(a: Any) -> Any:
+    raise NotImplementedError
+
+
+def _ineg(a: Any) -> Any:
+    raise NotImplementedError
+
+
+def _isqrt(a: Any) -> Any:
+    raise NotImplementedError
+
+
+def _ik(k: float, a: Any) -> Any:
+    """k * a for a float k."""
+    raise NotImplementedError
+
+
+def _iconst(x: float, like: Any) -> Any:
+    """The constant x as the kind of ``like`` (interval or pair)."""
+    raise NotImplementedError
+
+
+@overload(_iadd)
+def _ov_iadd(a, b):
+    return _binary(a, b, _v_add, _p_add)
+
+
+@overload(_isub)
+def _ov_isub(a, b):
+    return _binary(a, b, _v_sub, _p_sub)
+
+
+@overload(_imul)
+def _ov_imul(a, b):
+    return _binary(a, b, _v_mul, _p_mul)
+
+
+@overload(_isq)
+def _ov_isq(a):
+    return _unary(a, _v_sq, _p_sq)
+
+
+@overload(_ineg)
+def _ov_ineg(a):
+    return _unary(a, _v_neg, _p_neg)
+
+
+@overload(_isqrt)
+def _ov_isqrt(a):
+    return _unary(a, _v_sqrt, _p_sqrt)
+
+
+@overload(_ik)
+def _ov_ik(k, a):
+    if _kind(a) == _IV:
+        return lambda k, a: _v_k(k, a)
+    if _kind(a) == _PAIR:
+        return lambda k, a: _p_k(k, a)
+    return None
+
+
+@overload(_iconst)
+def _ov_iconst(x, like):
+    if _kind(like) == _IV:
+        return lambda x, like: (x, x)
+    if _kind(like) == _PAIR:
+        return lambda x, like: ((x, x), (0.0, 0.0))
+    return None
+
+
+@nb.njit(cache=True, inline="always")
+def _meet(a: Iv, b: Iv) -> Iv:
+    """The intersection of two enclosures of one set of values."""
+    return max(a[0], b[0]), min(a[1], b[1])
+
+
+@nb.njit(cache=True, inline="always")
+def _mid_radius(lo: float, hi: float) -> tuple[float, float]:
+    """The cell's midpoint m and a bound r >= |theta - m| over it."""
+    m = 0.5 * (lo + hi)
+    return m, _iw(0.0, max(m - lo, hi - m))[1]
 
 
 @nb.njit(cache=True)
-def _icos(a: float, b: float) -> tuple[float, float]:
+def _icos(a: float, b: float) -> Iv:
     """cos over [a, b]: the end values, and -1 / 1 where a multiple of pi lies inside."""
     ca, cb = math.cos(a), math.cos(b)
     lo, hi = min(ca, cb), max(ca, cb)
@@ -538,10 +734,11 @@ def _icos(a: float, b: float) -> tuple[float, float]:
 @nb.njit(cache=True)
 def _driver_enclosure(
     cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
-    r2: float, dx: float, dy: float, c: tuple[float, float], s: tuple[float, float],
-) -> tuple[tuple[float, float], ...]:  # fmt: skip
+    r2: float, dx: float, dy: float, c: Any, s: Any,
+) -> tuple[Any, ...]:  # fmt: skip
     """Enclosures of D, W, U, Y of :func:`_branch` for cos, sin in the intervals c, s
-    (holes' offset ``(dx, dy)``): every value of theirs there lies in the result."""
+    (holes' offset ``(dx, dy)``): every value of theirs there lies in the result. On
+    pairs (c, s with their slopes) the results are pairs."""
     vx = _iadd(_ik(dx, c), _ik(dy, s))
     vy = _iadd(_ik(-dx, s), _ik(dy, c))
     if cc:
@@ -553,7 +750,7 @@ def _driver_enclosure(
         W = _ik(2.0, G)
         Ux = _iadd(_ik(c1[0], W), _imul(alpha, ex_))
         Uy = _iadd(_ik(c1[1], W), _imul(alpha, ey_))
-        return D, W, Ux, Uy, (-ey_[1], -ey_[0]), ex_
+        return D, W, Ux, Uy, _ineg(ey_), ex_
     d2x, d2y = -n2[1], n2[0]
     wx = _isub(_isub(_ik(h2, _ip(n2[0])), _ip(c1[0])), vx)
     wy = _isub(_isub(_ik(h2, _ip(n2[1])), _ip(c1[1])), vy)
@@ -561,15 +758,41 @@ def _driver_enclosure(
     D = _iadd(_isub(_isq(beta), _iadd(_isq(wx), _isq(wy))), _isq(_ip(r1)))
     Ux = _isub(_isub(_ik(h2, _ip(n2[0])), vx), _ik(d2x, beta))
     Uy = _isub(_isub(_ik(h2, _ip(n2[1])), vy), _ik(d2y, beta))
-    return D, _ip(1.0), Ux, Uy, _ip(d2x), _ip(d2y)
+    return D, _iconst(1.0, c), Ux, Uy, _iconst(d2x, c), _iconst(d2y, c)
+
+
+@nb.njit(cache=True)
+def _d_slope(
+    cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
+    r2: float, dx: float, dy: float, c: Iv, s: Iv,
+) -> Iv:  # fmt: skip
+    """An enclosure of D' for cos, sin in the intervals c, s, written without the
+    cancellation of D's own formula (see :func:`_d_enclosure`): ``v`` turns as
+    ``dv/dtheta = (v_y, -v_x)``; with ``p = h2 n2 - c1`` (line)
+    ``D' = 2 (beta beta' - (p_y v_x - p_x v_y))``, and with ``a = c2 - c1`` (circles)
+    ``D' = 2 (4 r1^2 - 2 alpha) (a_y v_x - a_x v_y)``."""
+    vx = _iadd(_ik(dx, c), _ik(dy, s))
+    vy = _iadd(_ik(-dx, s), _ik(dy, c))
+    # constants computed in floats enter as intervals (their rounding enclosed)
+    if cc:
+        ax, ay = _isub(_ip(c2[0]), _ip(c1[0])), _isub(_ip(c2[1]), _ip(c1[1]))
+        G = _iadd(_isq(_isub(ax, vx)), _isq(_isub(ay, vy)))
+        alpha = _iadd(G, _isub(_isq(_ip(r1)), _isq(_ip(r2))))
+        turn = _isub(_imul(ay, vx), _imul(ax, vy))
+        return _ik(2.0, _imul(_isub(_ik(4.0, _isq(_ip(r1))), _ik(2.0, alpha)), turn))
+    d2x, d2y = -n2[1], n2[0]
+    px = _isub(_ik(h2, _ip(n2[0])), _ip(c1[0]))
+    py = _isub(_ik(h2, _ip(n2[1])), _ip(c1[1]))
+    beta = _iadd(_ik(d2x, _isub(px, vx)), _ik(d2y, _isub(py, vy)))
+    dbeta = _iadd(_ik(-d2x, vy), _ik(d2y, vx))  # d2 . dw, dw = -dv = (-v_y, v_x)
+    return _ik(2.0, _isub(_imul(beta, dbeta), _isub(_imul(py, vx), _imul(px, vy))))
 
 
 @nb.njit(cache=True)
 def _d_enclosure(
     cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
-    r2: float, dx: float, dy: float, lo: float, hi: float, c: tuple[float, float],
-    s: tuple[float, float],
-) -> tuple[float, float]:  # fmt: skip
+    r2: float, dx: float, dy: float, lo: float, hi: float, c: Iv, s: Iv,
+) -> Iv:  # fmt: skip
     """An enclosure of D over theta in [lo, hi] by the mean value theorem (c, s: cos
     and sin over the cell, as :func:`_icos` gives them).
 
@@ -579,32 +802,14 @@ def _d_enclosure(
     difference of squares of lengths (``beta^2 - |w|^2``, ``4 r1^2 G - alpha^2``), each
     square's enclosure as wide as the square's own variation, so the plain form's
     width is the size of those squares' slopes times the cell, not D's. The derivative
-    is written without that cancellation: ``v`` turns as ``dv/dtheta = (v_y, -v_x)``;
-    with ``p = h2 n2 - c1`` (line) ``D' = 2 (beta beta' - (p_y v_x - p_x v_y))``, and
-    with ``a = c2 - c1`` (circles) ``D' = 2 (4 r1^2 - 2 alpha) (a_y v_x - a_x v_y)``.
+    (:func:`_d_slope`) is written without that cancellation.
     """
-    m = 0.5 * (lo + hi)
-    r = _iw(0.0, max(m - lo, hi - m))[1]
+    m, r = _mid_radius(lo, hi)
     hp = 0.5 * math.pi
     Dm = _driver_enclosure(
         cc, c1, r1, n2, h2, c2, r2, dx, dy, _icos(m, m), _icos(m - hp, m - hp)
     )[0]  # fmt: skip
-    vx = _iadd(_ik(dx, c), _ik(dy, s))
-    vy = _iadd(_ik(-dx, s), _ik(dy, c))
-    # constants computed in floats enter as intervals (their rounding enclosed)
-    if cc:
-        ax, ay = _isub(_ip(c2[0]), _ip(c1[0])), _isub(_ip(c2[1]), _ip(c1[1]))
-        G = _iadd(_isq(_isub(ax, vx)), _isq(_isub(ay, vy)))
-        alpha = _iadd(G, _isub(_isq(_ip(r1)), _isq(_ip(r2))))
-        turn = _isub(_imul(ay, vx), _imul(ax, vy))
-        dD = _ik(2.0, _imul(_isub(_ik(4.0, _isq(_ip(r1))), _ik(2.0, alpha)), turn))
-    else:
-        d2x, d2y = -n2[1], n2[0]
-        px = _isub(_ik(h2, _ip(n2[0])), _ip(c1[0]))
-        py = _isub(_ik(h2, _ip(n2[1])), _ip(c1[1]))
-        beta = _iadd(_ik(d2x, _isub(px, vx)), _ik(d2y, _isub(py, vy)))
-        dbeta = _iadd(_ik(-d2x, vy), _ik(d2y, vx))  # d2 . dw, dw = -dv = (-v_y, v_x)
-        dD = _ik(2.0, _isub(_imul(beta, dbeta), _isub(_imul(py, vx), _imul(px, vy))))
+    dD = _d_slope(cc, c1, r1, n2, h2, c2, r2, dx, dy, c, s)
     return _iadd(Dm, _imul(dD, (-r, r)))
 
 
@@ -614,26 +819,45 @@ def _branch_enclosure(
     r2: float, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
     h4: float, c4: np.ndarray, r4: float, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray,
     H4: np.ndarray, lo: float, hi: float, sigma: float,
-) -> tuple[float, float]:  # fmt: skip
-    """An enclosure of the real branch residual F_sigma over theta in [lo, hi].
+) -> Iv:  # fmt: skip
+    """An enclosure of the real branch residual F_sigma over theta in [lo, hi], as
+    :func:`end_cells` tests its cells.
 
     The formulas of :func:`_branch` evaluated in interval arithmetic, with D the
     intersection of its plain enclosure and its mean-value one (:func:`_d_enclosure`;
     both hold every value, so their intersection does) and clipped at 0 (where D < 0
-    the branch has no real point, so clipping only widens): every value
+    the branch has no real point, so clipping only widens), intersected with F's
+    mean-value form (:func:`_mean_value`, which holds every value too): every value
     F_sigma(theta) with theta in the cell and D(theta) >= 0 lies in the result.
     """
-    c, s, D, W, Ux, Uy, Yx, Yy = _driver_cell(cc, c1, r1, n2, h2, c2, r2, H1, H2, lo, hi)
-    return _passenger_enclosure(
+    cell = _driver_cell(cc, c1, r1, n2, h2, c2, r2, H1, H2, lo, hi)
+    c, s, D, W, Ux, Uy, Yx, Yy = cell
+    f = _passenger_enclosure(
         pat, n3, h3, c3, r3, n4, h4, c4, r4, H1, H3, H4, c, s, D, W, Ux, Uy, Yx, Yy, sigma
     )
+    at_m, pairs, r = _cell_pairs(cc, c1, r1, n2, h2, c2, r2, H1, H2, lo, hi, cell)
+    g = _mean_value(pat, n3, h3, c3, r3, n4, h4, c4, r4, H1, H3, H4, at_m, pairs, r, sigma)
+    return _meet(f, g)
+
+
+@nb.njit(cache=True)
+def _branch_mean_value(
+    cc: bool, pat: int, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
+    r2: float, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
+    h4: float, c4: np.ndarray, r4: float, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray,
+    H4: np.ndarray, lo: float, hi: float, sigma: float,
+) -> Iv:  # fmt: skip
+    """F_sigma's mean-value form alone over [lo, hi] (:func:`_mean_value`; for tests)."""
+    cell = _driver_cell(cc, c1, r1, n2, h2, c2, r2, H1, H2, lo, hi)
+    at_m, pairs, r = _cell_pairs(cc, c1, r1, n2, h2, c2, r2, H1, H2, lo, hi, cell)
+    return _mean_value(pat, n3, h3, c3, r3, n4, h4, c4, r4, H1, H3, H4, at_m, pairs, r, sigma)
 
 
 @nb.njit(cache=True)
 def _driver_cell(
     cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
     r2: float, H1: np.ndarray, H2: np.ndarray, lo: float, hi: float,
-) -> tuple[tuple[float, float], ...]:  # fmt: skip
+) -> tuple[Iv, ...]:  # fmt: skip
     """The driver's part of :func:`_branch_enclosure` over [lo, hi] (both branches
     share it): enclosures of cos, sin, D (plain and mean-value, intersected), W, U, Y."""
     c = _icos(lo, hi)
@@ -641,22 +865,42 @@ def _driver_cell(
     dx, dy = H2[0] - H1[0], H2[1] - H1[1]
     D, W, Ux, Uy, Yx, Yy = _driver_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, c, s)
     Dmv = _d_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, lo, hi, c, s)
-    D = (max(D[0], Dmv[0]), min(D[1], Dmv[1]))
-    return c, s, D, W, Ux, Uy, Yx, Yy
+    return c, s, _meet(D, Dmv), W, Ux, Uy, Yx, Yy
+
+
+@nb.njit(cache=True)
+def _cell_pairs(
+    cc: bool, c1: np.ndarray, r1: float, n2: np.ndarray, h2: float, c2: np.ndarray,
+    r2: float, H1: np.ndarray, H2: np.ndarray, lo: float, hi: float, cell: tuple[Iv, ...],
+) -> tuple[tuple[Iv, ...], tuple[Pair, ...], float]:  # fmt: skip
+    """The driver's part of :func:`_mean_value` over [lo, hi] (both branches share it),
+    from the cell's :func:`_driver_cell`: that of the midpoint m ([m, m]), the pairs
+    (value, slope) of cos, sin, D, W, U, Y over the cell, and r >= |theta - m|. D's
+    pair is the cell's enclosure with :func:`_d_slope` (the formulas' own slope of D
+    has the plain form's cancellation)."""
+    c, s, D = cell[0], cell[1], cell[2]
+    m, r = _mid_radius(lo, hi)
+    dx, dy = H2[0] - H1[0], H2[1] - H1[1]
+    cm, sm = _icos(m, m), _icos(m - 0.5 * math.pi, m - 0.5 * math.pi)
+    # at a point D's plain enclosure is its rounding only: no mean-value form needed
+    at_m = (cm, sm, *_driver_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, cm, sm))
+    cp, sp = (c, _v_neg(s)), (s, c)
+    _, W, Ux, Uy, Yx, Yy = _driver_enclosure(cc, c1, r1, n2, h2, c2, r2, dx, dy, cp, sp)
+    Dp = (D, _d_slope(cc, c1, r1, n2, h2, c2, r2, dx, dy, c, s))
+    return at_m, (cp, sp, Dp, W, Ux, Uy, Yx, Yy), r
 
 
 @nb.njit(cache=True)
 def _passenger_enclosure(
     pat: int, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
     h4: float, c4: np.ndarray, r4: float, H1: np.ndarray, H3: np.ndarray, H4: np.ndarray,
-    c: tuple[float, float], s: tuple[float, float], D: tuple[float, float],
-    W: tuple[float, float], Ux: tuple[float, float], Uy: tuple[float, float],
-    Yx: tuple[float, float], Yy: tuple[float, float], sigma: float,
-) -> tuple[float, float]:  # fmt: skip
-    """The rest of :func:`_branch_enclosure`: F_sigma from the driver's enclosures."""
-    ms = (-s[1], -s[0])
-    rt = _iw(math.sqrt(max(D[0], 0.0)), math.sqrt(max(D[1], 0.0)))
-    rt = rt if sigma > 0 else (-rt[1], -rt[0])
+    c: Any, s: Any, D: Any, W: Any, Ux: Any, Uy: Any, Yx: Any, Yy: Any, sigma: float,
+) -> Any:  # fmt: skip
+    """The rest of :func:`_branch_enclosure`: F_sigma from the driver's enclosures (on
+    the driver's pairs, :func:`_cell_pairs`, F_sigma's pair)."""
+    ms = _ineg(s)
+    rt = _isqrt(D)
+    rt = rt if sigma > 0 else _ineg(rt)
     nx = _iadd(Ux, _imul(rt, Yx))
     ny = _iadd(Uy, _imul(rt, Yy))
     d3x, d3y = H3[0] - H1[0], H3[1] - H1[1]
@@ -705,6 +949,40 @@ def _passenger_enclosure(
         return _isub(_iadd(_ik(n3[0], A3x), _ik(n3[1], A3y)), _ik(h3, W))
     X3x, X3y = _isub(A3x, _ik(c3[0], W)), _isub(A3y, _ik(c3[1], W))  # P_C
     return _isub(_iadd(_isq(X3x), _isq(X3y)), _ik(r3 * r3, _isq(W)))
+
+
+@nb.njit(cache=True)
+def _mean_value(
+    pat: int, n3: np.ndarray, h3: float, c3: np.ndarray, r3: float, n4: np.ndarray,
+    h4: float, c4: np.ndarray, r4: float, H1: np.ndarray, H3: np.ndarray, H4: np.ndarray,
+    at_m: tuple[Iv, ...], pairs: tuple[Pair, ...], r: float, sigma: float,
+) -> Iv:  # fmt: skip
+    """An enclosure of F_sigma over a cell by the mean value theorem, from the
+    driver's :func:`_cell_pairs`.
+
+    Where D > 0 over the cell (its enclosure's lower bound), F_sigma is smooth there,
+    so ``F(theta) = F(m) + F'(xi) (theta - m)`` for some xi in the cell: F lies in
+    ``F([m]) + F'(cell) [-r, r]``, with F' enclosed by the formulas on pairs. Its width
+    is about |F'| times the cell, where the natural form's is the size of the terms F
+    is a difference of times the cell, so cells next to a simple root are dropped from
+    about one cell's width off (not tens of widths). Where D's
+    enclosure reaches 0, d sqrt(D) = D' / (2 sqrt(D)) is unbounded: the whole line
+    (also where the slope overflowed).
+    """
+    pc, ps, pD, pW, pUx, pUy, pYx, pYy = pairs
+    if not pD[0][0] > 0.0:
+        return -math.inf, math.inf
+    df = _passenger_enclosure(
+        pat, n3, h3, c3, r3, n4, h4, c4, r4, H1, H3, H4, pc, ps, pD, pW, pUx, pUy, pYx, pYy,
+        sigma,
+    )[1]  # fmt: skip
+    if not (abs(df[0]) < math.inf and abs(df[1]) < math.inf):
+        return -math.inf, math.inf
+    c, s, D, W, Ux, Uy, Yx, Yy = at_m
+    fm = _passenger_enclosure(
+        pat, n3, h3, c3, r3, n4, h4, c4, r4, H1, H3, H4, c, s, D, W, Ux, Uy, Yx, Yy, sigma
+    )
+    return _iadd(fm, _imul(df, (-r, r)))
 
 
 @nb.njit(cache=True)
@@ -765,10 +1043,11 @@ def end_cells(
         while n > 0:
             kept = [0, 0]
             for q in range(n):
-                c, sn, D, W, Ux, Uy, Yx, Yy = _driver_cell(
-                    cc[m], a1, r1[m], b2, h2[m], a2, r2[m], g1, g2, lo_c[q], lo_c[q] + w
-                )  # fmt: skip
+                lo, hi = lo_c[q], lo_c[q] + w
+                drv = _driver_cell(cc[m], a1, r1[m], b2, h2[m], a2, r2[m], g1, g2, lo, hi)
+                c, sn, D, W, Ux, Uy, Yx, Yy = drv
                 low = D[1] < -d_floor[i]
+                paired = False  # the mean-value form's driver part: made once, if needed
                 for b in range(2):
                     if not keep[q, b]:
                         continue
@@ -779,6 +1058,16 @@ def end_cells(
                         pat[m], b3, h3[m], a3, r3[m], b4, h4[m], a4, r4[m], g1, g3, g4, c, sn,
                         D, W, Ux, Uy, Yx, Yy, sign[b],
                     )  # fmt: skip
+                    if f[0] <= 0.0 <= f[1] and D[0] > 0.0:
+                        if not paired:
+                            at_m, pairs, r = _cell_pairs(
+                                cc[m], a1, r1[m], b2, h2[m], a2, r2[m], g1, g2, lo, hi, drv
+                            )  # fmt: skip
+                            paired = True
+                        f = _meet(f, _mean_value(
+                            pat[m], b3, h3[m], a3, r3[m], b4, h4[m], a4, r4[m], g1, g3, g4,
+                            at_m, pairs, r, sign[b],
+                        ))  # fmt: skip
                     keep[q, b] = f[0] <= 0.0 <= f[1]
                     kept[b] += keep[q, b]
             for b in range(2):
@@ -1226,7 +1515,9 @@ def end_estimates(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray, n
     interval subdivision (:func:`end_cells`): a cell is dropped only when an interval
     enclosure of F_sigma over it (its formulas in interval arithmetic, every operation
     widened by its rounding bound, D also bounded by the mean value theorem and
-    clipped at 0: :func:`_branch_enclosure`) excludes zero, or when its enclosure of
+    clipped at 0, and where D > 0 over the cell intersected with F's own mean-value
+    form, which is about |F'| times the cell wide where the former is the size of the
+    terms F is a difference of: :func:`_branch_enclosure`) excludes zero, or when its enclosure of
     D lies below ``-d_floor`` (no pose with driver contacts within eps has such a D:
     :func:`d_floor`), else halved down to
     width ``tol.end_cell``. This needs no regular parametrisation (F moves like sqrt(D) at

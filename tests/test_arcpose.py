@@ -311,6 +311,61 @@ def test_branch_enclosure_holds_every_value(
     assert (val >= enc[0] - slack).all() and (val <= enc[1] + slack).all()
 
 
+@settings(max_examples=80, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    kind=st.sampled_from([1, 2]),
+    pat=st.integers(0, 6),
+    sigma=st.sampled_from([1.0, -1.0]),
+    at=st.floats(-math.pi, math.pi),
+    near=st.booleans(),
+    log_off=st.floats(-10, -1),
+    shift=st.floats(-1, 0),
+    log_width=st.floats(-9, -1),
+)
+def test_mean_value_form_holds_every_value(
+    seed: int, kind: int, pat: int, sigma: float, at: float, near: bool, log_off: float,
+    shift: float, log_width: float,
+) -> None:  # fmt: skip
+    """F's mean-value form over a cell, alone (not intersected with the natural
+    enclosure, which would hide its errors), contains the residual at every point of
+    the cell where the branch is real. ``near``: the cell lies next to a root of D
+    (a tangent driver, drawn with probability 0.5), up to touching or holding it,
+    where sqrt(D)'s slope is steep, or unbounded (the form must then be the line)."""
+    sy = _random_system(seed, kind, pat, 0.5)
+    width = 10.0**log_width
+    lo = at
+    if near:
+        roots = arcpose.d_roots(sy, TOL)[1]
+        assume(len(roots))
+        side = 1.0 if seed % 2 else -1.0
+        lo = float(roots[seed % len(roots)]) + side * 10.0**log_off + shift * width
+    hi = lo + width
+    f = arcpose.kernel_fields(sy)
+    enc = arcpose._branch_mean_value(*(x[0] for x in f), lo, hi, sigma)
+    grid = np.linspace(lo, hi, 65)[None]
+    fp, fm, D = arcpose.branches(sy, np.zeros(1, dtype=int), grid)
+    val = np.real(fp if sigma > 0 else fm)[D >= 0]
+    slack = 1e-12 * max(np.abs(val).max(initial=0.0), 1.0)  # the point values' rounding
+    assert (val >= enc[0] - slack).all() and (val <= enc[1] + slack).all()
+
+
+@pytest.mark.parametrize("seed", [5, 9])
+def test_a_simple_root_next_to_a_tangency_gets_one_start(seed: int) -> None:
+    """A driver 0.02 rad off tangency at the pose: the pose is a simple root inside
+    the interval search's window. F's natural enclosure there is tens of times wider
+    than F's variation over a cell (F is a difference of large terms), so every cell
+    within tens of widths of the root was kept: 20 and 50 starts at the pose on these
+    seeds. The mean-value form is about |F'| times the cell wide: one start, or two
+    where the root lies on a cell boundary."""
+    rng = np.random.default_rng(seed)
+    theta, *_, arc, n, h, c, rho, hole = construct(rng, 1, [True, False, False, False], 0.02)
+    sy = build_system(1, arc[None], n[None], h[None], c[None], rho[None], hole[None])
+    th = arcpose.end_estimates(sy, TOL)[1]
+    off = np.abs(np.remainder(th - theta + math.pi, 2 * math.pi) - math.pi)
+    assert 1 <= (off <= 1e-4).sum() <= 2
+
+
 def _d_cell(sy, lo: float, hi: float) -> tuple[tuple[float, float], tuple[float, float]]:
     """The mean-value and the plain enclosure of D over [lo, hi] for row 0 of sy."""
     f = [x[0] for x in arcpose.kernel_fields(sy)]
