@@ -1962,17 +1962,33 @@ def exact_poses(
         upd = more[fine]
         theta[upd], t[upd], s[upd], res[upd] = th2[fine], t2[fine], s2[fine], res2[fine]
     theta = wrap_angle(theta)
-    order = np.lexsort((theta, rows))
+    return one_per_pose(rows, theta, t, s, res, pose_theta, 10 * eps)
+
+
+def one_per_pose(
+    rows: np.ndarray,
+    theta: np.ndarray,
+    t: np.ndarray,
+    s: np.ndarray,
+    res: np.ndarray,
+    d_theta: float,
+    d_pos: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Poses rows (K,), theta (K,), t (K, 2), s (K,) with residuals res (K,) -> one
+    of each run of equal ones (same row, theta within d_theta, t and s within d_pos):
+    the best polished (next to a tangency a start from a coarse cell can stop within
+    eps but short of the pose), in order of row and pose."""
+    # by pose, not by angle only: distinct poses at one angle (the two branches, two
+    # offsets) would otherwise part copies of one pose, which the neighbour test misses
+    order = np.lexsort((s, t[:, 1], t[:, 0], theta, rows))
     rows, theta, t, s, res = rows[order], theta[order], t[order], s[order], res[order]
     same = np.zeros(len(rows), dtype=bool)
     same[1:] = (
         (rows[1:] == rows[:-1])
-        & (np.abs(theta[1:] - theta[:-1]) <= pose_theta)
-        & (np.abs(t[1:] - t[:-1]).max(axis=1) <= 10 * eps)
-        & (np.abs(s[1:] - s[:-1]) <= 10 * eps)
+        & (np.abs(theta[1:] - theta[:-1]) <= d_theta)
+        & (np.abs(t[1:] - t[:-1]).max(axis=1) <= d_pos)
+        & (np.abs(s[1:] - s[:-1]) <= d_pos)
     )
-    # one pose per run of equal ones: the best polished (next to a tangency a start
-    # from a coarse cell can stop within eps but short of the pose)
     run = np.cumsum(~same)
     best = np.lexsort((res, run))
     pick = best[np.r_[True, run[best][1:] != run[best][:-1]]] if len(run) else best

@@ -655,6 +655,17 @@ def test_null_vector_of_a_nearly_singular_jacobian(seed: int, P: int, log_small:
     assert np.linalg.norm(J @ v) <= sv[-1] + 1e-12 * sv.max()
 
 
+def test_copies_of_a_pose_between_other_poses_at_its_angle_are_one() -> None:
+    """Two poses at one angle (the two branches) and a copy of the first: two poses,
+    the better polished copy kept (sorted by angle alone the copies were apart)."""
+    rows = np.zeros(3, dtype=int)
+    theta = np.full(3, 0.5)
+    t = np.array([[1.0, 2.0], [5.0, 6.0], [1.0, 2.0 + 1e-12]])
+    s, res = np.zeros(3), np.array([1e-12, 1e-13, 1e-14])
+    r, _, tt, _ = arcpose.one_per_pose(rows, theta, t, s, res, 1e-7, 1e-9)
+    assert len(r) == 2 and {tuple(x) for x in tt} == {(1.0, 2.0 + 1e-12), (5.0, 6.0)}
+
+
 def _plain_newton(sy, m: int, th: float, t: np.ndarray, s: float, steps: int, max_turn: float):
     """polish_kernel's steps for one start without its 2-cycle shortcut -> the final
     pose and whether the run entered a 2-cycle (the pose of two steps before)."""
