@@ -1412,11 +1412,28 @@ def d_roots(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     e.g. a line whose normal is parallel to the holes' offset): its 8-sample FFT is
     exact and :func:`circle_roots` gives all roots of ``z^2 D(z)`` (or ``z D(z)``).
     """
-    M = len(sy)
-    grid = 2 * np.pi * np.arange(8) / 8
-    D = driver(sy, np.broadcast_to(grid, (M, 8)))[3]
+    M, f = len(sy), kernel_fields(sy)
+    D = d_values(f[0], f[2], f[3], f[4], f[5], f[6], f[7], f[16], f[17], 8)
     c = np.fft.fft(D, axis=1) / 8  # degree 2: exact
     return circle_roots(c, np.full(M, 2), _pole_angle(D), tol.coef_zero_rel, tol.root_window)
+
+
+@nb.njit(cache=True)
+def d_values(
+    cc: np.ndarray, c1: np.ndarray, r1: np.ndarray, n2: np.ndarray, h2: np.ndarray,
+    c2: np.ndarray, r2: np.ndarray, H1: np.ndarray, H2: np.ndarray, N: int,
+) -> np.ndarray:  # fmt: skip
+    """D (M, N) of every row at the angles 2 pi k / N (:func:`_driver_at`)."""
+    M = cc.shape[0]
+    out = np.empty((M, N))
+    for k in range(N):
+        th = 2 * math.pi * k / N
+        c, s = math.cos(th), math.sin(th)
+        for m in range(M):
+            out[m, k] = _driver_at(
+                cc[m], c1[m], r1[m], n2[m], h2[m], c2[m], r2[m], H1[m], H2[m], c, s
+            )[5]
+    return out
 
 
 def _pole_angle(g: np.ndarray) -> np.ndarray:
@@ -1454,9 +1471,12 @@ def circle_roots(
         return np.zeros(0, int), np.zeros(0)
     N = coef.shape[1]
     scale = np.abs(coef).max(axis=1)
-    eff = np.zeros(M, dtype=int)
-    for k in range(1, int(deg.max(initial=0)) + 1):
-        eff = np.where((k <= deg) & (np.abs(coef[:, k]) > zero_rel * scale), k, eff)
+    top = int(deg.max(initial=0))
+    big = (np.abs(coef[:, 1 : top + 1]) > zero_rel * scale[:, None]) & (
+        np.arange(1, top + 1) <= deg[:, None]
+    )
+    # the highest k with a coefficient kept (0 where none is)
+    eff = np.where(big.any(axis=1), top - np.argmax(big[:, ::-1], axis=1), 0)
     alpha = pole - np.pi
     rows_o, th_o = [], []
     for d in np.unique(eff[scale > 0]).tolist():

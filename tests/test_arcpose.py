@@ -666,6 +666,18 @@ def test_copies_of_a_pose_between_other_poses_at_its_angle_are_one() -> None:
     assert len(r) == 2 and {tuple(x) for x in tt} == {(1.0, 2.0 + 1e-12), (5.0, 6.0)}
 
 
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), kind=st.sampled_from([1, 2]), pat=st.integers(0, 6))
+def test_compiled_d_values_are_the_drivers_d(seed: int, kind: int, pat: int) -> None:
+    """d_values (d_roots' samples) gives driver()'s D, circle/line and circle/circle."""
+    sy = _random_system(seed, kind, pat, 0.3)
+    f = arcpose.kernel_fields(sy)
+    got = arcpose.d_values(f[0], f[2], f[3], f[4], f[5], f[6], f[7], f[16], f[17], 8)
+    grid = 2 * np.pi * np.arange(8) / 8
+    want = arcpose.driver(sy, np.broadcast_to(grid, (len(sy), 8)))[3]
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
 def _plain_newton(sy, m: int, th: float, t: np.ndarray, s: float, steps: int, max_turn: float):
     """polish_kernel's steps for one start without its 2-cycle shortcut -> the final
     pose and whether the run entered a 2-cycle (the pose of two steps before)."""
