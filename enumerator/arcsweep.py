@@ -477,11 +477,12 @@ def _grow_node(g1, g2, L, ang, slack, n, tnode):
 
 @nb.njit(cache=True)
 def _confirm(chord, nchord, sag, g1, g2, L, ang, slack, which, s3, s4, g3, Y3, Y4, dx, x_min,
-             px, py, tree, stamp):  # fmt: skip
+             px, py, tree, stamp, off3, off4, W):  # fmt: skip
     """Whether a candidate found on the leaf in tree node 0 (tree from :func:`_new_tree`,
     its pieces set) survives on some chain of sub-cells down to REFINE_DEPTH (which 1:
     Type I pair rule 4, curves s3, s4; 2: Type II third rule 5, curve g3; g1, g2, g3 as
-    :func:`_geom`).
+    :func:`_geom`). off3, off4, W: the first chord rows of s3 and s4 and the number of
+    chords (:func:`_offsets`; ints, as each array argument costs reference counting).
 
     The sub-cells and their world chords depend on the leaf only, so they are built on
     first use and kept for every confirmation on the leaf (stamp, unique per leaf). The
@@ -489,11 +490,7 @@ def _confirm(chord, nchord, sag, g1, g2, L, ang, slack, which, s3, s4, g3, Y3, Y
     sub-cell if it passes, else its next sibling, or its parent's, ...)."""
     tnode, tstamp, wch = tree
     S = nchord.shape[0]
-    o3 = o4 = W = 0
-    for s in range(S):
-        o3 += nchord[s] if s < s3 else 0
-        o4 += nchord[s] if s < s4 else 0
-        W += nchord[s]
+    o3, o4 = off3, off4
     if tstamp[0, S] != stamp:
         _grow_node(g1, g2, L, ang, slack, 0, tnode)
         tstamp[0, S] = stamp
@@ -745,6 +742,7 @@ def generate(
                             if not _confirm(
                                 chord, nchord, sag, g1, g2, L, ang, slack, 1, s3, s4, g1,
                                 j3 * ly, j4 * ly, k * lx, x_min, 0.0, 0.0, tree, leaf,
+                                off[s3], off[s4], off[-1],
                             ):  # fmt: skip
                                 if f1 < FAILED_KEPT:
                                     failed1[f1] = key
@@ -785,7 +783,7 @@ def generate(
                                 continue
                             if not _confirm(
                                 chord, nchord, sag, g1, g2, L, ang, slack, 2, s3, s3, g3, 0.0,
-                                0.0, 0.0, 0.0, qx, qy, tree, leaf,
+                                0.0, 0.0, 0.0, qx, qy, tree, leaf, off[s3], off[s3], off[-1],
                             ):  # fmt: skip
                                 if f2 < FAILED_KEPT:
                                     failed2[f2] = key

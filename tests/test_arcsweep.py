@@ -27,6 +27,7 @@ from enumerator.arcsweep import (
     _confirm,
     _geom,
     _new_tree,
+    _offsets,
     _rigid_ok,
     _row_span,
     _third_ok,
@@ -307,8 +308,9 @@ def test_confirm_on_the_cached_tree_equals_the_plain_recursion() -> None:
                 else:
                     g3 = _geom(*cv.kernel_args(), key[1])
                     args = (2, key[1], key[1], g3, 0.0, 0.0, 0.0, 0.0, key[2], key[3])
+                off = _offsets(cv.nchord)
                 got = _confirm(cv.chord, cv.nchord, cv.sag, g1, g2, L, ang, SLACK, *args,
-                               tree, stamp)  # fmt: skip
+                               tree, stamp, off[args[1]], off[args[2]], off[-1])  # fmt: skip
                 assert got == _confirm_plain(cv, pc, L, ang, key), (specs, pc, key)
                 outcomes.append(got)
     assert 0.2 < np.mean(outcomes) < 0.8, np.mean(outcomes)
