@@ -1412,18 +1412,20 @@ def d_roots(sy: System, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     e.g. a line whose normal is parallel to the holes' offset): its 8-sample FFT is
     exact and :func:`circle_roots` gives all roots of ``z^2 D(z)`` (or ``z D(z)``).
     """
-    M, f = len(sy), kernel_fields(sy)
-    D = d_values(f[0], f[2], f[3], f[4], f[5], f[6], f[7], f[16], f[17], 8)
+    D = d_values(*kernel_fields(sy), 8)  # type: ignore[call-arg, arg-type]
     c = np.fft.fft(D, axis=1) / 8  # degree 2: exact
-    return circle_roots(c, np.full(M, 2), _pole_angle(D), tol.coef_zero_rel, tol.root_window)
+    return circle_roots(c, np.full(len(D), 2), _pole_angle(D), tol.coef_zero_rel, tol.root_window)
 
 
 @nb.njit(cache=True)
 def d_values(
-    cc: np.ndarray, c1: np.ndarray, r1: np.ndarray, n2: np.ndarray, h2: np.ndarray,
-    c2: np.ndarray, r2: np.ndarray, H1: np.ndarray, H2: np.ndarray, N: int,
+    cc: np.ndarray, pat: np.ndarray, c1: np.ndarray, r1: np.ndarray, n2: np.ndarray,
+    h2: np.ndarray, c2: np.ndarray, r2: np.ndarray, n3: np.ndarray, h3: np.ndarray,
+    c3: np.ndarray, r3: np.ndarray, n4: np.ndarray, h4: np.ndarray, c4: np.ndarray,
+    r4: np.ndarray, H1: np.ndarray, H2: np.ndarray, H3: np.ndarray, H4: np.ndarray, N: int,
 ) -> np.ndarray:  # fmt: skip
-    """D (M, N) of every row at the angles 2 pi k / N (:func:`_driver_at`)."""
+    """D (M, N) of every row at the angles 2 pi k / N (:func:`_driver_at`); the
+    system's :func:`kernel_fields` (the driver's only are read) and N."""
     M = cc.shape[0]
     out = np.empty((M, N))
     for k in range(N):
@@ -1875,15 +1877,12 @@ def _null_vector(J: np.ndarray, v: np.ndarray, A: np.ndarray, b: np.ndarray, w: 
                 b[r] = v[r]
                 for k in range(P):
                     A[r, k] = J[k, r] if tr == 0 else J[r, k]
-            if not _gauss(A[:P, :P], b[:P], w[:P]):
-                _, _, vt = np.linalg.svd(J.copy())
-                v[:] = vt[P - 1]
-                return
             norm = 0.0
-            for k in range(P):
-                norm += w[k] * w[k]
-            norm = math.sqrt(norm)
-            if not (norm > 0.0 and math.isfinite(norm)):
+            if _gauss(A[:P, :P], b[:P], w[:P]):
+                for k in range(P):
+                    norm += w[k] * w[k]
+                norm = math.sqrt(norm)
+            if not (norm > 0.0 and math.isfinite(norm)):  # J singular
                 _, _, vt = np.linalg.svd(J.copy())
                 v[:] = vt[P - 1]
                 return
@@ -1947,9 +1946,7 @@ def exact_poses(
     ok[:, 0] = True  # a non-finite start is caught by the residual below
     r, k = np.nonzero(ok)
     rows, theta = rows[r], est[r]
-    t = np.nan_to_num(t[r, k])
-    s = np.where(sy.kind[rows] == 2, 0.0, np.nan_to_num(s[r, k]))
-    t, s = np.ascontiguousarray(t), np.ascontiguousarray(s, dtype=float)
+    t, s = np.ascontiguousarray(np.nan_to_num(t[r, k])), np.nan_to_num(s[r, k])
     conv = np.empty(len(rows), dtype=bool)
     res = polish_kernel(
         sy.p_arc, sy.p_n, sy.p_h, sy.p_c, sy.p_rho, sy.p_hole, rows, theta, t, s, NEWTON, 0.1,
@@ -2189,7 +2186,7 @@ def solve(
     ok[:, 0] |= sy.kind[rows] == 2
     r, k = np.nonzero(ok)
     rows, theta = rows[r], theta[r]
-    t, s = np.ascontiguousarray(t[r, k]), np.where(sy.kind[rows] == 2, 0.0, s[r, k])
+    t, s = np.ascontiguousarray(t[r, k]), s[r, k]
     # a tangent root is bisected or minimised only to ~sqrt(ulp): the pose is taken to
     # the double root as the exact finder's are, so that a configuration exactly on a
     # boundary is decided by the rules (SPEC 5), not by that error

@@ -671,8 +671,7 @@ def test_copies_of_a_pose_between_other_poses_at_its_angle_are_one() -> None:
 def test_compiled_d_values_are_the_drivers_d(seed: int, kind: int, pat: int) -> None:
     """d_values (d_roots' samples) gives driver()'s D, circle/line and circle/circle."""
     sy = _random_system(seed, kind, pat, 0.3)
-    f = arcpose.kernel_fields(sy)
-    got = arcpose.d_values(f[0], f[2], f[3], f[4], f[5], f[6], f[7], f[16], f[17], 8)
+    got = arcpose.d_values(*arcpose.kernel_fields(sy), 8)
     grid = 2 * np.pi * np.arange(8) / 8
     want = arcpose.driver(sy, np.broadcast_to(grid, (len(sy), 8)))[3]
     assert np.allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
